@@ -1,0 +1,358 @@
+//! Layered configuration with figment.
+//!
+//! Layers, lowest first: `configs/base.toml` < a task file (`configs/env/<task>.toml`) < an algorithm file
+//! (`configs/algo/<name>.toml`) < user files (`--config`, in order) < environment variables (`AEIRL_`
+//! prefix, `__` for nesting: `AEIRL_ENV__RESET_NOISE_SCALE=0.1`) < `--set a.b=value`.
+//!
+//! Errors name the key path and the file the offending value came from, and fit on one line.
+
+use crate::env::EnvConfig;
+use figment::providers::{Env, Format, Serialized, Toml};
+use figment::Figment;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// `AEIRL_*` variables that are not config keys (build, logging and tool settings).
+const NON_CONFIG_ENV: [&str; 6] = [
+    "LOG",
+    "CONFIG_DIR",
+    "MUJOCO_WHEEL",
+    "GYMNASIUM_WHEEL",
+    "PYTHON",
+    "PKG_CONFIG_DIR",
+];
+
+/// The settings every run shares. Later issues add sections (reward model, optimiser, ...).
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunConfig {
+    /// Master seed; environment `i` of a vectorised run is seeded with `seed + i`.
+    pub seed: u64,
+    /// Where runs write their outputs.
+    pub out_dir: PathBuf,
+    /// How many environment copies run side by side, and on how many threads.
+    #[serde(default)]
+    pub vec_env: VecEnvConfig,
+    /// The task.
+    pub env: Box<dyn EnvConfig>,
+}
+
+/// Settings of the vectorised environment.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VecEnvConfig {
+    pub num_envs: usize,
+    /// Worker threads; 1 steps the copies in the calling thread.
+    pub threads: usize,
+}
+
+impl Default for VecEnvConfig {
+    fn default() -> Self {
+        Self {
+            num_envs: 1,
+            threads: 1,
+        }
+    }
+}
+
+/// A config error, ready to print as one line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ConfigError {
+    /// The dotted key path of the offending value, when known.
+    pub key: Option<String>,
+    /// The file (or other source) the value came from, when known.
+    pub source: Option<String>,
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "config error")?;
+        if let Some(key) = &self.key {
+            write!(f, " at `{key}`")?;
+        }
+        if let Some(source) = &self.source {
+            write!(f, " (from {source})")?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+impl ConfigError {
+    fn plain(message: impl Into<String>) -> Self {
+        Self {
+            key: None,
+            source: None,
+            message: message.into(),
+        }
+    }
+}
+
+/// Where the layers come from.
+#[derive(Clone, Debug, Default)]
+pub struct ConfigSources {
+    /// The folder with `base.toml`, `env/` and `algo/`.
+    pub config_dir: PathBuf,
+    /// A task: a file stem in `env/` (`hopper`), or a task id (`Hopper-v5`, matched against the files'
+    /// `env.kind`, else set as `env.kind` directly).
+    pub task: Option<String>,
+    /// An algorithm file stem in `algo/`.
+    pub algo: Option<String>,
+    /// User files, in order.
+    pub files: Vec<PathBuf>,
+    /// `a.b=value` overrides, in order.
+    pub sets: Vec<String>,
+    /// Read `AEIRL_*` environment variables.
+    pub use_env: bool,
+}
+
+impl ConfigSources {
+    /// Sources rooted at the default config folder: `$AEIRL_CONFIG_DIR`, else `./configs`, else the
+    /// repository's `configs/`.
+    pub fn new() -> Self {
+        Self {
+            config_dir: default_config_dir(),
+            use_env: true,
+            ..Self::default()
+        }
+    }
+}
+
+pub fn default_config_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("AEIRL_CONFIG_DIR") {
+        return dir.into();
+    }
+    let local = PathBuf::from("configs");
+    if local.join("base.toml").is_file() {
+        return local;
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
+}
+
+/// The merged layers, not yet checked against a schema.
+pub struct Layers {
+    figment: Figment,
+}
+
+impl Layers {
+    pub fn load(sources: &ConfigSources) -> Result<Self, ConfigError> {
+        let base = sources.config_dir.join("base.toml");
+        let mut figment = Figment::new().merge(toml_file(&base)?);
+        if let Some(task) = &sources.task {
+            figment = match find_task_file(&sources.config_dir, task)? {
+                Some(file) => figment.merge(toml_file(&file)?),
+                None => figment.merge(Serialized::default("env", KindOnly { kind: task })),
+            };
+        }
+        if let Some(algo) = &sources.algo {
+            let file = sources.config_dir.join("algo").join(format!("{algo}.toml"));
+            if !file.is_file() {
+                return Err(ConfigError::plain(format!(
+                    "no algorithm file {} (known: {})",
+                    file.display(),
+                    stems(&sources.config_dir.join("algo")).join(", ")
+                )));
+            }
+            figment = figment.merge(toml_file(&file)?);
+        }
+        for file in &sources.files {
+            figment = figment.merge(toml_file(file)?);
+        }
+        if sources.use_env {
+            figment = figment.merge(
+                Env::prefixed("AEIRL_")
+                    .ignore(&NON_CONFIG_ENV)
+                    .split("__")
+                    .lowercase(true),
+            );
+        }
+        for set in &sources.sets {
+            let (key, value) = parse_set(set)?;
+            figment = figment.merge(Serialized::default(&key, value));
+        }
+        Ok(Self { figment })
+    }
+
+    /// Checks the merged config against `T`, naming the key and the file of any problem.
+    pub fn extract<T: DeserializeOwned>(&self) -> Result<T, ConfigError> {
+        let value: serde_json::Value = self
+            .figment
+            .extract()
+            .map_err(|e| self.figment_error(e))?;
+        let value = kind_first(value);
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            let path = e.path().to_string();
+            let message = e.inner().to_string();
+            let mut key = (path != ".").then_some(path);
+            // An unknown field is reported at its parent: point at the field itself.
+            if let Some(field) = backticked(&message, "unknown field `") {
+                key = Some(match key {
+                    Some(k) if !k.ends_with(&field) => format!("{k}.{field}"),
+                    Some(k) => k,
+                    None => field,
+                });
+            }
+            let source = key.as_deref().and_then(|k| self.source_of(k));
+            ConfigError {
+                key,
+                source,
+                message: one_line(&message),
+            }
+        })
+    }
+
+    fn source_of(&self, key: &str) -> Option<String> {
+        let mut key = key.to_string();
+        loop {
+            if let Some(meta) = self.figment.find_metadata(&key) {
+                return Some(match &meta.source {
+                    Some(figment::Source::File(p)) => p.display().to_string(),
+                    Some(other) => format!("{} {other}", meta.name),
+                    None => meta.name.to_string(),
+                });
+            }
+            key = key.rsplit_once('.')?.0.to_string();
+        }
+    }
+
+    fn figment_error(&self, e: figment::Error) -> ConfigError {
+        let key = (!e.path.is_empty()).then(|| e.path.join("."));
+        let source = e.metadata.as_ref().map(|m| match &m.source {
+            Some(figment::Source::File(p)) => p.display().to_string(),
+            _ => m.name.to_string(),
+        });
+        ConfigError {
+            key,
+            source,
+            message: one_line(&e.kind.to_string()),
+        }
+    }
+}
+
+/// Loads and checks a config in one go.
+pub fn load<T: DeserializeOwned>(sources: &ConfigSources) -> Result<T, ConfigError> {
+    Layers::load(sources)?.extract()
+}
+
+/// A resolved config as TOML text (what every run writes next to its outputs).
+pub fn to_toml<T: Serialize>(config: &T) -> anyhow::Result<String> {
+    Ok(toml::to_string_pretty(&toml::Table::try_from(config)?)?)
+}
+
+#[derive(Serialize)]
+struct KindOnly<'a> {
+    kind: &'a str,
+}
+
+fn toml_file(path: &Path) -> Result<figment::providers::Data<Toml>, ConfigError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| ConfigError::plain(format!("cannot read config file {}: {e}", path.display())))?;
+    // Parse here so that a syntax error names the file and line.
+    if let Err(e) = text.parse::<toml::Table>() {
+        return Err(ConfigError {
+            key: None,
+            source: Some(path.display().to_string()),
+            message: one_line(&e.to_string()),
+        });
+    }
+    Ok(Toml::file_exact(path))
+}
+
+fn find_task_file(dir: &Path, task: &str) -> Result<Option<PathBuf>, ConfigError> {
+    let env_dir = dir.join("env");
+    let direct = env_dir.join(format!("{}.toml", task.to_lowercase()));
+    if direct.is_file() {
+        return Ok(Some(direct));
+    }
+    let Ok(entries) = std::fs::read_dir(&env_dir) else {
+        return Ok(None);
+    };
+    let mut files: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    files.sort();
+    for file in files {
+        let Ok(text) = std::fs::read_to_string(&file) else {
+            continue;
+        };
+        let kind = text
+            .parse::<toml::Table>()
+            .ok()
+            .and_then(|t| t.get("env")?.get("kind")?.as_str().map(str::to_owned));
+        if kind.as_deref() == Some(task) {
+            return Ok(Some(file));
+        }
+    }
+    Ok(None)
+}
+
+fn stems(dir: &Path) -> Vec<String> {
+    let mut out: Vec<String> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .filter_map(|e| {
+            let p = e.ok()?.path();
+            if p.extension()? != "toml" {
+                return None;
+            }
+            Some(p.file_stem()?.to_string_lossy().into_owned())
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+/// Parses `a.b=value`; the value is read as TOML (`0.1`, `true`, `[1, 2]`, `"x"`), else taken as a string.
+pub fn parse_set(set: &str) -> Result<(String, toml::Value), ConfigError> {
+    let (key, raw) = set.split_once('=').ok_or_else(|| {
+        ConfigError::plain(format!("--set expects key=value, got `{set}`"))
+    })?;
+    let key = key.trim();
+    if key.is_empty() || key.split('.').any(str::is_empty) {
+        return Err(ConfigError::plain(format!("--set has a malformed key `{key}`")));
+    }
+    let raw = raw.trim();
+    let value = format!("v = {raw}")
+        .parse::<toml::Table>()
+        .ok()
+        .and_then(|mut t| t.remove("v"))
+        .unwrap_or_else(|| toml::Value::String(raw.to_string()));
+    Ok((key.to_string(), value))
+}
+
+/// Moves every object's `kind` key to the front, so that `typetag` reads the tag first and deserialises
+/// the rest in place (which keeps the key paths in error messages).
+fn kind_first(value: serde_json::Value) -> serde_json::Value {
+    match value {
+        serde_json::Value::Object(map) => {
+            let mut out = serde_json::Map::new();
+            let mut rest = Vec::new();
+            for (k, v) in map {
+                if k == "kind" {
+                    out.insert(k, kind_first(v));
+                } else {
+                    rest.push((k, v));
+                }
+            }
+            for (k, v) in rest {
+                out.insert(k, kind_first(v));
+            }
+            serde_json::Value::Object(out)
+        }
+        serde_json::Value::Array(items) => {
+            serde_json::Value::Array(items.into_iter().map(kind_first).collect())
+        }
+        other => other,
+    }
+}
+
+fn backticked(message: &str, prefix: &str) -> Option<String> {
+    let rest = &message[message.find(prefix)? + prefix.len()..];
+    Some(rest[..rest.find('`')?].to_string())
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}

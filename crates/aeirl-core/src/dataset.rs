@@ -1,0 +1,385 @@
+//! Demonstration datasets: the project's `.npz` format, with D4RL's key names.
+//!
+//! | key | shape | dtype |
+//! |---|---|---|
+//! | `observations`, `next_observations` | (N, obs_dim) | float32 (float64 accepted) |
+//! | `actions` | (N, act_dim) | float32 (float64 accepted) |
+//! | `rewards` | (N,) | float32 |
+//! | `terminals`, `timeouts` | (N,) | bool |
+//! | `infos/qpos`, `infos/qvel` | (N, nq), (N, nv) | float64, the simulator state before each step (MuJoCo tasks) |
+//! | `metadata/env_id`, `metadata/policy` | () | str |
+//! | `metadata/seed`, `metadata/num_episodes` | () | int64 |
+//! | `metadata/episode_returns` | (E,) | float64 |
+//!
+//! Episodes end at `terminals | timeouts`. Reading validates shapes, finiteness and the task.
+
+use crate::env::EnvSpec;
+use crate::npz::{self, Array, Arrays};
+use anyhow::{Context, Result, bail, ensure};
+use std::path::Path;
+
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Metadata {
+    pub env_id: String,
+    pub policy: String,
+    pub seed: i64,
+    pub num_episodes: usize,
+    pub episode_returns: Vec<f64>,
+}
+
+/// Transitions laid end to end, row-major.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Dataset {
+    pub obs_dim: usize,
+    pub act_dim: usize,
+    pub observations: Vec<f32>,
+    pub next_observations: Vec<f32>,
+    pub actions: Vec<f32>,
+    pub rewards: Vec<f32>,
+    pub terminals: Vec<bool>,
+    pub timeouts: Vec<bool>,
+    /// Simulator state before each step: (nq, values) and (nv, values).
+    pub qpos: Option<(usize, Vec<f64>)>,
+    pub qvel: Option<(usize, Vec<f64>)>,
+    pub metadata: Metadata,
+}
+
+/// One episode's row range in a dataset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeSpan {
+    pub start: usize,
+    pub end: usize,
+}
+
+impl Dataset {
+    pub fn new(obs_dim: usize, act_dim: usize) -> Self {
+        Self {
+            obs_dim,
+            act_dim,
+            ..Self::default()
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+
+    /// Appends one transition.
+    #[allow(clippy::too_many_arguments)]
+    pub fn push(
+        &mut self,
+        obs: &[f64],
+        action: &[f32],
+        reward: f64,
+        next_obs: &[f64],
+        terminal: bool,
+        timeout: bool,
+        state: Option<(&[f64], &[f64])>,
+    ) {
+        self.observations.extend(obs.iter().map(|&x| x as f32));
+        self.actions.extend_from_slice(action);
+        self.rewards.push(reward as f32);
+        self.next_observations.extend(next_obs.iter().map(|&x| x as f32));
+        self.terminals.push(terminal);
+        self.timeouts.push(timeout);
+        if let Some((qpos, qvel)) = state {
+            let (nq, q) = self.qpos.get_or_insert_with(|| (qpos.len(), Vec::new()));
+            debug_assert_eq!(*nq, qpos.len());
+            q.extend_from_slice(qpos);
+            let (nv, v) = self.qvel.get_or_insert_with(|| (qvel.len(), Vec::new()));
+            debug_assert_eq!(*nv, qvel.len());
+            v.extend_from_slice(qvel);
+        }
+    }
+
+    /// Episode boundaries (an unfinished tail counts as an episode).
+    pub fn episodes(&self) -> Vec<EpisodeSpan> {
+        let mut spans = Vec::new();
+        let mut start = 0;
+        for i in 0..self.len() {
+            if self.terminals[i] || self.timeouts[i] {
+                spans.push(EpisodeSpan { start, end: i + 1 });
+                start = i + 1;
+            }
+        }
+        if start < self.len() {
+            spans.push(EpisodeSpan {
+                start,
+                end: self.len(),
+            });
+        }
+        spans
+    }
+
+    /// The sum of rewards of each episode (from the `rewards` column).
+    pub fn episode_returns(&self) -> Vec<f64> {
+        self.episodes()
+            .iter()
+            .map(|s| self.rewards[s.start..s.end].iter().map(|&r| r as f64).sum())
+            .collect()
+    }
+
+    pub fn to_arrays(&self) -> Arrays {
+        let n = self.len();
+        let mut a = Arrays::new();
+        a.insert(
+            "observations".into(),
+            Array::f32(vec![n, self.obs_dim], self.observations.clone()),
+        );
+        a.insert(
+            "next_observations".into(),
+            Array::f32(vec![n, self.obs_dim], self.next_observations.clone()),
+        );
+        a.insert(
+            "actions".into(),
+            Array::f32(vec![n, self.act_dim], self.actions.clone()),
+        );
+        a.insert("rewards".into(), Array::f32(vec![n], self.rewards.clone()));
+        a.insert("terminals".into(), Array::bool(vec![n], self.terminals.clone()));
+        a.insert("timeouts".into(), Array::bool(vec![n], self.timeouts.clone()));
+        if let Some((nq, q)) = &self.qpos {
+            a.insert("infos/qpos".into(), Array::f64(vec![n, *nq], q.clone()));
+        }
+        if let Some((nv, v)) = &self.qvel {
+            a.insert("infos/qvel".into(), Array::f64(vec![n, *nv], v.clone()));
+        }
+        let m = &self.metadata;
+        a.insert("metadata/env_id".into(), Array::string(&m.env_id));
+        a.insert("metadata/policy".into(), Array::string(&m.policy));
+        a.insert("metadata/seed".into(), Array::scalar_i64(m.seed));
+        a.insert(
+            "metadata/num_episodes".into(),
+            Array::scalar_i64(m.num_episodes as i64),
+        );
+        a.insert(
+            "metadata/episode_returns".into(),
+            Array::f64(vec![m.episode_returns.len()], m.episode_returns.clone()),
+        );
+        a
+    }
+
+    pub fn save(&self, path: &Path) -> Result<()> {
+        npz::write_npz(path, &self.to_arrays())
+    }
+
+    /// Reads and validates a dataset; with `spec`, also checks that it belongs to that task.
+    pub fn load(path: &Path, spec: Option<&EnvSpec>) -> Result<Self> {
+        let arrays = npz::read_npz(path)?;
+        Self::from_arrays(&arrays, spec)
+            .with_context(|| format!("invalid dataset {}", path.display()))
+    }
+
+    pub fn from_arrays(a: &Arrays, spec: Option<&EnvSpec>) -> Result<Self> {
+        let get = |key: &str| -> Result<&Array> {
+            a.get(key).with_context(|| {
+                format!(
+                    "missing key `{key}` (found: {})",
+                    a.keys().cloned().collect::<Vec<_>>().join(", ")
+                )
+            })
+        };
+        let obs = get("observations")?;
+        ensure!(
+            obs.shape.len() == 2,
+            "`observations` must be 2-D (N, obs_dim), found shape {:?}",
+            obs.shape
+        );
+        let (n, obs_dim) = (obs.shape[0], obs.shape[1]);
+        let matrix = |key: &str, cols: Option<usize>| -> Result<(usize, Vec<f64>)> {
+            let arr = get(key)?;
+            ensure!(
+                arr.shape.len() == 2 && arr.shape[0] == n,
+                "`{key}` has shape {:?}, expected ({n}, ..) like `observations`",
+                arr.shape
+            );
+            if let Some(c) = cols {
+                ensure!(
+                    arr.shape[1] == c,
+                    "`{key}` has {} columns, expected {c}",
+                    arr.shape[1]
+                );
+            }
+            let v = arr.to_f64().with_context(|| format!("`{key}`"))?;
+            finite(key, &v, arr.shape[1])?;
+            Ok((arr.shape[1], v))
+        };
+        let column = |key: &str| -> Result<&Array> {
+            let arr = get(key)?;
+            ensure!(
+                arr.shape == [n],
+                "`{key}` has shape {:?}, expected ({n},)",
+                arr.shape
+            );
+            Ok(arr)
+        };
+        let (_, observations) = matrix("observations", None)?;
+        let (_, next_observations) = matrix("next_observations", Some(obs_dim))?;
+        let (act_dim, actions) = matrix("actions", None)?;
+        let rewards = column("rewards")?.to_f64().context("`rewards`")?;
+        finite("rewards", &rewards, 1)?;
+        let terminals = column("terminals")?.to_bool().context("`terminals`")?;
+        let timeouts = column("timeouts")?.to_bool().context("`timeouts`")?;
+        let qpos = a
+            .contains_key("infos/qpos")
+            .then(|| matrix("infos/qpos", None))
+            .transpose()?;
+        let qvel = a
+            .contains_key("infos/qvel")
+            .then(|| matrix("infos/qvel", None))
+            .transpose()?;
+
+        let text = |key: &str| a.get(key).and_then(|x| x.as_str()).unwrap_or("").to_string();
+        let int = |key: &str| {
+            a.get(key)
+                .and_then(|x| x.to_f64().ok())
+                .and_then(|v| v.first().copied())
+                .unwrap_or(0.0) as i64
+        };
+        let metadata = Metadata {
+            env_id: text("metadata/env_id"),
+            policy: text("metadata/policy"),
+            seed: int("metadata/seed"),
+            num_episodes: int("metadata/num_episodes") as usize,
+            episode_returns: a
+                .get("metadata/episode_returns")
+                .map(|x| x.to_f64())
+                .transpose()?
+                .unwrap_or_default(),
+        };
+
+        if let Some(spec) = spec {
+            if !metadata.env_id.is_empty() && metadata.env_id != spec.id {
+                bail!(
+                    "it was recorded on {} but the task is {}",
+                    metadata.env_id,
+                    spec.id
+                );
+            }
+            ensure!(
+                obs_dim == spec.observation_space.dim(),
+                "observations have {obs_dim} dimensions but {} has {}",
+                spec.id,
+                spec.observation_space.dim()
+            );
+            ensure!(
+                act_dim == spec.action_space.dim(),
+                "actions have {act_dim} dimensions but {} has {}",
+                spec.id,
+                spec.action_space.dim()
+            );
+        }
+
+        let f32s = |v: Vec<f64>| v.into_iter().map(|x| x as f32).collect::<Vec<f32>>();
+        Ok(Self {
+            obs_dim,
+            act_dim,
+            observations: f32s(observations),
+            next_observations: f32s(next_observations),
+            actions: f32s(actions),
+            rewards: f32s(rewards),
+            terminals,
+            timeouts,
+            qpos,
+            qvel,
+            metadata,
+        })
+    }
+}
+
+fn finite(key: &str, values: &[f64], cols: usize) -> Result<()> {
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        bail!(
+            "`{key}` holds a non-finite value ({}) at row {}",
+            values[i],
+            i / cols.max(1)
+        );
+    }
+    Ok(())
+}
+
+/// Mean and (population) standard deviation.
+pub fn mean_std(values: &[f64]) -> (f64, f64) {
+    if values.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+    (mean, var.sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::BoxSpace;
+    use crate::npz::Data;
+
+    fn tiny() -> Dataset {
+        let mut d = Dataset::new(2, 1);
+        d.push(&[0.0, 1.0], &[0.5], 1.0, &[0.1, 1.1], false, false, Some((&[1.0], &[2.0])));
+        d.push(&[0.1, 1.1], &[-0.5], 2.0, &[0.2, 1.2], true, false, Some((&[1.5], &[2.5])));
+        d.push(&[0.0, 1.0], &[0.25], 4.0, &[0.3, 1.3], false, true, Some((&[1.0], &[2.0])));
+        d.metadata = Metadata {
+            env_id: "Walk-v0".into(),
+            policy: "random".into(),
+            seed: 3,
+            num_episodes: 2,
+            episode_returns: vec![3.0, 4.0],
+        };
+        d
+    }
+
+    fn spec(obs: usize, act: usize) -> EnvSpec {
+        EnvSpec {
+            id: "Walk-v0".into(),
+            observation_space: BoxSpace::unbounded(obs),
+            action_space: BoxSpace::unbounded(act),
+            max_episode_steps: None,
+        }
+    }
+
+    #[test]
+    fn round_trip_and_episodes() {
+        let d = tiny();
+        let back = Dataset::from_arrays(&d.to_arrays(), Some(&spec(2, 1))).unwrap();
+        assert_eq!(back, d);
+        assert_eq!(back.episode_returns(), vec![3.0, 4.0]);
+    }
+
+    #[test]
+    fn validation_errors_are_clear() {
+        let d = tiny();
+        let err = |a: &Arrays, s: Option<&EnvSpec>| {
+            format!("{:#}", Dataset::from_arrays(a, s).unwrap_err())
+        };
+
+        let mut a = d.to_arrays();
+        a.remove("actions");
+        assert!(err(&a, None).contains("missing key `actions`"));
+
+        let mut a = d.to_arrays();
+        a.insert("rewards".into(), Array::f32(vec![2], vec![1.0, 2.0]));
+        assert!(err(&a, None).contains("`rewards` has shape [2], expected (3,)"));
+
+        let mut a = d.to_arrays();
+        a.insert(
+            "observations".into(),
+            Array::f32(vec![3, 2], vec![0.0, 1.0, f32::NAN, 0.0, 0.0, 0.0]),
+        );
+        assert!(err(&a, None).contains("non-finite value (NaN) at row 1"));
+
+        let a = d.to_arrays();
+        assert!(err(&a, Some(&spec(3, 1))).contains("observations have 2 dimensions"));
+        let mut other = spec(2, 1);
+        other.id = "Hopper-v5".into();
+        assert!(err(&a, Some(&other)).contains("recorded on Walk-v0 but the task is Hopper-v5"));
+
+        let mut a = d.to_arrays();
+        a.insert("terminals".into(), Array::new(vec![3], Data::Str("x".into())));
+        assert!(err(&a, None).contains("terminals"));
+    }
+}

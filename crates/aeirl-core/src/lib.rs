@@ -1,0 +1,17 @@
+//! aeirl's core: the traits plugins implement, the data types they share, the plugin registry and the
+//! layered config. It depends on no plugin.
+
+pub mod config;
+pub mod dataset;
+pub mod env;
+pub mod npz;
+pub mod registry;
+pub mod rollout;
+pub mod vec_env;
+
+pub use env::{BoxSpace, EnvConfig, EnvSpec, Environment, SimState, Step, TimeLimit};
+pub use vec_env::{VecEnv, VecStep};
+
+// Re-exported for the registration macro and for plugin crates.
+pub use inventory;
+pub use typetag;

@@ -1,0 +1,113 @@
+//! Running a policy in an environment and recording what happened.
+
+use crate::dataset::{Dataset, Metadata};
+use crate::env::{BoxSpace, Environment};
+use rand::{Rng, SeedableRng};
+
+/// Anything that maps an observation to an action.
+pub trait Policy {
+    /// A short name recorded in datasets (`random`, a checkpoint path, ...).
+    fn name(&self) -> String;
+    fn act(&mut self, observation: &[f64], action: &mut [f32]);
+}
+
+/// Uniform in the action bounds, like Gymnasium's `action_space.sample()`.
+pub struct RandomPolicy {
+    low: Vec<f32>,
+    high: Vec<f32>,
+    rng: rand_pcg::Pcg64Mcg,
+}
+
+impl RandomPolicy {
+    pub fn new(space: &BoxSpace, seed: u64) -> Self {
+        Self {
+            low: space.low.iter().map(|&x| x as f32).collect(),
+            high: space.high.iter().map(|&x| x as f32).collect(),
+            rng: rand_pcg::Pcg64Mcg::seed_from_u64(seed),
+        }
+    }
+}
+
+impl Policy for RandomPolicy {
+    fn name(&self) -> String {
+        "random".into()
+    }
+
+    fn act(&mut self, _observation: &[f64], action: &mut [f32]) {
+        for ((a, lo), hi) in action.iter_mut().zip(&self.low).zip(&self.high) {
+            *a = self.rng.random_range(*lo..=*hi);
+        }
+    }
+}
+
+/// Runs `episodes` whole episodes, episode `i` reset with seed `seed + i`, and records them.
+/// `on_episode` is called with each finished episode's index and return.
+pub fn collect(
+    env: &mut dyn Environment,
+    policy: &mut dyn Policy,
+    episodes: usize,
+    seed: u64,
+    mut on_episode: impl FnMut(usize, f64),
+) -> Dataset {
+    let spec = env.spec().clone();
+    let mut data = Dataset::new(spec.observation_space.dim(), spec.action_space.dim());
+    let mut action = vec![0.0f32; spec.action_space.dim()];
+    let mut returns = Vec::with_capacity(episodes);
+    for episode in 0..episodes {
+        let mut obs = env.reset(Some(seed + episode as u64));
+        let mut total = 0.0;
+        loop {
+            policy.act(&obs, &mut action);
+            let state = env.sim_state();
+            let step = env.step(&action);
+            total += step.reward;
+            data.push(
+                &obs,
+                &action,
+                step.reward,
+                &step.observation,
+                step.terminated,
+                step.truncated && !step.terminated,
+                state.as_ref().map(|s| (s.qpos.as_slice(), s.qvel.as_slice())),
+            );
+            if step.done() {
+                break;
+            }
+            obs = step.observation;
+        }
+        returns.push(total);
+        on_episode(episode, total);
+    }
+    data.metadata = Metadata {
+        env_id: spec.id,
+        policy: policy.name(),
+        seed: seed as i64,
+        num_episodes: episodes,
+        episode_returns: returns,
+    };
+    data
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::TimeLimit;
+    use crate::env::tests::Walk;
+
+    #[test]
+    fn collect_records_whole_episodes_reproducibly() {
+        let run = || {
+            let mut env = TimeLimit::new(Walk::new(), 50);
+            let mut policy = RandomPolicy::new(&env.spec().action_space.clone(), 1);
+            collect(&mut env, &mut policy, 4, 0, |_, _| {})
+        };
+        let d = run();
+        assert_eq!(d.episodes().len(), 4);
+        assert_eq!(d.metadata.episode_returns.len(), 4);
+        for (a, b) in d.episode_returns().iter().zip(&d.metadata.episode_returns) {
+            assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+        }
+        assert!(d.actions.iter().all(|a| (-1.0..=1.0).contains(a)));
+        assert_eq!(d, run(), "same seed, same data");
+    }
+}
