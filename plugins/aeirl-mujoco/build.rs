@@ -52,7 +52,11 @@ const TASK_XMLS: [&str; 7] = [
 ];
 
 fn main() {
-    for var in [MUJOCO_WHEEL.env_var, GYMNASIUM_WHEEL.env_var, "AEIRL_PYTHON"] {
+    for var in [
+        MUJOCO_WHEEL.env_var,
+        GYMNASIUM_WHEEL.env_var,
+        "AEIRL_PYTHON",
+    ] {
         println!("cargo::rerun-if-env-changed={var}");
     }
     println!("cargo::rerun-if-changed=build.rs");
@@ -123,10 +127,7 @@ fn install_library(lib: &Path, out_dir: &Path, profile_dir: &Path) -> Result<(),
     println!("cargo::rustc-link-lib=dylib=mujoco");
     // This package's own tests and examples; the workspace's other binaries get the same rpath from
     // .cargo/config.toml.
-    println!(
-        "cargo::rustc-link-arg=-Wl,-rpath,{}",
-        profile_dir.display()
-    );
+    println!("cargo::rustc-link-arg=-Wl,-rpath,{}", profile_dir.display());
     println!("cargo::metadata=lib_dir={}", profile_dir.display());
     Ok(())
 }
@@ -170,7 +171,11 @@ fn local_folder(wheel: &Wheel) -> Option<PathBuf> {
 /// `OUT_DIR`, or `pip download`.
 fn wheel_file(wheel: &Wheel, out_dir: &Path) -> Result<PathBuf, String> {
     if let Some(given) = env::var_os(wheel.env_var).map(PathBuf::from) {
-        let file = if given.is_dir() { given.join(wheel.file) } else { given };
+        let file = if given.is_dir() {
+            given.join(wheel.file)
+        } else {
+            given
+        };
         println!("cargo::rerun-if-changed={}", file.display());
         verify(&file, wheel)?;
         return Ok(file);
@@ -183,7 +188,12 @@ fn wheel_file(wheel: &Wheel, out_dir: &Path) -> Result<PathBuf, String> {
     let python = env::var("AEIRL_PYTHON").unwrap_or_else(|_| "python3".into());
     let status = Command::new(&python)
         .args(["-m", "pip", "download", "--no-deps", "--only-binary=:all:"])
-        .args(["--platform", "manylinux_2_28_x86_64", "--python-version", "3.11"])
+        .args([
+            "--platform",
+            "manylinux_2_28_x86_64",
+            "--python-version",
+            "3.11",
+        ])
         .args(["--implementation", "cp", "--abi", "cp311", "--abi", "none"])
         .arg("-d")
         .arg(&cache)
@@ -229,7 +239,8 @@ fn verify(file: &Path, wheel: &Wheel) -> Result<(), String> {
 }
 
 fn read_zip_member(archive: &Path, member: &str) -> Result<Vec<u8>, String> {
-    let file = fs::File::open(archive).map_err(|e| format!("opening {}: {e}", archive.display()))?;
+    let file =
+        fs::File::open(archive).map_err(|e| format!("opening {}: {e}", archive.display()))?;
     let mut zip =
         zip::ZipArchive::new(file).map_err(|e| format!("reading {}: {e}", archive.display()))?;
     let mut entry = zip

@@ -7,8 +7,8 @@
 //! Errors name the key path and the file the offending value came from, and fit on one line.
 
 use crate::env::EnvConfig;
-use figment::providers::{Env, Format, Serialized, Toml};
 use figment::Figment;
+use figment::providers::{Env, Format, Serialized, Toml};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -179,10 +179,7 @@ impl Layers {
 
     /// Checks the merged config against `T`, naming the key and the file of any problem.
     pub fn extract<T: DeserializeOwned>(&self) -> Result<T, ConfigError> {
-        let value: serde_json::Value = self
-            .figment
-            .extract()
-            .map_err(|e| self.figment_error(e))?;
+        let value: serde_json::Value = self.figment.extract().map_err(|e| self.figment_error(e))?;
         let value = kind_first(value);
         serde_path_to_error::deserialize(value).map_err(|e| {
             let path = e.path().to_string();
@@ -249,8 +246,9 @@ struct KindOnly<'a> {
 }
 
 fn toml_file(path: &Path) -> Result<figment::providers::Data<Toml>, ConfigError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ConfigError::plain(format!("cannot read config file {}: {e}", path.display())))?;
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        ConfigError::plain(format!("cannot read config file {}: {e}", path.display()))
+    })?;
     // Parse here so that a syntax error names the file and line.
     if let Err(e) = text.parse::<toml::Table>() {
         return Err(ConfigError {
@@ -306,12 +304,14 @@ fn stems(dir: &Path) -> Vec<String> {
 
 /// Parses `a.b=value`; the value is read as TOML (`0.1`, `true`, `[1, 2]`, `"x"`), else taken as a string.
 pub fn parse_set(set: &str) -> Result<(String, toml::Value), ConfigError> {
-    let (key, raw) = set.split_once('=').ok_or_else(|| {
-        ConfigError::plain(format!("--set expects key=value, got `{set}`"))
-    })?;
+    let (key, raw) = set
+        .split_once('=')
+        .ok_or_else(|| ConfigError::plain(format!("--set expects key=value, got `{set}`")))?;
     let key = key.trim();
     if key.is_empty() || key.split('.').any(str::is_empty) {
-        return Err(ConfigError::plain(format!("--set has a malformed key `{key}`")));
+        return Err(ConfigError::plain(format!(
+            "--set has a malformed key `{key}`"
+        )));
     }
     let raw = raw.trim();
     let value = format!("v = {raw}")

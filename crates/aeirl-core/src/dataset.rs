@@ -83,7 +83,8 @@ impl Dataset {
         self.observations.extend(obs.iter().map(|&x| x as f32));
         self.actions.extend_from_slice(action);
         self.rewards.push(reward as f32);
-        self.next_observations.extend(next_obs.iter().map(|&x| x as f32));
+        self.next_observations
+            .extend(next_obs.iter().map(|&x| x as f32));
         self.terminals.push(terminal);
         self.timeouts.push(timeout);
         if let Some((qpos, qvel)) = state {
@@ -139,8 +140,14 @@ impl Dataset {
             Array::f32(vec![n, self.act_dim], self.actions.clone()),
         );
         a.insert("rewards".into(), Array::f32(vec![n], self.rewards.clone()));
-        a.insert("terminals".into(), Array::bool(vec![n], self.terminals.clone()));
-        a.insert("timeouts".into(), Array::bool(vec![n], self.timeouts.clone()));
+        a.insert(
+            "terminals".into(),
+            Array::bool(vec![n], self.terminals.clone()),
+        );
+        a.insert(
+            "timeouts".into(),
+            Array::bool(vec![n], self.timeouts.clone()),
+        );
         if let Some((nq, q)) = &self.qpos {
             a.insert("infos/qpos".into(), Array::f64(vec![n, *nq], q.clone()));
         }
@@ -232,7 +239,12 @@ impl Dataset {
             .then(|| matrix("infos/qvel", None))
             .transpose()?;
 
-        let text = |key: &str| a.get(key).and_then(|x| x.as_str()).unwrap_or("").to_string();
+        let text = |key: &str| {
+            a.get(key)
+                .and_then(|x| x.as_str())
+                .unwrap_or("")
+                .to_string()
+        };
         let int = |key: &str| {
             a.get(key)
                 .and_then(|x| x.to_f64().ok())
@@ -320,9 +332,33 @@ mod tests {
 
     fn tiny() -> Dataset {
         let mut d = Dataset::new(2, 1);
-        d.push(&[0.0, 1.0], &[0.5], 1.0, &[0.1, 1.1], false, false, Some((&[1.0], &[2.0])));
-        d.push(&[0.1, 1.1], &[-0.5], 2.0, &[0.2, 1.2], true, false, Some((&[1.5], &[2.5])));
-        d.push(&[0.0, 1.0], &[0.25], 4.0, &[0.3, 1.3], false, true, Some((&[1.0], &[2.0])));
+        d.push(
+            &[0.0, 1.0],
+            &[0.5],
+            1.0,
+            &[0.1, 1.1],
+            false,
+            false,
+            Some((&[1.0], &[2.0])),
+        );
+        d.push(
+            &[0.1, 1.1],
+            &[-0.5],
+            2.0,
+            &[0.2, 1.2],
+            true,
+            false,
+            Some((&[1.5], &[2.5])),
+        );
+        d.push(
+            &[0.0, 1.0],
+            &[0.25],
+            4.0,
+            &[0.3, 1.3],
+            false,
+            true,
+            Some((&[1.0], &[2.0])),
+        );
         d.metadata = Metadata {
             env_id: "Walk-v0".into(),
             policy: "random".into(),
@@ -379,7 +415,10 @@ mod tests {
         assert!(err(&a, Some(&other)).contains("recorded on Walk-v0 but the task is Hopper-v5"));
 
         let mut a = d.to_arrays();
-        a.insert("terminals".into(), Array::new(vec![3], Data::Str("x".into())));
+        a.insert(
+            "terminals".into(),
+            Array::new(vec![3], Data::Str("x".into())),
+        );
         assert!(err(&a, None).contains("terminals"));
     }
 }

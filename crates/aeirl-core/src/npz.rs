@@ -136,7 +136,11 @@ impl Array {
             1 => format!("({},)", self.shape[0]),
             _ => format!(
                 "({})",
-                self.shape.iter().map(|d| d.to_string()).collect::<Vec<_>>().join(", ")
+                self.shape
+                    .iter()
+                    .map(|d| d.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
         };
         let mut header = format!(
@@ -152,17 +156,27 @@ impl Array {
         out.extend_from_slice(&(header.len() as u16).to_le_bytes());
         out.extend_from_slice(header.as_bytes());
         match &self.data {
-            Data::F64(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            Data::F32(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            Data::I64(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            Data::I32(v) => v.iter().for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            Data::F64(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            Data::F32(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            Data::I64(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
+            Data::I32(v) => v
+                .iter()
+                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
             Data::U8(v) => out.extend_from_slice(v),
             Data::Bool(v) => out.extend(v.iter().map(|&b| b as u8)),
             Data::Str(s) => {
                 let n = s.chars().count().max(1);
                 let mut chars: Vec<u32> = s.chars().map(|c| c as u32).collect();
                 chars.resize(n, 0);
-                chars.iter().for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
+                chars
+                    .iter()
+                    .for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
             }
         }
         out
@@ -170,7 +184,10 @@ impl Array {
 
     /// Decodes a `.npy` file.
     pub fn from_npy(bytes: &[u8]) -> Result<Self> {
-        ensure!(bytes.len() >= 10 && &bytes[..6] == b"\x93NUMPY", "not a .npy array");
+        ensure!(
+            bytes.len() >= 10 && &bytes[..6] == b"\x93NUMPY",
+            "not a .npy array"
+        );
         let (header_len, start) = match bytes[6] {
             1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
             2 | 3 => {
@@ -185,14 +202,21 @@ impl Array {
         let descr = dict_value(header, "descr").ok_or_else(|| anyhow!("no descr in {header}"))?;
         let descr = descr.trim_matches(|c| c == '\'' || c == '"');
         let fortran = dict_value(header, "fortran_order").unwrap_or("False");
-        ensure!(fortran.trim() == "False", "Fortran-ordered arrays are not supported");
-        let shape_text = dict_value(header, "shape").ok_or_else(|| anyhow!("no shape in {header}"))?;
+        ensure!(
+            fortran.trim() == "False",
+            "Fortran-ordered arrays are not supported"
+        );
+        let shape_text =
+            dict_value(header, "shape").ok_or_else(|| anyhow!("no shape in {header}"))?;
         let shape: Vec<usize> = shape_text
             .trim_matches(|c| c == '(' || c == ')')
             .split(',')
             .map(str::trim)
             .filter(|s| !s.is_empty())
-            .map(|s| s.parse::<usize>().with_context(|| format!("bad shape {shape_text}")))
+            .map(|s| {
+                s.parse::<usize>()
+                    .with_context(|| format!("bad shape {shape_text}"))
+            })
             .collect::<Result<_>>()?;
         let count: usize = shape.iter().product();
         let body = &bytes[end..];
@@ -287,7 +311,8 @@ pub fn write_npz_to<W: Write + Seek>(writer: W, arrays: &Arrays) -> Result<()> {
 pub fn read_npz(path: &Path) -> Result<Arrays> {
     let file =
         std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    read_npz_from(file).with_context(|| format!("{} is not a readable .npz archive", path.display()))
+    read_npz_from(file)
+        .with_context(|| format!("{} is not a readable .npz archive", path.display()))
 }
 
 pub fn read_npz_from<R: Read + Seek>(reader: R) -> Result<Arrays> {
@@ -334,7 +359,10 @@ mod tests {
     fn npz_round_trip() {
         let mut arrays = Arrays::new();
         arrays.insert("infos/qpos".into(), Array::f64(vec![1, 2], vec![0.5, 1.5]));
-        arrays.insert("observations".into(), Array::f32(vec![2, 1], vec![1.0, 2.0]));
+        arrays.insert(
+            "observations".into(),
+            Array::f32(vec![2, 1], vec![1.0, 2.0]),
+        );
         let mut buf = std::io::Cursor::new(Vec::new());
         write_npz_to(&mut buf, &arrays).unwrap();
         buf.set_position(0);

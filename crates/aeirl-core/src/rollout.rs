@@ -68,7 +68,9 @@ pub fn collect(
                 &step.observation,
                 step.terminated,
                 step.truncated && !step.terminated,
-                state.as_ref().map(|s| (s.qpos.as_slice(), s.qvel.as_slice())),
+                state
+                    .as_ref()
+                    .map(|s| (s.qpos.as_slice(), s.qvel.as_slice())),
             );
             if step.done() {
                 break;

@@ -28,7 +28,10 @@ pub struct VecEnv {
 impl VecEnv {
     /// `threads` > 1 steps the copies on a pool of that many threads.
     pub fn new(envs: Vec<Box<dyn Environment>>, threads: usize) -> Result<Self> {
-        ensure!(!envs.is_empty(), "a vectorised environment needs at least one copy");
+        ensure!(
+            !envs.is_empty(),
+            "a vectorised environment needs at least one copy"
+        );
         let spec = envs[0].spec().clone();
         let pool = if threads > 1 {
             Some(
@@ -87,16 +90,17 @@ impl VecEnv {
             act_dim * self.envs.len(),
             "one action per environment copy"
         );
-        let work = |(env, action): (&mut Box<dyn Environment>, &[f32])| -> (Step, Option<Vec<f64>>) {
-            let mut step = env.step(action);
-            if step.done() {
-                let first = env.reset(None);
-                let last = std::mem::replace(&mut step.observation, first);
-                (step, Some(last))
-            } else {
-                (step, None)
-            }
-        };
+        let work =
+            |(env, action): (&mut Box<dyn Environment>, &[f32])| -> (Step, Option<Vec<f64>>) {
+                let mut step = env.step(action);
+                if step.done() {
+                    let first = env.reset(None);
+                    let last = std::mem::replace(&mut step.observation, first);
+                    (step, Some(last))
+                } else {
+                    (step, None)
+                }
+            };
         let results: Vec<(Step, Option<Vec<f64>>)> = match &self.pool {
             Some(pool) => pool.install(|| {
                 self.envs
@@ -154,7 +158,10 @@ mod tests {
         assert_eq!(truncated, &vec![true; 3]);
         for i in 0..3 {
             let last = finals[i].as_ref().expect("final observation kept");
-            assert_ne!(last, &obs[i], "the returned observation is the new episode's");
+            assert_ne!(
+                last, &obs[i],
+                "the returned observation is the new episode's"
+            );
             assert!(obs[i][0].abs() <= 0.1, "a fresh reset state");
         }
         assert!(steps[3].2.iter().all(Option::is_none));

@@ -1,1 +1,19 @@
+//! The Gymnasium-v5 MuJoCo tasks as aeirl environments: Hopper, Walker2d, HalfCheetah, Swimmer, Ant,
+//! Humanoid, and InvertedPendulum (a fast task for tests). Each registers itself in the `env` plugin
+//! family under its Gymnasium id; see `sim.rs` for the shared machinery and `tasks/` for each task.
 
+mod assets;
+pub mod sim;
+pub mod tasks;
+
+pub use tasks::{
+    ant::AntConfig, half_cheetah::HalfCheetahConfig, hopper::HopperConfig,
+    humanoid::HumanoidConfig, inverted_pendulum::InvertedPendulumConfig, swimmer::SwimmerConfig,
+    walker2d::Walker2dConfig,
+};
+
+/// The MuJoCo version the tasks are verified against.
+pub const MUJOCO_VERSION: &str = "3.17.0";
+
+/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
+pub fn link() {}
