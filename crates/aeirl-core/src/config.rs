@@ -172,7 +172,10 @@ impl Layers {
         }
         for set in &sources.sets {
             let (key, value) = parse_set(set)?;
-            figment = figment.merge(Serialized::default(&key, value));
+            figment = figment.merge(SetOverride {
+                raw: set.clone(),
+                inner: Serialized::default(&key, value),
+            });
         }
         Ok(Self { figment })
     }
@@ -208,8 +211,12 @@ impl Layers {
             if let Some(meta) = self.figment.find_metadata(&key) {
                 return Some(match &meta.source {
                     Some(figment::Source::File(p)) => p.display().to_string(),
-                    Some(other) => format!("{} {other}", meta.name),
-                    None => meta.name.to_string(),
+                    // Environment variables: name the variable.
+                    None if meta.name.contains("environment") => format!(
+                        "environment variable AEIRL_{}",
+                        key.replace('.', "__").to_uppercase()
+                    ),
+                    _ => meta.name.to_string(),
                 });
             }
             key = key.rsplit_once('.')?.0.to_string();
@@ -238,6 +245,24 @@ pub fn load<T: DeserializeOwned>(sources: &ConfigSources) -> Result<T, ConfigErr
 /// A resolved config as TOML text (what every run writes next to its outputs).
 pub fn to_toml<T: Serialize>(config: &T) -> anyhow::Result<String> {
     Ok(toml::to_string_pretty(&toml::Table::try_from(config)?)?)
+}
+
+/// One `--set` override, named after itself in error messages.
+struct SetOverride {
+    raw: String,
+    inner: Serialized<toml::Value>,
+}
+
+impl figment::Provider for SetOverride {
+    fn metadata(&self) -> figment::Metadata {
+        figment::Metadata::named(format!("--set {}", self.raw))
+    }
+
+    fn data(
+        &self,
+    ) -> Result<figment::value::Map<figment::Profile, figment::value::Dict>, figment::Error> {
+        self.inner.data()
+    }
 }
 
 #[derive(Serialize)]

@@ -3,6 +3,7 @@
 //! family under its Gymnasium id; see `sim.rs` for the shared machinery and `tasks/` for each task.
 
 mod assets;
+pub mod bench;
 pub mod sim;
 pub mod tasks;
 

@@ -1,0 +1,120 @@
+//! `aeirl bench env`: for each task, in one run, the bare `mj_step` rate, the env-step rate of one
+//! environment (frame skip, observation, reward, resets included) and of the vectorised environment,
+//! each as a ratio to the bare rate divided by the frame skip.
+
+use aeirl_core::config::ConfigSources;
+use aeirl_core::rollout::{Policy, RandomPolicy};
+use aeirl_core::{EnvConfig, Environment, VecEnv};
+use anyhow::Result;
+use clap::Args;
+use std::time::Instant;
+
+const TASKS: [&str; 7] = [
+    "Hopper-v5",
+    "Walker2d-v5",
+    "HalfCheetah-v5",
+    "Swimmer-v5",
+    "Ant-v5",
+    "Humanoid-v5",
+    "InvertedPendulum-v5",
+];
+
+#[derive(Args, Debug)]
+pub struct BenchEnvArgs {
+    /// Env steps per measurement.
+    #[arg(long, default_value_t = 20_000)]
+    pub steps: usize,
+    /// Tasks to measure (default: all seven).
+    #[arg(long = "task")]
+    pub tasks: Vec<String>,
+    /// Copies in the vectorised measurement.
+    #[arg(long, default_value_t = 8)]
+    pub num_envs: usize,
+    /// Threads of the vectorised measurement.
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+}
+
+fn default_config(id: &str) -> Result<Box<dyn EnvConfig>> {
+    let sources = ConfigSources {
+        task: Some(id.to_string()),
+        ..ConfigSources::new()
+    };
+    let layers = aeirl_core::config::Layers::load(&ConfigSources { use_env: false, sets: vec![], files: vec![], ..sources })?;
+    let config: aeirl_core::config::RunConfig = layers.extract()?;
+    Ok(config.env)
+}
+
+/// One environment with random actions; returns (env steps per second, mean episode length).
+fn single(env: &mut dyn Environment, steps: usize) -> (f64, f64) {
+    let mut policy = RandomPolicy::new(&env.spec().action_space, 0);
+    let mut action = vec![0.0f32; env.spec().action_space.dim()];
+    let mut obs = env.reset(Some(0));
+    let (mut episodes, mut in_episode) = (0usize, 0usize);
+    let mut lengths = 0usize;
+    let start = Instant::now();
+    for _ in 0..steps {
+        policy.act(&obs, &mut action);
+        let step = env.step(&action);
+        in_episode += 1;
+        obs = if step.done() {
+            episodes += 1;
+            lengths += in_episode;
+            in_episode = 0;
+            env.reset(None)
+        } else {
+            step.observation
+        };
+    }
+    let rate = steps as f64 / start.elapsed().as_secs_f64();
+    let mean_len = if episodes == 0 { steps as f64 } else { lengths as f64 / episodes as f64 };
+    (rate, mean_len)
+}
+
+fn vectorised(config: &dyn EnvConfig, steps: usize, num_envs: usize, threads: usize) -> Result<f64> {
+    let mut venv = VecEnv::from_fn(num_envs, threads, || config.build())?;
+    let mut policy = RandomPolicy::new(&venv.spec().action_space, 0);
+    let act_dim = venv.spec().action_space.dim();
+    let mut actions = vec![0.0f32; act_dim * num_envs];
+    let mut obs = venv.reset(Some(0));
+    let rounds = steps.div_ceil(num_envs);
+    let start = Instant::now();
+    for _ in 0..rounds {
+        for (i, o) in obs.iter().enumerate() {
+            policy.act(o, &mut actions[i * act_dim..(i + 1) * act_dim]);
+        }
+        obs = venv.step(&actions).observations;
+    }
+    Ok((rounds * num_envs) as f64 / start.elapsed().as_secs_f64())
+}
+
+pub fn env(args: &BenchEnvArgs) -> Result<()> {
+    let tasks: Vec<String> = if args.tasks.is_empty() {
+        TASKS.iter().map(|s| s.to_string()).collect()
+    } else {
+        args.tasks.clone()
+    };
+    println!(
+        "| task | frame skip | mj_step/s | bare env-step/s (mj_step/s / frame skip) | 1 env step/s | ratio | {} envs on {} threads step/s | ratio |",
+        args.num_envs, args.threads
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for id in &tasks {
+        let config = default_config(id)?;
+        let mut env = config.build()?;
+        // Warm up, and learn the mean episode length so the bare loop resets as often.
+        single(env.as_mut(), args.steps / 10);
+        let (env_rate, mean_len) = single(env.as_mut(), args.steps);
+        let raw = aeirl_mujoco::bench::raw_rate(id, args.steps, mean_len.round() as usize, 0)?;
+        let bare = raw.mj_steps_per_sec / raw.frame_skip as f64;
+        let vec_rate = vectorised(config.as_ref(), args.steps, args.num_envs, args.threads)?;
+        println!(
+            "| {id} | {} | {:.0} | {bare:.0} | {env_rate:.0} | {:.2} | {vec_rate:.0} | {:.2} |",
+            raw.frame_skip,
+            raw.mj_steps_per_sec,
+            env_rate / bare,
+            vec_rate / bare
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,98 @@
+//! Command-line parsing and dispatch.
+
+use aeirl_core::config::{ConfigSources, RunConfig};
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser)]
+#[command(name = "aeirl", version, about = "Auto-encoding inverse reinforcement learning and its baselines")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// List every registered plugin of every family, with its default config.
+    Plugins,
+    /// Print the fully resolved config of the given layers.
+    Config(ConfigArgs),
+    /// Run a policy for some episodes and write a dataset (.npz).
+    Rollout(crate::rollout::RolloutArgs),
+    /// Validate a dataset and summarise it.
+    Dataset {
+        /// The .npz file.
+        file: PathBuf,
+        /// Also check that it belongs to this task.
+        #[arg(long)]
+        env: Option<String>,
+    },
+    /// Benchmarks.
+    Bench {
+        #[command(subcommand)]
+        what: BenchCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum BenchCommand {
+    /// Raw mj_step rate, single-env step rate and vectorised step rate, per task.
+    Env(crate::bench::BenchEnvArgs),
+}
+
+/// The config layers a command reads (see `aeirl_core::config`).
+#[derive(Args, Clone, Debug, Default)]
+pub struct ConfigArgs {
+    /// A task: a file stem in configs/env (`hopper`) or a task id (`Hopper-v5`).
+    #[arg(long)]
+    pub env: Option<String>,
+    /// An algorithm file in configs/algo.
+    #[arg(long)]
+    pub algo: Option<String>,
+    /// Config files layered in order, each over the last.
+    #[arg(long = "config", value_name = "FILE")]
+    pub configs: Vec<PathBuf>,
+    /// Overrides, highest priority: `--set env.reset_noise_scale=0.1`.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// The folder holding base.toml, env/ and algo/.
+    #[arg(long, value_name = "DIR")]
+    pub config_dir: Option<PathBuf>,
+}
+
+impl ConfigArgs {
+    pub fn sources(&self) -> ConfigSources {
+        let mut sources = ConfigSources::new();
+        if let Some(dir) = &self.config_dir {
+            sources.config_dir = dir.clone();
+        }
+        sources.task = self.env.clone();
+        sources.algo = self.algo.clone();
+        sources.files = self.configs.clone();
+        sources.sets = self.sets.clone();
+        sources
+    }
+
+    pub fn load(&self) -> Result<RunConfig> {
+        crate::link_plugins();
+        Ok(aeirl_core::config::load(&self.sources())?)
+    }
+}
+
+pub fn main() -> Result<()> {
+    crate::logging::init();
+    crate::link_plugins();
+    match Cli::parse().command {
+        Command::Plugins => crate::plugins::list(),
+        Command::Config(args) => {
+            print!("{}", aeirl_core::config::to_toml(&args.load()?)?);
+            Ok(())
+        }
+        Command::Rollout(args) => crate::rollout::run(&args),
+        Command::Dataset { file, env } => crate::rollout::check_dataset(&file, env.as_deref()),
+        Command::Bench { what } => match what {
+            BenchCommand::Env(args) => crate::bench::env(&args),
+        },
+    }
+}

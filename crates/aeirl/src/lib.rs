@@ -1,0 +1,12 @@
+//! The `aeirl` facade: links every plugin crate and implements the command line.
+
+pub mod bench;
+pub mod cli;
+pub mod logging;
+pub mod plugins;
+pub mod rollout;
+
+/// Names every plugin crate this binary links, so that their registrations are kept.
+pub fn link_plugins() {
+    aeirl_mujoco::link();
+}

@@ -1,0 +1,101 @@
+//! `aeirl rollout`: run a policy, write a dataset, print the return statistics.
+//! `aeirl dataset`: validate and summarise a dataset.
+
+use crate::cli::ConfigArgs;
+use aeirl_core::dataset::{Dataset, mean_std};
+use aeirl_core::rollout::{Policy, RandomPolicy, collect};
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct RolloutArgs {
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// The policy: `random` (uniform in the action bounds).
+    #[arg(long, default_value = "random")]
+    pub policy: String,
+    #[arg(long, default_value_t = 10)]
+    pub episodes: usize,
+    /// Episode `i` is reset with seed `seed + i` (overrides the config's `seed`).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// The dataset to write; its resolved config goes beside it as `<name>.config.toml`.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn run(args: &RolloutArgs) -> Result<()> {
+    let mut config_args = args.config.clone();
+    if let Some(seed) = args.seed {
+        config_args.sets.push(format!("seed={seed}"));
+    }
+    let config = config_args.load()?;
+    if args.episodes == 0 {
+        bail!("--episodes must be at least 1");
+    }
+    let mut env = config.env.build()?;
+    let spec = env.spec().clone();
+    let mut policy: Box<dyn Policy> = match args.policy.as_str() {
+        "random" => Box::new(RandomPolicy::new(&spec.action_space, config.seed)),
+        other => bail!("unknown policy `{other}` (available: random)"),
+    };
+    if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    tracing::info!(env = %spec.id, policy = %args.policy, episodes = args.episodes, seed = config.seed, "rollout");
+    let bar = crate::logging::progress(args.episodes as u64, "episodes");
+    let data = collect(env.as_mut(), policy.as_mut(), args.episodes, config.seed, |_, ret| {
+        bar.set_prefix(format!("last return {ret:.1}"));
+        bar.inc(1);
+    });
+    bar.finish_and_clear();
+    data.save(&args.out)?;
+    let config_path = beside(&args.out, "config.toml");
+    std::fs::write(&config_path, aeirl_core::config::to_toml(&config)?)
+        .with_context(|| format!("cannot write {}", config_path.display()))?;
+    let (mean, std) = mean_std(&data.metadata.episode_returns);
+    println!(
+        "{}: {} episodes of policy `{}`, {} steps: return {mean:.2} +- {std:.2}",
+        spec.id,
+        args.episodes,
+        args.policy,
+        data.len()
+    );
+    println!("wrote {} and {}", args.out.display(), config_path.display());
+    Ok(())
+}
+
+/// `dir/name.npz` -> `dir/name.<suffix>`.
+fn beside(path: &Path, suffix: &str) -> PathBuf {
+    let stem = path.file_stem().unwrap_or_default().to_string_lossy();
+    path.with_file_name(format!("{stem}.{suffix}"))
+}
+
+pub fn check_dataset(file: &Path, env: Option<&str>) -> Result<()> {
+    let spec = match env {
+        Some(task) => {
+            let args = ConfigArgs {
+                env: Some(task.to_string()),
+                ..ConfigArgs::default()
+            };
+            Some(args.load()?.env.build()?.spec().clone())
+        }
+        None => None,
+    };
+    let data = Dataset::load(file, spec.as_ref())?;
+    let returns = data.episode_returns();
+    let (mean, std) = mean_std(&returns);
+    println!(
+        "{}: valid; task {}, policy `{}`, {} transitions, {} episodes, obs_dim {}, act_dim {}, return {mean:.2} +- {std:.2}{}",
+        file.display(),
+        if data.metadata.env_id.is_empty() { "?" } else { &data.metadata.env_id },
+        data.metadata.policy,
+        data.len(),
+        returns.len(),
+        data.obs_dim,
+        data.act_dim,
+        if data.qpos.is_some() { ", with simulator states" } else { "" }
+    );
+    Ok(())
+}
