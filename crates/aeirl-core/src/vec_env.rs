@@ -5,7 +5,6 @@
 
 use crate::env::{EnvSpec, Environment, Step};
 use anyhow::{Context, Result, ensure};
-use rayon::prelude::*;
 
 /// The result of stepping every copy once.
 #[derive(Clone, Debug, Default)]
@@ -35,8 +34,9 @@ impl VecEnv {
         let spec = envs[0].spec().clone();
         let pool = if threads > 1 {
             Some(
+                // The calling thread is one of the `threads`.
                 rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
+                    .num_threads(threads - 1)
                     .thread_name(|i| format!("aeirl-env-{i}"))
                     .build()
                     .context("cannot start the environment threads")?,
@@ -90,34 +90,32 @@ impl VecEnv {
             act_dim * self.envs.len(),
             "one action per environment copy"
         );
-        let work =
-            |(env, action): (&mut Box<dyn Environment>, &[f32])| -> (Step, Option<Vec<f64>>) {
-                let mut step = env.step(action);
-                if step.done() {
-                    let first = env.reset(None);
-                    let last = std::mem::replace(&mut step.observation, first);
-                    (step, Some(last))
-                } else {
-                    (step, None)
-                }
-            };
-        let results: Vec<(Step, Option<Vec<f64>>)> = match &self.pool {
-            Some(pool) => pool.install(|| {
-                self.envs
-                    .par_iter_mut()
-                    .zip(actions.par_chunks(act_dim))
-                    .map(work)
-                    .collect()
-            }),
-            None => self
-                .envs
-                .iter_mut()
-                .zip(actions.chunks(act_dim))
-                .map(work)
-                .collect(),
-        };
+        let mut results: Vec<Option<(Step, Option<Vec<f64>>)>> = vec![None; self.envs.len()];
+        match &self.pool {
+            Some(pool) => {
+                // One chunk of copies per thread: the calling thread steps the first chunk itself
+                // while the pool's workers step the others.
+                let threads = pool.current_num_threads() + 1;
+                let per = self.envs.len().div_ceil(threads);
+                pool.in_place_scope(|scope| {
+                    let mut chunks = self
+                        .envs
+                        .chunks_mut(per)
+                        .zip(actions.chunks(per * act_dim))
+                        .zip(results.chunks_mut(per));
+                    let first = chunks.next();
+                    for ((envs, acts), out) in chunks {
+                        scope.spawn(move |_| step_chunk(envs, acts, out));
+                    }
+                    if let Some(((envs, acts), out)) = first {
+                        step_chunk(envs, acts, out);
+                    }
+                });
+            }
+            None => step_chunk(&mut self.envs, actions, &mut results),
+        }
         let mut out = VecStep::default();
-        for (step, last) in results {
+        for (step, last) in results.into_iter().map(|r| r.expect("every copy stepped")) {
             out.rewards.push(step.reward);
             out.terminated.push(step.terminated);
             out.truncated.push(step.truncated);
@@ -125,6 +123,25 @@ impl VecEnv {
             out.final_observations.push(last);
         }
         out
+    }
+}
+
+/// Steps each copy with its action, resetting the copies whose episode ended.
+fn step_chunk(
+    envs: &mut [Box<dyn Environment>],
+    actions: &[f32],
+    out: &mut [Option<(Step, Option<Vec<f64>>)>],
+) {
+    let act_dim = actions.len() / envs.len().max(1);
+    for ((env, action), slot) in envs.iter_mut().zip(actions.chunks(act_dim)).zip(out) {
+        let mut step = env.step(action);
+        let last = if step.done() {
+            let first = env.reset(None);
+            Some(std::mem::replace(&mut step.observation, first))
+        } else {
+            None
+        };
+        *slot = Some((step, last));
     }
 }
 

@@ -19,6 +19,8 @@ const TASKS: [&str; 7] = [
     "InvertedPendulum-v5",
 ];
 
+const REPEATS: usize = 3;
+
 #[derive(Args, Debug)]
 pub struct BenchEnvArgs {
     /// Env steps per measurement.
@@ -40,7 +42,12 @@ fn default_config(id: &str) -> Result<Box<dyn EnvConfig>> {
         task: Some(id.to_string()),
         ..ConfigSources::new()
     };
-    let layers = aeirl_core::config::Layers::load(&ConfigSources { use_env: false, sets: vec![], files: vec![], ..sources })?;
+    let layers = aeirl_core::config::Layers::load(&ConfigSources {
+        use_env: false,
+        sets: vec![],
+        files: vec![],
+        ..sources
+    })?;
     let config: aeirl_core::config::RunConfig = layers.extract()?;
     Ok(config.env)
 }
@@ -67,11 +74,20 @@ fn single(env: &mut dyn Environment, steps: usize) -> (f64, f64) {
         };
     }
     let rate = steps as f64 / start.elapsed().as_secs_f64();
-    let mean_len = if episodes == 0 { steps as f64 } else { lengths as f64 / episodes as f64 };
+    let mean_len = if episodes == 0 {
+        steps as f64
+    } else {
+        lengths as f64 / episodes as f64
+    };
     (rate, mean_len)
 }
 
-fn vectorised(config: &dyn EnvConfig, steps: usize, num_envs: usize, threads: usize) -> Result<f64> {
+fn vectorised(
+    config: &dyn EnvConfig,
+    steps: usize,
+    num_envs: usize,
+    threads: usize,
+) -> Result<f64> {
     let mut venv = VecEnv::from_fn(num_envs, threads, || config.build())?;
     let mut policy = RandomPolicy::new(&venv.spec().action_space, 0);
     let act_dim = venv.spec().action_space.dim();
@@ -103,11 +119,27 @@ pub fn env(args: &BenchEnvArgs) -> Result<()> {
         let config = default_config(id)?;
         let mut env = config.build()?;
         // Warm up, and learn the mean episode length so the bare loop resets as often.
-        single(env.as_mut(), args.steps / 10);
-        let (env_rate, mean_len) = single(env.as_mut(), args.steps);
-        let raw = aeirl_mujoco::bench::raw_rate(id, args.steps, mean_len.round() as usize, 0)?;
+        let (_, mean_len) = single(env.as_mut(), args.steps / 4);
+        // Best of `REPEATS` interleaved measurements, to damp the noise of a shared machine.
+        let (mut env_rate, mut vec_rate, mut raw_rate) = (0.0f64, 0.0f64, 0.0f64);
+        let mut frame_skip = 1;
+        for _ in 0..REPEATS {
+            let raw = aeirl_mujoco::bench::raw_rate(id, args.steps, mean_len.round() as usize, 0)?;
+            raw_rate = raw_rate.max(raw.mj_steps_per_sec);
+            frame_skip = raw.frame_skip;
+            env_rate = env_rate.max(single(env.as_mut(), args.steps).0);
+            vec_rate = vec_rate.max(vectorised(
+                config.as_ref(),
+                args.steps,
+                args.num_envs,
+                args.threads,
+            )?);
+        }
+        let raw = aeirl_mujoco::bench::RawRate {
+            mj_steps_per_sec: raw_rate,
+            frame_skip,
+        };
         let bare = raw.mj_steps_per_sec / raw.frame_skip as f64;
-        let vec_rate = vectorised(config.as_ref(), args.steps, args.num_envs, args.threads)?;
         println!(
             "| {id} | {} | {:.0} | {bare:.0} | {env_rate:.0} | {:.2} | {vec_rate:.0} | {:.2} |",
             raw.frame_skip,

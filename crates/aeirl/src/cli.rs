@@ -6,7 +6,11 @@ use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
 #[derive(Parser)]
-#[command(name = "aeirl", version, about = "Auto-encoding inverse reinforcement learning and its baselines")]
+#[command(
+    name = "aeirl",
+    version,
+    about = "Auto-encoding inverse reinforcement learning and its baselines"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -45,10 +45,16 @@ pub fn run(args: &RolloutArgs) -> Result<()> {
     }
     tracing::info!(env = %spec.id, policy = %args.policy, episodes = args.episodes, seed = config.seed, "rollout");
     let bar = crate::logging::progress(args.episodes as u64, "episodes");
-    let data = collect(env.as_mut(), policy.as_mut(), args.episodes, config.seed, |_, ret| {
-        bar.set_prefix(format!("last return {ret:.1}"));
-        bar.inc(1);
-    });
+    let data = collect(
+        env.as_mut(),
+        policy.as_mut(),
+        args.episodes,
+        config.seed,
+        |_, ret| {
+            bar.set_prefix(format!("last return {ret:.1}"));
+            bar.inc(1);
+        },
+    );
     bar.finish_and_clear();
     data.save(&args.out)?;
     let config_path = beside(&args.out, "config.toml");
@@ -89,13 +95,21 @@ pub fn check_dataset(file: &Path, env: Option<&str>) -> Result<()> {
     println!(
         "{}: valid; task {}, policy `{}`, {} transitions, {} episodes, obs_dim {}, act_dim {}, return {mean:.2} +- {std:.2}{}",
         file.display(),
-        if data.metadata.env_id.is_empty() { "?" } else { &data.metadata.env_id },
+        if data.metadata.env_id.is_empty() {
+            "?"
+        } else {
+            &data.metadata.env_id
+        },
         data.metadata.policy,
         data.len(),
         returns.len(),
         data.obs_dim,
         data.act_dim,
-        if data.qpos.is_some() { ", with simulator states" } else { "" }
+        if data.qpos.is_some() {
+            ", with simulator states"
+        } else {
+            ""
+        }
     );
     Ok(())
 }

@@ -12,14 +12,27 @@ use std::time::Instant;
 /// (task id, model file, frame skip) of the bundled tasks.
 fn bundled(id: &str) -> Option<(&'static str, usize)> {
     Some(match id {
-        hopper::HopperConfig::ID => (hopper::HopperConfig::XML, hopper::HopperConfig::default().frame_skip),
-        walker2d::Walker2dConfig::ID => (walker2d::Walker2dConfig::XML, walker2d::Walker2dConfig::default().frame_skip),
-        half_cheetah::HalfCheetahConfig::ID => {
-            (half_cheetah::HalfCheetahConfig::XML, half_cheetah::HalfCheetahConfig::default().frame_skip)
-        }
-        swimmer::SwimmerConfig::ID => (swimmer::SwimmerConfig::XML, swimmer::SwimmerConfig::default().frame_skip),
+        hopper::HopperConfig::ID => (
+            hopper::HopperConfig::XML,
+            hopper::HopperConfig::default().frame_skip,
+        ),
+        walker2d::Walker2dConfig::ID => (
+            walker2d::Walker2dConfig::XML,
+            walker2d::Walker2dConfig::default().frame_skip,
+        ),
+        half_cheetah::HalfCheetahConfig::ID => (
+            half_cheetah::HalfCheetahConfig::XML,
+            half_cheetah::HalfCheetahConfig::default().frame_skip,
+        ),
+        swimmer::SwimmerConfig::ID => (
+            swimmer::SwimmerConfig::XML,
+            swimmer::SwimmerConfig::default().frame_skip,
+        ),
         ant::AntConfig::ID => (ant::AntConfig::XML, ant::AntConfig::default().frame_skip),
-        humanoid::HumanoidConfig::ID => (humanoid::HumanoidConfig::XML, humanoid::HumanoidConfig::default().frame_skip),
+        humanoid::HumanoidConfig::ID => (
+            humanoid::HumanoidConfig::XML,
+            humanoid::HumanoidConfig::default().frame_skip,
+        ),
         inverted_pendulum::InvertedPendulumConfig::ID => (
             inverted_pendulum::InvertedPendulumConfig::XML,
             inverted_pendulum::InvertedPendulumConfig::default().frame_skip,
@@ -39,9 +52,16 @@ pub fn raw_rate(id: &str, env_steps: usize, reset_every: usize, seed: u64) -> Re
     let Some((xml, frame_skip)) = bundled(id) else {
         bail!("no bundled MuJoCo task `{id}`");
     };
-    let model = Arc::new(MjModel::from_xml_string(crate::assets::xml(xml)).map_err(|e| anyhow::anyhow!("{e}"))?);
+    crate::sim::init_logging();
+    let model = Arc::new(
+        MjModel::from_xml_string(crate::assets::xml(xml)).map_err(|e| anyhow::anyhow!("{e}"))?,
+    );
     let mut data = MjData::new(model.clone());
-    let ranges: Vec<(f64, f64)> = model.actuator_ctrlrange().iter().map(|r| (r[0], r[1])).collect();
+    let ranges: Vec<(f64, f64)> = model
+        .actuator_ctrlrange()
+        .iter()
+        .map(|r| (r[0], r[1]))
+        .collect();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
     let reset_every = reset_every.max(1);
     let start = Instant::now();

@@ -52,8 +52,31 @@ pub struct MujocoEnv<T: Task> {
     obs: Vec<f64>,
 }
 
+/// Sends MuJoCo's messages (warnings such as "Nan, Inf or huge value in QACC") to `tracing` instead of
+/// stdout and `MUJOCO_LOG.TXT`. Runs once, before the first model is loaded.
+pub fn init_logging() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    fn forward(message: &MjLogMessage) {
+        let text = message.subject();
+        // Gymnasium's half_cheetah.xml uses the deprecated `settotalmass`; MuJoCo warns on every load.
+        if text.contains("'settotalmass' is deprecated") {
+            tracing::debug!(target: "mujoco", "{text}");
+            return;
+        }
+        match message.level() {
+            MjtLogLevel::mjLOG_ERROR => tracing::error!(target: "mujoco", "{text}"),
+            MjtLogLevel::mjLOG_WARNING => tracing::warn!(target: "mujoco", "{text}"),
+            MjtLogLevel::mjLOG_INFO => tracing::debug!(target: "mujoco", "{text}"),
+            _ => tracing::debug!(target: "mujoco", "{text}"),
+        }
+    }
+    // SAFETY: models are loaded on the calling thread, and this runs before the first one is.
+    ONCE.call_once(|| unsafe { mujoco_rs::logging::set_log_handler(forward) });
+}
+
 impl<T: Task> MujocoEnv<T> {
     pub fn new(task: T) -> Result<Self> {
+        init_logging();
         let model = match task.xml_file() {
             Some(path) => MjModel::from_xml(path)
                 .map_err(|e| anyhow::anyhow!("{e}"))
