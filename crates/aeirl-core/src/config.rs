@@ -381,3 +381,190 @@ fn backticked(message: &str, prefix: &str) -> Option<String> {
 fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::env::tests::WalkConfig;
+    use std::fs;
+
+    /// A config folder: base.toml, env/walk.toml, algo/fast.toml.
+    fn folder() -> tempfile::TempDir {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path();
+        fs::create_dir_all(p.join("env")).unwrap();
+        fs::create_dir_all(p.join("algo")).unwrap();
+        fs::write(
+            p.join("base.toml"),
+            "seed = 1\nout_dir = \"runs\"\n[env]\nkind = \"Walk-v0\"\n",
+        )
+        .unwrap();
+        fs::write(
+            p.join("env/walk.toml"),
+            "[env]\nkind = \"Walk-v0\"\nstep_size = 0.2\n",
+        )
+        .unwrap();
+        fs::write(p.join("algo/fast.toml"), "[vec_env]\nnum_envs = 4\n").unwrap();
+        dir
+    }
+
+    fn sources(dir: &Path) -> ConfigSources {
+        ConfigSources {
+            config_dir: dir.to_path_buf(),
+            ..ConfigSources::default()
+        }
+    }
+
+    /// The resolved test-task config.
+    fn walk(config: &RunConfig) -> WalkConfig {
+        let mut table = crate::registry::config_table(&config.env).unwrap();
+        assert_eq!(table.remove("kind").unwrap().as_str(), Some("Walk-v0"));
+        table.try_into().unwrap()
+    }
+
+    #[test]
+    fn layers_apply_in_order() {
+        let dir = folder();
+        let user1 = dir.path().join("u1.toml");
+        let user2 = dir.path().join("u2.toml");
+        fs::write(
+            &user1,
+            "seed = 2\n[env]\nstep_size = 0.3\nmax_episode_steps = 9\n",
+        )
+        .unwrap();
+        fs::write(&user2, "seed = 3\n").unwrap();
+        let mut s = sources(dir.path());
+        s.task = Some("walk".into());
+        s.algo = Some("fast".into());
+        let c: RunConfig = load(&s).unwrap();
+        assert_eq!(
+            (c.seed, walk(&c).step_size, c.vec_env.num_envs),
+            (1, 0.2, 4)
+        );
+        s.files = vec![user1.clone(), user2.clone()];
+        let c: RunConfig = load(&s).unwrap();
+        assert_eq!(
+            (c.seed, walk(&c).step_size, walk(&c).max_episode_steps),
+            (3, 0.3, 9)
+        );
+        s.sets = vec!["env.step_size=0.5".into(), "seed=7".into()];
+        let c: RunConfig = load(&s).unwrap();
+        assert_eq!((c.seed, walk(&c).step_size), (7, 0.5));
+        // A task id finds the file whose env.kind matches.
+        let mut s = sources(dir.path());
+        s.task = Some("Walk-v0".into());
+        assert_eq!(walk(&load::<RunConfig>(&s).unwrap()).step_size, 0.2);
+    }
+
+    #[test]
+    fn environment_variables_sit_between_files_and_set() {
+        let dir = folder();
+        // Only this test uses these variable names.
+        unsafe {
+            std::env::set_var("AEIRL_VEC_ENV__THREADS", "3");
+            std::env::set_var("AEIRL_VEC_ENV__NUM_ENVS", "6");
+        }
+        let mut s = sources(dir.path());
+        s.use_env = true;
+        s.algo = Some("fast".into());
+        s.sets = vec!["vec_env.num_envs=8".into()];
+        let c: RunConfig = load(&s).unwrap();
+        unsafe {
+            std::env::remove_var("AEIRL_VEC_ENV__THREADS");
+            std::env::remove_var("AEIRL_VEC_ENV__NUM_ENVS");
+        }
+        assert_eq!((c.vec_env.threads, c.vec_env.num_envs), (3, 8));
+    }
+
+    #[test]
+    fn errors_name_the_key_and_the_file() {
+        let dir = folder();
+        let user = dir.path().join("user.toml");
+        let err = |body: &str, sets: &[&str]| {
+            fs::write(&user, body).unwrap();
+            let mut s = sources(dir.path());
+            s.files = vec![user.clone()];
+            s.sets = sets.iter().map(|x| x.to_string()).collect();
+            load::<RunConfig>(&s).unwrap_err()
+        };
+        let e = err("[env]\nstep_sise = 1.0\n", &[]);
+        assert_eq!(e.key.as_deref(), Some("env.step_sise"));
+        assert_eq!(
+            e.source.as_deref(),
+            Some(user.display().to_string().as_str())
+        );
+        assert!(e.message.contains("unknown field `step_sise`"), "{e}");
+
+        let e = err("[env]\nstep_size = \"big\"\n", &[]);
+        assert_eq!(e.key.as_deref(), Some("env.step_size"));
+        assert!(e.message.contains("invalid type"), "{e}");
+
+        let e = err("[env]\nkind = \"Wlak-v0\"\n", &[]);
+        assert_eq!(e.key.as_deref(), Some("env.kind"));
+        assert!(
+            e.message.contains("unknown variant `Wlak-v0`") && e.message.contains("`Walk-v0`"),
+            "{e}"
+        );
+
+        let e = err("", &["vec_env.threads=-2"]);
+        assert_eq!(e.source.as_deref(), Some("--set vec_env.threads=-2"));
+
+        let e = err("seed = [\n", &[]);
+        assert!(e.to_string().contains("TOML parse error"), "{e}");
+        assert!(!e.to_string().contains('\n'), "one line: {e}");
+
+        let mut s = sources(dir.path());
+        s.files = vec![dir.path().join("missing.toml")];
+        assert!(
+            load::<RunConfig>(&s)
+                .unwrap_err()
+                .message
+                .contains("cannot read config file")
+        );
+        let mut s = sources(dir.path());
+        s.algo = Some("slow".into());
+        assert!(
+            load::<RunConfig>(&s)
+                .unwrap_err()
+                .message
+                .contains("known: fast")
+        );
+    }
+
+    #[test]
+    fn set_values_are_read_as_toml() {
+        assert_eq!(
+            parse_set("a.b=0.1").unwrap(),
+            ("a.b".into(), toml::Value::Float(0.1))
+        );
+        assert_eq!(
+            parse_set("a=[1, 2]").unwrap().1,
+            toml::Value::Array(vec![1.into(), 2.into()])
+        );
+        assert_eq!(
+            parse_set("a=Hopper-v5").unwrap().1,
+            toml::Value::String("Hopper-v5".into())
+        );
+        assert!(parse_set("a..b=1").is_err());
+        assert!(parse_set("novalue").is_err());
+    }
+
+    #[test]
+    fn resolved_config_round_trips() {
+        let dir = folder();
+        let c: RunConfig = load(&sources(dir.path())).unwrap();
+        let text = to_toml(&c).unwrap();
+        assert!(text.contains("kind = \"Walk-v0\""), "{text}");
+        let back = dir.path().join("resolved.toml");
+        fs::write(&back, &text).unwrap();
+        let mut s = sources(dir.path());
+        s.files = vec![back];
+        let again: RunConfig = load(&s).unwrap();
+        assert_eq!(to_toml(&again).unwrap(), text);
+    }
+
+    #[test]
+    fn registry_lists_the_test_plugin() {
+        assert!(crate::registry::kinds("env").contains(&"Walk-v0".to_string()));
+    }
+}

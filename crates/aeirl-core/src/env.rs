@@ -202,6 +202,35 @@ pub(crate) mod tests {
         }
     }
 
+    /// The config of the test task, registered like any plugin.
+    #[derive(Debug, Serialize, Deserialize)]
+    #[serde(deny_unknown_fields, default)]
+    pub struct WalkConfig {
+        pub max_episode_steps: usize,
+        pub step_size: f64,
+    }
+
+    impl Default for WalkConfig {
+        fn default() -> Self {
+            Self {
+                max_episode_steps: 5,
+                step_size: 0.1,
+            }
+        }
+    }
+
+    #[typetag::serde(name = "Walk-v0")]
+    impl EnvConfig for WalkConfig {
+        fn build(&self) -> Result<Box<dyn Environment>> {
+            Ok(Box::new(TimeLimit::new(
+                Walk::new(),
+                self.max_episode_steps,
+            )))
+        }
+    }
+
+    crate::register_plugin!(dyn EnvConfig, WalkConfig, "a 1-d random walk for tests");
+
     #[test]
     fn time_limit_truncates_at_max_steps() {
         let mut env = TimeLimit::new(Walk::new(), 3);

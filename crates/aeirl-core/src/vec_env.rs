@@ -107,7 +107,10 @@ pub struct VecEnv {
 impl VecEnv {
     /// Steps the copies on `threads` threads (the calling one included).
     pub fn new(envs: Vec<Box<dyn Environment>>, threads: usize) -> Result<Self> {
-        ensure!(!envs.is_empty(), "a vectorised environment needs at least one copy");
+        ensure!(
+            !envs.is_empty(),
+            "a vectorised environment needs at least one copy"
+        );
         let spec = envs[0].spec().clone();
         ensure!(
             envs.iter().all(|e| e.spec() == &spec),
@@ -308,7 +311,10 @@ mod tests {
         assert_eq!(truncated, &vec![true; 3]);
         for i in 0..3 {
             let last = finals[i].as_ref().expect("final observation kept");
-            assert_ne!(last, &obs[i], "the returned observation is the new episode's");
+            assert_ne!(
+                last, &obs[i],
+                "the returned observation is the new episode's"
+            );
             assert!(obs[i][0].abs() <= 0.1, "a fresh reset state");
         }
         assert!(steps[3].2.iter().all(Option::is_none));
@@ -328,6 +334,10 @@ mod tests {
         let obs = venv.reset(Some(0));
         assert_ne!(obs[0], obs[1]);
         let mut single = make().unwrap();
-        assert_eq!(obs[2], single.reset(Some(2)), "copy i is seeded with seed + i");
+        assert_eq!(
+            obs[2],
+            single.reset(Some(2)),
+            "copy i is seeded with seed + i"
+        );
     }
 }

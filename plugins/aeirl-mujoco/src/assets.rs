@@ -3,10 +3,10 @@
 macro_rules! bundled {
     ($($name:literal),* $(,)?) => {
         /// The bundled XML text of a Gymnasium model file.
-        pub fn xml(name: &str) -> &'static str {
+        pub fn xml(name: &str) -> Option<&'static str> {
             match name {
-                $($name => include_str!(concat!(env!("OUT_DIR"), "/assets/", $name)),)*
-                other => panic!("no bundled model {other}"),
+                $($name => Some(include_str!(concat!(env!("OUT_DIR"), "/assets/", $name))),)*
+                _ => None,
             }
         }
     };

@@ -54,7 +54,8 @@ pub fn raw_rate(id: &str, env_steps: usize, reset_every: usize, seed: u64) -> Re
     };
     crate::sim::init_logging();
     let model = Arc::new(
-        MjModel::from_xml_string(crate::assets::xml(xml)).map_err(|e| anyhow::anyhow!("{e}"))?,
+        MjModel::from_xml_string(crate::assets::xml(xml).expect("bundled"))
+            .map_err(|e| anyhow::anyhow!("{e}"))?,
     );
     let mut data = MjData::new(model.clone());
     let ranges: Vec<(f64, f64)> = model

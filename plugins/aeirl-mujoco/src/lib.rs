@@ -18,3 +18,9 @@ pub const MUJOCO_VERSION: &str = "3.17.0";
 
 /// Call from a binary to make sure the linker keeps this crate's plugin registrations.
 pub fn link() {}
+
+/// The text of a bundled Gymnasium model file (`hopper.xml`, `walker2d_v5.xml`, ...), e.g. as a
+/// starting point for a modified model given with `xml_file`.
+pub fn bundled_xml(name: &str) -> Option<&'static str> {
+    assets::xml(name)
+}

@@ -81,9 +81,11 @@ impl<T: Task> MujocoEnv<T> {
             Some(path) => MjModel::from_xml(path)
                 .map_err(|e| anyhow::anyhow!("{e}"))
                 .with_context(|| format!("{}: cannot load model {}", T::ID, path.display()))?,
-            None => MjModel::from_xml_string(crate::assets::xml(T::XML))
-                .map_err(|e| anyhow::anyhow!("{e}"))
-                .with_context(|| format!("{}: cannot load the bundled {}", T::ID, T::XML))?,
+            None => MjModel::from_xml_string(
+                crate::assets::xml(T::XML).expect("every task's model is bundled"),
+            )
+            .map_err(|e| anyhow::anyhow!("{e}"))
+            .with_context(|| format!("{}: cannot load the bundled {}", T::ID, T::XML))?,
         };
         ensure!(
             task.frame_skip() >= 1,
