@@ -136,10 +136,8 @@ impl<E: Environment> Environment for TimeLimit<E> {
     fn step(&mut self, action: &[f32]) -> Step {
         let mut step = self.inner.step(action);
         self.elapsed += 1;
-        if let Some(max) = self.spec.max_episode_steps {
-            if self.elapsed >= max {
-                step.truncated = true;
-            }
+        if self.spec.max_episode_steps.is_some_and(|max| self.elapsed >= max) {
+            step.truncated = true;
         }
         step
     }
