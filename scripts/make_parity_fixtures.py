@@ -36,14 +36,16 @@ little-endian):
     ep{i}_terminated    bool    (T,)           terminated flag of each step
     ep{i}_truncated     bool    (T,)           truncated flag of each step
 
-Episodes: 0 and 1 use default kwargs (seeds 0 and 1) and stop at the first
-terminated/truncated step or after 300 steps. Episode 2 (seed 2) always runs
-300 steps with a non-default kwarg: ``terminate_when_unhealthy=False`` for the
-tasks that have it, otherwise a task-specific option (see EPISODE2_KWARGS).
-InvertedPendulum-v5 has no ``terminate_when_unhealthy`` kwarg in 1.4.0, so its
-episode 2 uses default kwargs and simply keeps stepping for 300 steps past
-termination, recording the flags as returned. If the Humanoid file exceeds
-~1.5 MB, its second default episode is dropped (2 episodes total).
+Episodes (300 steps at most each):
+  0 (seed 0), default kwargs: stops at the first terminated/truncated step.
+  1 (seed 1), default kwargs: runs 300 steps, stepping on past termination (the flags are recorded as
+    returned), so every task has long stretches of dynamics and of termination checks.
+  2 (seed 2): 300 steps with a non-default kwarg: ``terminate_when_unhealthy=False`` for the tasks that
+    have it, otherwise a task-specific option (see EPISODE2_KWARGS). InvertedPendulum-v5 has no
+    ``terminate_when_unhealthy`` kwarg in 1.4.0, so its episode 2 uses default kwargs and steps past
+    termination like episode 1.
+  3 (seed 3), default kwargs: like episode 0.
+If the Humanoid file exceeds ~1.5 MB, its episode 3 is dropped.
 """
 
 from __future__ import annotations
@@ -118,7 +120,7 @@ def env_accepts_kwarg(env_id: str, name: str) -> bool:
 
 def episode_plan(env_id: str) -> list[tuple[dict, int, bool]]:
     """List of (kwargs, seed, stop_on_done) for each episode."""
-    plan = [({}, 0, True), ({}, 1, True)]
+    plan = [({}, 0, True), ({}, 1, False)]
     if env_accepts_kwarg(env_id, "terminate_when_unhealthy"):
         kw = {"terminate_when_unhealthy": False}
         kw.update(EPISODE2_EXTRA.get(env_id, {}))
@@ -130,6 +132,7 @@ def episode_plan(env_id: str) -> list[tuple[dict, int, bool]]:
                 "episode 2 uses default kwargs and steps 300 times ignoring termination"
             )
     plan.append((kw, 2, False))
+    plan.append(({}, 3, True))
     return plan
 
 
@@ -223,8 +226,8 @@ def main() -> None:
         path = os.path.join(args.out, f"{env_id}.npz")
         size = save(path, episodes)
         if env_id == "Humanoid-v5" and size > HUMANOID_MAX_BYTES:
-            print(f"  {size} bytes > {HUMANOID_MAX_BYTES}: dropping second default episode")
-            episodes = [episodes[0], episodes[2]]
+            print(f"  {size} bytes > {HUMANOID_MAX_BYTES}: dropping episode 3")
+            episodes = episodes[:3]
             size = save(path, episodes)
         for i, ep in enumerate(episodes):
             print(

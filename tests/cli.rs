@@ -7,7 +7,10 @@ fn aeirl(args: &[&str], dir: &Path) -> Output {
     Command::new(env!("CARGO_BIN_EXE_aeirl"))
         .args(args)
         .current_dir(dir)
-        .env("AEIRL_CONFIG_DIR", Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs"))
+        .env(
+            "AEIRL_CONFIG_DIR",
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs"),
+        )
         .env("RUST_BACKTRACE", "1")
         .env_remove("AEIRL_LOG")
         .output()
@@ -28,7 +31,10 @@ fn assert_clean_error(o: &Output) -> String {
     assert_eq!(o.status.code(), Some(2), "exit code; stderr: {err}");
     let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
     assert_eq!(lines.len(), 1, "one error line: {err}");
-    assert!(!err.contains("panicked") && !err.contains("backtrace"), "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("backtrace"),
+        "{err}"
+    );
     lines[0].to_string()
 }
 
@@ -49,10 +55,19 @@ fn plugins_lists_the_seven_tasks_with_defaults() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     for id in TASKS {
-        assert!(out.contains(&format!("## {id} (")), "{id} missing from:\n{out}");
-        assert!(out.contains(&format!("kind = \"{id}\"")), "{id}'s default config");
+        assert!(
+            out.contains(&format!("## {id} (")),
+            "{id} missing from:\n{out}"
+        );
+        assert!(
+            out.contains(&format!("kind = \"{id}\"")),
+            "{id}'s default config"
+        );
     }
-    assert!(out.contains("reset_noise_scale = 0.005"), "Hopper's default noise");
+    assert!(
+        out.contains("reset_noise_scale = 0.005"),
+        "Hopper's default noise"
+    );
 }
 
 #[test]
@@ -70,18 +85,37 @@ fn an_unknown_kind_lists_the_valid_kinds() {
 #[test]
 fn unknown_fields_and_wrong_types_name_key_and_file() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::write(dir.path().join("typo.toml"), "[env]\nreset_noise_scal = 0.1\n").unwrap();
+    std::fs::write(
+        dir.path().join("typo.toml"),
+        "[env]\nreset_noise_scal = 0.1\n",
+    )
+    .unwrap();
     let line = assert_clean_error(&aeirl(&["config", "--config", "typo.toml"], dir.path()));
-    assert!(line.contains("`env.reset_noise_scal`") && line.contains("typo.toml"), "{line}");
-    let line = assert_clean_error(&aeirl(&["config", "--set", "env.frame_skip=four"], dir.path()));
-    assert!(line.contains("`env.frame_skip`") && line.contains("--set"), "{line}");
+    assert!(
+        line.contains("`env.reset_noise_scal`") && line.contains("typo.toml"),
+        "{line}"
+    );
+    let line = assert_clean_error(&aeirl(
+        &["config", "--set", "env.frame_skip=four"],
+        dir.path(),
+    ));
+    assert!(
+        line.contains("`env.frame_skip`") && line.contains("--set"),
+        "{line}"
+    );
 }
 
 #[test]
 fn set_shows_up_in_the_resolved_config() {
     let dir = tempfile::tempdir().unwrap();
     let o = aeirl(
-        &["config", "--env", "walker2d", "--set", "env.reset_noise_scale=0.1"],
+        &[
+            "config",
+            "--env",
+            "walker2d",
+            "--set",
+            "env.reset_noise_scale=0.1",
+        ],
         dir.path(),
     );
     assert!(o.status.success(), "{}", stderr(&o));
@@ -96,33 +130,68 @@ fn rollout_writes_a_valid_dataset_and_its_config() {
     let run = |out: &str| {
         aeirl(
             &[
-                "rollout", "--env", "InvertedPendulum-v5", "--policy", "random", "--episodes", "4",
-                "--seed", "3", "--out", out,
+                "rollout",
+                "--env",
+                "InvertedPendulum-v5",
+                "--policy",
+                "random",
+                "--episodes",
+                "4",
+                "--seed",
+                "3",
+                "--out",
+                out,
             ],
             dir.path(),
         )
     };
     let o = run("data/pend.npz");
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains("InvertedPendulum-v5: 4 episodes"), "{}", stdout(&o));
-    assert!(stdout(&o).contains("return"), "prints the return statistics");
+    assert!(
+        stdout(&o).contains("InvertedPendulum-v5: 4 episodes"),
+        "{}",
+        stdout(&o)
+    );
+    assert!(
+        stdout(&o).contains("return"),
+        "prints the return statistics"
+    );
     let config = std::fs::read_to_string(dir.path().join("data/pend.config.toml")).unwrap();
-    assert!(config.contains("seed = 3") && config.contains("InvertedPendulum-v5"), "{config}");
+    assert!(
+        config.contains("seed = 3") && config.contains("InvertedPendulum-v5"),
+        "{config}"
+    );
 
-    let o = aeirl(&["dataset", "data/pend.npz", "--env", "InvertedPendulum-v5"], dir.path());
+    let o = aeirl(
+        &["dataset", "data/pend.npz", "--env", "InvertedPendulum-v5"],
+        dir.path(),
+    );
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains("valid") && stdout(&o).contains("4 episodes"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("valid") && stdout(&o).contains("4 episodes"),
+        "{}",
+        stdout(&o)
+    );
 
     // Same seed, same data.
     assert!(run("data/again.npz").status.success());
     let a = aeirl_core::dataset::Dataset::load(&dir.path().join("data/pend.npz"), None).unwrap();
     let b = aeirl_core::dataset::Dataset::load(&dir.path().join("data/again.npz"), None).unwrap();
     assert_eq!(a, b);
-    assert!(a.qpos.is_some() && a.qvel.is_some(), "MuJoCo datasets carry the simulator state");
+    assert!(
+        a.qpos.is_some() && a.qvel.is_some(),
+        "MuJoCo datasets carry the simulator state"
+    );
 
     // A dataset of another task is refused.
-    let line = assert_clean_error(&aeirl(&["dataset", "data/pend.npz", "--env", "Hopper-v5"], dir.path()));
-    assert!(line.contains("recorded on InvertedPendulum-v5 but the task is Hopper-v5"), "{line}");
+    let line = assert_clean_error(&aeirl(
+        &["dataset", "data/pend.npz", "--env", "Hopper-v5"],
+        dir.path(),
+    ));
+    assert!(
+        line.contains("recorded on InvertedPendulum-v5 but the task is Hopper-v5"),
+        "{line}"
+    );
 }
 
 #[test]
@@ -130,7 +199,10 @@ fn a_malformed_dataset_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("junk.npz"), b"not a zip file").unwrap();
     let line = assert_clean_error(&aeirl(&["dataset", "junk.npz"], dir.path()));
-    assert!(line.contains("junk.npz is not a readable .npz archive"), "{line}");
+    assert!(
+        line.contains("junk.npz is not a readable .npz archive"),
+        "{line}"
+    );
     let line = assert_clean_error(&aeirl(&["dataset", "missing.npz"], dir.path()));
     assert!(line.contains("cannot open missing.npz"), "{line}");
 }
@@ -139,8 +211,19 @@ fn a_malformed_dataset_is_a_clear_error() {
 fn an_unknown_policy_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let line = assert_clean_error(&aeirl(
-        &["rollout", "--env", "Hopper-v5", "--policy", "expert", "--out", "x.npz"],
+        &[
+            "rollout",
+            "--env",
+            "Hopper-v5",
+            "--policy",
+            "expert",
+            "--out",
+            "x.npz",
+        ],
         dir.path(),
     ));
-    assert!(line.contains("unknown policy `expert` (available: random)"), "{line}");
+    assert!(
+        line.contains("unknown policy `expert` (available: random)"),
+        "{line}"
+    );
 }

@@ -31,6 +31,7 @@ fn replay(id: &str) {
     let episodes = get("n_episodes".into()).to_f64().unwrap()[0] as usize;
     assert!(episodes >= 3, "{id}: several episodes expected");
     let (mut worst_obs, mut worst_reward, mut steps) = (0.0f64, 0.0f64, 0usize);
+    let mut long = 0;
     for ep in 0..episodes {
         let key = |name: &str| format!("ep{ep}_{name}");
         let kwargs_bytes = get(key("kwargs_json")).to_f64().unwrap();
@@ -64,7 +65,9 @@ fn replay(id: &str) {
         let rewards = get(key("rewards")).to_f64().unwrap();
         let terminated = get(key("terminated")).to_bool().unwrap();
         let truncated = get(key("truncated")).to_bool().unwrap();
-        assert!(rewards.len() >= 5, "{id} ep{ep}: too short");
+        if rewards.len() >= 200 {
+            long += 1;
+        }
         for t in 0..rewards.len() {
             let step = env.step(&actions[t * act_dim..(t + 1) * act_dim]);
             let d = max_abs_diff(&step.observation, &obs[t * obs_dim..(t + 1) * obs_dim]);
@@ -92,6 +95,10 @@ fn replay(id: &str) {
             steps += 1;
         }
     }
+    assert!(
+        long >= 2,
+        "{id}: at least two episodes of 200+ steps expected"
+    );
     println!(
         "{id}: {steps} steps, max |obs diff| {worst_obs:e}, max |reward diff| {worst_reward:e}"
     );

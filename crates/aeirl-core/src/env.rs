@@ -136,7 +136,11 @@ impl<E: Environment> Environment for TimeLimit<E> {
     fn step(&mut self, action: &[f32]) -> Step {
         let mut step = self.inner.step(action);
         self.elapsed += 1;
-        if self.spec.max_episode_steps.is_some_and(|max| self.elapsed >= max) {
+        if self
+            .spec
+            .max_episode_steps
+            .is_some_and(|max| self.elapsed >= max)
+        {
             step.truncated = true;
         }
         step
