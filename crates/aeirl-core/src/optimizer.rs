@@ -1,0 +1,100 @@
+//! The `PolicyOptimizer` plugin family: an on-policy learner that owns its policy and value function.
+//!
+//! The optimiser never sees the environment: the sampler ([`crate::sampler`]) asks it for actions, and
+//! hands it a [`Rollout`] whose `rewards` come from whoever trains it (the environment's reward for
+//! experts, a learned reward model for imitation). The ground truth travels along in `env_rewards`
+//! for logging only.
+
+use crate::env::EnvSpec;
+use anyhow::Result;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// One finished episode, as the environment scored it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeStat {
+    pub ret: f64,
+    pub len: usize,
+}
+
+/// On-policy experience of `num_envs` copies over `steps` steps, time-major: row `t * num_envs + e` is
+/// copy `e` at step `t`.
+#[derive(Clone, Debug, Default)]
+pub struct Rollout {
+    pub num_envs: usize,
+    pub steps: usize,
+    pub obs_dim: usize,
+    pub act_dim: usize,
+    /// The observations acted on, (steps * num_envs, obs_dim).
+    pub observations: Vec<f32>,
+    /// The actions as the policy sampled them (before clipping to the bounds), (rows, act_dim).
+    pub actions: Vec<f32>,
+    /// The learner's reward of each row.
+    pub rewards: Vec<f32>,
+    /// The environment's reward of each row (evaluation only; never a learning signal).
+    pub env_rewards: Vec<f32>,
+    pub terminated: Vec<bool>,
+    pub truncated: Vec<bool>,
+    /// For rows whose episode was truncated: the episode's last observation (to bootstrap from).
+    pub final_observations: BTreeMap<usize, Vec<f32>>,
+    /// The observation of each copy after the last step, (num_envs, obs_dim).
+    pub last_observations: Vec<f32>,
+    /// Episodes that finished during this rollout.
+    pub episodes: Vec<EpisodeStat>,
+}
+
+impl Rollout {
+    pub fn len(&self) -> usize {
+        self.rewards.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rewards.is_empty()
+    }
+
+    pub fn observation(&self, row: usize) -> &[f32] {
+        &self.observations[row * self.obs_dim..(row + 1) * self.obs_dim]
+    }
+
+    pub fn action(&self, row: usize) -> &[f32] {
+        &self.actions[row * self.act_dim..(row + 1) * self.act_dim]
+    }
+}
+
+/// Named statistics of an update (`loss/value`, `kl`, ...), for logs and metrics files.
+pub type Stats = BTreeMap<String, f64>;
+
+pub trait PolicyOptimizer: Send {
+    /// Actions for a batch of observations, (n, obs_dim) -> (n, act_dim). Stochastic unless
+    /// `deterministic` (then the distribution's mode).
+    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]);
+
+    /// One policy (and value function) update on `rollout`.
+    fn update(&mut self, rollout: &Rollout) -> Result<Stats>;
+
+    /// Writes the policy, value function, normaliser and optimiser state into `dir`.
+    fn save(&self, dir: &Path) -> Result<()>;
+
+    /// Restores what [`save`](Self::save) wrote.
+    fn load(&mut self, dir: &Path) -> Result<()>;
+
+    /// The L2 norm of each parameter group (for analyses), e.g. `policy`, `value`.
+    fn weight_norms(&self) -> Stats {
+        Stats::new()
+    }
+}
+
+/// The config of a policy optimiser, selected by `kind` in the `[optimizer]` section.
+#[typetag::serde(tag = "kind")]
+pub trait OptimizerConfig: Send + Sync + std::fmt::Debug {
+    /// Builds the optimiser (fresh networks) for a task.
+    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>>;
+
+    /// The env steps per update this optimiser wants from the sampler.
+    fn steps_per_update(&self) -> usize;
+}
+
+impl crate::registry::PluginFamily for dyn OptimizerConfig {
+    const NAME: &'static str = "optimizer";
+    const DESCRIPTION: &'static str = "policy optimisers";
+}

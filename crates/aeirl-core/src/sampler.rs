@@ -1,0 +1,136 @@
+//! Collecting on-policy experience from a vectorised environment, and evaluating a policy.
+
+use crate::env::Environment;
+use crate::optimizer::{EpisodeStat, PolicyOptimizer, Rollout};
+use crate::vec_env::VecEnv;
+
+/// Steps a [`VecEnv`] with a policy, across updates: episodes run on from one rollout to the next.
+pub struct Sampler {
+    venv: VecEnv,
+    obs: Vec<Vec<f64>>,
+    ep_return: Vec<f64>,
+    ep_len: Vec<usize>,
+    low: Vec<f32>,
+    high: Vec<f32>,
+    /// Env steps taken so far.
+    pub total_steps: u64,
+}
+
+impl Sampler {
+    /// Resets the copies (copy `i` with `seed + i`).
+    pub fn new(mut venv: VecEnv, seed: u64) -> Self {
+        let obs = venv.reset(Some(seed));
+        let n = venv.len();
+        let space = &venv.spec().action_space;
+        let low = space.low.iter().map(|&x| x as f32).collect();
+        let high = space.high.iter().map(|&x| x as f32).collect();
+        Self {
+            venv,
+            obs,
+            ep_return: vec![0.0; n],
+            ep_len: vec![0; n],
+            low,
+            high,
+            total_steps: 0,
+        }
+    }
+
+    pub fn num_envs(&self) -> usize {
+        self.venv.len()
+    }
+
+    /// Collects at least `steps` rows (a whole number of steps of every copy). The policy's actions
+    /// are clipped to the action bounds before they reach the environment; the rollout keeps them as
+    /// sampled. `rewards` starts as a copy of the environment's reward.
+    pub fn collect(&mut self, policy: &mut dyn PolicyOptimizer, steps: usize) -> Rollout {
+        let n = self.venv.len();
+        let spec = self.venv.spec();
+        let (obs_dim, act_dim) = (spec.observation_space.dim(), spec.action_space.dim());
+        let rounds = steps.div_ceil(n).max(1);
+        let rows = rounds * n;
+        let mut r = Rollout {
+            num_envs: n,
+            steps: rounds,
+            obs_dim,
+            act_dim,
+            observations: Vec::with_capacity(rows * obs_dim),
+            actions: vec![0.0; rows * act_dim],
+            rewards: Vec::with_capacity(rows),
+            env_rewards: Vec::with_capacity(rows),
+            terminated: Vec::with_capacity(rows),
+            truncated: Vec::with_capacity(rows),
+            ..Rollout::default()
+        };
+        let mut clipped = vec![0.0f32; n * act_dim];
+        for t in 0..rounds {
+            let first = t * n;
+            let obs_start = r.observations.len();
+            for o in &self.obs {
+                r.observations.extend(o.iter().map(|&x| x as f32));
+            }
+            let acts = &mut r.actions[first * act_dim..(first + n) * act_dim];
+            policy.act(&r.observations[obs_start..], false, acts);
+            for (i, (c, a)) in clipped.iter_mut().zip(acts.iter()).enumerate() {
+                let d = i % act_dim;
+                *c = a.clamp(self.low[d], self.high[d]);
+            }
+            let step = self.venv.step(&clipped);
+            for e in 0..n {
+                let reward = step.rewards[e];
+                r.env_rewards.push(reward as f32);
+                r.rewards.push(reward as f32);
+                r.terminated.push(step.terminated[e]);
+                r.truncated.push(step.truncated[e] && !step.terminated[e]);
+                self.ep_return[e] += reward;
+                self.ep_len[e] += 1;
+                if let Some(last) = &step.final_observations[e] {
+                    if !step.terminated[e] {
+                        r.final_observations
+                            .insert(first + e, last.iter().map(|&x| x as f32).collect());
+                    }
+                    r.episodes.push(EpisodeStat {
+                        ret: self.ep_return[e],
+                        len: self.ep_len[e],
+                    });
+                    self.ep_return[e] = 0.0;
+                    self.ep_len[e] = 0;
+                }
+            }
+            self.obs = step.observations;
+        }
+        r.last_observations = self.obs.iter().flatten().map(|&x| x as f32).collect();
+        self.total_steps += rows as u64;
+        r
+    }
+}
+
+/// Runs `episodes` episodes with the policy's mode (episode `i` reset with `seed + i`) and returns
+/// their environment returns.
+pub fn evaluate(
+    env: &mut dyn Environment,
+    policy: &mut dyn PolicyOptimizer,
+    episodes: usize,
+    seed: u64,
+) -> Vec<f64> {
+    let space = env.spec().action_space.clone();
+    let mut action = vec![0.0f32; space.dim()];
+    let mut returns = Vec::with_capacity(episodes);
+    for i in 0..episodes {
+        let mut obs: Vec<f32> = env.reset(Some(seed + i as u64)).iter().map(|&x| x as f32).collect();
+        let mut total = 0.0;
+        loop {
+            policy.act(&obs, true, &mut action);
+            for (d, a) in action.iter_mut().enumerate() {
+                *a = a.clamp(space.low[d] as f32, space.high[d] as f32);
+            }
+            let step = env.step(&action);
+            total += step.reward;
+            if step.done() {
+                break;
+            }
+            obs = step.observation.iter().map(|&x| x as f32).collect();
+        }
+        returns.push(total);
+    }
+    returns
+}
