@@ -7,6 +7,7 @@
 //! Errors name the key path and the file the offending value came from, and fit on one line.
 
 use crate::env::EnvConfig;
+use crate::optimizer::OptimizerConfig;
 use figment::Figment;
 use figment::providers::{Env, Format, Serialized, Toml};
 use serde::de::DeserializeOwned;
@@ -37,6 +38,36 @@ pub struct RunConfig {
     pub vec_env: VecEnvConfig,
     /// The task.
     pub env: Box<dyn EnvConfig>,
+    /// The policy optimiser (`kind = "trpo"`, `"ppo"`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub optimizer: Option<Box<dyn OptimizerConfig>>,
+    /// The training schedule.
+    #[serde(default)]
+    pub train: TrainConfig,
+}
+
+/// The training schedule shared by every training command.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// Env steps to train for.
+    pub total_steps: u64,
+    /// Evaluate (policy mode, `eval_episodes` episodes) every this many env steps.
+    pub eval_every: u64,
+    pub eval_episodes: usize,
+    /// Write a checkpoint every this many env steps (and at the end).
+    pub checkpoint_every: u64,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        Self {
+            total_steps: 1_000_000,
+            eval_every: 20_480,
+            eval_episodes: 10,
+            checkpoint_every: 102_400,
+        }
+    }
 }
 
 /// Settings of the vectorised environment.

@@ -74,7 +74,9 @@ mod tests {
 
     #[test]
     fn batches_agree_with_the_whole() {
-        let data: Vec<f32> = (0..60).map(|i| ((i * 37) % 17) as f32 * 0.5 - (i % 2) as f32).collect();
+        let data: Vec<f32> = (0..60)
+            .map(|i| ((i * 37) % 17) as f32 * 0.5 - (i % 2) as f32)
+            .collect();
         let mut whole = RunningMeanStd::new(3);
         whole.update(&data);
         let mut parts = RunningMeanStd::new(3);
@@ -87,7 +89,10 @@ mod tests {
         // Direct statistics of column 0.
         let col: Vec<f64> = data.chunks(3).map(|r| r[0] as f64).collect();
         let mean = col.iter().sum::<f64>() / col.len() as f64;
-        assert!((whole.mean[0] - mean).abs() < 1e-4, "only the tiny prior count differs");
+        assert!(
+            (whole.mean[0] - mean).abs() < 1e-4,
+            "only the tiny prior count differs"
+        );
     }
 
     #[test]

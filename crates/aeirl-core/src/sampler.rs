@@ -116,7 +116,11 @@ pub fn evaluate(
     let mut action = vec![0.0f32; space.dim()];
     let mut returns = Vec::with_capacity(episodes);
     for i in 0..episodes {
-        let mut obs: Vec<f32> = env.reset(Some(seed + i as u64)).iter().map(|&x| x as f32).collect();
+        let mut obs: Vec<f32> = env
+            .reset(Some(seed + i as u64))
+            .iter()
+            .map(|&x| x as f32)
+            .collect();
         let mut total = 0.0;
         loop {
             policy.act(&obs, true, &mut action);

@@ -32,6 +32,11 @@ enum Command {
         #[arg(long)]
         env: Option<String>,
     },
+    /// Train experts on the environment's reward, and collect their demonstrations.
+    Expert {
+        #[command(subcommand)]
+        what: crate::expert::ExpertCommand,
+    },
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -95,6 +100,7 @@ pub fn main() -> Result<()> {
         }
         Command::Rollout(args) => crate::rollout::run(&args),
         Command::Dataset { file, env } => crate::rollout::check_dataset(&file, env.as_deref()),
+        Command::Expert { what } => crate::expert::run(&what),
         Command::Bench { what } => match what {
             BenchCommand::Env(args) => crate::bench::env(&args),
         },

@@ -1,8 +1,11 @@
 //! The `aeirl` facade: links every plugin crate and implements the command line.
 
 pub mod bench;
+pub mod checkpoint;
 pub mod cli;
+pub mod expert;
 pub mod logging;
+pub mod metrics;
 pub mod plugins;
 pub mod rollout;
 
