@@ -1,4 +1,15 @@
-//! Policy-gradient optimisers: TRPO (the paper's) and PPO.
+//! Policy-gradient optimisers for aeirl, registered in the `optimizer` family: TRPO (`kind = "trpo"`,
+//! the paper's) and PPO (`kind = "ppo"`). Both own an [`actor_critic::ActorCritic`]: a Gaussian MLP
+//! policy, a separate value MLP and a running observation normaliser.
 
+pub mod actor_critic;
 pub mod cg;
 pub mod gae;
+pub mod ppo;
+pub mod trpo;
+
+pub use ppo::PpoConfig;
+pub use trpo::TrpoConfig;
+
+/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
+pub fn link() {}

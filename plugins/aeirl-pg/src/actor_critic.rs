@@ -1,0 +1,283 @@
+//! What TRPO and PPO share: the Gaussian policy, the value function, the observation normaliser, the
+//! sampling generator, and their records on disk.
+
+use aeirl_core::normalize::RunningMeanStd;
+use aeirl_nn::burn::module::Module;
+use aeirl_nn::burn::optim::{AdamConfig, GradientsParams};
+use aeirl_nn::params::flat_params;
+use aeirl_nn::{Backend, Device, GaussianPolicy, Mlp, MlpConfig, Tensor, matrix, values};
+use anyhow::{Context, Result};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Network and normaliser settings (shared by the optimiser configs).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NetworkConfig {
+    /// Hidden layer sizes of the policy's mean network and of the value network (tanh).
+    pub hidden: Vec<usize>,
+    /// The initial log standard deviation of the policy.
+    pub init_log_std: f32,
+    /// Normalise observations by a running mean and std, then clip to +-obs_clip.
+    pub normalize_observations: bool,
+    pub obs_clip: f32,
+    /// `flex` (default) or `ndarray`.
+    pub backend: Backend,
+}
+
+impl Default for NetworkConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![64, 64],
+            init_log_std: 0.0,
+            normalize_observations: true,
+            obs_clip: 5.0,
+            backend: Backend::Flex,
+        }
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct SavedState {
+    obs_rms: RunningMeanStd,
+    rng: rand_pcg::Pcg64,
+}
+
+pub struct ActorCritic {
+    /// The autodiff device the networks train on.
+    pub device: Device,
+    pub policy: GaussianPolicy,
+    /// The policy without autodiff, for acting; refreshed by [`sync`](Self::sync).
+    pub policy_inf: GaussianPolicy,
+    pub value: Mlp,
+    pub value_opt: aeirl_nn::burn::optim::ModuleOptimizer,
+    pub obs_rms: RunningMeanStd,
+    pub rng: rand_pcg::Pcg64,
+    pub config: NetworkConfig,
+    pub obs_dim: usize,
+    pub act_dim: usize,
+}
+
+impl ActorCritic {
+    pub fn new(obs_dim: usize, act_dim: usize, config: &NetworkConfig, seed: u64) -> Self {
+        let device = config.backend.device().autodiff();
+        let (policy, value) = aeirl_nn::seeded(&device, seed, || {
+            let policy = GaussianPolicy::new(
+                obs_dim,
+                act_dim,
+                &config.hidden,
+                config.init_log_std,
+                &device,
+            );
+            let value = MlpConfig::new(obs_dim, &config.hidden, 1).init(&device, 1.0);
+            // burn initialises lazily: touch every parameter now, in a fixed order.
+            flat_params(&policy);
+            flat_params(&value);
+            (policy, value)
+        });
+        Self {
+            policy_inf: policy.valid(),
+            policy,
+            value,
+            value_opt: AdamConfig::new().with_epsilon(1e-8).init(),
+            obs_rms: RunningMeanStd::new(obs_dim),
+            rng: rand_pcg::Pcg64::seed_from_u64(seed ^ 0x5eed_ac70),
+            config: config.clone(),
+            obs_dim,
+            act_dim,
+            device,
+        }
+    }
+
+    /// The inference device (no autodiff).
+    pub fn inference_device(&self) -> Device {
+        self.device.clone().without_autodiff()
+    }
+
+    /// Refreshes the acting copy after the policy changed.
+    pub fn sync(&mut self) {
+        self.policy_inf = self.policy.valid();
+    }
+
+    /// Normalised observations, row-major.
+    pub fn normalized(&self, obs: &[f32]) -> Vec<f32> {
+        let mut x = obs.to_vec();
+        if self.config.normalize_observations {
+            self.obs_rms.normalize(&mut x, self.config.obs_clip);
+        }
+        x
+    }
+
+    /// Actions for a batch of raw observations.
+    pub fn act(&mut self, obs: &[f32], deterministic: bool, out: &mut [f32]) {
+        let n = obs.len() / self.obs_dim;
+        let x = matrix(
+            self.normalized(obs),
+            n,
+            self.obs_dim,
+            &self.inference_device(),
+        );
+        let mu = values(self.policy_inf.mean.forward(x));
+        if deterministic {
+            out.copy_from_slice(&mu);
+            return;
+        }
+        let std: Vec<f32> = values(self.policy_inf.log_std.val().exp());
+        for (i, (o, m)) in out.iter_mut().zip(&mu).enumerate() {
+            let z: f32 = StandardNormal.sample(&mut self.rng);
+            *o = m + std[i % self.act_dim] * z;
+        }
+    }
+
+    /// V of normalised observations, by the value network without autodiff.
+    pub fn values_of(&self, obs_norm: Vec<f32>) -> Vec<f32> {
+        let n = obs_norm.len() / self.obs_dim;
+        if n == 0 {
+            return Vec::new();
+        }
+        let x = matrix(obs_norm, n, self.obs_dim, &self.inference_device());
+        values(self.value.valid().forward(x))
+    }
+
+    /// Regresses the value network on `targets` with Adam, `epochs` passes of shuffled minibatches;
+    /// returns the mean squared error of the last epoch.
+    pub fn fit_value(
+        &mut self,
+        obs_norm: &[f32],
+        targets: &[f32],
+        epochs: usize,
+        minibatch: usize,
+        lr: f64,
+    ) -> f64 {
+        let n = targets.len();
+        let mut order: Vec<usize> = (0..n).collect();
+        let mut last = 0.0;
+        for _ in 0..epochs {
+            order.shuffle(&mut self.rng);
+            let (mut sum, mut batches) = (0.0, 0);
+            for chunk in order.chunks(minibatch.max(1)) {
+                let mut x = Vec::with_capacity(chunk.len() * self.obs_dim);
+                let mut y = Vec::with_capacity(chunk.len());
+                for &i in chunk {
+                    x.extend_from_slice(&obs_norm[i * self.obs_dim..(i + 1) * self.obs_dim]);
+                    y.push(targets[i]);
+                }
+                let x = matrix(x, chunk.len(), self.obs_dim, &self.device);
+                let y = matrix(y, chunk.len(), 1, &self.device);
+                let loss = (self.value.forward(x) - y).square().mean();
+                sum += loss.clone().into_scalar::<f32>() as f64;
+                batches += 1;
+                let grads = GradientsParams::from_grads(loss.backward(), &self.value);
+                self.value = self.value_opt.step(lr, self.value.clone(), grads);
+            }
+            last = sum / batches.max(1) as f64;
+        }
+        last
+    }
+
+    /// Writes the networks, the value optimiser, the normaliser and the generator into `dir`.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        aeirl_nn::record::save(&self.policy, &dir.join("policy.bpk"))?;
+        aeirl_nn::record::save(&self.value, &dir.join("value.bpk"))?;
+        self.value_opt
+            .save(dir.join("value_adam.bpk"))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .context("cannot save the value optimiser")?;
+        let state = SavedState {
+            obs_rms: self.obs_rms.clone(),
+            rng: self.rng.clone(),
+        };
+        std::fs::write(
+            dir.join("actor_critic.json"),
+            serde_json::to_string(&state)?,
+        )?;
+        Ok(())
+    }
+
+    pub fn load(&mut self, dir: &Path) -> Result<()> {
+        self.policy = aeirl_nn::record::load(self.policy.clone(), &dir.join("policy.bpk"))?;
+        self.value = aeirl_nn::record::load(self.value.clone(), &dir.join("value.bpk"))?;
+        self.value_opt = AdamConfig::new()
+            .with_epsilon(1e-8)
+            .init()
+            .load(dir.join("value_adam.bpk"))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .context("cannot load the value optimiser")?;
+        let file = dir.join("actor_critic.json");
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("cannot read {}", file.display()))?;
+        let state: SavedState = serde_json::from_str(&text)
+            .with_context(|| format!("{} is malformed", file.display()))?;
+        anyhow::ensure!(
+            state.obs_rms.dim() == self.obs_dim,
+            "{} normalises {} observation dimensions, the task has {}",
+            file.display(),
+            state.obs_rms.dim(),
+            self.obs_dim
+        );
+        self.obs_rms = state.obs_rms;
+        self.rng = state.rng;
+        self.sync();
+        Ok(())
+    }
+
+    /// GAE advantages (standardised if asked) and value targets for a rollout, with the values it
+    /// used, all under the current normaliser.
+    pub fn advantages(
+        &self,
+        r: &aeirl_core::Rollout,
+        gamma: f32,
+        lambda: f32,
+        bootstrap_timeouts: bool,
+        standardize: bool,
+    ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let p = crate::gae::plan(r, bootstrap_timeouts);
+        let values = self.values_of(self.normalized(&r.observations));
+        let extra = self.values_of(self.normalized(&p.extra_observations));
+        let (mut adv, returns) = crate::gae::gae(r, &values, &extra, &p, gamma, lambda);
+        if standardize {
+            crate::gae::standardize(&mut adv);
+        }
+        (adv, returns, values)
+    }
+
+    /// Log-probabilities of `actions` under the current policy (no autodiff).
+    pub fn log_probs(&self, obs_norm: Tensor<2>, actions: Tensor<2>) -> Tensor<1> {
+        self.policy_inf.log_prob(obs_norm, actions)
+    }
+
+    pub fn weight_norms(&self) -> aeirl_core::Stats {
+        aeirl_core::Stats::from([
+            (
+                "weights/policy".to_string(),
+                aeirl_nn::params::norm(&flat_params(&self.policy)),
+            ),
+            (
+                "weights/value".to_string(),
+                aeirl_nn::params::norm(&flat_params(&self.value)),
+            ),
+        ])
+    }
+}
+
+/// The fraction of the targets' variance that the predictions explain.
+pub fn explained_variance(pred: &[f32], target: &[f32]) -> f64 {
+    let n = target.len().max(1) as f64;
+    let mean = target.iter().map(|&t| t as f64).sum::<f64>() / n;
+    let var = target
+        .iter()
+        .map(|&t| (t as f64 - mean).powi(2))
+        .sum::<f64>()
+        / n;
+    let resid: Vec<f64> = pred
+        .iter()
+        .zip(target)
+        .map(|(&p, &t)| t as f64 - p as f64)
+        .collect();
+    let rmean = resid.iter().sum::<f64>() / n;
+    let rvar = resid.iter().map(|r| (r - rmean).powi(2)).sum::<f64>() / n;
+    if var == 0.0 { 0.0 } else { 1.0 - rvar / var }
+}

@@ -1,0 +1,259 @@
+//! PPO (Schulman et al. 2017) with the clipped surrogate, GAE, shuffled minibatches over several
+//! epochs, an optional KL early stop and optional value clipping. The policy and the value function
+//! are separate networks with separate Adam optimisers.
+
+use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
+use aeirl_core::{EnvSpec, OptimizerConfig, PolicyOptimizer, Rollout, Stats};
+use aeirl_nn::burn::grad_clipping::GradientClippingConfig;
+use aeirl_nn::burn::module::Module;
+use aeirl_nn::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use aeirl_nn::{Tensor, matrix, vector};
+use anyhow::{Context, Result, bail};
+use rand::seq::SliceRandom;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// PPO's settings; the defaults are Stable-Baselines3's for MuJoCo.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpoConfig {
+    pub steps_per_update: usize,
+    pub gamma: f32,
+    pub lambda: f32,
+    pub learning_rate: f64,
+    pub epochs: usize,
+    pub minibatch: usize,
+    /// The ratio clip range.
+    pub clip_range: f32,
+    /// Clip the value prediction to +-this around the old one (`None`: no value clipping).
+    pub clip_range_vf: Option<f32>,
+    pub entropy_coef: f32,
+    /// Gradient clipping by norm, per parameter tensor (`None`: none).
+    pub max_grad_norm: Option<f32>,
+    /// Stop the epochs early once the approximate KL exceeds 1.5 x this (`None`: never).
+    pub target_kl: Option<f64>,
+    pub normalize_advantages: bool,
+    pub bootstrap_timeouts: bool,
+    pub network: NetworkConfig,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        Self {
+            steps_per_update: 2048,
+            gamma: 0.99,
+            lambda: 0.95,
+            learning_rate: 3e-4,
+            epochs: 10,
+            minibatch: 64,
+            clip_range: 0.2,
+            clip_range_vf: None,
+            entropy_coef: 0.0,
+            max_grad_norm: Some(0.5),
+            target_kl: None,
+            normalize_advantages: true,
+            bootstrap_timeouts: true,
+            network: NetworkConfig::default(),
+        }
+    }
+}
+
+impl PpoConfig {
+    fn adam(&self) -> ModuleOptimizer {
+        AdamConfig::new()
+            .with_epsilon(1e-8)
+            .with_grad_clipping(self.max_grad_norm.map(GradientClippingConfig::Norm))
+            .init()
+    }
+}
+
+#[typetag::serde(name = "ppo")]
+impl OptimizerConfig for PpoConfig {
+    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
+        if self.steps_per_update == 0 || self.epochs == 0 || self.minibatch == 0 {
+            bail!("ppo: steps_per_update, epochs and minibatch must be positive");
+        }
+        let mut ac = ActorCritic::new(
+            spec.observation_space.dim(),
+            spec.action_space.dim(),
+            &self.network,
+            seed,
+        );
+        ac.value_opt = self.adam();
+        Ok(Box::new(Ppo {
+            policy_opt: self.adam(),
+            config: self.clone(),
+            ac,
+        }))
+    }
+
+    fn steps_per_update(&self) -> usize {
+        self.steps_per_update
+    }
+}
+
+aeirl_core::register_plugin!(
+    dyn OptimizerConfig,
+    PpoConfig,
+    "proximal policy optimisation (clipped)"
+);
+
+pub struct Ppo {
+    pub config: PpoConfig,
+    pub ac: ActorCritic,
+    pub policy_opt: ModuleOptimizer,
+}
+
+impl PolicyOptimizer for Ppo {
+    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
+        self.ac.act(observations, deterministic, actions);
+    }
+
+    fn update(&mut self, r: &Rollout) -> Result<Stats> {
+        let cfg = self.config.clone();
+        let (adv, returns, values_old) =
+            self.ac
+                .advantages(r, cfg.gamma, cfg.lambda, cfg.bootstrap_timeouts, false);
+        if cfg.network.normalize_observations {
+            self.ac.obs_rms.update(&r.observations);
+        }
+        let rows = r.len();
+        let (obs_dim, act_dim) = (self.ac.obs_dim, self.ac.act_dim);
+        let obs_norm = self.ac.normalized(&r.observations);
+        let inf = self.ac.inference_device();
+        let dev = self.ac.device.clone();
+        let logp_old = aeirl_nn::values(self.ac.log_probs(
+            matrix(obs_norm.clone(), rows, obs_dim, &inf),
+            matrix(r.actions.clone(), rows, act_dim, &inf),
+        ));
+
+        let mut order: Vec<usize> = (0..rows).collect();
+        let (mut pg_sum, mut vf_sum, mut kl_sum, mut clip_sum, mut batches) =
+            (0.0, 0.0, 0.0, 0.0, 0usize);
+        let mut last_kl = 0.0;
+        let mut epochs_done = 0;
+        'epochs: for _ in 0..cfg.epochs {
+            order.shuffle(&mut self.ac.rng);
+            for chunk in order.chunks(cfg.minibatch) {
+                let gather = |src: &[f32], width: usize| -> Vec<f32> {
+                    let mut out = Vec::with_capacity(chunk.len() * width);
+                    for &i in chunk {
+                        out.extend_from_slice(&src[i * width..(i + 1) * width]);
+                    }
+                    out
+                };
+                let m = chunk.len();
+                let mut mb_adv = gather(&adv, 1);
+                if cfg.normalize_advantages && m > 1 {
+                    crate::gae::standardize(&mut mb_adv);
+                }
+                let obs = matrix(gather(&obs_norm, obs_dim), m, obs_dim, &dev);
+                let actions = matrix(gather(&r.actions, act_dim), m, act_dim, &dev);
+                let old = vector(gather(&logp_old, 1), &dev);
+                let advt = vector(mb_adv, &dev);
+
+                let logp = self.ac.policy.log_prob(obs.clone(), actions);
+                let log_ratio = logp - old;
+                let ratio = log_ratio.clone().exp();
+                let unclipped = ratio.clone() * advt.clone();
+                let clipped = ratio
+                    .clone()
+                    .clamp(1.0 - cfg.clip_range, 1.0 + cfg.clip_range)
+                    * advt;
+                let mut loss = unclipped.min_pair(clipped).mean().neg();
+                if cfg.entropy_coef != 0.0 {
+                    loss = loss - self.ac.policy.entropy().mul_scalar(cfg.entropy_coef);
+                }
+                // Diagnostics without autodiff.
+                let lr_inf = log_ratio.inner();
+                let kl = ((lr_inf.clone().exp().sub_scalar(1.0)) - lr_inf.clone())
+                    .mean()
+                    .into_scalar::<f32>() as f64;
+                let clip_frac = lr_inf
+                    .exp()
+                    .sub_scalar(1.0)
+                    .abs()
+                    .greater_elem(cfg.clip_range)
+                    .float()
+                    .mean()
+                    .into_scalar::<f32>() as f64;
+                pg_sum += loss.clone().into_scalar::<f32>() as f64;
+                let grads = GradientsParams::from_grads(loss.backward(), &self.ac.policy);
+                self.ac.policy =
+                    self.policy_opt
+                        .step(cfg.learning_rate, self.ac.policy.clone(), grads);
+
+                let v = self.ac.value.forward(obs).squeeze_dim::<1>(1);
+                let target = vector(gather(&returns, 1), &dev);
+                let vf_loss = match cfg.clip_range_vf {
+                    None => (v - target).square().mean(),
+                    Some(c) => {
+                        let v_old: Tensor<1> = vector(gather(&values_old, 1), &dev);
+                        let v_clip = v_old.clone() + (v.clone() - v_old).clamp(-c, c);
+                        let a = (v - target.clone()).square();
+                        let b = (v_clip - target).square();
+                        a.max_pair(b).mean()
+                    }
+                };
+                vf_sum += vf_loss.clone().into_scalar::<f32>() as f64;
+                let grads = GradientsParams::from_grads(vf_loss.backward(), &self.ac.value);
+                self.ac.value =
+                    self.ac
+                        .value_opt
+                        .step(cfg.learning_rate, self.ac.value.clone(), grads);
+
+                kl_sum += kl;
+                clip_sum += clip_frac;
+                batches += 1;
+                last_kl = kl;
+                if cfg.target_kl.is_some_and(|t| kl > 1.5 * t) {
+                    epochs_done += 1;
+                    break 'epochs;
+                }
+            }
+            epochs_done += 1;
+        }
+        self.ac.sync();
+        let b = batches.max(1) as f64;
+        let mut stats = Stats::new();
+        stats.insert("losses/policy_loss".into(), pg_sum / b);
+        stats.insert("losses/value_loss".into(), vf_sum / b);
+        stats.insert("losses/approx_kl".into(), kl_sum / b);
+        stats.insert("losses/last_approx_kl".into(), last_kl);
+        stats.insert("losses/clip_fraction".into(), clip_sum / b);
+        stats.insert(
+            "losses/explained_variance".into(),
+            explained_variance(&values_old, &returns),
+        );
+        stats.insert("ppo/epochs".into(), epochs_done as f64);
+        stats.insert(
+            "policy/entropy".into(),
+            self.ac.policy_inf.entropy().into_scalar::<f32>() as f64,
+        );
+        Ok(stats)
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.ac.save(dir)?;
+        self.policy_opt
+            .save(dir.join("policy_adam.bpk"))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .context("cannot save the policy optimiser")
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        self.ac.load(dir)?;
+        self.policy_opt = self
+            .config
+            .adam()
+            .load(dir.join("policy_adam.bpk"))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .context("cannot load the policy optimiser")?;
+        self.ac.policy_inf = self.ac.policy.valid();
+        Ok(())
+    }
+
+    fn weight_norms(&self) -> Stats {
+        self.ac.weight_norms()
+    }
+}

@@ -1,0 +1,330 @@
+//! TRPO (Schulman et al. 2015), the paper's policy optimiser, as in OpenAI baselines' `trpo_mpi`:
+//! natural gradient by conjugate gradients on Fisher-vector products, a step scaled to the KL
+//! bound, and a backtracking line search that checks the KL and the surrogate's improvement; the
+//! value function is fitted separately with Adam.
+//!
+//! Fisher-vector products without double backward: for the Gaussian policy the Fisher is
+//! F = E[J^T M J], with J the Jacobian of the mean output with respect to the mean network's
+//! parameters and M = 1/sigma^2; the log-std block is 2 I. `J v` comes from the MLP's tangent pass,
+//! `J^T (M J v)` from one ordinary backward pass of sum(stopgrad(M J v / N) * mu(theta)).
+
+use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
+use crate::cg::{conjugate_gradient, dot};
+use aeirl_core::{EnvSpec, OptimizerConfig, PolicyOptimizer, Rollout, Stats};
+use aeirl_nn::gaussian::{log_prob, mean_kl};
+use aeirl_nn::params::{flat_grads, flat_params, norm, set_flat_params};
+use aeirl_nn::{Tensor, matrix, values, vector};
+use anyhow::{Result, bail};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// TRPO's settings; the defaults are the paper's (the authors' code, after OpenAI baselines).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrpoConfig {
+    /// Env steps per policy update.
+    pub steps_per_update: usize,
+    /// Discount.
+    pub gamma: f32,
+    /// GAE's lambda.
+    pub lambda: f32,
+    /// The KL bound of each step.
+    pub max_kl: f64,
+    pub cg_iters: usize,
+    pub cg_damping: f64,
+    /// Fisher-vector products use every k-th sample (baselines: 5).
+    pub fvp_subsample: usize,
+    /// Halvings tried by the line search.
+    pub line_search_steps: usize,
+    /// Standardise advantages per batch.
+    pub normalize_advantages: bool,
+    /// Entropy bonus of the surrogate (0 in the paper).
+    pub entropy_coef: f64,
+    /// Bootstrap the value at a time-limit truncation; `false` treats it as terminal (the authors' code).
+    pub bootstrap_timeouts: bool,
+    pub vf_epochs: usize,
+    pub vf_lr: f64,
+    pub vf_minibatch: usize,
+    pub network: NetworkConfig,
+}
+
+impl Default for TrpoConfig {
+    fn default() -> Self {
+        Self {
+            steps_per_update: 1024,
+            gamma: 0.995,
+            lambda: 0.97,
+            max_kl: 0.01,
+            cg_iters: 10,
+            cg_damping: 0.1,
+            fvp_subsample: 5,
+            line_search_steps: 10,
+            normalize_advantages: true,
+            entropy_coef: 0.0,
+            bootstrap_timeouts: true,
+            vf_epochs: 5,
+            vf_lr: 1e-3,
+            vf_minibatch: 128,
+            network: NetworkConfig::default(),
+        }
+    }
+}
+
+#[typetag::serde(name = "trpo")]
+impl OptimizerConfig for TrpoConfig {
+    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
+        if self.steps_per_update == 0 || self.cg_iters == 0 || self.max_kl <= 0.0 {
+            bail!("trpo: steps_per_update and cg_iters must be positive, and max_kl > 0");
+        }
+        let ac = ActorCritic::new(
+            spec.observation_space.dim(),
+            spec.action_space.dim(),
+            &self.network,
+            seed,
+        );
+        Ok(Box::new(Trpo {
+            config: self.clone(),
+            ac,
+        }))
+    }
+
+    fn steps_per_update(&self) -> usize {
+        self.steps_per_update
+    }
+}
+
+aeirl_core::register_plugin!(
+    dyn OptimizerConfig,
+    TrpoConfig,
+    "trust region policy optimisation (the paper's optimiser)"
+);
+
+pub struct Trpo {
+    pub config: TrpoConfig,
+    pub ac: ActorCritic,
+}
+
+/// The surrogate objective's pieces, on one batch.
+struct Batch {
+    obs: Tensor<2>,
+    actions: Tensor<2>,
+    adv: Tensor<1>,
+    logp_old: Tensor<1>,
+    mu_old: Tensor<2>,
+    log_std_old: Tensor<1>,
+}
+
+impl Trpo {
+    /// Surrogate (mean ratio * advantage, plus the entropy bonus) and mean KL from the old policy,
+    /// for the policy `policy` (inference copy).
+    fn surrogate_and_kl(&self, policy: &aeirl_nn::GaussianPolicy, b: &Batch) -> (f64, f64) {
+        let mu = policy.mean.forward(b.obs.clone());
+        let ls = policy.log_std.val();
+        let logp = log_prob(mu.clone(), ls.clone(), b.actions.clone());
+        let surr = ((logp - b.logp_old.clone()).exp() * b.adv.clone()).mean();
+        let mut surr = surr.into_scalar::<f32>() as f64;
+        if self.config.entropy_coef != 0.0 {
+            surr += self.config.entropy_coef * policy.entropy().into_scalar::<f32>() as f64;
+        }
+        let kl =
+            mean_kl(b.mu_old.clone(), b.log_std_old.clone(), mu, ls).into_scalar::<f32>() as f64;
+        (surr, kl)
+    }
+
+    /// F v + damping v on the subsampled batch `obs_ad` (autodiff) / `obs_inf` (plain).
+    pub fn fisher_vector_product(
+        &self,
+        obs_ad: &Tensor<2>,
+        obs_inf: &Tensor<2>,
+        v: &[f32],
+    ) -> Vec<f32> {
+        let ac = &self.ac;
+        let n_params = v.len();
+        let act_dim = ac.act_dim;
+        let mean_params = n_params - act_dim;
+        // The direction, laid out like the mean network.
+        let mut mean_dir = v[..mean_params].to_vec();
+        mean_dir.extend(std::iter::repeat_n(0.0, act_dim));
+        let tangent = set_flat_params(ac.policy_inf.clone(), &mean_dir);
+        let (_, jv) = ac
+            .policy_inf
+            .mean
+            .forward_tangent(obs_inf.clone(), &tangent.mean);
+        let n = obs_inf.dims()[0] as f32;
+        let inv_var: Tensor<2> = ac
+            .policy_inf
+            .log_std
+            .val()
+            .mul_scalar(-2.0)
+            .exp()
+            .unsqueeze_dim(0);
+        let c = (jv * inv_var).div_scalar(n);
+        let mu = ac.policy.mean.forward(obs_ad.clone());
+        let grads = (mu * Tensor::from_inner(c)).sum().backward();
+        let mut fv = flat_grads(&ac.policy, &grads);
+        for i in 0..act_dim {
+            fv[mean_params + i] = 2.0 * v[mean_params + i];
+        }
+        for (f, x) in fv.iter_mut().zip(v) {
+            *f += (self.config.cg_damping as f32) * x;
+        }
+        fv
+    }
+}
+
+impl PolicyOptimizer for Trpo {
+    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
+        self.ac.act(observations, deterministic, actions);
+    }
+
+    fn update(&mut self, r: &Rollout) -> Result<Stats> {
+        let cfg = self.config.clone();
+        let (adv, returns, values_before) = self.ac.advantages(
+            r,
+            cfg.gamma,
+            cfg.lambda,
+            cfg.bootstrap_timeouts,
+            cfg.normalize_advantages,
+        );
+        if cfg.network.normalize_observations {
+            self.ac.obs_rms.update(&r.observations);
+        }
+        let rows = r.len();
+        let (obs_dim, act_dim) = (self.ac.obs_dim, self.ac.act_dim);
+        let obs_norm = self.ac.normalized(&r.observations);
+        let inf = self.ac.inference_device();
+        let dev = self.ac.device.clone();
+
+        // The old policy's outputs, constants of the step.
+        let obs_inf = matrix(obs_norm.clone(), rows, obs_dim, &inf);
+        let actions_inf = matrix(r.actions.clone(), rows, act_dim, &inf);
+        let mu_old = self.ac.policy_inf.mean.forward(obs_inf.clone());
+        let log_std_old = self.ac.policy_inf.log_std.val();
+        let logp_old = log_prob(mu_old.clone(), log_std_old.clone(), actions_inf.clone());
+        let batch = Batch {
+            obs: obs_inf.clone(),
+            actions: actions_inf,
+            adv: vector(adv.clone(), &inf),
+            logp_old: logp_old.clone(),
+            mu_old: mu_old.clone(),
+            log_std_old: log_std_old.clone(),
+        };
+        let (surr_before, _) = self.surrogate_and_kl(&self.ac.policy_inf, &batch);
+
+        // The policy gradient.
+        let obs_ad = matrix(obs_norm.clone(), rows, obs_dim, &dev);
+        let actions_ad = matrix(r.actions.clone(), rows, act_dim, &dev);
+        let logp = self.ac.policy.log_prob(obs_ad, actions_ad);
+        let ratio = (logp - Tensor::from_inner(logp_old)).exp();
+        let mut surr = (ratio * vector(adv.clone(), &dev)).mean();
+        if cfg.entropy_coef != 0.0 {
+            surr = surr + self.ac.policy.entropy().mul_scalar(cfg.entropy_coef as f32);
+        }
+        let g = flat_grads(&self.ac.policy, &surr.backward());
+        if g.iter().any(|x| !x.is_finite()) {
+            bail!("trpo: the policy gradient is not finite");
+        }
+        let mut stats = Stats::new();
+        let theta = flat_params(&self.ac.policy);
+        let mut step_size = 0.0;
+        let mut kl_after = 0.0;
+        if g.iter().any(|&x| x != 0.0) {
+            // Natural gradient direction by CG on the subsampled Fisher.
+            let k = cfg.fvp_subsample.max(1);
+            let sub: Vec<usize> = (0..rows).step_by(k).collect();
+            let mut sub_obs = Vec::with_capacity(sub.len() * obs_dim);
+            for &i in &sub {
+                sub_obs.extend_from_slice(&obs_norm[i * obs_dim..(i + 1) * obs_dim]);
+            }
+            let sub_ad = matrix(sub_obs.clone(), sub.len(), obs_dim, &dev);
+            let sub_inf = matrix(sub_obs, sub.len(), obs_dim, &inf);
+            let fvp = |v: &[f32]| self.fisher_vector_product(&sub_ad, &sub_inf, v);
+            let stepdir = conjugate_gradient(fvp, &g, cfg.cg_iters, 1e-10);
+            let shs = 0.5
+                * dot(
+                    &stepdir,
+                    &self.fisher_vector_product(&sub_ad, &sub_inf, &stepdir),
+                );
+            if !(shs.is_finite() && shs > 0.0) {
+                bail!("trpo: the Fisher quadratic form is {shs}");
+            }
+            let lm = (shs / cfg.max_kl).sqrt();
+            let fullstep: Vec<f32> = stepdir.iter().map(|&s| (s as f64 / lm) as f32).collect();
+            let expected = dot(&g, &fullstep);
+            // Backtracking line search.
+            let mut frac = 1.0f64;
+            let mut accepted = None;
+            for _ in 0..cfg.line_search_steps.max(1) {
+                let candidate: Vec<f32> = theta
+                    .iter()
+                    .zip(&fullstep)
+                    .map(|(&t, &s)| t + (frac as f32) * s)
+                    .collect();
+                let policy = set_flat_params(self.ac.policy_inf.clone(), &candidate);
+                let (surr, kl) = self.surrogate_and_kl(&policy, &batch);
+                let improve = surr - surr_before;
+                if surr.is_finite() && kl.is_finite() && kl <= 1.5 * cfg.max_kl && improve > 0.0 {
+                    accepted = Some((candidate, kl, improve));
+                    break;
+                }
+                frac *= 0.5;
+            }
+            stats.insert("trpo/expected_improve".into(), expected);
+            match accepted {
+                Some((candidate, kl, improve)) => {
+                    self.ac.policy = set_flat_params(self.ac.policy.clone(), &candidate);
+                    step_size = frac;
+                    kl_after = kl;
+                    stats.insert("trpo/improve".into(), improve);
+                }
+                None => {
+                    stats.insert("trpo/improve".into(), 0.0);
+                }
+            }
+        }
+        self.ac.sync();
+        stats.insert("trpo/step_fraction".into(), step_size);
+        stats.insert("losses/approx_kl".into(), kl_after);
+        stats.insert("losses/surrogate".into(), surr_before);
+        stats.insert("trpo/grad_norm".into(), norm(&g));
+        stats.insert(
+            "policy/log_std_mean".into(),
+            values(self.ac.policy_inf.log_std.val())
+                .iter()
+                .map(|&x| x as f64)
+                .sum::<f64>()
+                / act_dim as f64,
+        );
+        stats.insert(
+            "policy/entropy".into(),
+            self.ac.policy_inf.entropy().into_scalar::<f32>() as f64,
+        );
+
+        // The value function, on the lambda-returns.
+        let vf_loss = self.ac.fit_value(
+            &obs_norm,
+            &returns,
+            cfg.vf_epochs,
+            cfg.vf_minibatch,
+            cfg.vf_lr,
+        );
+        stats.insert("losses/value_loss".into(), vf_loss);
+        stats.insert(
+            "losses/explained_variance".into(),
+            explained_variance(&values_before, &returns),
+        );
+        Ok(stats)
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.ac.save(dir)
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        self.ac.load(dir)
+    }
+
+    fn weight_norms(&self) -> Stats {
+        self.ac.weight_norms()
+    }
+}

@@ -1,0 +1,129 @@
+//! TRPO and PPO each lift InvertedPendulum-v5 from random (about 5) to at least 900 mean return
+//! (mode action, 10 episodes) within 100k env steps; checkpoints round-trip bit for bit.
+
+use aeirl_core::sampler::{Sampler, evaluate};
+use aeirl_core::{EnvConfig, OptimizerConfig, PolicyOptimizer, VecEnv};
+
+fn pendulum() -> Box<dyn EnvConfig> {
+    aeirl_mujoco::link();
+    serde_json::from_value(serde_json::json!({"kind": "InvertedPendulum-v5"})).unwrap()
+}
+
+fn optimizer(value: serde_json::Value) -> Box<dyn OptimizerConfig> {
+    aeirl_pg::link();
+    serde_json::from_value(value).unwrap()
+}
+
+/// Trains until the evaluation return reaches `target` or `budget` env steps pass; returns
+/// (steps used, evaluations).
+fn train(config: &dyn OptimizerConfig, budget: u64, target: f64) -> (u64, Vec<f64>) {
+    let env = pendulum();
+    let mut eval_env = env.build().unwrap();
+    let spec = eval_env.spec().clone();
+    let mut opt = config.build(&spec, 0).unwrap();
+    let before = evaluate(eval_env.as_mut(), opt.as_mut(), 10, 10_000);
+    let mut evals = vec![before.iter().sum::<f64>() / 10.0];
+    let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
+    let mut sampler = Sampler::new(venv, 0);
+    while sampler.total_steps < budget {
+        let rollout = sampler.collect(opt.as_mut(), config.steps_per_update());
+        let stats = opt.update(&rollout).unwrap();
+        assert!(stats.values().all(|v| v.is_finite()), "{stats:?}");
+        let returns = evaluate(eval_env.as_mut(), opt.as_mut(), 10, 10_000);
+        evals.push(returns.iter().sum::<f64>() / 10.0);
+        if *evals.last().unwrap() >= target {
+            break;
+        }
+    }
+    (sampler.total_steps, evals)
+}
+
+#[test]
+fn trpo_learns_inverted_pendulum() {
+    let config = optimizer(serde_json::json!({"kind": "trpo"}));
+    let (steps, evals) = train(config.as_ref(), 100_000, 900.0);
+    assert!(evals[0] < 50.0, "starts near random: {}", evals[0]);
+    assert!(
+        *evals.last().unwrap() >= 900.0,
+        "after {steps} steps: {evals:?}"
+    );
+    println!("trpo: {} after {steps} steps", evals.last().unwrap());
+}
+
+#[test]
+fn ppo_learns_inverted_pendulum() {
+    let config = optimizer(serde_json::json!({"kind": "ppo"}));
+    let (steps, evals) = train(config.as_ref(), 100_000, 900.0);
+    assert!(evals[0] < 50.0, "starts near random: {}", evals[0]);
+    assert!(
+        *evals.last().unwrap() >= 900.0,
+        "after {steps} steps: {evals:?}"
+    );
+    println!("ppo: {} after {steps} steps", evals.last().unwrap());
+}
+
+fn round_trip(kind: &str) {
+    let env = pendulum();
+    let spec = env.build().unwrap().spec().clone();
+    let config = optimizer(serde_json::json!({"kind": kind, "steps_per_update": 256}));
+    let mut a = config.build(&spec, 1).unwrap();
+    // Change every state a checkpoint holds: one update.
+    let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
+    let mut sampler = Sampler::new(venv, 0);
+    let rollout = sampler.collect(a.as_mut(), 256);
+    a.update(&rollout).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    a.save(dir.path()).unwrap();
+    let mut b = config.build(&spec, 99).unwrap();
+    b.load(dir.path()).unwrap();
+    let obs: Vec<f32> = (0..4 * 5).map(|i| (i as f32 * 0.3).sin()).collect();
+    let act = |p: &mut Box<dyn PolicyOptimizer>, det: bool| {
+        let mut out = vec![0.0f32; 5];
+        p.act(&obs, det, &mut out);
+        out
+    };
+    assert_eq!(act(&mut a, true), act(&mut b, true), "{kind}: same mode");
+    assert_eq!(
+        act(&mut a, false),
+        act(&mut b, false),
+        "{kind}: same samples (generator restored)"
+    );
+    assert_eq!(a.weight_norms(), b.weight_norms());
+    // And the next update is the same too (optimiser state restored).
+    let mut sa = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 5);
+    let mut sb = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 5);
+    let ra = sa.collect(a.as_mut(), 256);
+    let rb = sb.collect(b.as_mut(), 256);
+    assert_eq!(ra.actions, rb.actions);
+    assert_eq!(
+        a.update(&ra).unwrap(),
+        b.update(&rb).unwrap(),
+        "{kind}: same next update"
+    );
+    assert_eq!(act(&mut a, true), act(&mut b, true));
+}
+
+#[test]
+fn trpo_checkpoint_round_trips() {
+    round_trip("trpo");
+}
+
+#[test]
+fn ppo_checkpoint_round_trips() {
+    round_trip("ppo");
+}
+
+#[test]
+fn a_checkpoint_of_another_task_is_refused() {
+    let env = pendulum();
+    let spec = env.build().unwrap().spec().clone();
+    let config = optimizer(serde_json::json!({"kind": "trpo"}));
+    let a = config.build(&spec, 1).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    a.save(dir.path()).unwrap();
+    let hopper: Box<dyn EnvConfig> =
+        serde_json::from_value(serde_json::json!({"kind": "Hopper-v5"})).unwrap();
+    let mut b = config.build(hopper.build().unwrap().spec(), 1).unwrap();
+    let err = format!("{:#}", b.load(dir.path()).unwrap_err());
+    assert!(err.contains("policy.bpk"), "{err}");
+}
