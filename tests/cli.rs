@@ -227,3 +227,113 @@ fn an_unknown_policy_is_a_clear_error() {
         "{line}"
     );
 }
+
+fn expert_train(dir: &Path, total: u64, extra: &[&str]) -> Output {
+    let total = format!("train.total_steps={total}");
+    let mut args = vec![
+        "expert",
+        "train",
+        "--env",
+        "InvertedPendulum-v5",
+        "--run-dir",
+        "run",
+        "--set",
+        &total,
+        "--set",
+        "optimizer.steps_per_update=512",
+        "--set",
+        "train.eval_every=1024",
+        "--set",
+        "train.checkpoint_every=1024",
+        "--set",
+        "train.eval_episodes=2",
+    ];
+    args.extend_from_slice(extra);
+    aeirl(&args, dir)
+}
+
+#[test]
+fn expert_train_resume_and_collect() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = expert_train(dir.path(), 2048, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = dir.path().join("run");
+    for file in [
+        "config.toml",
+        "metrics.csv",
+        "eval.csv",
+        "checkpoint/trainer.json",
+        "checkpoint/policy.bpk",
+    ] {
+        assert!(run.join(file).is_file(), "{file} written");
+    }
+    let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    assert_eq!(
+        metrics.lines().count(),
+        1 + 4,
+        "a header and 4 iterations of 512 steps:\n{metrics}"
+    );
+
+    // Without --resume, an existing run is not overwritten.
+    let line = assert_clean_error(&expert_train(dir.path(), 4096, &[]));
+    assert!(line.contains("--resume"), "{line}");
+
+    // --resume continues from step 2048 to 4096: iterations 5..8 appended.
+    let o = expert_train(dir.path(), 4096, &["--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    let header: Vec<&str> = metrics.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<f64>> = metrics
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let iterations: Vec<f64> = rows.iter().map(|r| r[col("iteration")]).collect();
+    assert_eq!(iterations, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
+    assert_eq!(rows.last().unwrap()[col("env_steps")], 4096.0);
+    let state = std::fs::read_to_string(run.join("checkpoint/trainer.json")).unwrap();
+    assert!(state.contains("\"env_steps\": 4096"), "{state}");
+
+    // Collect a dataset from the checkpoint; the dataset reader accepts it.
+    let o = aeirl(
+        &[
+            "expert",
+            "collect",
+            "--policy",
+            "run/checkpoint",
+            "--episodes",
+            "3",
+            "--out",
+            "demo.npz",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = aeirl(
+        &["dataset", "demo.npz", "--env", "InvertedPendulum-v5"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("3 episodes"), "{}", stdout(&o));
+    let data = aeirl_core::dataset::Dataset::load(&dir.path().join("demo.npz"), None).unwrap();
+    assert_eq!(data.metadata.episode_returns.len(), 3);
+    assert!(
+        data.actions.iter().all(|a| a.abs() <= 3.0),
+        "actions clipped to the bounds"
+    );
+}
+
+#[test]
+fn a_missing_checkpoint_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let line = assert_clean_error(&aeirl(
+        &["expert", "collect", "--policy", "nowhere", "--out", "x.npz"],
+        dir.path(),
+    ));
+    assert!(line.contains("no checkpoint in nowhere"), "{line}");
+}

@@ -150,3 +150,57 @@ pub fn env(args: &BenchEnvArgs) -> Result<()> {
     }
     Ok(())
 }
+
+#[derive(Args, Debug)]
+pub struct BenchTrainArgs {
+    #[command(flatten)]
+    pub config: crate::cli::ConfigArgs,
+    /// Env steps of training to time.
+    #[arg(long, default_value_t = 51_200)]
+    pub steps: u64,
+}
+
+/// `aeirl bench train`: the whole training loop (sampling, value predictions, policy and value
+/// updates) on the environment's reward, against the bare env-step rate of the same task in the
+/// same run.
+pub fn train(args: &BenchTrainArgs) -> Result<()> {
+    let config = args.config.load()?;
+    let Some(opt_config) = &config.optimizer else {
+        anyhow::bail!("no [optimizer] section");
+    };
+    let mut env = config.env.build()?;
+    let spec = env.spec().clone();
+    let (bare, _) = single(env.as_mut(), 20_000);
+    let venv = VecEnv::from_fn(config.vec_env.num_envs, config.vec_env.threads, || {
+        config.env.build()
+    })?;
+    let mut sampler = aeirl_core::sampler::Sampler::new(venv, config.seed);
+    let mut optimizer = opt_config.build(&spec, config.seed)?;
+    let (mut sampling, mut updating) = (0.0f64, 0.0f64);
+    let mut returns = Vec::new();
+    let start = Instant::now();
+    while sampler.total_steps < args.steps {
+        let t0 = Instant::now();
+        let rollout = sampler.collect(optimizer.as_mut(), opt_config.steps_per_update());
+        let t1 = Instant::now();
+        optimizer.update(&rollout)?;
+        updating += t1.elapsed().as_secs_f64();
+        sampling += (t1 - t0).as_secs_f64();
+        returns.extend(rollout.episodes.iter().map(|e| e.ret));
+    }
+    let total = start.elapsed().as_secs_f64();
+    let rate = sampler.total_steps as f64 / total;
+    let tail = &returns[returns.len().saturating_sub(10)..];
+    let (mean, _) = aeirl_core::dataset::mean_std(tail);
+    println!(
+        "| task | env steps | bare env-step/s | training env-step/s | ratio | sampling s | updates s | last 10 episodes' return |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    println!(
+        "| {} | {} | {bare:.0} | {rate:.0} | {:.2} | {sampling:.1} | {updating:.1} | {mean:.1} |",
+        spec.id,
+        sampler.total_steps,
+        rate / bare
+    );
+    Ok(())
+}

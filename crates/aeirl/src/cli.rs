@@ -48,6 +48,8 @@ enum Command {
 enum BenchCommand {
     /// Raw mj_step rate, single-env step rate and vectorised step rate, per task.
     Env(crate::bench::BenchEnvArgs),
+    /// Training throughput (env reward, configured optimiser) against the bare env-step rate.
+    Train(crate::bench::BenchTrainArgs),
 }
 
 /// The config layers a command reads (see `aeirl_core::config`).
@@ -103,6 +105,7 @@ pub fn main() -> Result<()> {
         Command::Expert { what } => crate::expert::run(&what),
         Command::Bench { what } => match what {
             BenchCommand::Env(args) => crate::bench::env(&args),
+            BenchCommand::Train(args) => crate::bench::train(&args),
         },
     }
 }

@@ -12,4 +12,5 @@ pub mod rollout;
 /// Names every plugin crate this binary links, so that their registrations are kept.
 pub fn link_plugins() {
     aeirl_mujoco::link();
+    aeirl_pg::link();
 }

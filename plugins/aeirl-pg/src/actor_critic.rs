@@ -200,9 +200,9 @@ impl ActorCritic {
     pub fn load(&mut self, dir: &Path) -> Result<()> {
         self.policy = aeirl_nn::record::load(self.policy.clone(), &dir.join("policy.bpk"))?;
         self.value = aeirl_nn::record::load(self.value.clone(), &dir.join("value.bpk"))?;
-        self.value_opt = AdamConfig::new()
-            .with_epsilon(1e-8)
-            .init()
+        // Load into the optimiser as configured (learning settings such as clipping are not saved).
+        let configured = std::mem::replace(&mut self.value_opt, AdamConfig::new().init());
+        self.value_opt = configured
             .load(dir.join("value_adam.bpk"))
             .map_err(|e| anyhow::anyhow!("{e:?}"))
             .context("cannot load the value optimiser")?;

@@ -243,9 +243,8 @@ impl PolicyOptimizer for Ppo {
 
     fn load(&mut self, dir: &Path) -> Result<()> {
         self.ac.load(dir)?;
-        self.policy_opt = self
-            .config
-            .adam()
+        let configured = std::mem::replace(&mut self.policy_opt, self.config.adam());
+        self.policy_opt = configured
             .load(dir.join("policy_adam.bpk"))
             .map_err(|e| anyhow::anyhow!("{e:?}"))
             .context("cannot load the policy optimiser")?;
