@@ -213,7 +213,8 @@ impl Layers {
 
     /// Checks the merged config against `T`, naming the key and the file of any problem.
     pub fn extract<T: DeserializeOwned>(&self) -> Result<T, ConfigError> {
-        let value: serde_json::Value = self.figment.extract().map_err(|e| self.figment_error(e))?;
+        // Through a TOML value (not JSON, which has no infinities: `healthy_z_range = [0.7, inf]`).
+        let value: toml::Value = self.figment.extract().map_err(|e| self.figment_error(e))?;
         let value = kind_first(value);
         serde_path_to_error::deserialize(value).map_err(|e| {
             let path = e.path().to_string();
@@ -378,12 +379,12 @@ pub fn parse_set(set: &str) -> Result<(String, toml::Value), ConfigError> {
     Ok((key.to_string(), value))
 }
 
-/// Moves every object's `kind` key to the front, so that `typetag` reads the tag first and deserialises
+/// Moves every table's `kind` key to the front, so that `typetag` reads the tag first and deserialises
 /// the rest in place (which keeps the key paths in error messages).
-fn kind_first(value: serde_json::Value) -> serde_json::Value {
+fn kind_first(value: toml::Value) -> toml::Value {
     match value {
-        serde_json::Value::Object(map) => {
-            let mut out = serde_json::Map::new();
+        toml::Value::Table(map) => {
+            let mut out = toml::Table::new();
             let mut rest = Vec::new();
             for (k, v) in map {
                 if k == "kind" {
@@ -395,11 +396,9 @@ fn kind_first(value: serde_json::Value) -> serde_json::Value {
             for (k, v) in rest {
                 out.insert(k, kind_first(v));
             }
-            serde_json::Value::Object(out)
+            toml::Value::Table(out)
         }
-        serde_json::Value::Array(items) => {
-            serde_json::Value::Array(items.into_iter().map(kind_first).collect())
-        }
+        toml::Value::Array(items) => toml::Value::Array(items.into_iter().map(kind_first).collect()),
         other => other,
     }
 }
@@ -578,6 +577,22 @@ mod tests {
         );
         assert!(parse_set("a..b=1").is_err());
         assert!(parse_set("novalue").is_err());
+    }
+
+    #[test]
+    fn infinities_survive_the_round_trip() {
+        let dir = folder();
+        let user = dir.path().join("inf.toml");
+        fs::write(&user, "[env]\nstep_size = inf\n").unwrap();
+        let mut s = sources(dir.path());
+        s.files = vec![user];
+        let c: RunConfig = load(&s).unwrap();
+        assert_eq!(walk(&c).step_size, f64::INFINITY);
+        let back = dir.path().join("back.toml");
+        fs::write(&back, to_toml(&c).unwrap()).unwrap();
+        let mut s = sources(dir.path());
+        s.files = vec![back];
+        assert_eq!(walk(&load::<RunConfig>(&s).unwrap()).step_size, f64::INFINITY);
     }
 
     #[test]

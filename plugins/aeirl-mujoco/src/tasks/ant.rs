@@ -1,6 +1,6 @@
 //! Ant-v5: a four-legged robot walking in 3-D.
 
-use super::{default_max_episode_steps, task_plugin};
+use super::{common_options, default_max_episode_steps, task_plugin};
 use crate::sim::{Data, Task, VelocityNoise, ctrl_cost_f32, sum_of_squares};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -67,15 +67,7 @@ impl Task for AntConfig {
     const XML: &'static str = "ant.xml";
     const VELOCITY_NOISE: VelocityNoise = VelocityNoise::Normal;
 
-    fn frame_skip(&self) -> usize {
-        self.frame_skip
-    }
-    fn reset_noise_scale(&self) -> f64 {
-        self.reset_noise_scale
-    }
-    fn xml_file(&self) -> Option<&PathBuf> {
-        self.xml_file.as_ref()
-    }
+    common_options!();
     fn position(&self, data: &Data) -> [f64; 2] {
         // As left by the last mj_step (see note N1 of the task reference): no extra kinematics.
         let p = data.xpos()[self.main_body];

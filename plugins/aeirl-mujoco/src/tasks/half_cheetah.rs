@@ -1,6 +1,6 @@
 //! HalfCheetah-v5: a planar running cheetah; never terminates.
 
-use super::{default_max_episode_steps, task_plugin};
+use super::{common_options, default_max_episode_steps, task_plugin};
 use crate::sim::{Data, Task, VelocityNoise, ctrl_cost_f32};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -37,15 +37,7 @@ impl Task for HalfCheetahConfig {
     const XML: &'static str = "half_cheetah.xml";
     const VELOCITY_NOISE: VelocityNoise = VelocityNoise::Normal;
 
-    fn frame_skip(&self) -> usize {
-        self.frame_skip
-    }
-    fn reset_noise_scale(&self) -> f64 {
-        self.reset_noise_scale
-    }
-    fn xml_file(&self) -> Option<&PathBuf> {
-        self.xml_file.as_ref()
-    }
+    common_options!();
     fn position(&self, data: &Data) -> [f64; 2] {
         [data.qpos()[0], 0.0]
     }

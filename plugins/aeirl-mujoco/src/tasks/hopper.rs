@@ -1,6 +1,6 @@
 //! Hopper-v5: a one-legged robot that hops forward.
 
-use super::{default_max_episode_steps, inside, task_plugin};
+use super::{common_options, default_max_episode_steps, inside, task_plugin};
 use crate::sim::{Data, Task, VelocityNoise, ctrl_cost_f32};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -60,15 +60,7 @@ impl Task for HopperConfig {
     const XML: &'static str = "hopper.xml";
     const VELOCITY_NOISE: VelocityNoise = VelocityNoise::Uniform;
 
-    fn frame_skip(&self) -> usize {
-        self.frame_skip
-    }
-    fn reset_noise_scale(&self) -> f64 {
-        self.reset_noise_scale
-    }
-    fn xml_file(&self) -> Option<&PathBuf> {
-        self.xml_file.as_ref()
-    }
+    common_options!();
     fn position(&self, data: &Data) -> [f64; 2] {
         [data.qpos()[0], 0.0]
     }

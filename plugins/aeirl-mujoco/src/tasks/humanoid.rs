@@ -1,6 +1,6 @@
 //! Humanoid-v5: a 3-D bipedal humanoid.
 
-use super::{default_max_episode_steps, inside, task_plugin};
+use super::{common_options, default_max_episode_steps, inside, task_plugin};
 use crate::sim::{Data, Task, VelocityNoise, pairwise_sum, sum_of_squares};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -55,15 +55,7 @@ impl Task for HumanoidConfig {
     const XML: &'static str = "humanoid.xml";
     const VELOCITY_NOISE: VelocityNoise = VelocityNoise::Uniform;
 
-    fn frame_skip(&self) -> usize {
-        self.frame_skip
-    }
-    fn reset_noise_scale(&self) -> f64 {
-        self.reset_noise_scale
-    }
-    fn xml_file(&self) -> Option<&PathBuf> {
-        self.xml_file.as_ref()
-    }
+    common_options!();
     /// The mass-weighted centre of the bodies' `xipos` (world body included).
     fn position(&self, data: &Data) -> [f64; 2] {
         let mass = data.model().body_mass();

@@ -1,6 +1,6 @@
 //! InvertedPendulum-v5: balance a pole on a cart; a fast task for tests.
 
-use super::{default_max_episode_steps, task_plugin};
+use super::{common_options, default_max_episode_steps, task_plugin};
 use crate::sim::{Data, Task, VelocityNoise};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -31,15 +31,7 @@ impl Task for InvertedPendulumConfig {
     const XML: &'static str = "inverted_pendulum.xml";
     const VELOCITY_NOISE: VelocityNoise = VelocityNoise::Uniform;
 
-    fn frame_skip(&self) -> usize {
-        self.frame_skip
-    }
-    fn reset_noise_scale(&self) -> f64 {
-        self.reset_noise_scale
-    }
-    fn xml_file(&self) -> Option<&PathBuf> {
-        self.xml_file.as_ref()
-    }
+    common_options!();
     fn position(&self, _data: &Data) -> [f64; 2] {
         [0.0, 0.0]
     }

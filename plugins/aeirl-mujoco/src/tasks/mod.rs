@@ -19,6 +19,22 @@ pub(crate) fn default_max_episode_steps() -> usize {
     1000
 }
 
+/// The `Task` methods every task config answers from its fields of the same names.
+macro_rules! common_options {
+    () => {
+        fn frame_skip(&self) -> usize {
+            self.frame_skip
+        }
+        fn reset_noise_scale(&self) -> f64 {
+            self.reset_noise_scale
+        }
+        fn xml_file(&self) -> Option<&std::path::PathBuf> {
+            self.xml_file.as_ref()
+        }
+    };
+}
+pub(crate) use common_options;
+
 /// Implements the env plugin family for a task config: builds the env with its time limit, and
 /// registers the kind.
 macro_rules! task_plugin {

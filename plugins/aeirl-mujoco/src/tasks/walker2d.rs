@@ -1,6 +1,6 @@
 //! Walker2d-v5: a two-legged planar walker (model `walker2d_v5.xml`, both feet with friction 1.9).
 
-use super::{default_max_episode_steps, inside, task_plugin};
+use super::{common_options, default_max_episode_steps, inside, task_plugin};
 use crate::sim::{Data, Task, VelocityNoise, ctrl_cost_f32};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
@@ -45,15 +45,7 @@ impl Task for Walker2dConfig {
     const XML: &'static str = "walker2d_v5.xml";
     const VELOCITY_NOISE: VelocityNoise = VelocityNoise::Uniform;
 
-    fn frame_skip(&self) -> usize {
-        self.frame_skip
-    }
-    fn reset_noise_scale(&self) -> f64 {
-        self.reset_noise_scale
-    }
-    fn xml_file(&self) -> Option<&PathBuf> {
-        self.xml_file.as_ref()
-    }
+    common_options!();
     fn position(&self, data: &Data) -> [f64; 2] {
         [data.qpos()[0], 0.0]
     }

@@ -1,0 +1,21 @@
+#!/usr/bin/env python3
+"""Prints the rows of data/README.md's expert table from the shipped runs (stdlib only; uses the
+`aeirl dataset` command for the datasets). Run from the repository root after a release build."""
+import csv, json, re, subprocess, sys
+
+PAPER = {"hopper": "2719.8", "walker2d": "4904.2", "halfcheetah": "1969.2", "swimmer": "142.2",
+         "ant": "2646.1", "inverted_pendulum": "-"}
+for task in sys.argv[1:] or ["inverted_pendulum", "hopper", "walker2d", "halfcheetah", "swimmer", "ant"]:
+    run = f"data/experts/{task}"
+    try:
+        state = json.load(open(f"{run}/checkpoint/trainer.json"))
+    except FileNotFoundError:
+        continue
+    evals = list(csv.DictReader(open(f"{run}/eval.csv")))
+    last = evals[-1]
+    data = f"data/{task}-expert-25.npz"
+    out = subprocess.run(["target/release/aeirl", "dataset", data], capture_output=True, text=True).stdout
+    ret = re.search(r"return (\S+ \+- [0-9.]+)", out)
+    print(f"| {task} | `{run}` | {state['env_steps']} | {state['wall_seconds']:.0f} s | "
+          f"{float(last['eval/return_mean']):.1f} ± {float(last['eval/return_std']):.1f} | `{data}` | "
+          f"{ret.group(1).replace('+-', '±') if ret else '?'} | {PAPER[task]} |")
