@@ -398,7 +398,9 @@ fn kind_first(value: toml::Value) -> toml::Value {
             }
             toml::Value::Table(out)
         }
-        toml::Value::Array(items) => toml::Value::Array(items.into_iter().map(kind_first).collect()),
+        toml::Value::Array(items) => {
+            toml::Value::Array(items.into_iter().map(kind_first).collect())
+        }
         other => other,
     }
 }
@@ -592,7 +594,10 @@ mod tests {
         fs::write(&back, to_toml(&c).unwrap()).unwrap();
         let mut s = sources(dir.path());
         s.files = vec![back];
-        assert_eq!(walk(&load::<RunConfig>(&s).unwrap()).step_size, f64::INFINITY);
+        assert_eq!(
+            walk(&load::<RunConfig>(&s).unwrap()).step_size,
+            f64::INFINITY
+        );
     }
 
     #[test]
