@@ -36,6 +36,7 @@ pub fn dot(a: &[f32], b: &[f32]) -> f64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops mirror the elimination formulas
 mod tests {
     use super::*;
 

@@ -1,3 +1,4 @@
+#![allow(clippy::needless_range_loop)] // index loops mirror the matrix formulas
 //! TRPO's Fisher-vector product (tangent pass + one backward) against the Fisher assembled
 //! explicitly from per-output gradients, and CG on it against a direct solve.
 
