@@ -38,18 +38,13 @@ pub struct BenchEnvArgs {
 }
 
 fn default_config(id: &str) -> Result<Box<dyn EnvConfig>> {
+    // The task's defaults only: no user environment variables.
     let sources = ConfigSources {
         task: Some(id.to_string()),
+        use_env: false,
         ..ConfigSources::new()
     };
-    let layers = aeirl_core::config::Layers::load(&ConfigSources {
-        use_env: false,
-        sets: vec![],
-        files: vec![],
-        ..sources
-    })?;
-    let config: aeirl_core::config::RunConfig = layers.extract()?;
-    Ok(config.env)
+    Ok(aeirl_core::config::load::<aeirl_core::config::RunConfig>(&sources)?.env)
 }
 
 /// One environment with random actions; returns (env steps per second, mean episode length).
