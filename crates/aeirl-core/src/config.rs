@@ -7,7 +7,9 @@
 //! Errors name the key path and the file the offending value came from, and fit on one line.
 
 use crate::env::EnvConfig;
+use crate::imitation::ImitationConfig;
 use crate::optimizer::OptimizerConfig;
+use crate::reward::RewardConfig;
 use figment::Figment;
 use figment::providers::{Env, Format, Serialized, Toml};
 use serde::de::DeserializeOwned;
@@ -44,6 +46,31 @@ pub struct RunConfig {
     /// The training schedule.
     #[serde(default)]
     pub train: TrainConfig,
+    /// The reward model an imitation run learns from (`kind = "adversarial"`, `"pwil"`, ...).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward: Option<Box<dyn RewardConfig>>,
+    /// Demonstrations, noise and the imitation schedule.
+    #[serde(default)]
+    pub imitation: ImitationConfig,
+}
+
+impl RunConfig {
+    /// Checks what the schema cannot: values and combinations, before a run starts.
+    pub fn validate_imitation(&self) -> anyhow::Result<()> {
+        use crate::imitation::Mode;
+        self.imitation.validate()?;
+        match (&self.imitation.mode, &self.reward) {
+            (Mode::Reward, None) => anyhow::bail!(
+                "no [reward] section: choose a reward model (e.g. --algo aeirl, or --set reward.kind=pwil), or set imitation.mode = \"bc\""
+            ),
+            (Mode::Reward, Some(reward)) => reward.validate()?,
+            (Mode::Bc, _) => {}
+        }
+        if self.imitation.mode == Mode::Reward && self.optimizer.is_none() {
+            anyhow::bail!("no [optimizer] section: set one, e.g. --set optimizer.kind=trpo");
+        }
+        Ok(())
+    }
 }
 
 /// The training schedule shared by every training command.

@@ -68,6 +68,25 @@ impl Dataset {
         self.rewards.is_empty()
     }
 
+    /// Keeps the first `rows` transitions (and the episode metadata of the episodes kept).
+    pub fn truncate(&mut self, rows: usize) {
+        if rows >= self.len() {
+            return;
+        }
+        self.observations.truncate(rows * self.obs_dim);
+        self.next_observations.truncate(rows * self.obs_dim);
+        self.actions.truncate(rows * self.act_dim);
+        self.rewards.truncate(rows);
+        self.terminals.truncate(rows);
+        self.timeouts.truncate(rows);
+        for (width, values) in [&mut self.qpos, &mut self.qvel].into_iter().flatten() {
+            values.truncate(rows * *width);
+        }
+        let episodes = self.episodes().len();
+        self.metadata.num_episodes = episodes;
+        self.metadata.episode_returns.truncate(episodes);
+    }
+
     /// Appends one transition.
     #[allow(clippy::too_many_arguments)]
     pub fn push(

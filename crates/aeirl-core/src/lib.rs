@@ -4,16 +4,19 @@
 pub mod config;
 pub mod dataset;
 pub mod env;
+pub mod imitation;
 pub mod normalize;
 pub mod npz;
 pub mod optimizer;
 pub mod registry;
+pub mod reward;
 pub mod rollout;
 pub mod sampler;
 pub mod vec_env;
 
 pub use env::{BoxSpace, EnvConfig, EnvSpec, Environment, SimState, Step, TimeLimit};
-pub use optimizer::{OptimizerConfig, PolicyOptimizer, Rollout, Stats};
+pub use optimizer::{CloningTarget, OptimizerConfig, PolicyOptimizer, Rollout, Stats};
+pub use reward::{Batch, RewardConfig, RewardContext, RewardModel};
 pub use vec_env::{VecEnv, VecStep};
 
 // Re-exported for the registration macro and for plugin crates.

@@ -82,6 +82,27 @@ pub trait PolicyOptimizer: Send {
     fn weight_norms(&self) -> Stats {
         Stats::new()
     }
+
+    /// The policy as a target of behaviour cloning, if this optimiser's policy can be trained on
+    /// demonstrated actions.
+    fn cloning(&mut self) -> Option<&mut dyn CloningTarget> {
+        None
+    }
+}
+
+/// A policy trained by supervised learning on (observation, action) pairs: behaviour cloning.
+pub trait CloningTarget {
+    /// Sets the observation normaliser from the demonstrations (before the first step).
+    fn fit_normalizer(&mut self, observations: &[f32]);
+
+    /// One Adam step of `loss` on a minibatch of rows; returns the loss before the step.
+    fn clone_step(
+        &mut self,
+        observations: &[f32],
+        actions: &[f32],
+        loss: crate::imitation::BcLoss,
+        lr: f64,
+    ) -> Result<f64>;
 }
 
 /// The config of a policy optimiser, selected by `kind` in the `[optimizer]` section.

@@ -63,6 +63,12 @@ pub fn tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
     sigmoid(x.mul_scalar(2.0)).mul_scalar(2.0).sub_scalar(1.0)
 }
 
+/// log(1 + e^x), computed without overflow as max(x, 0) + log(1 + e^-|x|).
+pub fn softplus<const D: usize>(x: Tensor<D>) -> Tensor<D> {
+    let tail = x.clone().abs().neg().exp().add_scalar(1.0).log();
+    x.clamp_min(0.0) + tail
+}
+
 impl Mlp {
     pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
         self.forward_hidden(x).0
@@ -81,6 +87,27 @@ impl Mlp {
             }
         }
         (h, hidden)
+    }
+
+    /// The output (n, out) and, for a single-output network, its gradient with respect to the input
+    /// (n, in), by a hand-written reverse pass made of ordinary tensor ops. The gradient is itself
+    /// differentiable in the parameters, so a gradient penalty on it trains with one ordinary
+    /// backward pass (burn has no double backward).
+    ///
+    /// For y = x W + b, dL/dx = dL/dy W^T; through tanh, dL/dy = dL/dh (1 - h^2).
+    pub fn forward_input_gradient(&self, x: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        let (out, hidden) = self.forward_hidden(x);
+        let [n, outputs] = out.dims();
+        assert_eq!(outputs, 1, "input gradients are for single-output networks");
+        let mut g: Tensor<2> = Tensor::ones([n, 1], &out.device());
+        for (i, layer) in self.layers.iter().enumerate().rev() {
+            if i < self.layers.len() - 1 {
+                let h = hidden[i].clone();
+                g = g * h.square().neg().add_scalar(1.0);
+            }
+            g = g.matmul(layer.weight.val().transpose());
+        }
+        (out, g)
     }
 
     /// The output and its directional derivative with respect to the parameters, in the direction

@@ -54,6 +54,8 @@ pub struct ActorCritic {
     pub policy_inf: GaussianPolicy,
     pub value: Mlp,
     pub value_opt: aeirl_nn::burn::optim::ModuleOptimizer,
+    /// Adam for behaviour cloning of the policy (made at the first cloning step; not checkpointed).
+    pub bc_opt: Option<aeirl_nn::burn::optim::ModuleOptimizer>,
     pub obs_rms: RunningMeanStd,
     pub rng: rand_pcg::Pcg64,
     pub config: NetworkConfig,
@@ -83,6 +85,7 @@ impl ActorCritic {
             policy,
             value,
             value_opt: AdamConfig::new().with_epsilon(1e-8).init(),
+            bc_opt: None,
             obs_rms: RunningMeanStd::new(obs_dim),
             rng: rand_pcg::Pcg64::seed_from_u64(seed ^ 0x5eed_ac70),
             config: config.clone(),
@@ -260,6 +263,46 @@ impl ActorCritic {
                 aeirl_nn::params::norm(&flat_params(&self.value)),
             ),
         ])
+    }
+}
+
+impl aeirl_core::CloningTarget for ActorCritic {
+    fn fit_normalizer(&mut self, observations: &[f32]) {
+        if self.config.normalize_observations {
+            self.obs_rms = RunningMeanStd::new(self.obs_dim);
+            self.obs_rms.update(observations);
+        }
+    }
+
+    fn clone_step(
+        &mut self,
+        observations: &[f32],
+        actions: &[f32],
+        loss: aeirl_core::imitation::BcLoss,
+        lr: f64,
+    ) -> Result<f64> {
+        let n = observations.len() / self.obs_dim;
+        anyhow::ensure!(
+            n > 0 && actions.len() == n * self.act_dim,
+            "behaviour cloning needs matching observation and action rows"
+        );
+        let x = matrix(self.normalized(observations), n, self.obs_dim, &self.device);
+        let a = matrix(actions.to_vec(), n, self.act_dim, &self.device);
+        let objective = match loss {
+            aeirl_core::imitation::BcLoss::Gaussian => self.policy.log_prob(x, a).mean().neg(),
+            aeirl_core::imitation::BcLoss::Mse => {
+                (self.policy.mean.forward(x) - a).square().sum_dim(1).mean()
+            }
+        };
+        let value = objective.clone().into_scalar::<f32>() as f64;
+        anyhow::ensure!(value.is_finite(), "the behaviour-cloning loss is {value}");
+        let grads = GradientsParams::from_grads(objective.backward(), &self.policy);
+        let opt = self
+            .bc_opt
+            .get_or_insert_with(|| AdamConfig::new().with_epsilon(1e-8).init());
+        self.policy = opt.step(lr, self.policy.clone(), grads);
+        self.sync();
+        Ok(value)
     }
 }
 

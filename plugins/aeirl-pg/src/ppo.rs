@@ -109,6 +109,10 @@ impl PolicyOptimizer for Ppo {
         self.ac.act(observations, deterministic, actions);
     }
 
+    fn cloning(&mut self) -> Option<&mut dyn aeirl_core::CloningTarget> {
+        Some(&mut self.ac)
+    }
+
     fn update(&mut self, r: &Rollout) -> Result<Stats> {
         let cfg = self.config.clone();
         let (adv, returns, values_old) =

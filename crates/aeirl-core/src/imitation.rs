@@ -1,0 +1,322 @@
+//! The `[imitation]` settings: which demonstrations, how much noise on them, the schedule of the
+//! adversarial loop (the paper's Algorithm 1) and behaviour cloning.
+
+use crate::dataset::Dataset;
+use crate::env::EnvSpec;
+use anyhow::{Context, Result, bail, ensure};
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// How the policy learns from the demonstrations.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// Reinforcement learning on the `[reward]` model's reward (AEIRL, GAIL, PWIL, ...).
+    #[default]
+    Reward,
+    /// Behaviour cloning only: supervised learning of the expert's actions, no environment reward.
+    Bc,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImitationConfig {
+    pub mode: Mode,
+    /// The demonstrations (.npz). Relative paths are looked up in the working folder, then in the
+    /// project folder (the parent of the config folder). Each task file sets its shipped dataset.
+    pub dataset: Option<PathBuf>,
+    /// Use only the first this many episodes of the dataset (all if unset).
+    pub episodes: Option<usize>,
+    /// Policy updates per iteration (each on a fresh rollout relabelled by the reward model).
+    pub g_steps: usize,
+    /// Reward-model updates per iteration, on minibatches of the iteration's last rollout.
+    pub d_steps: usize,
+    /// Policy (and as many expert) samples per reward-model update.
+    pub reward_batch: usize,
+    pub noise: NoiseConfig,
+    pub bc: BcConfig,
+}
+
+impl Default for ImitationConfig {
+    fn default() -> Self {
+        Self {
+            mode: Mode::Reward,
+            dataset: None,
+            episodes: None,
+            g_steps: 3,
+            d_steps: 1,
+            reward_batch: 1024,
+            noise: NoiseConfig::default(),
+            bc: BcConfig::default(),
+        }
+    }
+}
+
+/// I.i.d. Gaussian noise on every dimension of the expert observations and actions.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoiseConfig {
+    /// Standard deviation (0: clean demonstrations).
+    pub sigma: f64,
+    /// The noise's own seed (default: the run's seed).
+    pub seed: Option<u64>,
+}
+
+impl Default for NoiseConfig {
+    fn default() -> Self {
+        Self {
+            sigma: 0.0,
+            seed: None,
+        }
+    }
+}
+
+/// The loss behaviour cloning minimises.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BcLoss {
+    /// Negative log-likelihood of the expert action under the Gaussian policy (mean and log-std).
+    #[default]
+    Gaussian,
+    /// Squared error of the policy's mean (log-std untouched).
+    Mse,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BcConfig {
+    /// Iterations when behaviour cloning is the algorithm (`mode = "bc"`).
+    pub iterations: usize,
+    /// Iterations of behaviour cloning before adversarial training (0: start from scratch). The task
+    /// files of Ant, HalfCheetah and Humanoid set 10_000, as the authors do.
+    pub warm_start: usize,
+    pub batch_size: usize,
+    pub lr: f64,
+    pub loss: BcLoss,
+    /// Evaluate every this many iterations in `mode = "bc"`.
+    pub eval_every: usize,
+}
+
+impl Default for BcConfig {
+    fn default() -> Self {
+        Self {
+            iterations: 100_000,
+            warm_start: 0,
+            batch_size: 128,
+            lr: 3e-4,
+            loss: BcLoss::Gaussian,
+            eval_every: 10_000,
+        }
+    }
+}
+
+impl ImitationConfig {
+    /// Checks the schedule; messages name the key.
+    pub fn validate(&self) -> Result<()> {
+        ensure!(self.g_steps >= 1, "imitation.g_steps must be at least 1");
+        ensure!(
+            self.reward_batch >= 1,
+            "imitation.reward_batch must be at least 1"
+        );
+        ensure!(
+            self.noise.sigma.is_finite() && self.noise.sigma >= 0.0,
+            "imitation.noise.sigma must be a finite number >= 0, not {}",
+            self.noise.sigma
+        );
+        ensure!(
+            self.bc.batch_size >= 1,
+            "imitation.bc.batch_size must be at least 1"
+        );
+        ensure!(
+            self.bc.lr.is_finite() && self.bc.lr > 0.0,
+            "imitation.bc.lr must be > 0"
+        );
+        if self.episodes == Some(0) {
+            bail!("imitation.episodes must be at least 1");
+        }
+        Ok(())
+    }
+
+    /// Reads the demonstrations for a task: checked against the task, cut to `episodes`, noised.
+    pub fn demonstrations(
+        &self,
+        spec: &EnvSpec,
+        config_dir: &Path,
+        run_seed: u64,
+    ) -> Result<Dataset> {
+        let Some(path) = &self.dataset else {
+            bail!(
+                "no demonstrations for {}: set imitation.dataset (e.g. --set imitation.dataset=data/hopper-expert-25.npz)",
+                spec.id
+            );
+        };
+        let file = resolve(path, config_dir);
+        let mut data = Dataset::load(&file, Some(spec))
+            .with_context(|| format!("imitation.dataset = {}", path.display()))?;
+        if let Some(keep) = self.episodes {
+            let spans = data.episodes();
+            ensure!(
+                keep <= spans.len(),
+                "imitation.episodes = {keep}, but {} holds {} episodes",
+                file.display(),
+                spans.len()
+            );
+            data.truncate(spans[keep - 1].end);
+        }
+        add_noise(
+            &mut data,
+            self.noise.sigma,
+            self.noise.seed.unwrap_or(run_seed),
+        );
+        Ok(data)
+    }
+}
+
+/// A relative path as given if it exists from here, else under the project folder.
+pub fn resolve(path: &Path, config_dir: &Path) -> PathBuf {
+    if path.is_absolute() || path.exists() {
+        return path.to_path_buf();
+    }
+    let root = config_dir.parent().unwrap_or(Path::new("."));
+    let under_root = root.join(path);
+    if under_root.exists() {
+        under_root
+    } else {
+        path.to_path_buf()
+    }
+}
+
+/// Adds i.i.d. N(0, sigma^2) noise to every observation and action entry (next observations get the
+/// noise of the following row's observation within an episode, so the pairs stay consistent).
+pub fn add_noise(data: &mut Dataset, sigma: f64, seed: u64) {
+    if sigma == 0.0 {
+        return;
+    }
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed ^ 0x0015_e5eed);
+    let normal = Normal::new(0.0, sigma).expect("sigma is finite and >= 0");
+    let o = data.obs_dim;
+    let mut noise_obs = vec![0f32; data.observations.len()];
+    for x in noise_obs.iter_mut() {
+        *x = normal.sample(&mut rng) as f32;
+    }
+    for a in data.actions.iter_mut() {
+        *a += normal.sample(&mut rng) as f32;
+    }
+    for (x, e) in data.observations.iter_mut().zip(&noise_obs) {
+        *x += e;
+    }
+    for span in data.episodes() {
+        for i in span.start..span.end {
+            let next = &mut data.next_observations[i * o..(i + 1) * o];
+            if i + 1 < span.end {
+                next.copy_from_slice(&data.observations[(i + 1) * o..(i + 2) * o]);
+            } else {
+                for x in next.iter_mut() {
+                    *x += normal.sample(&mut rng) as f32;
+                }
+            }
+        }
+    }
+}
+
+/// Draws `n` row indices of a dataset uniformly with replacement.
+pub fn sample_rows(len: usize, n: usize, rng: &mut impl rand::Rng) -> Vec<usize> {
+    (0..n).map(|_| rng.random_range(0..len)).collect()
+}
+
+/// A shuffled order of `0..len`.
+pub fn shuffled(len: usize, rng: &mut impl rand::Rng) -> Vec<usize> {
+    let mut v: Vec<usize> = (0..len).collect();
+    v.shuffle(rng);
+    v
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tiny() -> Dataset {
+        let mut d = Dataset::new(2, 1);
+        for ep in 0..3 {
+            for t in 0..4 {
+                let x = (ep * 10 + t) as f32;
+                d.observations.extend([x, -x]);
+                d.next_observations.extend([x + 1.0, -x - 1.0]);
+                d.actions.push(x / 10.0);
+                d.rewards.push(1.0);
+                d.terminals.push(false);
+                d.timeouts.push(t == 3);
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn noise_is_seeded_centred_and_keeps_pairs_consistent() {
+        let clean = tiny();
+        let (mut a, mut b, mut c) = (clean.clone(), clean.clone(), clean.clone());
+        add_noise(&mut a, 0.3, 7);
+        add_noise(&mut b, 0.3, 7);
+        add_noise(&mut c, 0.3, 8);
+        assert_eq!(a, b, "same seed, same noise");
+        assert_ne!(a, c, "another seed, other noise");
+        // next_observations[i] == observations[i + 1] inside an episode.
+        for i in [0usize, 1, 2, 4, 5, 6] {
+            assert_eq!(
+                a.next_observations[i * 2..i * 2 + 2],
+                a.observations[(i + 1) * 2..(i + 2) * 2]
+            );
+        }
+        let mut big = Dataset::new(1, 1);
+        big.observations = vec![0.0; 20_000];
+        big.next_observations = vec![0.0; 20_000];
+        big.actions = vec![0.0; 20_000];
+        big.terminals = vec![false; 20_000];
+        big.timeouts = vec![false; 20_000];
+        big.rewards = vec![0.0; 20_000];
+        add_noise(&mut big, 0.3, 1);
+        let n = big.actions.len() as f64;
+        let mean = big.actions.iter().map(|&x| x as f64).sum::<f64>() / n;
+        let var = big
+            .actions
+            .iter()
+            .map(|&x| (x as f64 - mean).powi(2))
+            .sum::<f64>()
+            / n;
+        assert!(mean.abs() < 0.01, "mean {mean}");
+        assert!((var.sqrt() - 0.3).abs() < 0.01, "std {}", var.sqrt());
+        let mut same = clean.clone();
+        add_noise(&mut same, 0.0, 1);
+        assert_eq!(same, clean, "sigma 0 leaves the data alone");
+    }
+
+    #[test]
+    fn schedule_errors_name_the_key() {
+        let bad = ImitationConfig {
+            g_steps: 0,
+            ..ImitationConfig::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("imitation.g_steps")
+        );
+        let bad = ImitationConfig {
+            noise: NoiseConfig {
+                sigma: -1.0,
+                seed: None,
+            },
+            ..ImitationConfig::default()
+        };
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("imitation.noise.sigma")
+        );
+    }
+}

@@ -1,0 +1,355 @@
+//! `[reward] kind = "adversarial"`: a score network trained against the policy's samples under a
+//! divergence. The paper's AEIRL is an auto-encoder under the `ae-wasserstein` form; GAIL a
+//! discriminator under `logistic`; the other variants and baselines swap one half.
+
+use crate::divergence::Divergence;
+use crate::score::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork};
+use aeirl_core::Stats;
+use aeirl_core::normalize::RunningMeanStd;
+use aeirl_core::registry::{self, PluginFamily, Registration, config_table};
+use aeirl_core::reward::{Batch, RewardConfig, RewardContext, RewardModel};
+use aeirl_nn::{Backend, Device, Tensor, matrix, values, vector};
+use anyhow::{Context, Result, bail, ensure};
+use rand::{Rng, SeedableRng};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+fn default_lr() -> f64 {
+    3e-4
+}
+fn default_true() -> bool {
+    true
+}
+fn default_one() -> f64 {
+    1.0
+}
+
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdversarialConfig {
+    /// The score network (`kind = "autoencoder"`, `"vae"`, `"mlp"`).
+    pub score: Box<dyn ScoreConfig>,
+    /// The objective and reward form (`kind = "ae-wasserstein"`, `"logistic"`, ...).
+    pub divergence: Box<dyn Divergence>,
+    /// Adam learning rate of the score network.
+    #[serde(default = "default_lr")]
+    pub lr: f64,
+    /// Normalise the observations fed to the network by a running mean/std of both batches.
+    #[serde(default = "default_true")]
+    pub normalize_observations: bool,
+    /// Weight of the gradient penalty (||grad_x score|| - 1)^2 on interpolates of expert and
+    /// policy inputs. Unset: the divergence's default (10 for `wasserstein` and `forward-kl`, else 0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gradient_penalty: Option<f64>,
+    /// Clip every weight to [-c, c] after each step (the original WGAN constraint).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub weight_clip: Option<f32>,
+    /// Weight of the score network's regulariser (a VAE's KL terms).
+    #[serde(default = "default_one")]
+    pub regularizer_weight: f64,
+    #[serde(default)]
+    pub backend: Backend,
+}
+
+const DEFAULT: &str = r#"
+kind = "adversarial"
+[score]
+kind = "autoencoder"
+[divergence]
+kind = "ae-wasserstein"
+"#;
+
+aeirl_core::inventory::submit! {
+    Registration {
+        family: <dyn RewardConfig as PluginFamily>::NAME,
+        family_description: <dyn RewardConfig as PluginFamily>::DESCRIPTION,
+        summary: "a score network trained adversarially under a divergence (AEIRL, GAIL, WGAIL, FAIRL, AIRL)",
+        default_config: || {
+            let config: Box<dyn RewardConfig> = toml::from_str(DEFAULT).map_err(|e| e.to_string())?;
+            config_table(&config)
+        },
+    }
+}
+
+/// A plugin config's `kind`.
+fn kind_of<T: Serialize + ?Sized>(config: &T) -> String {
+    config_table(config)
+        .ok()
+        .and_then(|t| t.get("kind").and_then(|k| k.as_str()).map(str::to_owned))
+        .unwrap_or_else(|| "?".into())
+}
+
+/// A copy of a boxed plugin config, through its serialised form.
+fn clone_plugin<T: ?Sized>(config: &Box<T>) -> Result<Box<T>>
+where
+    Box<T>: Serialize + DeserializeOwned,
+{
+    let value = toml::Value::try_from(config)?;
+    Ok(value.try_into()?)
+}
+
+/// The registered divergences that read `kind` of score.
+pub fn divergences_for(kind: ScoreKind) -> Vec<String> {
+    registry::registrations()
+        .into_iter()
+        .filter(|r| r.family == <dyn Divergence as PluginFamily>::NAME)
+        .filter_map(|r| {
+            let table = (r.default_config)().ok()?;
+            let d: Box<dyn Divergence> = toml::Value::Table(table).try_into().ok()?;
+            (d.accepts() == kind).then(|| r.kind())
+        })
+        .collect()
+}
+
+impl AdversarialConfig {
+    pub fn gradient_penalty(&self) -> f64 {
+        self.gradient_penalty
+            .unwrap_or_else(|| self.divergence.default_gradient_penalty())
+    }
+}
+
+#[typetag::serde(name = "adversarial")]
+impl RewardConfig for AdversarialConfig {
+    fn validate(&self) -> Result<()> {
+        let (score, divergence) = (kind_of(&self.score), kind_of(&self.divergence));
+        let output = self.score.output();
+        if self.divergence.accepts() != output {
+            bail!(
+                "reward.divergence.kind = \"{divergence}\" reads {}, but reward.score.kind = \"{score}\" gives {}; pair it with one of: {}",
+                self.divergence.accepts().describe(),
+                output.describe(),
+                divergences_for(output).join(", ")
+            );
+        }
+        ensure!(
+            self.lr.is_finite() && self.lr > 0.0,
+            "reward.lr must be > 0, not {}",
+            self.lr
+        );
+        ensure!(
+            self.regularizer_weight.is_finite(),
+            "reward.regularizer_weight must be finite"
+        );
+        let gp = self.gradient_penalty();
+        ensure!(
+            gp.is_finite() && gp >= 0.0,
+            "reward.gradient_penalty must be >= 0, not {gp}"
+        );
+        if gp > 0.0 && !self.score.has_input_gradient() {
+            bail!(
+                "reward.gradient_penalty = {gp} needs the score network's input gradient, which reward.score.kind = \"{score}\" does not provide; set reward.gradient_penalty = 0"
+            );
+        }
+        if let Some(c) = self.weight_clip {
+            ensure!(
+                c.is_finite() && c > 0.0,
+                "reward.weight_clip must be > 0, not {c}"
+            );
+        }
+        if self.divergence.needs_lipschitz() && gp == 0.0 && self.weight_clip.is_none() {
+            bail!(
+                "reward.divergence.kind = \"{divergence}\" is unbounded without a Lipschitz constraint: set reward.gradient_penalty (e.g. 10) or reward.weight_clip (e.g. 0.01)"
+            );
+        }
+        self.score.validate()
+    }
+
+    fn build(&self, ctx: &RewardContext) -> Result<Box<dyn RewardModel>> {
+        self.validate()?;
+        let (obs_dim, act_dim) = (
+            ctx.spec.observation_space.dim(),
+            ctx.spec.action_space.dim(),
+        );
+        let device = self.backend.device().autodiff();
+        let dims = ScoreDims { obs_dim, act_dim };
+        let score = self.score.build(dims, &device, ctx.seed ^ 0x5c0e)?;
+        Ok(Box::new(Adversarial {
+            score,
+            divergence: clone_plugin(&self.divergence)?,
+            lr: self.lr,
+            gradient_penalty: self.gradient_penalty(),
+            weight_clip: self.weight_clip,
+            regularizer_weight: self.regularizer_weight,
+            normalize: self.normalize_observations,
+            obs_rms: RunningMeanStd::new(obs_dim),
+            rng: rand_pcg::Pcg64::seed_from_u64(ctx.seed ^ 0xad7e_25a1),
+            device,
+            dims,
+        }))
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+struct SavedState {
+    obs_rms: RunningMeanStd,
+    rng: rand_pcg::Pcg64,
+}
+
+pub struct Adversarial {
+    pub score: Box<dyn ScoreNetwork>,
+    pub divergence: Box<dyn Divergence>,
+    lr: f64,
+    gradient_penalty: f64,
+    weight_clip: Option<f32>,
+    regularizer_weight: f64,
+    normalize: bool,
+    pub obs_rms: RunningMeanStd,
+    rng: rand_pcg::Pcg64,
+    device: Device,
+    dims: ScoreDims,
+}
+
+impl Adversarial {
+    /// A batch as the score network's input, on `device`.
+    pub fn input(&self, b: &Batch, device: &Device) -> ScoreInput {
+        let n = b.len();
+        let (o, a) = (self.dims.obs_dim, self.dims.act_dim);
+        let norm = |x: &[f32]| {
+            let mut x = x.to_vec();
+            if self.normalize {
+                self.obs_rms.normalize(&mut x, f32::INFINITY);
+            }
+            x
+        };
+        let obs = norm(&b.observations);
+        let next = norm(&b.next_observations);
+        let mut input = Vec::with_capacity(n * (o + a));
+        for i in 0..n {
+            input.extend_from_slice(&obs[i * o..(i + 1) * o]);
+            input.extend_from_slice(b.action(i));
+        }
+        ScoreInput {
+            input: matrix(input, n, o + a, device),
+            target: matrix(b.concatenated(), n, o + a, device),
+            obs: matrix(obs, n, o, device),
+            next_obs: matrix(next, n, o, device),
+            terminal: vector(
+                b.terminals.iter().map(|&t| t as u8 as f32).collect(),
+                device,
+            ),
+        }
+    }
+
+    /// The penalty (||grad|| - 1)^2 at random interpolates of the two batches' inputs.
+    fn penalty(&mut self, expert: &ScoreInput, policy: &ScoreInput) -> Option<Tensor<1>> {
+        let n = expert.input.dims()[0].min(policy.input.dims()[0]);
+        let eps: Vec<f32> = (0..n).map(|_| self.rng.random::<f32>()).collect();
+        let eps = matrix(eps, n, 1, &self.device);
+        let mix = |a: &Tensor<2>, b: &Tensor<2>| {
+            let (a, b) = (a.clone().slice(0..n), b.clone().slice(0..n));
+            a * eps.clone() + b * eps.clone().neg().add_scalar(1.0)
+        };
+        let interp = ScoreInput {
+            input: mix(&expert.input, &policy.input),
+            target: mix(&expert.target, &policy.target),
+            obs: mix(&expert.obs, &policy.obs),
+            next_obs: mix(&expert.next_obs, &policy.next_obs),
+            terminal: policy.terminal.clone().slice(0..n),
+        };
+        let (_, grad) = self.score.input_gradient(&interp)?;
+        let norm = grad.square().sum_dim(1).add_scalar(1e-12).sqrt();
+        Some(norm.sub_scalar(1.0).square().mean())
+    }
+}
+
+impl RewardModel for Adversarial {
+    fn reward(&mut self, batch: &Batch) -> Result<Vec<f32>> {
+        if batch.is_empty() {
+            return Ok(Vec::new());
+        }
+        let inf = self.device.clone().without_autodiff();
+        let x = self.input(batch, &inf);
+        Ok(values(
+            self.divergence.reward(self.score.score_inference(&x)),
+        ))
+    }
+
+    fn update(&mut self, expert: &Batch, policy: &Batch) -> Result<Stats> {
+        ensure!(
+            !expert.is_empty() && !policy.is_empty(),
+            "a reward update needs expert and policy samples"
+        );
+        if self.normalize {
+            self.obs_rms.update(&expert.observations);
+            self.obs_rms.update(&policy.observations);
+        }
+        let dev = self.device.clone();
+        let (xe, xp) = (self.input(expert, &dev), self.input(policy, &dev));
+        let se = self.score.score(&xe, &mut self.rng);
+        let sp = self.score.score(&xp, &mut self.rng);
+        let re = values(self.divergence.reward(se.score.clone().detach()));
+        let rp = values(self.divergence.reward(sp.score.clone().detach()));
+        let mut loss = self.divergence.loss(se.score, sp.score);
+        let mut stats = Stats::new();
+        if let (Some(ge), Some(gp)) = (se.regularizer, sp.regularizer) {
+            let (ge, gp) = (ge.mean(), gp.mean());
+            stats.insert("reward/regularizer_expert".into(), scalar(&ge));
+            stats.insert("reward/regularizer_policy".into(), scalar(&gp));
+            loss = loss + (ge - gp).mul_scalar(self.regularizer_weight);
+        }
+        if self.gradient_penalty > 0.0 {
+            let penalty = self
+                .penalty(&xe, &xp)
+                .context("the score network has no input gradient for the gradient penalty")?;
+            stats.insert("reward/gradient_penalty".into(), scalar(&penalty));
+            loss = loss + penalty.mul_scalar(self.gradient_penalty);
+        }
+        stats.insert("loss/reward_model".into(), scalar(&loss));
+        stats.insert("reward/expert_mean".into(), mean(&re));
+        stats.insert("reward/policy_mean".into(), mean(&rp));
+        self.score.step(loss, self.lr);
+        if let Some(c) = self.weight_clip {
+            self.score.clip_weights(c);
+        }
+        stats.insert("weights/reward_model".into(), self.score.weight_norm());
+        Ok(stats)
+    }
+
+    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)> {
+        let inf = self.device.clone().without_autodiff();
+        let h = self.score.latent(&self.input(batch, &inf));
+        let width = h.dims()[1];
+        Ok((values(h), width))
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.score.save(dir)?;
+        let state = SavedState {
+            obs_rms: self.obs_rms.clone(),
+            rng: self.rng.clone(),
+        };
+        std::fs::write(
+            dir.join("reward_model.json"),
+            serde_json::to_string(&state)?,
+        )?;
+        Ok(())
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        self.score.load(dir)?;
+        let file = dir.join("reward_model.json");
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("cannot read {}", file.display()))?;
+        let state: SavedState = serde_json::from_str(&text)
+            .with_context(|| format!("{} is malformed", file.display()))?;
+        ensure!(
+            state.obs_rms.dim() == self.dims.obs_dim,
+            "{} normalises {} observation dimensions, the task has {}",
+            file.display(),
+            state.obs_rms.dim(),
+            self.dims.obs_dim
+        );
+        self.obs_rms = state.obs_rms;
+        self.rng = state.rng;
+        Ok(())
+    }
+}
+
+fn scalar(t: &Tensor<1>) -> f64 {
+    t.clone().into_scalar::<f32>() as f64
+}
+
+fn mean(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64
+}

@@ -1,0 +1,44 @@
+//! The `Divergence` plugin family: how scores on expert and policy batches become the score network's
+//! loss, and how a score becomes the policy's reward.
+
+use aeirl_nn::{Tensor, softplus};
+
+/// A divergence, selected by `kind` in `[reward.divergence]`. Stateless: the config is the divergence.
+#[typetag::serde(tag = "kind")]
+pub trait Divergence: Send + Sync + std::fmt::Debug {
+    /// The kind of score it reads.
+    fn accepts(&self) -> crate::ScoreKind;
+
+    /// The score network's loss (minimised) from the scores of an expert and a policy batch.
+    fn loss(&self, expert: Tensor<1>, policy: Tensor<1>) -> Tensor<1>;
+
+    /// The policy's reward of each score.
+    fn reward(&self, score: Tensor<1>) -> Tensor<1>;
+
+    /// The gradient-penalty weight when `reward.gradient_penalty` is unset.
+    fn default_gradient_penalty(&self) -> f64 {
+        0.0
+    }
+
+    /// Whether the loss is unbounded without a Lipschitz constraint (a Wasserstein critic).
+    fn needs_lipschitz(&self) -> bool {
+        false
+    }
+}
+
+impl aeirl_core::registry::PluginFamily for dyn Divergence {
+    const NAME: &'static str = "divergence";
+    const DESCRIPTION: &'static str = "objectives of learned reward models ([reward.divergence])";
+}
+
+/// The binary cross-entropy of a logistic classifier with expert = 1, policy = 0, from logits:
+/// mean softplus(-h_expert) + mean softplus(h_policy).
+pub fn logistic_loss(expert: Tensor<1>, policy: Tensor<1>) -> Tensor<1> {
+    softplus(expert.neg()).mean() + softplus(policy).mean()
+}
+
+/// The entropy of Bernoulli(sigmoid(h)), per logit: softplus(h) - sigmoid(h) h.
+pub fn bernoulli_entropy(h: Tensor<1>) -> Tensor<1> {
+    let p = aeirl_nn::burn::tensor::activation::sigmoid(h.clone());
+    softplus(h.clone()) - p * h
+}

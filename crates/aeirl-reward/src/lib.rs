@@ -1,0 +1,22 @@
+//! Learned reward models: a score network (an auto-encoder's reconstruction error, a discriminator's
+//! logit) composed with a divergence (which turns scores on expert and policy batches into the score
+//! network's loss, and a score into the policy's reward).
+//!
+//! Both halves are plugin families: score networks in `[reward.score]`, divergences in
+//! `[reward.divergence]`; [`adversarial::AdversarialConfig`] (`[reward] kind = "adversarial"`) composes
+//! them, with the input normaliser, the optimiser and the Lipschitz constraints (gradient penalty,
+//! weight clipping) every such model shares. Plugin crates: `aeirl-ae` (AE, VAE and their forms),
+//! `aeirl-discriminator` (GAIL, WGAIL, FAIRL, AIRL).
+
+pub mod adversarial;
+pub mod divergence;
+pub mod score;
+pub mod trained;
+
+pub use adversarial::AdversarialConfig;
+pub use divergence::Divergence;
+pub use score::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored};
+pub use trained::Trained;
+
+/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
+pub fn link() {}

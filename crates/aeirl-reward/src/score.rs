@@ -1,0 +1,103 @@
+//! The `ScoreNetwork` plugin family: a network that scores (s, a) pairs.
+
+use aeirl_nn::{Device, Tensor};
+use anyhow::Result;
+use std::path::Path;
+
+/// What a score means, which decides the divergences it can be paired with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScoreKind {
+    /// A reconstruction error, >= 0; lower is more expert-like (auto-encoders).
+    ReconstructionError,
+    /// A real number; higher is more expert-like (discriminator logits, critics).
+    Logit,
+}
+
+impl ScoreKind {
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::ReconstructionError => "a reconstruction error",
+            Self::Logit => "a discriminator logit",
+        }
+    }
+}
+
+/// A batch as the score network sees it, on one device.
+pub struct ScoreInput {
+    /// [normalised obs, raw act], (n, obs_dim + act_dim).
+    pub input: Tensor<2>,
+    /// The reconstruction target: [raw obs, raw act], (n, obs_dim + act_dim).
+    pub target: Tensor<2>,
+    /// Normalised observations and next observations, (n, obs_dim) (for potential shaping).
+    pub obs: Tensor<2>,
+    pub next_obs: Tensor<2>,
+    /// 1 where the next observation is terminal, else 0, (n).
+    pub terminal: Tensor<1>,
+}
+
+/// The network's output for a batch.
+pub struct Scored {
+    /// One score per row, (n).
+    pub score: Tensor<1>,
+    /// A per-row regulariser the reward model adds to the loss: `+ mean` on the expert batch and
+    /// `- mean` on the policy batch (a VAE's KL to its prior).
+    pub regularizer: Option<Tensor<1>>,
+}
+
+/// Sizes a score network is built for.
+#[derive(Clone, Copy, Debug)]
+pub struct ScoreDims {
+    pub obs_dim: usize,
+    pub act_dim: usize,
+}
+
+pub trait ScoreNetwork: Send {
+    /// Scores on the training device (with autodiff). `rng` serves stochastic networks (a VAE's
+    /// sampled latent).
+    fn score(&mut self, x: &ScoreInput, rng: &mut dyn rand::RngCore) -> Scored;
+
+    /// Scores on the inference device (no autodiff; a VAE uses its latent mean).
+    fn score_inference(&self, x: &ScoreInput) -> Tensor<1>;
+
+    /// The score and its gradient with respect to `input`, differentiable in the parameters (for a
+    /// gradient penalty); `None` if this network has no such pass.
+    fn input_gradient(&self, x: &ScoreInput) -> Option<(Tensor<1>, Tensor<2>)>;
+
+    /// The first hidden layer's activations (inference device), (n, width).
+    fn latent(&self, x: &ScoreInput) -> Tensor<2>;
+
+    /// One optimiser step on `loss` (a scalar on the training device).
+    fn step(&mut self, loss: Tensor<1>, lr: f64);
+
+    /// Clips every weight to [-c, c] (the original WGAN's Lipschitz constraint).
+    fn clip_weights(&mut self, c: f32);
+
+    /// The L2 norm of the parameters.
+    fn weight_norm(&self) -> f64;
+
+    fn save(&self, dir: &Path) -> Result<()>;
+    fn load(&mut self, dir: &Path) -> Result<()>;
+}
+
+/// The config of a score network, selected by `kind` in `[reward.score]`.
+#[typetag::serde(tag = "kind")]
+pub trait ScoreConfig: Send + Sync + std::fmt::Debug {
+    /// What the network's score means.
+    fn output(&self) -> ScoreKind;
+
+    /// Whether [`ScoreNetwork::input_gradient`] is available (for a gradient penalty).
+    fn has_input_gradient(&self) -> bool;
+
+    /// Checks the settings; messages name the key under `reward.score`.
+    fn validate(&self) -> Result<()> {
+        Ok(())
+    }
+
+    /// Builds the network (seeded) on `device` (an autodiff device).
+    fn build(&self, dims: ScoreDims, device: &Device, seed: u64) -> Result<Box<dyn ScoreNetwork>>;
+}
+
+impl aeirl_core::registry::PluginFamily for dyn ScoreConfig {
+    const NAME: &'static str = "score";
+    const DESCRIPTION: &'static str = "score networks of learned reward models ([reward.score])";
+}

@@ -1,0 +1,68 @@
+//! A network with its Adam state and an inference copy: what every score network plugin keeps.
+
+use aeirl_nn::Tensor;
+use aeirl_nn::burn::module::Module;
+use aeirl_nn::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use aeirl_nn::params::{flat_params, norm, set_flat_params};
+use anyhow::{Context, Result};
+use std::path::Path;
+
+pub struct Trained<M: Module> {
+    /// On the autodiff device.
+    pub module: M,
+    /// The same parameters without autodiff; refreshed after every step.
+    pub inference: M,
+    optimizer: ModuleOptimizer,
+}
+
+impl<M: Module> Trained<M> {
+    pub fn new(module: M) -> Self {
+        Self {
+            inference: module.valid(),
+            module,
+            optimizer: AdamConfig::new().with_epsilon(1e-8).init(),
+        }
+    }
+
+    /// One Adam step on `loss`.
+    pub fn step(&mut self, loss: Tensor<1>, lr: f64) {
+        let grads = GradientsParams::from_grads(loss.backward(), &self.module);
+        self.module = self.optimizer.step(lr, self.module.clone(), grads);
+        self.inference = self.module.valid();
+    }
+
+    /// Clips every parameter to [-c, c].
+    pub fn clip(&mut self, c: f32) {
+        let clipped: Vec<f32> = flat_params(&self.module)
+            .into_iter()
+            .map(|w| w.clamp(-c, c))
+            .collect();
+        self.module = set_flat_params(self.module.clone(), &clipped);
+        self.inference = self.module.valid();
+    }
+
+    pub fn weight_norm(&self) -> f64 {
+        norm(&flat_params(&self.inference))
+    }
+
+    /// Writes `<name>.bpk` and `<name>_adam.bpk` into `dir`.
+    pub fn save(&self, dir: &Path, name: &str) -> Result<()> {
+        aeirl_nn::record::save(&self.module, &dir.join(format!("{name}.bpk")))?;
+        self.optimizer
+            .save(dir.join(format!("{name}_adam.bpk")))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .with_context(|| format!("cannot save the optimiser of {name}"))
+    }
+
+    pub fn load(&mut self, dir: &Path, name: &str) -> Result<()> {
+        self.module =
+            aeirl_nn::record::load(self.module.clone(), &dir.join(format!("{name}.bpk")))?;
+        let optimizer = std::mem::replace(&mut self.optimizer, AdamConfig::new().init());
+        self.optimizer = optimizer
+            .load(dir.join(format!("{name}_adam.bpk")))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))
+            .with_context(|| format!("cannot load the optimiser of {name}"))?;
+        self.inference = self.module.valid();
+        Ok(())
+    }
+}

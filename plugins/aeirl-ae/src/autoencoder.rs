@@ -1,0 +1,125 @@
+//! `[reward.score] kind = "autoencoder"`: the paper's auto-encoder.
+
+use crate::{Reduction, reconstruction_error};
+use aeirl_nn::params::flat_params;
+use aeirl_nn::{Device, Mlp, MlpConfig, Tensor};
+use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
+use anyhow::{Result, ensure};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AutoEncoderConfig {
+    /// Hidden layer widths (tanh); the output layer is linear, of width obs_dim + act_dim.
+    pub hidden: Vec<usize>,
+    /// `sum` (the authors' code) or `mean` (the paper's text) of the squared differences.
+    pub reduction: Reduction,
+}
+
+impl Default for AutoEncoderConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![100, 100],
+            reduction: Reduction::Sum,
+        }
+    }
+}
+
+aeirl_core::register_plugin!(
+    dyn ScoreConfig,
+    AutoEncoderConfig,
+    "auto-encoder; score = reconstruction error of the raw (s, a)"
+);
+
+#[typetag::serde(name = "autoencoder")]
+impl ScoreConfig for AutoEncoderConfig {
+    fn output(&self) -> ScoreKind {
+        ScoreKind::ReconstructionError
+    }
+
+    fn has_input_gradient(&self) -> bool {
+        false
+    }
+
+    fn validate(&self) -> Result<()> {
+        ensure!(
+            !self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0),
+            "reward.score.hidden must list at least one positive width"
+        );
+        Ok(())
+    }
+
+    fn build(&self, dims: ScoreDims, device: &Device, seed: u64) -> Result<Box<dyn ScoreNetwork>> {
+        let width = dims.obs_dim + dims.act_dim;
+        let net = aeirl_nn::seeded(device, seed, || {
+            let net = MlpConfig::new(width, &self.hidden, width).init(device, 1.0);
+            flat_params(&net);
+            net
+        });
+        Ok(Box::new(AutoEncoder {
+            net: Trained::new(net),
+            reduction: self.reduction,
+        }))
+    }
+}
+
+pub struct AutoEncoder {
+    pub net: Trained<Mlp>,
+    pub reduction: Reduction,
+}
+
+impl AutoEncoder {
+    fn error(&self, net: &Mlp, x: &ScoreInput) -> Tensor<1> {
+        reconstruction_error(
+            net.forward(x.input.clone()),
+            x.target.clone(),
+            self.reduction,
+        )
+    }
+}
+
+impl ScoreNetwork for AutoEncoder {
+    fn score(&mut self, x: &ScoreInput, _rng: &mut dyn rand::RngCore) -> Scored {
+        Scored {
+            score: self.error(&self.net.module, x),
+            regularizer: None,
+        }
+    }
+
+    fn score_inference(&self, x: &ScoreInput) -> Tensor<1> {
+        self.error(&self.net.inference, x)
+    }
+
+    fn input_gradient(&self, _x: &ScoreInput) -> Option<(Tensor<1>, Tensor<2>)> {
+        None
+    }
+
+    fn latent(&self, x: &ScoreInput) -> Tensor<2> {
+        let (_, hidden) = self.net.inference.forward_hidden(x.input.clone());
+        hidden
+            .into_iter()
+            .next()
+            .expect("at least one hidden layer")
+    }
+
+    fn step(&mut self, loss: Tensor<1>, lr: f64) {
+        self.net.step(loss, lr);
+    }
+
+    fn clip_weights(&mut self, c: f32) {
+        self.net.clip(c);
+    }
+
+    fn weight_norm(&self) -> f64 {
+        self.net.weight_norm()
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.net.save(dir, "autoencoder")
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        self.net.load(dir, "autoencoder")
+    }
+}

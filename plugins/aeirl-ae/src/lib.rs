@@ -1,0 +1,45 @@
+//! The auto-encoding reward models of AEIRL.
+//!
+//! Score networks (`[reward.score]`): `autoencoder` (the paper's: [normalised obs, act] -> 100 tanh ->
+//! 100 tanh -> obs_dim + act_dim, scored by the reconstruction error against the raw [obs, act]) and
+//! `vae` (a variational auto-encoder whose KL to N(0, I) is the regulariser of Eq. 19).
+//!
+//! Divergences (`[reward.divergence]`), all monotonically decreasing in the error e:
+//! `ae-wasserstein` (r = 1 / (1 + e), the paper's), `ae-exponential` (D = exp(-e)) and `ae-sigmoid`
+//! (D = sigmoid(-e)), both with r = -log(1 - D) (Appendix A.5).
+
+pub mod autoencoder;
+pub mod divergences;
+pub mod vae;
+
+pub use autoencoder::AutoEncoderConfig;
+pub use divergences::{AeExponential, AeSigmoid, AeWasserstein};
+pub use vae::VaeConfig;
+
+/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
+pub fn link() {}
+
+/// How the squared reconstruction differences are reduced over dimensions.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Reduction {
+    /// The sum over dimensions (the authors' code).
+    #[default]
+    Sum,
+    /// The mean over dimensions (the paper's text).
+    Mean,
+}
+
+/// The per-row reconstruction error of `output` against `target`.
+pub fn reconstruction_error(
+    output: aeirl_nn::Tensor<2>,
+    target: aeirl_nn::Tensor<2>,
+    reduction: Reduction,
+) -> aeirl_nn::Tensor<1> {
+    let sq = (output - target).square();
+    let reduced = match reduction {
+        Reduction::Sum => sq.sum_dim(1),
+        Reduction::Mean => sq.mean_dim(1),
+    };
+    reduced.squeeze_dim::<1>(1)
+}

@@ -1,0 +1,167 @@
+//! `[reward.score] kind = "mlp"`: the discriminator (or critic) network of GAIL and its relatives.
+
+use aeirl_nn::burn;
+use aeirl_nn::burn::module::Module;
+use aeirl_nn::params::flat_params;
+use aeirl_nn::{Device, Mlp, MlpConfig, Tensor};
+use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
+use anyhow::{Result, ensure};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MlpDiscriminatorConfig {
+    /// Hidden widths (tanh); the output is one linear unit.
+    pub hidden: Vec<usize>,
+    /// AIRL's potential shaping (off unless set).
+    pub shaping: Option<ShapingConfig>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShapingConfig {
+    /// The discount of the shaping term (the policy optimiser's gamma).
+    pub gamma: f32,
+    /// Hidden widths of the potential network phi(s).
+    pub hidden: Vec<usize>,
+}
+
+impl Default for ShapingConfig {
+    fn default() -> Self {
+        Self {
+            gamma: 0.995,
+            hidden: vec![100, 100],
+        }
+    }
+}
+
+impl Default for MlpDiscriminatorConfig {
+    fn default() -> Self {
+        Self {
+            hidden: vec![100, 100],
+            shaping: None,
+        }
+    }
+}
+
+aeirl_core::register_plugin!(
+    dyn ScoreConfig,
+    MlpDiscriminatorConfig,
+    "MLP discriminator or critic; score = its logit h(s, a)"
+);
+
+#[typetag::serde(name = "mlp")]
+impl ScoreConfig for MlpDiscriminatorConfig {
+    fn output(&self) -> ScoreKind {
+        ScoreKind::Logit
+    }
+
+    fn has_input_gradient(&self) -> bool {
+        true
+    }
+
+    fn validate(&self) -> Result<()> {
+        if let Some(s) = &self.shaping {
+            ensure!(
+                (0.0..=1.0).contains(&s.gamma),
+                "reward.score.shaping.gamma must lie in [0, 1]"
+            );
+        }
+        Ok(())
+    }
+
+    fn build(&self, dims: ScoreDims, device: &Device, seed: u64) -> Result<Box<dyn ScoreNetwork>> {
+        let width = dims.obs_dim + dims.act_dim;
+        let net = aeirl_nn::seeded(device, seed, || {
+            let net = DiscriminatorNet {
+                g: MlpConfig::new(width, &self.hidden, 1).init(device, 1.0),
+                potential: self
+                    .shaping
+                    .as_ref()
+                    .map(|s| MlpConfig::new(dims.obs_dim, &s.hidden, 1).init(device, 1.0)),
+            };
+            flat_params(&net);
+            net
+        });
+        Ok(Box::new(MlpDiscriminator {
+            net: Trained::new(net),
+            gamma: self.shaping.as_ref().map_or(0.0, |s| s.gamma),
+        }))
+    }
+}
+
+#[derive(Module, Debug)]
+pub struct DiscriminatorNet {
+    pub g: Mlp,
+    pub potential: Option<Mlp>,
+}
+
+fn column(t: Tensor<2>) -> Tensor<1> {
+    t.squeeze_dim::<1>(1)
+}
+
+impl DiscriminatorNet {
+    /// h = g(s, a) [+ gamma (1 - done) phi(s') - phi(s)].
+    fn logit(&self, x: &ScoreInput, gamma: f32) -> Tensor<1> {
+        let g = column(self.g.forward(x.input.clone()));
+        match &self.potential {
+            None => g,
+            Some(phi) => {
+                let now = column(phi.forward(x.obs.clone()));
+                let next = column(phi.forward(x.next_obs.clone()));
+                let live = x.terminal.clone().neg().add_scalar(1.0);
+                g + (next * live).mul_scalar(gamma) - now
+            }
+        }
+    }
+}
+
+pub struct MlpDiscriminator {
+    pub net: Trained<DiscriminatorNet>,
+    gamma: f32,
+}
+
+impl ScoreNetwork for MlpDiscriminator {
+    fn score(&mut self, x: &ScoreInput, _rng: &mut dyn rand::RngCore) -> Scored {
+        Scored {
+            score: self.net.module.logit(x, self.gamma),
+            regularizer: None,
+        }
+    }
+
+    fn score_inference(&self, x: &ScoreInput) -> Tensor<1> {
+        self.net.inference.logit(x, self.gamma)
+    }
+
+    /// The gradient of g(s, a) with respect to its input (the shaping term is not penalised).
+    fn input_gradient(&self, x: &ScoreInput) -> Option<(Tensor<1>, Tensor<2>)> {
+        let (out, grad) = self.net.module.g.forward_input_gradient(x.input.clone());
+        Some((column(out), grad))
+    }
+
+    fn latent(&self, x: &ScoreInput) -> Tensor<2> {
+        let (_, hidden) = self.net.inference.g.forward_hidden(x.input.clone());
+        hidden.into_iter().next().unwrap_or_else(|| x.input.clone())
+    }
+
+    fn step(&mut self, loss: Tensor<1>, lr: f64) {
+        self.net.step(loss, lr);
+    }
+
+    fn clip_weights(&mut self, c: f32) {
+        self.net.clip(c);
+    }
+
+    fn weight_norm(&self) -> f64 {
+        self.net.weight_norm()
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.net.save(dir, "discriminator")
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        self.net.load(dir, "discriminator")
+    }
+}
