@@ -8,6 +8,7 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// How the policy learns from the demonstrations.
@@ -56,21 +57,21 @@ impl Default for ImitationConfig {
 }
 
 /// I.i.d. Gaussian noise on every dimension of the expert observations and actions.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NoiseConfig {
     /// Standard deviation (0: clean demonstrations).
     pub sigma: f64,
+    /// Per-task standard deviations by task id (`"Ant-v5" = 0.03`), over `sigma`.
+    pub by_task: BTreeMap<String, f64>,
     /// The noise's own seed (default: the run's seed).
     pub seed: Option<u64>,
 }
 
-impl Default for NoiseConfig {
-    fn default() -> Self {
-        Self {
-            sigma: 0.0,
-            seed: None,
-        }
+impl NoiseConfig {
+    /// The standard deviation for a task.
+    pub fn sigma_for(&self, task: &str) -> f64 {
+        self.by_task.get(task).copied().unwrap_or(self.sigma)
     }
 }
 
@@ -126,6 +127,12 @@ impl ImitationConfig {
             "imitation.noise.sigma must be a finite number >= 0, not {}",
             self.noise.sigma
         );
+        for (task, sigma) in &self.noise.by_task {
+            ensure!(
+                sigma.is_finite() && *sigma >= 0.0,
+                "imitation.noise.by_task.\"{task}\" must be a finite number >= 0, not {sigma}"
+            );
+        }
         ensure!(
             self.bc.batch_size >= 1,
             "imitation.bc.batch_size must be at least 1"
@@ -168,7 +175,7 @@ impl ImitationConfig {
         }
         add_noise(
             &mut data,
-            self.noise.sigma,
+            self.noise.sigma_for(&spec.id),
             self.noise.seed.unwrap_or(run_seed),
         );
         Ok(data)
@@ -308,7 +315,7 @@ mod tests {
         let bad = ImitationConfig {
             noise: NoiseConfig {
                 sigma: -1.0,
-                seed: None,
+                ..NoiseConfig::default()
             },
             ..ImitationConfig::default()
         };

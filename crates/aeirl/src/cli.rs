@@ -37,6 +37,8 @@ enum Command {
         #[command(subcommand)]
         what: crate::expert::ExpertCommand,
     },
+    /// Imitate demonstrations: a reward model learned adversarially (AEIRL, GAIL, ...), PWIL, or BC.
+    Train(crate::train::TrainArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -103,6 +105,9 @@ pub fn main() -> Result<()> {
         Command::Rollout(args) => crate::rollout::run(&args),
         Command::Dataset { file, env } => crate::rollout::check_dataset(&file, env.as_deref()),
         Command::Expert { what } => crate::expert::run(&what),
+        Command::Train(args) => {
+            crate::train::train(&args, crate::train::Objective::Imitation).map(|_| ())
+        }
         Command::Bench { what } => match what {
             BenchCommand::Env(args) => crate::bench::env(&args),
             BenchCommand::Train(args) => crate::bench::train(&args),

@@ -8,9 +8,14 @@ pub mod logging;
 pub mod metrics;
 pub mod plugins;
 pub mod rollout;
+pub mod train;
 
 /// Names every plugin crate this binary links, so that their registrations are kept.
 pub fn link_plugins() {
     aeirl_mujoco::link();
     aeirl_pg::link();
+    aeirl_reward::link();
+    aeirl_ae::link();
+    aeirl_discriminator::link();
+    aeirl_pwil::link();
 }

@@ -17,6 +17,9 @@ use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
+pub fn link() {}
+
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PwilConfig {

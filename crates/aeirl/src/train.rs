@@ -1,0 +1,494 @@
+//! The training loop every training command shares: `aeirl expert train` (the environment's reward)
+//! and `aeirl train` (imitation: a reward model learned from demonstrations, the paper's
+//! Algorithm 1, or behaviour cloning).
+//!
+//! Each iteration takes `g_steps` policy updates, each on a fresh rollout relabelled by the reward
+//! model, then `d_steps` reward-model updates on equal-sized policy and expert batches. The
+//! environment's reward is recorded for evaluation only; the learner never sees it in imitation.
+//! Progress bar, evaluation (policy mode, ground truth), metrics CSV, atomic checkpoints, `--resume`,
+//! and a clear stop on NaN/Inf (the last good state is saved first).
+
+use crate::checkpoint::{self, TrainerState};
+use crate::cli::ConfigArgs;
+use crate::metrics::CsvLog;
+use aeirl_core::config::RunConfig;
+use aeirl_core::dataset::{Dataset, mean_std};
+use aeirl_core::imitation::{self, Mode};
+use aeirl_core::reward::{Batch, RewardContext, RewardModel};
+use aeirl_core::sampler::{Sampler, evaluate};
+use aeirl_core::{Environment, PolicyOptimizer, Stats, VecEnv};
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use rand::SeedableRng;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Args, Clone, Debug, Default)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// The run folder (default: `<out_dir>/<algorithm>-<task>-s<seed>`).
+    #[arg(long)]
+    pub run_dir: Option<PathBuf>,
+    /// Continue the run in the run folder from its checkpoint.
+    #[arg(long)]
+    pub resume: bool,
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+/// What the policy learns from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Objective {
+    /// The environment's reward (experts).
+    Environment,
+    /// Demonstrations, as `[imitation]` and `[reward]` say.
+    Imitation,
+}
+
+/// The outcome of a training run.
+pub struct TrainOutcome {
+    pub run_dir: PathBuf,
+    pub state: TrainerState,
+    /// (env steps, mean evaluation return) of each evaluation, in order.
+    pub evaluations: Vec<(u64, f64)>,
+}
+
+/// The folder of the reward model inside a checkpoint.
+const REWARD_DIR: &str = "reward";
+
+pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
+    let mut config_args = args.config.clone();
+    if let Some(seed) = args.seed {
+        config_args.sets.push(format!("seed={seed}"));
+    }
+    let config = config_args.load()?;
+    if objective == Objective::Imitation {
+        config.validate_imitation()?;
+    }
+    let Some(opt_config) = &config.optimizer else {
+        bail!("no [optimizer] section: set one, e.g. --set optimizer.kind=trpo");
+    };
+    let mut env = config.env.build()?;
+    let spec = env.spec().clone();
+    let label = run_label(&config, &config_args, objective, &spec.id);
+    let run_dir = args.run_dir.clone().unwrap_or_else(|| {
+        config
+            .out_dir
+            .join(format!("{label}-{}-s{}", spec.id, config.seed))
+    });
+    std::fs::create_dir_all(&run_dir)
+        .with_context(|| format!("cannot create {}", run_dir.display()))?;
+    let ckpt_dir = run_dir.join("checkpoint");
+    if !args.resume && ckpt_dir.exists() {
+        bail!(
+            "{} already holds a checkpoint: pass --resume to continue it, or choose another --run-dir",
+            run_dir.display()
+        );
+    }
+
+    let mut optimizer = opt_config.build(&spec, config.seed)?;
+    let (expert, mut reward) = match objective {
+        Objective::Environment => (None, None),
+        Objective::Imitation => {
+            let data = config.imitation.demonstrations(
+                &spec,
+                &config_args.sources().config_dir,
+                config.seed,
+            )?;
+            let reward = match (&config.imitation.mode, &config.reward) {
+                (Mode::Reward, Some(r)) => Some(r.build(&RewardContext {
+                    spec: &spec,
+                    expert: &data,
+                    num_envs: config.vec_env.num_envs,
+                    seed: config.seed,
+                })?),
+                _ => None,
+            };
+            (Some(data), reward)
+        }
+    };
+    let mut state = TrainerState::default();
+    if args.resume {
+        let (found, saved) = checkpoint::find(&ckpt_dir)?;
+        optimizer.load(&found)?;
+        if let Some(r) = reward.as_mut() {
+            r.load(&found.join(REWARD_DIR))?;
+        }
+        state = saved;
+        tracing::info!(
+            iteration = state.iteration,
+            env_steps = state.env_steps,
+            "resuming from {}",
+            found.display()
+        );
+    }
+    std::fs::write(
+        run_dir.join("config.toml"),
+        aeirl_core::config::to_toml(&config)?,
+    )?;
+    let mut run = Run {
+        config: &config,
+        run_dir: run_dir.clone(),
+        ckpt_dir,
+        optimizer,
+        reward,
+        state,
+        evals: CsvLog::open(&run_dir.join("eval.csv"), args.resume)?,
+        evaluations: Vec::new(),
+    };
+
+    if let Some(data) = &expert {
+        let bc = &config.imitation.bc;
+        if config.imitation.mode == Mode::Bc {
+            run.behaviour_cloning(data, env.as_mut(), bc.iterations, true)?;
+            return run.finish(&spec.id);
+        }
+        if bc.warm_start > 0 && !args.resume {
+            run.behaviour_cloning(data, env.as_mut(), bc.warm_start, false)?;
+        }
+    }
+    run.adversarial(expert.as_ref(), env.as_mut(), args.resume)?;
+    run.finish(&spec.id)
+}
+
+/// A run's name: the `--algo` file, else what the config trains.
+fn run_label(config: &RunConfig, args: &ConfigArgs, objective: Objective, task: &str) -> String {
+    let kind = |t: Option<toml::Table>| {
+        t.and_then(|t| t.get("kind").and_then(|k| k.as_str()).map(str::to_owned))
+    };
+    let base = match objective {
+        Objective::Environment => {
+            let opt = config
+                .optimizer
+                .as_ref()
+                .and_then(|o| kind(aeirl_core::registry::config_table(o).ok()));
+            format!("expert-{}", opt.unwrap_or_else(|| "optimizer".into()))
+        }
+        Objective::Imitation => match (&args.algo, config.imitation.mode) {
+            (Some(algo), _) => algo.clone(),
+            (None, Mode::Bc) => "bc".into(),
+            (None, Mode::Reward) => config
+                .reward
+                .as_ref()
+                .and_then(|r| kind(aeirl_core::registry::config_table(r).ok()))
+                .unwrap_or_else(|| "reward".into()),
+        },
+    };
+    let sigma = config.imitation.noise.sigma_for(task);
+    if objective == Objective::Imitation && sigma > 0.0 {
+        format!("{base}-noise{sigma}")
+    } else {
+        base
+    }
+}
+
+struct Run<'a> {
+    config: &'a RunConfig,
+    run_dir: PathBuf,
+    ckpt_dir: PathBuf,
+    optimizer: Box<dyn PolicyOptimizer>,
+    reward: Option<Box<dyn RewardModel>>,
+    state: TrainerState,
+    evals: CsvLog,
+    evaluations: Vec<(u64, f64)>,
+}
+
+impl Run<'_> {
+    /// Evaluates the policy's mode on the environment's reward and logs it.
+    fn evaluate(&mut self, env: &mut dyn Environment, bar: &indicatif::ProgressBar) -> Result<f64> {
+        let train = &self.config.train;
+        // Evaluation episodes never share seeds with training episodes.
+        let returns = evaluate(
+            env,
+            self.optimizer.as_mut(),
+            train.eval_episodes,
+            u64::MAX / 2,
+        );
+        let (mean, std) = mean_std(&returns);
+        self.evals.write(&BTreeMap::from([
+            ("env_steps".into(), self.state.env_steps as f64),
+            ("iteration".into(), self.state.iteration as f64),
+            ("eval/return_mean".into(), mean),
+            ("eval/return_std".into(), std),
+        ]))?;
+        self.evaluations.push((self.state.env_steps, mean));
+        let (steps, it) = (self.state.env_steps, self.state.iteration);
+        bar.suspend(|| {
+            tracing::info!(
+                env_steps = steps,
+                iteration = it,
+                "evaluation: return {mean:.1} +- {std:.1} ({} episodes)",
+                returns.len()
+            )
+        });
+        Ok(mean)
+    }
+
+    fn save_to(&self, dir: &Path) -> Result<()> {
+        checkpoint::save(dir, &self.state, |d| {
+            self.optimizer.save(d)?;
+            if let Some(r) = &self.reward {
+                let sub = d.join(REWARD_DIR);
+                std::fs::create_dir_all(&sub)?;
+                r.save(&sub)?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Ends the run on a non-finite value: the state of the previous iteration (kept in
+    /// `last_good`) becomes the checkpoint, and the message says so.
+    fn diverged(&self, what: String, last_good: &Path) -> anyhow::Error {
+        let saved = if last_good.join(checkpoint::STATE_FILE).is_file() {
+            let _ = std::fs::remove_dir_all(&self.ckpt_dir);
+            std::fs::rename(last_good, &self.ckpt_dir).is_ok()
+        } else {
+            false
+        };
+        let where_ = if saved || self.ckpt_dir.exists() {
+            format!("the last good checkpoint is in {}", self.ckpt_dir.display())
+        } else {
+            "no checkpoint was written yet".to_string()
+        };
+        anyhow::anyhow!(
+            "iteration {}: {what}; the run diverged and stopped ({where_})",
+            self.state.iteration + 1
+        )
+    }
+
+    /// Behaviour cloning of the demonstrations: `iterations` Adam steps on minibatches. As the
+    /// algorithm (`evaluate`), with periodic evaluation and a metrics file; as a warm start, logged
+    /// to `bc.csv`.
+    fn behaviour_cloning(
+        &mut self,
+        data: &Dataset,
+        env: &mut dyn Environment,
+        iterations: usize,
+        as_algorithm: bool,
+    ) -> Result<()> {
+        let bc = self.config.imitation.bc.clone();
+        let Some(target) = self.optimizer.cloning() else {
+            bail!("the configured optimiser cannot be trained by behaviour cloning");
+        };
+        target.fit_normalizer(&data.observations);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(self.config.seed ^ 0xbc);
+        let mut log = CsvLog::open(&self.run_dir.join("bc.csv"), false)?;
+        let bar = crate::logging::progress(iterations as u64, "BC steps");
+        let (o, a) = (data.obs_dim, data.act_dim);
+        let mut recent = 0.0;
+        for it in 1..=iterations {
+            let rows = imitation::sample_rows(data.len(), bc.batch_size, &mut rng);
+            let mut obs = Vec::with_capacity(rows.len() * o);
+            let mut act = Vec::with_capacity(rows.len() * a);
+            for &r in &rows {
+                obs.extend_from_slice(&data.observations[r * o..(r + 1) * o]);
+                act.extend_from_slice(&data.actions[r * a..(r + 1) * a]);
+            }
+            let target = self.optimizer.cloning().expect("checked above");
+            let loss = target
+                .clone_step(&obs, &act, bc.loss, bc.lr)
+                .map_err(|e| anyhow::anyhow!("behaviour cloning step {it}: {e}"))?;
+            recent += loss;
+            if it % 1000 == 0 || it == iterations {
+                let n = if it % 1000 == 0 { 1000 } else { it % 1000 };
+                log.write(&BTreeMap::from([
+                    ("bc/iteration".into(), it as f64),
+                    ("loss/bc".into(), recent / n as f64),
+                ]))?;
+                bar.set_prefix(format!("loss {:.3}", recent / n as f64));
+                recent = 0.0;
+            }
+            bar.set_position(it as u64);
+            if as_algorithm {
+                self.state.iteration = it as u64;
+                if it % bc.eval_every.max(1) == 0 || it == iterations {
+                    self.evaluate(env, &bar)?;
+                }
+            }
+        }
+        bar.finish_and_clear();
+        if as_algorithm {
+            self.save_to(&self.ckpt_dir)?;
+        } else {
+            let returns = evaluate(
+                env,
+                self.optimizer.as_mut(),
+                self.config.train.eval_episodes,
+                u64::MAX / 2,
+            );
+            tracing::info!(
+                "behaviour-cloning warm start: {iterations} steps, return {:.1}",
+                mean_std(&returns).0
+            );
+        }
+        Ok(())
+    }
+
+    /// The main loop: on the environment's reward (`expert` None) or on the reward model's.
+    fn adversarial(
+        &mut self,
+        expert: Option<&Dataset>,
+        env: &mut dyn Environment,
+        resumed: bool,
+    ) -> Result<()> {
+        let config = self.config;
+        let opt_config = config.optimizer.as_ref().expect("checked by train");
+        let venv = VecEnv::from_fn(config.vec_env.num_envs, config.vec_env.threads, || {
+            config.env.build()
+        })?;
+        // A resumed run starts fresh episodes, seeded apart from the ones before.
+        let sample_seed = config
+            .seed
+            .wrapping_add(self.state.iteration.wrapping_mul(1_000_003));
+        let mut sampler = Sampler::new(venv, sample_seed);
+        let mut metrics = CsvLog::open(&self.run_dir.join("metrics.csv"), resumed)?;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(
+            config.seed ^ 0xd15c ^ self.state.iteration.wrapping_mul(7919),
+        );
+        let train = &config.train;
+        let imitating = expert.is_some() && self.reward.is_some();
+        let (g_steps, d_steps) = if imitating {
+            (config.imitation.g_steps, config.imitation.d_steps)
+        } else {
+            (1, 0)
+        };
+        let steps_per_update = opt_config.steps_per_update();
+        let last_good = self.run_dir.join(".last_good");
+
+        let bar = crate::logging::progress(train.total_steps, "env steps");
+        bar.set_position(self.state.env_steps.min(train.total_steps));
+        let start = Instant::now();
+        let wall_before = self.state.wall_seconds;
+        let mut recent: Vec<f64> = Vec::new();
+        let mut next_eval = next_multiple(self.state.env_steps, train.eval_every);
+        let mut next_ckpt = next_multiple(self.state.env_steps, train.checkpoint_every);
+        if imitating && self.state.env_steps == 0 {
+            self.evaluate(env, &bar)?;
+        }
+
+        while self.state.env_steps < train.total_steps {
+            if imitating {
+                // The state this iteration starts from, promoted to the checkpoint if it diverges.
+                checkpoint::save(&last_good, &self.state, |d| {
+                    self.optimizer.save(d)?;
+                    let sub = d.join(REWARD_DIR);
+                    std::fs::create_dir_all(&sub)?;
+                    self.reward.as_ref().expect("imitating").save(&sub)
+                })?;
+            }
+            let mut row: BTreeMap<String, f64> = BTreeMap::new();
+            let mut rollout = None;
+            for _ in 0..g_steps {
+                let mut r = sampler.collect(self.optimizer.as_mut(), steps_per_update);
+                if let Some(model) = self.reward.as_mut() {
+                    let learned = model.relabel(&r).with_context(|| {
+                        format!("iteration {}: relabelling", self.state.iteration + 1)
+                    })?;
+                    if let Some(bad) = learned.iter().find(|x| !x.is_finite()) {
+                        return Err(
+                            self.diverged(format!("the learned reward is {bad}"), &last_good)
+                        );
+                    }
+                    row.insert("reward/learned_mean".into(), mean(&learned));
+                    r.rewards = learned;
+                }
+                let stats = self.optimizer.update(&r);
+                let stats = match stats {
+                    Ok(s) => s,
+                    Err(e) => {
+                        return Err(
+                            self.diverged(format!("policy update failed: {e:#}"), &last_good)
+                        );
+                    }
+                };
+                if let Some((name, value)) = first_non_finite(&stats) {
+                    return Err(self.diverged(format!("`{name}` is {value}"), &last_good));
+                }
+                self.state.env_steps += r.len() as u64;
+                self.state.episodes += r.episodes.len() as u64;
+                recent.extend(r.episodes.iter().map(|e| e.ret));
+                row.extend(stats);
+                rollout = Some(r);
+            }
+            if let (Some(model), Some(data), Some(r)) = (self.reward.as_mut(), expert, &rollout) {
+                if model.is_learned() {
+                    for _ in 0..d_steps {
+                        let n = config.imitation.reward_batch.min(r.len());
+                        let mut order = imitation::shuffled(r.len(), &mut rng);
+                        order.truncate(n);
+                        let policy = Batch::from_rollout(r, order);
+                        let rows = imitation::sample_rows(data.len(), n, &mut rng);
+                        let expert = Batch::from_dataset(data, rows);
+                        let stats = model.update(&expert, &policy)?;
+                        if let Some((name, value)) = first_non_finite(&stats) {
+                            return Err(self.diverged(format!("`{name}` is {value}"), &last_good));
+                        }
+                        row.extend(stats);
+                    }
+                }
+            }
+            self.state.iteration += 1;
+            self.state.wall_seconds = wall_before + start.elapsed().as_secs_f64();
+            let keep = recent.len().saturating_sub(20);
+            recent.drain(..keep);
+
+            row.insert("iteration".into(), self.state.iteration as f64);
+            row.insert("env_steps".into(), self.state.env_steps as f64);
+            row.insert("wall_seconds".into(), self.state.wall_seconds);
+            row.insert("episodes".into(), self.state.episodes as f64);
+            let (train_ret, _) = mean_std(&recent);
+            row.insert("charts/episodic_return".into(), train_ret);
+            metrics.write(&row)?;
+            bar.set_position(self.state.env_steps.min(train.total_steps));
+            bar.set_prefix(format!("return {train_ret:.1}"));
+
+            let last = self.state.env_steps >= train.total_steps;
+            if self.state.env_steps >= next_eval || last {
+                next_eval = next_multiple(self.state.env_steps, train.eval_every);
+                self.evaluate(env, &bar)?;
+            }
+            if self.state.env_steps >= next_ckpt || last {
+                next_ckpt = next_multiple(self.state.env_steps, train.checkpoint_every);
+                self.save_to(&self.ckpt_dir)?;
+            }
+        }
+        bar.finish_and_clear();
+        let _ = std::fs::remove_dir_all(&last_good);
+        Ok(())
+    }
+
+    fn finish(self, task: &str) -> Result<TrainOutcome> {
+        if let Some((steps, ret)) = self.evaluations.last() {
+            println!(
+                "{task}: {steps} env steps, {} iterations in {:.0} s, final evaluation return {ret:.1}; run folder {}",
+                self.state.iteration,
+                self.state.wall_seconds,
+                self.run_dir.display()
+            );
+        }
+        Ok(TrainOutcome {
+            run_dir: self.run_dir,
+            state: self.state,
+            evaluations: self.evaluations,
+        })
+    }
+}
+
+fn next_multiple(now: u64, every: u64) -> u64 {
+    let every = every.max(1);
+    (now / every + 1) * every
+}
+
+fn mean(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64
+}
+
+/// The first statistic that is NaN or infinite.
+pub fn first_non_finite(stats: &Stats) -> Option<(&String, f64)> {
+    stats
+        .iter()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(k, v)| (k, *v))
+}
