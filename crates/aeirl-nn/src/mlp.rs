@@ -63,9 +63,9 @@ pub fn tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
     sigmoid(x.mul_scalar(2.0)).mul_scalar(2.0).sub_scalar(1.0)
 }
 
-/// log(1 + e^x), computed without overflow as max(x, 0) + log(1 + e^-|x|).
+/// log(1 + e^x), computed without overflow (or loss of the tail) as max(x, 0) + log1p(e^-|x|).
 pub fn softplus<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    let tail = x.clone().abs().neg().exp().add_scalar(1.0).log();
+    let tail = x.clone().abs().neg().exp().log1p();
     x.clamp_min(0.0) + tail
 }
 

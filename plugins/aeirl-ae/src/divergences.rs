@@ -42,6 +42,7 @@ impl Divergence for AeWasserstein {
 #[serde(deny_unknown_fields, default)]
 pub struct AeExponential {
     /// 1 - exp(-e) is floored at this value, so e = 0 gives a large finite reward, not infinity.
+    /// (For e beyond about 87 the reward exp(-e) underflows f32 and is 0.)
     pub floor: f32,
 }
 
@@ -58,14 +59,10 @@ aeirl_core::register_plugin!(
 );
 
 impl AeExponential {
-    /// log(1 - exp(-e)), floored.
+    /// log(1 - exp(-e)) = log1p(-exp(-e)) (exact for large e, where 1 - exp(-e) rounds to 1),
+    /// floored at log(floor).
     fn log_one_minus_d(&self, e: Tensor<1>) -> Tensor<1> {
-        e.neg()
-            .exp()
-            .neg()
-            .add_scalar(1.0)
-            .clamp_min(self.floor)
-            .log()
+        e.neg().exp().neg().log1p().clamp_min(self.floor.ln())
     }
 }
 
