@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Trains every imitation variant on Hopper-v5 from the shipped 25-episode dataset, clean and with the
+# paper's noise, one seed, a fixed budget (default 1M env steps; BC: 100k iterations), and writes the
+# table of final ground-truth returns to docs/results/hopper-variants.md.
+# Usage: scripts/hopper_variants.sh [steps] [algo ...]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+steps=${1:-1000000}
+shift || true
+algos=("$@")
+[ ${#algos[@]} -gt 0 ] || algos=(aeirl aeirl-vae aeirl-exp aeirl-sigmoid gail wgail fairl airl pwil bc)
+cargo build --release --bin aeirl
+out=runs/hopper-variants
+mkdir -p "$out"
+for algo in "${algos[@]}"; do
+  for noise in clean noisy; do
+    run=$out/$algo-$noise
+    [ -f "$run/checkpoint/trainer.json" ] && [ -f "$run/done" ] && continue
+    rm -rf "$run"
+    extra=()
+    [ "$noise" = noisy ] && extra=(--config configs/noise/paper.toml)
+    target/release/aeirl train --algo "$algo" --env hopper --seed 0 --run-dir "$run" \
+      --set "train.total_steps=$steps" "${extra[@]}" > "$run.log" 2>&1
+    touch "$run/done"
+  done
+done
+python3 scripts/summarize_runs.py "$out" > docs/results/hopper-variants.md
+cat docs/results/hopper-variants.md

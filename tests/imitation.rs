@@ -1,0 +1,158 @@
+//! Imitation that learns, from the shipped 25-episode InvertedPendulum-v5 dataset: AEIRL and GAIL
+//! reach >= 900 ground-truth return (a random policy scores about 5), BC reaches >= 500; a run resumes
+//! where it stopped, and a diverging run stops with the quantity named and the last good checkpoint
+//! saved.
+
+use aeirl::cli::ConfigArgs;
+use aeirl::train::{Objective, TrainArgs, TrainOutcome, train};
+
+fn run(algo: &str, dir: &std::path::Path, sets: &[&str]) -> anyhow::Result<TrainOutcome> {
+    let mut all = vec![
+        "train.eval_every=6144".to_string(),
+        "train.eval_episodes=5".to_string(),
+    ];
+    all.extend(sets.iter().map(|s| s.to_string()));
+    train(
+        &TrainArgs {
+            config: ConfigArgs {
+                env: Some("inverted_pendulum".into()),
+                algo: Some(algo.into()),
+                sets: all,
+                ..ConfigArgs::default()
+            },
+            run_dir: Some(dir.to_path_buf()),
+            resume: false,
+            seed: Some(0),
+        },
+        Objective::Imitation,
+    )
+}
+
+#[test]
+fn aeirl_learns_inverted_pendulum_from_demonstrations() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run("aeirl", dir.path(), &["train.total_steps=61440"]).unwrap();
+    let first = out.evaluations[0].1;
+    assert!(first < 50.0, "starts near random: {first}");
+    let last = out.evaluations.last().unwrap().1;
+    assert!(
+        last >= 900.0,
+        "AEIRL final return {last}: {:?}",
+        out.evaluations
+    );
+}
+
+#[test]
+fn gail_learns_inverted_pendulum_from_demonstrations() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run("gail", dir.path(), &["train.total_steps=61440"]).unwrap();
+    let last = out.evaluations.last().unwrap().1;
+    assert!(
+        last >= 900.0,
+        "GAIL final return {last}: {:?}",
+        out.evaluations
+    );
+}
+
+#[test]
+fn bc_learns_inverted_pendulum_from_demonstrations() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(
+        "bc",
+        dir.path(),
+        &[
+            "imitation.bc.iterations=5000",
+            "imitation.bc.eval_every=1000",
+        ],
+    )
+    .unwrap();
+    let last = out.evaluations.last().unwrap().1;
+    assert!(
+        last >= 500.0,
+        "BC final return {last}: {:?}",
+        out.evaluations
+    );
+    assert!(dir.path().join("checkpoint/policy.bpk").is_file());
+}
+
+#[test]
+fn imitation_resumes_where_it_stopped() {
+    let dir = tempfile::tempdir().unwrap();
+    let sets = ["train.checkpoint_every=3072"];
+    let first = run("pwil", dir.path(), &[&sets[0], "train.total_steps=6144"]).unwrap();
+    assert_eq!(first.state.iteration, 2);
+    assert!(dir.path().join("checkpoint/reward/pwil.json").is_file());
+    let resumed = train(
+        &TrainArgs {
+            config: ConfigArgs {
+                env: Some("inverted_pendulum".into()),
+                algo: Some("gail".into()),
+                sets: vec!["train.total_steps=12288".into()],
+                ..ConfigArgs::default()
+            },
+            run_dir: Some(dir.path().to_path_buf()),
+            resume: true,
+            seed: Some(0),
+        },
+        Objective::Imitation,
+    );
+    // A checkpoint of one reward model does not load into another.
+    assert!(resumed.is_err());
+
+    let dir = tempfile::tempdir().unwrap();
+    run("gail", dir.path(), &[&sets[0], "train.total_steps=6144"]).unwrap();
+    let resumed = train(
+        &TrainArgs {
+            config: ConfigArgs {
+                env: Some("inverted_pendulum".into()),
+                algo: Some("gail".into()),
+                sets: vec!["train.total_steps=12288".into(), sets[0].into()],
+                ..ConfigArgs::default()
+            },
+            run_dir: Some(dir.path().to_path_buf()),
+            resume: true,
+            seed: Some(0),
+        },
+        Objective::Imitation,
+    )
+    .unwrap();
+    assert_eq!(resumed.state.iteration, 4);
+    assert_eq!(resumed.state.env_steps, 12288);
+    let metrics = std::fs::read_to_string(dir.path().join("metrics.csv")).unwrap();
+    assert_eq!(metrics.lines().count(), 1 + 4, "{metrics}");
+    assert!(
+        dir.path()
+            .join("checkpoint/reward/discriminator.bpk")
+            .is_file()
+    );
+}
+
+#[test]
+fn a_diverging_run_names_the_quantity_and_keeps_the_last_good_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let err = run(
+        "wgail",
+        dir.path(),
+        &[
+            "train.total_steps=61440",
+            "reward.lr=1e20",
+            "reward.gradient_penalty=0",
+            "reward.weight_clip=1e30",
+        ],
+    )
+    .err()
+    .expect("diverges");
+    let msg = format!("{err:#}");
+    assert!(
+        msg.contains("iteration")
+            && msg.contains("diverged")
+            && msg.contains("last good checkpoint"),
+        "{msg}"
+    );
+    assert!(
+        msg.contains("inf") || msg.contains("NaN"),
+        "names the non-finite value: {msg}"
+    );
+    assert!(dir.path().join("checkpoint/trainer.json").is_file());
+    assert!(!dir.path().join(".last_good").exists());
+}

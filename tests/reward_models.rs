@@ -1,0 +1,203 @@
+//! Every reward model a `configs/algo` file selects, built from that file: a learned one's expert
+//! reward rises over updates on fixed batches (the loss has the right sign), its checkpoint round-trips,
+//! and invalid combinations are refused at config time with a message naming the keys.
+
+use aeirl_core::config::{ConfigSources, RunConfig};
+use aeirl_core::dataset::Dataset;
+use aeirl_core::reward::{Batch, RewardContext, RewardModel};
+use aeirl_core::{BoxSpace, EnvSpec};
+
+const ALGOS: [&str; 9] = [
+    "aeirl",
+    "aeirl-vae",
+    "aeirl-exp",
+    "aeirl-sigmoid",
+    "gail",
+    "wgail",
+    "fairl",
+    "airl",
+    "pwil",
+];
+
+fn config(algo: &str, sets: &[&str]) -> Result<RunConfig, String> {
+    aeirl::link_plugins();
+    let sources = ConfigSources {
+        algo: Some(algo.into()),
+        sets: sets.iter().map(|s| s.to_string()).collect(),
+        use_env: false,
+        ..ConfigSources::new()
+    };
+    let config: RunConfig = aeirl_core::config::load(&sources).map_err(|e| e.to_string())?;
+    config.validate_imitation().map_err(|e| e.to_string())?;
+    Ok(config)
+}
+
+fn spec() -> EnvSpec {
+    EnvSpec {
+        id: "Tiny-v0".into(),
+        observation_space: BoxSpace::new(vec![-10.0; 3], vec![10.0; 3]),
+        action_space: BoxSpace::new(vec![-1.0; 2], vec![1.0; 2]),
+        max_episode_steps: Some(50),
+    }
+}
+
+/// Points around `centre`, (s, a) with s in R^3, a in R^2, as episodes of 50 steps.
+fn cloud(centre: f32, n: usize, phase: f32) -> Dataset {
+    let mut d = Dataset::new(3, 2);
+    for i in 0..n {
+        let t = i as f32 * 0.7 + phase;
+        let obs = [
+            centre + t.sin(),
+            2.0 * centre + (1.3 * t).cos(),
+            centre * 0.5 + (0.4 * t).sin(),
+        ];
+        let next = [obs[0] + 0.01, obs[1], obs[2]];
+        let act = [
+            (centre * 0.5 + 0.3 * t.cos()).clamp(-1.0, 1.0),
+            (0.2 * t.sin()).clamp(-1.0, 1.0),
+        ];
+        let o: Vec<f64> = obs.iter().map(|&x| x as f64).collect();
+        let nx: Vec<f64> = next.iter().map(|&x| x as f64).collect();
+        d.push(&o, &act, 0.0, &nx, false, (i + 1) % 50 == 0, None);
+    }
+    d
+}
+
+fn build(config: &RunConfig, expert: &Dataset) -> Box<dyn RewardModel> {
+    config
+        .reward
+        .as_ref()
+        .expect("[reward]")
+        .build(&RewardContext {
+            spec: &spec(),
+            expert,
+            num_envs: 1,
+            seed: 3,
+        })
+        .expect("builds")
+}
+
+fn mean(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len() as f64
+}
+
+#[test]
+fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
+    let expert_data = cloud(1.0, 256, 0.0);
+    let policy_data = cloud(-1.0, 256, 0.5);
+    let expert = Batch::from_dataset(&expert_data, 0..256);
+    let policy = Batch::from_dataset(&policy_data, 0..256);
+    for algo in ALGOS {
+        let config = config(algo, &[]).unwrap();
+        let mut model = build(&config, &expert_data);
+        if !model.is_learned() {
+            continue;
+        }
+        // Fit the normaliser once, so "before" is scored on the same input scale as "after".
+        model.update(&expert, &policy).unwrap();
+        let before = model.reward(&expert).unwrap();
+        let before_policy = model.reward(&policy).unwrap();
+        for _ in 0..150 {
+            let stats = model.update(&expert, &policy).unwrap();
+            assert!(stats.values().all(|v| v.is_finite()), "{algo}: {stats:?}");
+        }
+        let after = model.reward(&expert).unwrap();
+        let after_policy = model.reward(&policy).unwrap();
+        let gap_before = mean(&before) - mean(&before_policy);
+        let gap_after = mean(&after) - mean(&after_policy);
+        if algo == "fairl" {
+            // FAIRL's reward -h e^h is not monotone in h (it peaks at h = -1): check the logit's
+            // direction through the gap's growth only.
+            assert!(
+                gap_after.abs() > gap_before.abs(),
+                "{algo}: {gap_before} -> {gap_after}"
+            );
+            continue;
+        }
+        assert!(
+            mean(&after) > mean(&before),
+            "{algo}: expert reward {} -> {}",
+            mean(&before),
+            mean(&after)
+        );
+        assert!(
+            gap_after > 0.0 && gap_after > gap_before,
+            "{algo}: expert - policy reward {gap_before} -> {gap_after}"
+        );
+    }
+}
+
+#[test]
+fn checkpoints_round_trip_every_model() {
+    let expert_data = cloud(1.0, 128, 0.0);
+    let policy_data = cloud(-1.0, 128, 0.5);
+    let expert = Batch::from_dataset(&expert_data, 0..128);
+    let policy = Batch::from_dataset(&policy_data, 0..128);
+    for algo in ALGOS {
+        let config = config(algo, &[]).unwrap();
+        let mut a = build(&config, &expert_data);
+        for _ in 0..3 {
+            a.update(&expert, &policy).unwrap();
+        }
+        let dir = tempfile::tempdir().unwrap();
+        a.save(dir.path()).unwrap();
+        let mut b = build(&config, &expert_data);
+        b.load(dir.path()).unwrap();
+        assert_eq!(
+            a.reward(&policy).unwrap(),
+            b.reward(&policy).unwrap(),
+            "{algo}: same rewards"
+        );
+        // And the same next update (optimiser state and generator restored).
+        let (sa, sb) = (
+            a.update(&expert, &policy).unwrap(),
+            b.update(&expert, &policy).unwrap(),
+        );
+        assert_eq!(sa, sb, "{algo}: same next update");
+        let (la, width) = a.latent(&policy).unwrap();
+        assert_eq!(la.len(), 128 * width, "{algo}: latent rows");
+    }
+}
+
+#[test]
+fn invalid_combinations_are_refused_with_the_keys_named() {
+    let err = config("aeirl", &["reward.divergence.kind=logistic"]).unwrap_err();
+    assert!(
+        err.contains("reward.divergence.kind = \"logistic\"")
+            && err.contains("reward.score.kind = \"autoencoder\"")
+            && err.contains("ae-wasserstein"),
+        "{err}"
+    );
+    let err = config(
+        "gail",
+        &[
+            "reward.divergence.kind=ae-sigmoid",
+            "reward.divergence.entropy_coef=0",
+        ],
+    )
+    .unwrap_err();
+    assert!(err.contains("reward.divergence"), "{err}");
+    let err = config("wgail", &["reward.gradient_penalty=0"]).unwrap_err();
+    assert!(
+        err.contains("Lipschitz") && err.contains("reward.weight_clip"),
+        "{err}"
+    );
+    assert!(
+        config(
+            "wgail",
+            &["reward.gradient_penalty=0", "reward.weight_clip=0.01"]
+        )
+        .is_ok()
+    );
+    let err = config("aeirl", &["reward.gradient_penalty=10"]).unwrap_err();
+    assert!(err.contains("reward.gradient_penalty"), "{err}");
+    let err = config("pwil", &["reward.subsampling=0"]).unwrap_err();
+    assert!(err.contains("reward.subsampling"), "{err}");
+    let err = config("gail", &["reward.score.kind=transformer"]).unwrap_err();
+    assert!(
+        err.contains("reward.score") && err.contains("transformer"),
+        "{err}"
+    );
+    let err = config("aeirl", &["imitation.g_steps=0"]).unwrap_err();
+    assert!(err.contains("imitation.g_steps"), "{err}");
+}
