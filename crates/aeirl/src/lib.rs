@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod checkpoint;
 pub mod cli;
+pub mod example;
 pub mod expert;
 pub mod logging;
 pub mod metrics;
