@@ -12,6 +12,9 @@ pub struct TrainerState {
     pub env_steps: u64,
     pub episodes: u64,
     pub wall_seconds: f64,
+    /// The best mean evaluation return so far (its state is in the run's `best/` folder).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub best_return: Option<f64>,
 }
 
 pub const STATE_FILE: &str = "trainer.json";
@@ -69,6 +72,7 @@ mod tests {
             env_steps: 3072,
             episodes: 9,
             wall_seconds: 1.5,
+            best_return: None,
         };
         save(&dir, &state, |d| Ok(std::fs::write(d.join("a"), "1")?)).unwrap();
         let next = TrainerState {

@@ -55,7 +55,8 @@ pub struct TrainOutcome {
     pub evaluations: Vec<(u64, f64)>,
 }
 
-/// The folder of the reward model inside a checkpoint.
+/// The folder of the reward model inside a checkpoint. (`<run>/checkpoint` is the latest state,
+/// `<run>/best` the state of the best evaluation so far.)
 const REWARD_DIR: &str = "reward";
 
 pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
@@ -223,6 +224,11 @@ impl Run<'_> {
                 returns.len()
             )
         });
+        // The best policy so far, by its evaluation, is kept beside the latest checkpoint.
+        if self.state.best_return.is_none_or(|b| mean > b) {
+            self.state.best_return = Some(mean);
+            self.save_to(&self.run_dir.join("best"))?;
+        }
         Ok(mean)
     }
 
