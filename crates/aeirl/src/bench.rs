@@ -199,3 +199,65 @@ pub fn train(args: &BenchTrainArgs) -> Result<()> {
     );
     Ok(())
 }
+
+#[derive(Args, Debug)]
+pub struct BenchImitationArgs {
+    /// The algorithm file (configs/algo) and the task.
+    #[command(flatten)]
+    pub config: crate::cli::ConfigArgs,
+    /// Env steps of training to time.
+    #[arg(long, default_value_t = 102_400)]
+    pub steps: u64,
+}
+
+/// `aeirl bench imitation`: the whole imitation loop (sampling, relabelling by the reward model,
+/// policy updates, reward-model updates, per-iteration safety saves) against the bare env-step rate
+/// of the same task in the same run, and the process's peak memory.
+pub fn imitation(args: &BenchImitationArgs) -> Result<()> {
+    let mut config = args.config.clone();
+    if config.algo.is_none() {
+        config.algo = Some("aeirl".into());
+    }
+    if config.env.is_none() {
+        config.env = Some("hopper".into());
+    }
+    let loaded = config.load()?;
+    let mut env = loaded.env.build()?;
+    let (bare, _) = single(env.as_mut(), 20_000);
+    let dir = tempfile::tempdir()?;
+    config.sets.extend([
+        format!("train.total_steps={}", args.steps),
+        format!("train.eval_every={}", u64::MAX / 4),
+        "train.eval_episodes=1".to_string(),
+    ]);
+    let outcome = crate::train::train(
+        &crate::train::TrainArgs {
+            config,
+            run_dir: Some(dir.path().join("run")),
+            resume: false,
+            seed: Some(loaded.seed),
+        },
+        crate::train::Objective::Imitation,
+    )?;
+    let rate = outcome.state.env_steps as f64 / outcome.state.wall_seconds;
+    let peak = peak_memory_mb();
+    println!("| task | algorithm | env steps | bare env-step/s | imitation env-step/s | ratio | peak memory MB |");
+    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| {} | {} | {} | {bare:.0} | {rate:.0} | {:.2} | {} |",
+        env.spec().id,
+        args.config.algo.as_deref().unwrap_or("aeirl"),
+        outcome.state.env_steps,
+        rate / bare,
+        peak.map_or("?".to_string(), |m| format!("{m:.0}"))
+    );
+    Ok(())
+}
+
+/// The process's peak resident memory (VmHWM), in MB, where /proc tells it.
+pub fn peak_memory_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}

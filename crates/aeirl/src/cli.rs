@@ -52,6 +52,9 @@ enum BenchCommand {
     Env(crate::bench::BenchEnvArgs),
     /// Training throughput (env reward, configured optimiser) against the bare env-step rate.
     Train(crate::bench::BenchTrainArgs),
+    /// Imitation throughput (default: AEIRL on Hopper, paper settings) against the bare env-step
+    /// rate, and peak memory.
+    Imitation(crate::bench::BenchImitationArgs),
 }
 
 /// The config layers a command reads (see `aeirl_core::config`).
@@ -111,6 +114,7 @@ pub fn main() -> Result<()> {
         Command::Bench { what } => match what {
             BenchCommand::Env(args) => crate::bench::env(&args),
             BenchCommand::Train(args) => crate::bench::train(&args),
+            BenchCommand::Imitation(args) => crate::bench::imitation(&args),
         },
     }
 }

@@ -365,14 +365,14 @@ impl Run<'_> {
 
         let bar = crate::logging::progress(train.total_steps, "env steps");
         bar.set_position(self.state.env_steps.min(train.total_steps));
+        if imitating && self.state.env_steps == 0 {
+            self.evaluate(env, &bar)?;
+        }
         let start = Instant::now();
         let wall_before = self.state.wall_seconds;
         let mut recent: Vec<f64> = Vec::new();
         let mut next_eval = next_multiple(self.state.env_steps, train.eval_every);
         let mut next_ckpt = next_multiple(self.state.env_steps, train.checkpoint_every);
-        if imitating && self.state.env_steps == 0 {
-            self.evaluate(env, &bar)?;
-        }
 
         while self.state.env_steps < train.total_steps {
             if imitating {
