@@ -79,7 +79,7 @@ fn bc_learns_inverted_pendulum_from_demonstrations() {
 fn imitation_resumes_where_it_stopped() {
     let dir = tempfile::tempdir().unwrap();
     let sets = ["train.checkpoint_every=3072"];
-    let first = run("pwil", dir.path(), &[&sets[0], "train.total_steps=6144"]).unwrap();
+    let first = run("pwil", dir.path(), &[sets[0], "train.total_steps=6144"]).unwrap();
     assert_eq!(first.state.iteration, 2);
     assert!(dir.path().join("checkpoint/reward/pwil.json").is_file());
     let resumed = train(
@@ -100,7 +100,7 @@ fn imitation_resumes_where_it_stopped() {
     assert!(resumed.is_err());
 
     let dir = tempfile::tempdir().unwrap();
-    run("gail", dir.path(), &[&sets[0], "train.total_steps=6144"]).unwrap();
+    run("gail", dir.path(), &[sets[0], "train.total_steps=6144"]).unwrap();
     let resumed = train(
         &TrainArgs {
             config: ConfigArgs {

@@ -81,9 +81,9 @@ fn kind_of<T: Serialize + ?Sized>(config: &T) -> String {
 }
 
 /// A copy of a boxed plugin config, through its serialised form.
-fn clone_plugin<T: ?Sized>(config: &Box<T>) -> Result<Box<T>>
+fn clone_plugin<T: ?Sized + Serialize>(config: &T) -> Result<Box<T>>
 where
-    Box<T>: Serialize + DeserializeOwned,
+    Box<T>: DeserializeOwned,
 {
     let value = toml::Value::try_from(config)?;
     Ok(value.try_into()?)
@@ -166,7 +166,7 @@ impl RewardConfig for AdversarialConfig {
         let score = self.score.build(dims, &device, ctx.seed ^ 0x5c0e)?;
         Ok(Box::new(Adversarial {
             score,
-            divergence: clone_plugin(&self.divergence)?,
+            divergence: clone_plugin(self.divergence.as_ref())?,
             lr: self.lr,
             gradient_penalty: self.gradient_penalty(),
             weight_clip: self.weight_clip,

@@ -241,7 +241,9 @@ pub fn imitation(args: &BenchImitationArgs) -> Result<()> {
     )?;
     let rate = outcome.state.env_steps as f64 / outcome.state.wall_seconds;
     let peak = peak_memory_mb();
-    println!("| task | algorithm | env steps | bare env-step/s | imitation env-step/s | ratio | peak memory MB |");
+    println!(
+        "| task | algorithm | env steps | bare env-step/s | imitation env-step/s | ratio | peak memory MB |"
+    );
     println!("|---|---|---|---|---|---|---|");
     println!(
         "| {} | {} | {} | {bare:.0} | {rate:.0} | {:.2} | {} |",

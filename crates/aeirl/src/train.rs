@@ -418,21 +418,21 @@ impl Run<'_> {
                 row.extend(stats);
                 rollout = Some(r);
             }
-            if let (Some(model), Some(data), Some(r)) = (self.reward.as_mut(), expert, &rollout) {
-                if model.is_learned() {
-                    for _ in 0..d_steps {
-                        let n = config.imitation.reward_batch.min(r.len());
-                        let mut order = imitation::shuffled(r.len(), &mut rng);
-                        order.truncate(n);
-                        let policy = Batch::from_rollout(r, order);
-                        let rows = imitation::sample_rows(data.len(), n, &mut rng);
-                        let expert = Batch::from_dataset(data, rows);
-                        let stats = model.update(&expert, &policy)?;
-                        if let Some((name, value)) = first_non_finite(&stats) {
-                            return Err(self.diverged(format!("`{name}` is {value}"), &last_good));
-                        }
-                        row.extend(stats);
+            if let (Some(model), Some(data), Some(r)) = (self.reward.as_mut(), expert, &rollout)
+                && model.is_learned()
+            {
+                for _ in 0..d_steps {
+                    let n = config.imitation.reward_batch.min(r.len());
+                    let mut order = imitation::shuffled(r.len(), &mut rng);
+                    order.truncate(n);
+                    let policy = Batch::from_rollout(r, order);
+                    let rows = imitation::sample_rows(data.len(), n, &mut rng);
+                    let expert = Batch::from_dataset(data, rows);
+                    let stats = model.update(&expert, &policy)?;
+                    if let Some((name, value)) = first_non_finite(&stats) {
+                        return Err(self.diverged(format!("`{name}` is {value}"), &last_good));
                     }
+                    row.extend(stats);
                 }
             }
             self.state.iteration += 1;
