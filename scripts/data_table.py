@@ -5,17 +5,21 @@ import csv, json, re, subprocess, sys
 
 PAPER = {"hopper": "2719.8", "walker2d": "4904.2", "halfcheetah": "1969.2", "swimmer": "142.2",
          "ant": "2646.1", "inverted_pendulum": "-"}
+# The checkpoint each dataset was collected from (default: the run's last).
+SHIPPED = {"walker2d": "best"}
 for task in sys.argv[1:] or ["inverted_pendulum", "hopper", "walker2d", "halfcheetah", "swimmer", "ant"]:
     run = f"data/experts/{task}"
+    shipped = SHIPPED.get(task, "checkpoint")
     try:
-        state = json.load(open(f"{run}/checkpoint/trainer.json"))
+        state = json.load(open(f"{run}/{shipped}/trainer.json"))
     except FileNotFoundError:
         continue
     evals = list(csv.DictReader(open(f"{run}/eval.csv")))
-    last = evals[-1]
+    # The evaluation of the shipped checkpoint: the last one, or the best one.
+    last = [r for r in evals if int(float(r["env_steps"])) <= state["env_steps"]][-1]
     data = f"data/{task}-expert-25.npz"
     out = subprocess.run(["target/release/aeirl", "dataset", data], capture_output=True, text=True).stdout
     ret = re.search(r"return (\S+ \+- [0-9.]+)", out)
-    print(f"| {task} | `{run}` | {state['env_steps']} | {state['wall_seconds']:.0f} s | "
+    print(f"| {task} | `{run}/{shipped}` | {state['env_steps']} | {state['wall_seconds']:.0f} s | "
           f"{float(last['eval/return_mean']):.1f} ± {float(last['eval/return_std']):.1f} | `{data}` | "
           f"{ret.group(1).replace('+-', '±') if ret else '?'} | {PAPER[task]} |")

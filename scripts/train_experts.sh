@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Trains the shipped experts and collects their 25-episode datasets (data/README.md lists the results).
-# Usage: scripts/train_experts.sh [task ...]   (default: every task with a configs/expert file)
+# Usage: [FROM=best] scripts/train_experts.sh [task ...]   (default: every task with a configs/expert file)
+# FROM=best collects from the run's best-evaluated checkpoint (<run>/best) instead of its last one.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 aeirl=target/release/aeirl
@@ -11,5 +12,5 @@ for task in "${tasks[@]}"; do
   run=data/experts/$task
   rm -rf "$run"
   "$aeirl" expert train --env "$task" --config "configs/expert/$task.toml" --run-dir "$run" --seed 0
-  "$aeirl" expert collect --policy "$run/checkpoint" --episodes 25 --out "data/$task-expert-25.npz"
+  "$aeirl" expert collect --policy "$run/${FROM:-checkpoint}" --episodes 25 --out "data/$task-expert-25.npz"
 done

@@ -301,6 +301,17 @@ mod tests {
     }
 
     #[test]
+    fn per_task_sigma_overrides_the_default() {
+        let noise = NoiseConfig {
+            sigma: 0.3,
+            by_task: [("Ant-v5".to_string(), 0.03)].into_iter().collect(),
+            seed: None,
+        };
+        assert_eq!(noise.sigma_for("Ant-v5"), 0.03);
+        assert_eq!(noise.sigma_for("Hopper-v5"), 0.3);
+    }
+
+    #[test]
     fn schedule_errors_name_the_key() {
         let bad = ImitationConfig {
             g_steps: 0,
