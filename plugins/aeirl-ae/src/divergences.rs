@@ -43,7 +43,7 @@ impl Divergence for AeWasserstein {
 pub struct AeExponential {
     /// 1 - exp(-e) is floored at this value, so e = 0 gives a large finite reward, not infinity.
     /// (For e beyond about 87 the reward exp(-e) underflows f32 and is 0.)
-    pub floor: f32,
+    pub floor: f64,
 }
 
 impl Default for AeExponential {
@@ -62,7 +62,11 @@ impl AeExponential {
     /// log(1 - exp(-e)) = log1p(-exp(-e)) (exact for large e, where 1 - exp(-e) rounds to 1),
     /// floored at log(floor).
     fn log_one_minus_d(&self, e: Tensor<1>) -> Tensor<1> {
-        e.neg().exp().neg().log1p().clamp_min(self.floor.ln())
+        e.neg()
+            .exp()
+            .neg()
+            .log1p()
+            .clamp_min(self.floor.ln() as f32)
     }
 }
 
