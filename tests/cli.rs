@@ -337,3 +337,39 @@ fn a_missing_checkpoint_is_a_clear_error() {
     ));
     assert!(line.contains("no checkpoint in nowhere"), "{line}");
 }
+
+#[test]
+fn train_refuses_bad_imitation_configs_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&[&str], &str); 5] = [
+        (
+            &[
+                "--algo",
+                "aeirl",
+                "--set",
+                "reward.divergence.kind=logistic",
+            ],
+            "pair it with one of: ae-exponential, ae-sigmoid, ae-wasserstein",
+        ),
+        (&["--algo", "nope"], "no algorithm file"),
+        (&[], "no [reward] section"),
+        (
+            &["--algo", "gail", "--set", "imitation.dataset=missing.npz"],
+            "missing.npz",
+        ),
+        (
+            &["--algo", "gail", "--set", "imitation.episodes=99"],
+            "imitation.episodes = 99",
+        ),
+    ];
+    for (extra, expected) in cases {
+        let mut args = vec!["train", "--env", "inverted_pendulum", "--run-dir", "run"];
+        args.extend_from_slice(extra);
+        let line = assert_clean_error(&aeirl(&args, dir.path()));
+        assert!(line.contains(expected), "{extra:?}: {line}");
+        assert!(
+            !dir.path().join("run/checkpoint").exists(),
+            "nothing ran: {extra:?}"
+        );
+    }
+}

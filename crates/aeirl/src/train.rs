@@ -150,7 +150,7 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
             run.behaviour_cloning(data, env.as_mut(), bc.warm_start, false)?;
         }
     }
-    run.adversarial(expert.as_ref(), env.as_mut(), args.resume)?;
+    run.train_policy(expert.as_ref(), env.as_mut(), args.resume)?;
     run.finish(&spec.id)
 }
 
@@ -333,7 +333,7 @@ impl Run<'_> {
     }
 
     /// The main loop: on the environment's reward (`expert` None) or on the reward model's.
-    fn adversarial(
+    fn train_policy(
         &mut self,
         expert: Option<&Dataset>,
         env: &mut dyn Environment,
