@@ -14,6 +14,8 @@ pub struct Sampler {
     high: Vec<f32>,
     /// Env steps taken so far.
     pub total_steps: u64,
+    /// Seconds spent inside the environment's `step` so far.
+    pub env_seconds: f64,
 }
 
 impl Sampler {
@@ -32,6 +34,7 @@ impl Sampler {
             low,
             high,
             total_steps: 0,
+            env_seconds: 0.0,
         }
     }
 
@@ -74,7 +77,9 @@ impl Sampler {
                 let d = i % act_dim;
                 *c = a.clamp(self.low[d], self.high[d]);
             }
+            let t0 = std::time::Instant::now();
             let step = self.venv.step(&clipped);
+            self.env_seconds += t0.elapsed().as_secs_f64();
             for e in 0..n {
                 let reward = step.rewards[e];
                 r.env_rewards.push(reward as f32);

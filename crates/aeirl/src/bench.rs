@@ -241,16 +241,20 @@ pub fn imitation(args: &BenchImitationArgs) -> Result<()> {
     )?;
     let rate = outcome.state.env_steps as f64 / outcome.state.wall_seconds;
     let peak = peak_memory_mb();
+    // The share of the loop spent inside env.step: the learning machinery's overhead, measured on
+    // the learning policy's own trajectories (whose steps cost more than a random policy's).
+    let env_seconds = column_sum(&outcome.run_dir.join("metrics.csv"), "time/env")?;
     println!(
-        "| task | algorithm | env steps | bare env-step/s | imitation env-step/s | ratio | peak memory MB |"
+        "| task | algorithm | env steps | bare env-step/s (random policy) | imitation env-step/s | ratio | env.step share of the loop | peak memory MB |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|");
     println!(
-        "| {} | {} | {} | {bare:.0} | {rate:.0} | {:.2} | {} |",
+        "| {} | {} | {} | {bare:.0} | {rate:.0} | {:.2} | {:.2} | {} |",
         env.spec().id,
         args.config.algo.as_deref().unwrap_or("aeirl"),
         outcome.state.env_steps,
         rate / bare,
+        env_seconds / outcome.state.wall_seconds,
         peak.map_or("?".to_string(), |m| format!("{m:.0}"))
     );
     Ok(())
@@ -262,4 +266,17 @@ pub fn peak_memory_mb() -> Option<f64> {
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb / 1024.0)
+}
+
+/// The sum of one column of a metrics CSV.
+fn column_sum(path: &std::path::Path, column: &str) -> Result<f64> {
+    let text = std::fs::read_to_string(path)?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let Some(col) = header.iter().position(|h| *h == column) else {
+        anyhow::bail!("{} has no column {column}", path.display());
+    };
+    Ok(lines
+        .filter_map(|l| l.split(',').nth(col)?.parse::<f64>().ok())
+        .sum())
 }

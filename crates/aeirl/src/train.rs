@@ -375,6 +375,9 @@ impl Run<'_> {
         let mut next_ckpt = next_multiple(self.state.env_steps, train.checkpoint_every);
 
         while self.state.env_steps < train.total_steps {
+            // Seconds spent in each phase of this iteration (metrics columns `time/*`).
+            let mut timing = Timing::default();
+            let t = Instant::now();
             if imitating {
                 // The state this iteration starts from, promoted to the checkpoint if it diverges.
                 checkpoint::save(&last_good, &self.state, |d| {
@@ -384,10 +387,15 @@ impl Run<'_> {
                     self.reward.as_ref().expect("imitating").save(&sub)
                 })?;
             }
+            timing.safety_save += t.elapsed().as_secs_f64();
             let mut row: BTreeMap<String, f64> = BTreeMap::new();
             let mut rollout = None;
             for _ in 0..g_steps {
+                let (t, env_before) = (Instant::now(), sampler.env_seconds);
                 let mut r = sampler.collect(self.optimizer.as_mut(), steps_per_update);
+                timing.sampling += t.elapsed().as_secs_f64();
+                timing.env += sampler.env_seconds - env_before;
+                let t = Instant::now();
                 if let Some(model) = self.reward.as_mut() {
                     let learned = model.relabel(&r).with_context(|| {
                         format!("iteration {}: relabelling", self.state.iteration + 1)
@@ -400,7 +408,10 @@ impl Run<'_> {
                     row.insert("reward/learned_mean".into(), mean(&learned));
                     r.rewards = learned;
                 }
+                timing.relabel += t.elapsed().as_secs_f64();
+                let t = Instant::now();
                 let stats = self.optimizer.update(&r);
+                timing.policy_update += t.elapsed().as_secs_f64();
                 let stats = match stats {
                     Ok(s) => s,
                     Err(e) => {
@@ -421,6 +432,7 @@ impl Run<'_> {
             if let (Some(model), Some(data), Some(r)) = (self.reward.as_mut(), expert, &rollout)
                 && model.is_learned()
             {
+                let t = Instant::now();
                 for _ in 0..d_steps {
                     let n = config.imitation.reward_batch.min(r.len());
                     let mut order = imitation::shuffled(r.len(), &mut rng);
@@ -434,8 +446,10 @@ impl Run<'_> {
                     }
                     row.extend(stats);
                 }
+                timing.reward_update += t.elapsed().as_secs_f64();
             }
             self.state.iteration += 1;
+            row.extend(timing.stats());
             self.state.wall_seconds = wall_before + start.elapsed().as_secs_f64();
             let keep = recent.len().saturating_sub(20);
             recent.drain(..keep);
@@ -479,6 +493,31 @@ impl Run<'_> {
             state: self.state,
             evaluations: self.evaluations,
         })
+    }
+}
+
+/// Where an iteration's time went.
+#[derive(Default)]
+struct Timing {
+    /// Collecting rollouts, of which `env` inside the environment's step.
+    sampling: f64,
+    env: f64,
+    relabel: f64,
+    policy_update: f64,
+    reward_update: f64,
+    safety_save: f64,
+}
+
+impl Timing {
+    fn stats(&self) -> Stats {
+        Stats::from([
+            ("time/sampling".into(), self.sampling),
+            ("time/env".into(), self.env),
+            ("time/relabel".into(), self.relabel),
+            ("time/policy_update".into(), self.policy_update),
+            ("time/reward_update".into(), self.reward_update),
+            ("time/safety_save".into(), self.safety_save),
+        ])
     }
 }
 

@@ -52,6 +52,8 @@ pub struct ActorCritic {
     pub policy: GaussianPolicy,
     /// The policy without autodiff, for acting; refreshed by [`sync`](Self::sync).
     pub policy_inf: GaussianPolicy,
+    /// exp(log_std) of `policy_inf`, for sampling (refreshed by [`sync`](Self::sync)).
+    pub policy_std: Vec<f32>,
     pub value: Mlp,
     pub value_opt: aeirl_nn::burn::optim::ModuleOptimizer,
     /// Adam for behaviour cloning of the policy (made at the first cloning step; not checkpointed).
@@ -81,6 +83,7 @@ impl ActorCritic {
             (policy, value)
         });
         Self {
+            policy_std: values(policy.valid().log_std.val().exp()),
             policy_inf: policy.valid(),
             policy,
             value,
@@ -103,6 +106,7 @@ impl ActorCritic {
     /// Refreshes the acting copy after the policy changed.
     pub fn sync(&mut self) {
         self.policy_inf = self.policy.valid();
+        self.policy_std = values(self.policy_inf.log_std.val().exp());
     }
 
     /// Normalised observations, row-major.
@@ -128,7 +132,7 @@ impl ActorCritic {
             out.copy_from_slice(&mu);
             return;
         }
-        let std: Vec<f32> = values(self.policy_inf.log_std.val().exp());
+        let std = &self.policy_std;
         for (i, (o, m)) in out.iter_mut().zip(&mu).enumerate() {
             let z: f32 = StandardNormal.sample(&mut self.rng);
             *o = m + std[i % self.act_dim] * z;

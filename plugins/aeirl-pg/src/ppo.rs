@@ -5,7 +5,6 @@
 use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
 use aeirl_core::{EnvSpec, OptimizerConfig, PolicyOptimizer, Rollout, Stats};
 use aeirl_nn::burn::grad_clipping::GradientClippingConfig;
-use aeirl_nn::burn::module::Module;
 use aeirl_nn::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use aeirl_nn::{Tensor, matrix, vector};
 use anyhow::{Context, Result, bail};
@@ -252,7 +251,7 @@ impl PolicyOptimizer for Ppo {
             .load(dir.join("policy_adam.bpk"))
             .map_err(|e| anyhow::anyhow!("{e:?}"))
             .context("cannot load the policy optimiser")?;
-        self.ac.policy_inf = self.ac.policy.valid();
+        self.ac.sync();
         Ok(())
     }
 
