@@ -87,8 +87,17 @@ fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
     let policy_data = cloud(-1.0, 256, 0.5);
     let expert = Batch::from_dataset(&expert_data, 0..256);
     let policy = Batch::from_dataset(&policy_data, 0..256);
-    for algo in ALGOS {
-        let config = config(algo, &[]).unwrap();
+    let variants = ALGOS.iter().map(|a| (*a, vec![])).chain([
+        ("aeirl", vec!["reward.score.target=input"]),
+        ("aeirl", vec!["reward.score.reduction=mean"]),
+        ("aeirl-vae", vec!["reward.score.target=input"]),
+        (
+            "wgail",
+            vec!["reward.gradient_penalty=0", "reward.weight_clip=0.05"],
+        ),
+    ]);
+    for (algo, sets) in variants {
+        let config = config(algo, &sets).unwrap();
         let mut model = build(&config, &expert_data);
         if !model.is_learned() {
             continue;

@@ -1,6 +1,6 @@
 //! `[reward.score] kind = "autoencoder"`: the paper's auto-encoder.
 
-use crate::{Reduction, reconstruction_error};
+use crate::{Reduction, Target, reconstruction_error};
 use aeirl_nn::params::flat_params;
 use aeirl_nn::{Device, Mlp, MlpConfig, Tensor};
 use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
@@ -15,6 +15,8 @@ pub struct AutoEncoderConfig {
     pub hidden: Vec<usize>,
     /// `sum` (the authors' code) or `mean` (the paper's text) of the squared differences.
     pub reduction: Reduction,
+    /// `raw` [obs, act] (the authors' code) or the network's own `input` (normalised observations).
+    pub target: Target,
 }
 
 impl Default for AutoEncoderConfig {
@@ -22,6 +24,7 @@ impl Default for AutoEncoderConfig {
         Self {
             hidden: vec![100, 100],
             reduction: Reduction::Sum,
+            target: Target::Raw,
         }
     }
 }
@@ -60,6 +63,7 @@ impl ScoreConfig for AutoEncoderConfig {
         Ok(Box::new(AutoEncoder {
             net: Trained::new(net),
             reduction: self.reduction,
+            target: self.target,
         }))
     }
 }
@@ -67,6 +71,7 @@ impl ScoreConfig for AutoEncoderConfig {
 pub struct AutoEncoder {
     pub net: Trained<Mlp>,
     pub reduction: Reduction,
+    pub target: Target,
 }
 
 impl AutoEncoder {

@@ -30,6 +30,26 @@ pub enum Reduction {
     Mean,
 }
 
+/// What the auto-encoder reconstructs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Target {
+    /// The raw [obs, act] (the authors' code and the paper's text).
+    #[default]
+    Raw,
+    /// Its own input, [normalised obs, act]: every observation dimension on the same scale.
+    Input,
+}
+
+impl Target {
+    pub fn of(self, x: &aeirl_reward::ScoreInput) -> aeirl_nn::Tensor<2> {
+        match self {
+            Self::Raw => x.target.clone(),
+            Self::Input => x.input.clone(),
+        }
+    }
+}
+
 /// The per-row reconstruction error of `output` against `target`.
 pub fn reconstruction_error(
     output: aeirl_nn::Tensor<2>,

@@ -3,7 +3,7 @@
 //! regulariser the KL divergence of q(z | s, a) from N(0, I), added on the expert side of the loss and
 //! subtracted on the policy side.
 
-use crate::{Reduction, reconstruction_error};
+use crate::{Reduction, Target, reconstruction_error};
 use aeirl_nn::burn;
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::params::flat_params;
@@ -24,6 +24,8 @@ pub struct VaeConfig {
     /// Hidden widths of the decoder (tanh); its output layer is linear, of width obs_dim + act_dim.
     pub decoder_hidden: Vec<usize>,
     pub reduction: Reduction,
+    /// `raw` [obs, act] (the authors' code) or the network's own `input` (normalised observations).
+    pub target: Target,
     /// The log-variance is clamped to [-c, c], keeping exp() finite.
     pub log_var_clamp: f32,
 }
@@ -35,6 +37,7 @@ impl Default for VaeConfig {
             latent: 100,
             decoder_hidden: vec![100],
             reduction: Reduction::Sum,
+            target: Target::Raw,
             log_var_clamp: 10.0,
         }
     }
@@ -125,7 +128,7 @@ impl ScoreNetwork for Vae {
         let z = mu.clone() + log_var.clone().mul_scalar(0.5).exp() * eps;
         let error = reconstruction_error(
             net.decoder.forward(z),
-            x.target.clone(),
+            self.config.target.of(x),
             self.config.reduction,
         );
         Scored {
@@ -143,7 +146,7 @@ impl ScoreNetwork for Vae {
         );
         reconstruction_error(
             net.decoder.forward(mu),
-            x.target.clone(),
+            self.config.target.of(x),
             self.config.reduction,
         )
     }
