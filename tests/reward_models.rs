@@ -137,6 +137,38 @@ fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
 }
 
 #[test]
+fn the_reconstruction_target_and_reduction_options_take_effect() {
+    let data = cloud(3.0, 64, 0.0);
+    let batch = Batch::from_dataset(&data, 0..64);
+    let other = Batch::from_dataset(&cloud(-2.0, 64, 0.3), 0..64);
+    let rewards = |algo: &str, sets: &[&str]| {
+        let config = config(algo, sets).unwrap();
+        let mut model = build(&config, &data);
+        // One update, so the normaliser is no longer the identity.
+        model.update(&batch, &other).unwrap();
+        model.reward(&batch).unwrap()
+    };
+    for algo in ["aeirl", "aeirl-vae"] {
+        let raw = rewards(algo, &[]);
+        assert_eq!(
+            raw,
+            rewards(algo, &["reward.score.target=raw"]),
+            "{algo}: raw is the default"
+        );
+        assert_ne!(
+            raw,
+            rewards(algo, &["reward.score.target=input"]),
+            "{algo}: target"
+        );
+        assert_ne!(
+            raw,
+            rewards(algo, &["reward.score.reduction=mean"]),
+            "{algo}: reduction"
+        );
+    }
+}
+
+#[test]
 fn checkpoints_round_trip_every_model() {
     let expert_data = cloud(1.0, 128, 0.0);
     let policy_data = cloud(-1.0, 128, 0.5);

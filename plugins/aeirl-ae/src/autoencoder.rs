@@ -78,7 +78,7 @@ impl AutoEncoder {
     fn error(&self, net: &Mlp, x: &ScoreInput) -> Tensor<1> {
         reconstruction_error(
             net.forward(x.input.clone()),
-            x.target.clone(),
+            self.target.of(x),
             self.reduction,
         )
     }
