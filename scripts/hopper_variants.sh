@@ -8,7 +8,7 @@ cd "$(dirname "$0")/.."
 steps=${1:-1000000}
 shift || true
 algos=("$@")
-[ ${#algos[@]} -gt 0 ] || algos=(aeirl aeirl-vae aeirl-exp aeirl-sigmoid gail wgail fairl airl pwil bc)
+[ ${#algos[@]} -gt 0 ] || algos=(aeirl aeirl-vae aeirl-exp aeirl-sigmoid gail wgail fairl airl pwil bc aeirl_d10)
 cargo build --release --bin aeirl
 out=runs/hopper-variants
 mkdir -p "$out"
@@ -19,7 +19,10 @@ for algo in "${algos[@]}"; do
     rm -rf "$run"
     extra=()
     [ "$noise" = noisy ] && extra=(--config configs/noise/paper.toml)
-    target/release/aeirl train --algo "$algo" --env hopper --seed 0 --run-dir "$run" \
+    # aeirl_d10: AEIRL with 10 auto-encoder updates per iteration instead of the authors' 1.
+    file=$algo
+    [ "$algo" = aeirl_d10 ] && file=aeirl && extra+=(--set imitation.d_steps=10)
+    target/release/aeirl train --algo "$file" --env hopper --seed 0 --run-dir "$run" \
       --set "train.total_steps=$steps" "${extra[@]}" > "$run.log" 2>&1
     touch "$run/done"
   done
