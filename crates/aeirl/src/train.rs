@@ -282,6 +282,7 @@ impl Run<'_> {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(self.config.seed ^ 0xbc);
         let mut log = CsvLog::open(&self.run_dir.join("bc.csv"), false)?;
         let bar = crate::logging::progress(iterations as u64, "BC steps");
+        let (start, wall_before) = (Instant::now(), self.state.wall_seconds);
         let (o, a) = (data.obs_dim, data.act_dim);
         let mut recent = 0.0;
         for it in 1..=iterations {
@@ -309,6 +310,7 @@ impl Run<'_> {
             bar.set_position(it as u64);
             if as_algorithm {
                 self.state.iteration = it as u64;
+                self.state.wall_seconds = wall_before + start.elapsed().as_secs_f64();
                 if it % bc.eval_every.max(1) == 0 || it == iterations {
                     self.evaluate(env, &bar)?;
                 }
