@@ -27,5 +27,16 @@ for algo in "${algos[@]}"; do
     touch "$run/done"
   done
 done
-python3 scripts/summarize_runs.py "$out" > docs/results/hopper-variants.md
+{
+  echo "# Hopper-v5: every imitation variant after $steps env steps"
+  echo
+  echo "Made by \`scripts/hopper_variants.sh $steps\` (one seed, 0; the shipped 25-episode expert dataset, whose"
+  echo "episodes average 3654.35; noisy = \`configs/noise/paper.toml\`, sigma 0.3 on every observation and action"
+  echo "dimension; TRPO at the paper's settings; BC: 100k Adam steps, no env steps). Returns are the ground truth"
+  echo "of the policy's mode over 10 episodes: at the end (final, ± std over episodes) and the best evaluation"
+  echo "(every 20,480 env steps). \`aeirl_d10\` is AEIRL with 10 auto-encoder updates per iteration"
+  echo "(\`--set imitation.d_steps=10\`) instead of the authors' 1."
+  echo
+  python3 scripts/summarize_runs.py "$out"
+} > docs/results/hopper-variants.md
 cat docs/results/hopper-variants.md
