@@ -18,5 +18,8 @@ pub use divergence::Divergence;
 pub use score::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored};
 pub use trained::Trained;
 
+#[doc(hidden)]
+pub use aeirl_nn::Tensor as __Tensor;
+
 /// Call from a binary to make sure the linker keeps this crate's plugin registrations.
 pub fn link() {}

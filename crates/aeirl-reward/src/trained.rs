@@ -66,3 +66,37 @@ impl<M: Module> Trained<M> {
         Ok(())
     }
 }
+
+/// The `ScoreNetwork` methods that only hand over to a [`Trained`] field (`step`, `clip_weights`,
+/// `weight_norm`, `save`, `load`), for use inside an `impl ScoreNetwork` block:
+///
+/// ```ignore
+/// impl ScoreNetwork for AutoEncoder {
+///     aeirl_reward::trained_network_methods!(net, "autoencoder");
+///     // score, score_inference, input_gradient, latent ...
+/// }
+/// ```
+#[macro_export]
+macro_rules! trained_network_methods {
+    ($field:ident, $name:expr) => {
+        fn step(&mut self, loss: $crate::__Tensor<1>, lr: f64) {
+            self.$field.step(loss, lr);
+        }
+
+        fn clip_weights(&mut self, c: f32) {
+            self.$field.clip(c);
+        }
+
+        fn weight_norm(&self) -> f64 {
+            self.$field.weight_norm()
+        }
+
+        fn save(&self, dir: &::std::path::Path) -> ::anyhow::Result<()> {
+            self.$field.save(dir, $name)
+        }
+
+        fn load(&mut self, dir: &::std::path::Path) -> ::anyhow::Result<()> {
+            self.$field.load(dir, $name)
+        }
+    };
+}

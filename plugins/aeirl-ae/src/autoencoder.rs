@@ -6,7 +6,6 @@ use aeirl_nn::{Device, Mlp, MlpConfig, Tensor};
 use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
 use anyhow::{Result, ensure};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -85,6 +84,8 @@ impl AutoEncoder {
 }
 
 impl ScoreNetwork for AutoEncoder {
+    aeirl_reward::trained_network_methods!(net, "autoencoder");
+
     fn score(&mut self, x: &ScoreInput, _rng: &mut dyn rand::RngCore) -> Scored {
         Scored {
             score: self.error(&self.net.module, x),
@@ -106,25 +107,5 @@ impl ScoreNetwork for AutoEncoder {
             .into_iter()
             .next()
             .expect("at least one hidden layer")
-    }
-
-    fn step(&mut self, loss: Tensor<1>, lr: f64) {
-        self.net.step(loss, lr);
-    }
-
-    fn clip_weights(&mut self, c: f32) {
-        self.net.clip(c);
-    }
-
-    fn weight_norm(&self) -> f64 {
-        self.net.weight_norm()
-    }
-
-    fn save(&self, dir: &Path) -> Result<()> {
-        self.net.save(dir, "autoencoder")
-    }
-
-    fn load(&mut self, dir: &Path) -> Result<()> {
-        self.net.load(dir, "autoencoder")
     }
 }

@@ -12,7 +12,6 @@ use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, 
 use anyhow::{Result, ensure};
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -115,6 +114,8 @@ pub struct Vae {
 }
 
 impl ScoreNetwork for Vae {
+    aeirl_reward::trained_network_methods!(net, "vae");
+
     fn score(&mut self, x: &ScoreInput, rng: &mut dyn rand::RngCore) -> Scored {
         let net = &self.net.module;
         let (mu, log_var) = net.encode(
@@ -161,25 +162,5 @@ impl ScoreNetwork for Vae {
             .into_iter()
             .next()
             .expect("at least one hidden layer")
-    }
-
-    fn step(&mut self, loss: Tensor<1>, lr: f64) {
-        self.net.step(loss, lr);
-    }
-
-    fn clip_weights(&mut self, c: f32) {
-        self.net.clip(c);
-    }
-
-    fn weight_norm(&self) -> f64 {
-        self.net.weight_norm()
-    }
-
-    fn save(&self, dir: &Path) -> Result<()> {
-        self.net.save(dir, "vae")
-    }
-
-    fn load(&mut self, dir: &Path) -> Result<()> {
-        self.net.load(dir, "vae")
     }
 }

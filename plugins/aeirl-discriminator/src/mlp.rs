@@ -7,7 +7,6 @@ use aeirl_nn::{Device, Mlp, MlpConfig, Tensor};
 use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
 use anyhow::{Result, ensure};
 use serde::{Deserialize, Serialize};
-use std::path::Path;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -123,6 +122,8 @@ pub struct MlpDiscriminator {
 }
 
 impl ScoreNetwork for MlpDiscriminator {
+    aeirl_reward::trained_network_methods!(net, "discriminator");
+
     fn score(&mut self, x: &ScoreInput, _rng: &mut dyn rand::RngCore) -> Scored {
         Scored {
             score: self.net.module.logit(x, self.gamma),
@@ -143,25 +144,5 @@ impl ScoreNetwork for MlpDiscriminator {
     fn latent(&self, x: &ScoreInput) -> Tensor<2> {
         let (_, hidden) = self.net.inference.g.forward_hidden(x.input.clone());
         hidden.into_iter().next().unwrap_or_else(|| x.input.clone())
-    }
-
-    fn step(&mut self, loss: Tensor<1>, lr: f64) {
-        self.net.step(loss, lr);
-    }
-
-    fn clip_weights(&mut self, c: f32) {
-        self.net.clip(c);
-    }
-
-    fn weight_norm(&self) -> f64 {
-        self.net.weight_norm()
-    }
-
-    fn save(&self, dir: &Path) -> Result<()> {
-        self.net.save(dir, "discriminator")
-    }
-
-    fn load(&mut self, dir: &Path) -> Result<()> {
-        self.net.load(dir, "discriminator")
     }
 }
