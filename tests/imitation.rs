@@ -156,3 +156,21 @@ fn a_diverging_run_names_the_quantity_and_keeps_the_last_good_checkpoint() {
     assert!(dir.path().join("checkpoint/trainer.json").is_file());
     assert!(!dir.path().join(".last_good").exists());
 }
+
+#[test]
+fn a_bc_warm_start_runs_before_adversarial_training() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(
+        "gail",
+        dir.path(),
+        &["train.total_steps=3072", "imitation.bc.warm_start=2000"],
+    )
+    .unwrap();
+    // The first evaluation (env step 0) is of the warm-started policy.
+    let (steps, first) = out.evaluations[0];
+    assert_eq!(steps, 0);
+    assert!(first >= 500.0, "warm-started return {first}");
+    let log = std::fs::read_to_string(dir.path().join("bc.csv")).unwrap();
+    assert!(log.starts_with("bc/iteration,loss/bc"), "{log}");
+    assert_eq!(out.state.env_steps, 3072);
+}
