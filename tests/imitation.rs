@@ -174,3 +174,44 @@ fn a_bc_warm_start_runs_before_adversarial_training() {
     assert!(log.starts_with("bc/iteration,loss/bc"), "{log}");
     assert_eq!(out.state.env_steps, 3072);
 }
+
+#[test]
+fn bc_resumes_from_its_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let sets = ["imitation.bc.eval_every=1000", "train.eval_episodes=1"];
+    let first = run(
+        "bc",
+        dir.path(),
+        &[sets[0], sets[1], "imitation.bc.iterations=2000"],
+    )
+    .unwrap();
+    assert_eq!(first.state.iteration, 2000);
+    let resumed = train(
+        &TrainArgs {
+            config: ConfigArgs {
+                env: Some("inverted_pendulum".into()),
+                algo: Some("bc".into()),
+                sets: vec![
+                    sets[0].into(),
+                    sets[1].into(),
+                    "imitation.bc.iterations=3000".into(),
+                ],
+                ..ConfigArgs::default()
+            },
+            run_dir: Some(dir.path().to_path_buf()),
+            resume: true,
+            seed: Some(0),
+        },
+        Objective::Imitation,
+    )
+    .unwrap();
+    assert_eq!(resumed.state.iteration, 3000);
+    let evals = std::fs::read_to_string(dir.path().join("eval.csv")).unwrap();
+    assert_eq!(
+        evals.lines().count(),
+        1 + 3,
+        "evaluations at 1000, 2000, 3000:\n{evals}"
+    );
+    let log = std::fs::read_to_string(dir.path().join("bc.csv")).unwrap();
+    assert_eq!(log.lines().count(), 1 + 3, "bc.csv appended:\n{log}");
+}

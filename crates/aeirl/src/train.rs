@@ -143,11 +143,11 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
     if let Some(data) = &expert {
         let bc = &config.imitation.bc;
         if config.imitation.mode == Mode::Bc {
-            run.behaviour_cloning(data, env.as_mut(), bc.iterations, true)?;
+            run.behaviour_cloning(data, env.as_mut(), bc.iterations, true, args.resume)?;
             return run.finish(&spec.id);
         }
         if bc.warm_start > 0 && !args.resume {
-            run.behaviour_cloning(data, env.as_mut(), bc.warm_start, false)?;
+            run.behaviour_cloning(data, env.as_mut(), bc.warm_start, false, false)?;
         }
     }
     run.train_policy(expert.as_ref(), env.as_mut(), args.resume)?;
@@ -247,45 +247,55 @@ impl Run<'_> {
     /// Ends the run on a non-finite value: the state of the previous iteration (kept in
     /// `last_good`) becomes the checkpoint, and the message says so.
     fn diverged(&self, what: String, last_good: &Path) -> anyhow::Error {
-        let saved = if last_good.join(checkpoint::STATE_FILE).is_file() {
-            let _ = std::fs::remove_dir_all(&self.ckpt_dir);
-            std::fs::rename(last_good, &self.ckpt_dir).is_ok()
-        } else {
-            false
-        };
-        let where_ = if saved || self.ckpt_dir.exists() {
+        let where_ = if last_good.join(checkpoint::STATE_FILE).is_file() {
+            match promote(last_good, &self.ckpt_dir) {
+                Ok(()) => format!("the last good checkpoint is in {}", self.ckpt_dir.display()),
+                Err(e) => format!("the last good state is in {} ({e})", last_good.display()),
+            }
+        } else if self.ckpt_dir.exists() {
             format!("the last good checkpoint is in {}", self.ckpt_dir.display())
         } else {
             "no checkpoint was written yet".to_string()
         };
         anyhow::anyhow!(
-            "iteration {}: {what}; the run diverged and stopped ({where_})",
+            "iteration {}: {what}; the run diverged and stopped ({where_}; --resume replays the failing iteration, so change the config first, e.g. a smaller learning rate)",
             self.state.iteration + 1
         )
     }
 
-    /// Behaviour cloning of the demonstrations: `iterations` Adam steps on minibatches. As the
-    /// algorithm (`evaluate`), with periodic evaluation and a metrics file; as a warm start, logged
-    /// to `bc.csv`.
+    /// Behaviour cloning of the demonstrations: `iterations` Adam steps on minibatches, logged to
+    /// `bc.csv`. As the algorithm, with an evaluation and a checkpoint every `bc.eval_every` steps, and
+    /// resumable (from the checkpoint's step; BC's Adam moments start afresh); as a warm start, once
+    /// before the first rollout.
     fn behaviour_cloning(
         &mut self,
         data: &Dataset,
         env: &mut dyn Environment,
         iterations: usize,
         as_algorithm: bool,
+        resumed: bool,
     ) -> Result<()> {
         let bc = self.config.imitation.bc.clone();
         let Some(target) = self.optimizer.cloning() else {
             bail!("the configured optimiser cannot be trained by behaviour cloning");
         };
-        target.fit_normalizer(&data.observations);
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(self.config.seed ^ 0xbc);
-        let mut log = CsvLog::open(&self.run_dir.join("bc.csv"), false)?;
+        let first = if as_algorithm && resumed {
+            self.state.iteration as usize + 1
+        } else {
+            // A resumed run keeps the normaliser its checkpoint restored.
+            target.fit_normalizer(&data.observations);
+            1
+        };
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(
+            self.config.seed ^ 0xbc ^ (first as u64).wrapping_mul(7919),
+        );
+        let mut log = CsvLog::open(&self.run_dir.join("bc.csv"), as_algorithm && resumed)?;
         let bar = crate::logging::progress(iterations as u64, "BC steps");
+        bar.set_position(first as u64 - 1);
         let (start, wall_before) = (Instant::now(), self.state.wall_seconds);
         let (o, a) = (data.obs_dim, data.act_dim);
         let mut recent = 0.0;
-        for it in 1..=iterations {
+        for it in first..=iterations {
             let rows = imitation::sample_rows(data.len(), bc.batch_size, &mut rng);
             let mut obs = Vec::with_capacity(rows.len() * o);
             let mut act = Vec::with_capacity(rows.len() * a);
@@ -313,13 +323,12 @@ impl Run<'_> {
                 self.state.wall_seconds = wall_before + start.elapsed().as_secs_f64();
                 if it % bc.eval_every.max(1) == 0 || it == iterations {
                     self.evaluate(env, &bar)?;
+                    self.save_to(&self.ckpt_dir)?;
                 }
             }
         }
         bar.finish_and_clear();
-        if as_algorithm {
-            self.save_to(&self.ckpt_dir)?;
-        } else {
+        if !as_algorithm {
             let returns = evaluate(
                 env,
                 self.optimizer.as_mut(),
@@ -380,15 +389,8 @@ impl Run<'_> {
             // Seconds spent in each phase of this iteration (metrics columns `time/*`).
             let mut timing = Timing::default();
             let t = Instant::now();
-            if imitating {
-                // The state this iteration starts from, promoted to the checkpoint if it diverges.
-                checkpoint::save(&last_good, &self.state, |d| {
-                    self.optimizer.save(d)?;
-                    let sub = d.join(REWARD_DIR);
-                    std::fs::create_dir_all(&sub)?;
-                    self.reward.as_ref().expect("imitating").save(&sub)
-                })?;
-            }
+            // The state this iteration starts from, promoted to the checkpoint if it diverges.
+            self.save_to(&last_good)?;
             timing.safety_save += t.elapsed().as_secs_f64();
             let mut row: BTreeMap<String, f64> = BTreeMap::new();
             let mut rollout = None;
@@ -442,7 +444,15 @@ impl Run<'_> {
                     let policy = Batch::from_rollout(r, order);
                     let rows = imitation::sample_rows(data.len(), n, &mut rng);
                     let expert = Batch::from_dataset(data, rows);
-                    let stats = model.update(&expert, &policy)?;
+                    let stats = match model.update(&expert, &policy) {
+                        Ok(s) => s,
+                        Err(e) => {
+                            return Err(self.diverged(
+                                format!("reward-model update failed: {e:#}"),
+                                &last_good,
+                            ));
+                        }
+                    };
                     if let Some((name, value)) = first_non_finite(&stats) {
                         return Err(self.diverged(format!("`{name}` is {value}"), &last_good));
                     }
@@ -520,6 +530,25 @@ impl Timing {
             ("time/reward_update".into(), self.reward_update),
             ("time/safety_save".into(), self.safety_save),
         ])
+    }
+}
+
+/// Makes `from` the checkpoint folder `to`, keeping the old one until the swap is done.
+fn promote(from: &Path, to: &Path) -> std::io::Result<()> {
+    let old = to.with_extension("replaced");
+    let _ = std::fs::remove_dir_all(&old);
+    if to.exists() {
+        std::fs::rename(to, &old)?;
+    }
+    match std::fs::rename(from, to) {
+        Ok(()) => {
+            let _ = std::fs::remove_dir_all(&old);
+            Ok(())
+        }
+        Err(e) => {
+            let _ = std::fs::rename(&old, to);
+            Err(e)
+        }
     }
 }
 

@@ -61,6 +61,14 @@ impl ScoreConfig for VaeConfig {
     fn validate(&self) -> Result<()> {
         ensure!(self.latent > 0, "reward.score.latent must be at least 1");
         ensure!(
+            !self.encoder_hidden.is_empty() && self.encoder_hidden.iter().all(|&h| h > 0),
+            "reward.score.encoder_hidden must list at least one positive width"
+        );
+        ensure!(
+            self.decoder_hidden.iter().all(|&h| h > 0),
+            "reward.score.decoder_hidden widths must be positive"
+        );
+        ensure!(
             self.log_var_clamp.is_finite() && self.log_var_clamp > 0.0,
             "reward.score.log_var_clamp must be > 0"
         );

@@ -253,7 +253,9 @@ impl Pwil {
 }
 
 impl RewardModel for Pwil {
-    /// The rows of `batch` as consecutive steps of episodes (split at terminals), from fresh atoms.
+    /// The rows of `batch` as consecutive steps of episodes, from fresh atoms. A `Batch` marks only
+    /// terminations: pass one episode per call when episodes end at a time limit. (Training uses
+    /// `relabel`, which sees time-outs.)
     fn reward(&mut self, batch: &Batch) -> Result<Vec<f32>> {
         let mut coupling = self.fresh.clone();
         let mut out = Vec::with_capacity(batch.len());
