@@ -39,6 +39,8 @@ enum Command {
     },
     /// Imitate demonstrations: a reward model learned adversarially (AEIRL, GAIL, ...), PWIL, or BC.
     Train(crate::train::TrainArgs),
+    /// Run a grid of training runs (worker processes, resumable), or write a Slurm array script.
+    Sweep(crate::sweep::SweepArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -108,6 +110,7 @@ pub fn main() -> Result<()> {
         Command::Rollout(args) => crate::rollout::run(&args),
         Command::Dataset { file, env } => crate::rollout::check_dataset(&file, env.as_deref()),
         Command::Expert { what } => crate::expert::run(&what),
+        Command::Sweep(args) => crate::sweep::run(&args),
         Command::Train(args) => {
             crate::train::train(&args, crate::train::Objective::Imitation).map(|_| ())
         }

@@ -9,6 +9,7 @@ pub mod logging;
 pub mod metrics;
 pub mod plugins;
 pub mod rollout;
+pub mod sweep;
 pub mod train;
 
 /// Names every plugin crate this binary links, so that their registrations are kept.

@@ -1,0 +1,445 @@
+//! `aeirl sweep --config configs/sweeps/NAME.toml`: a grid of runs (any config key can be an axis),
+//! executed as separate `aeirl train` processes, at most `--jobs` at a time, resumable; or, with
+//! `--emit slurm`, a Slurm job-array script with one array task per run.
+//!
+//! ```toml
+//! [grid]
+//! algo = ["aeirl", "gail"]          # configs/algo/<name>.toml
+//! env = ["hopper", "swimmer"]       # configs/env/<name>.toml
+//! noise = ["clean", "paper"]        # "clean", or configs/noise/<name>.toml
+//! seed = [0, 1, 2, 3, 4]
+//! train.total_steps = [1_000_000]   # any other key is a config key (nested tables work too)
+//! [set]                             # overrides every run shares
+//! train.eval_every = 20_480
+//! ```
+//!
+//! Each run gets `<out_dir>/<name>/` with `requested.toml` (its fully resolved config, which is all the
+//! worker command reads), the run's own `config.toml`, `metrics.csv`, `eval.csv`, checkpoints and
+//! `log.txt`. A run with a `done` marker is skipped; one with a checkpoint and no marker is resumed.
+
+use crate::cli::ConfigArgs;
+use anyhow::{Context, Result, bail, ensure};
+use clap::{Args, ValueEnum};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// The sweep file.
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Runs at once (worker processes).
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Write a cluster script instead of running locally.
+    #[arg(long)]
+    pub emit: Option<Emit>,
+    /// The folder holding base.toml, env/, algo/ and noise/.
+    #[arg(long, value_name = "DIR")]
+    pub config_dir: Option<PathBuf>,
+    /// List the runs and stop.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Emit {
+    Slurm,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    /// Where the run folders go (default: `runs/sweeps/<file stem>`).
+    out_dir: Option<PathBuf>,
+    grid: toml::Table,
+    #[serde(default)]
+    set: toml::Table,
+}
+
+/// One run of a sweep.
+#[derive(Clone, Debug)]
+pub struct RunSpec {
+    /// The run folder's name: the axis values, in axis order.
+    pub name: String,
+    /// The config layers of the run.
+    pub layers: ConfigArgs,
+}
+
+/// A sweep file's axes, as (dotted key, values), in file order; nested tables flattened.
+fn axes(grid: &toml::Table) -> Result<Vec<(String, Vec<toml::Value>)>> {
+    fn walk(
+        prefix: &str,
+        t: &toml::Table,
+        out: &mut Vec<(String, Vec<toml::Value>)>,
+    ) -> Result<()> {
+        for (k, v) in t {
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            match v {
+                toml::Value::Table(inner) => walk(&key, inner, out)?,
+                toml::Value::Array(values) => {
+                    ensure!(!values.is_empty(), "sweep axis `{key}` has no values");
+                    out.push((key, values.clone()));
+                }
+                other => bail!("sweep axis `{key}` must be a list of values, not {other}"),
+            }
+        }
+        Ok(())
+    }
+    let mut out = Vec::new();
+    walk("", grid, &mut out)?;
+    ensure!(!out.is_empty(), "the sweep's [grid] has no axes");
+    Ok(out)
+}
+
+/// Dotted `key=value` overrides of a (possibly nested) table.
+fn sets(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
+    for (k, v) in t {
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match v {
+            toml::Value::Table(inner) => sets(&key, inner, out),
+            other => out.push(format!("{key}={}", value_text(other))),
+        }
+    }
+}
+
+fn value_text(v: &toml::Value) -> String {
+    match v {
+        toml::Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// The runs of a grid: the cartesian product of its axes, the first axis varying slowest.
+pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> {
+    let axes = axes(grid)?;
+    let mut shared_sets = Vec::new();
+    sets("", shared, &mut shared_sets);
+    let total: usize = axes.iter().map(|(_, v)| v.len()).product();
+    let mut runs = Vec::with_capacity(total);
+    for index in 0..total {
+        let mut rest = index;
+        let mut picks = Vec::with_capacity(axes.len());
+        for (key, values) in axes.iter().rev() {
+            picks.push((key.as_str(), &values[rest % values.len()]));
+            rest /= values.len();
+        }
+        picks.reverse();
+        let mut layers = ConfigArgs {
+            sets: shared_sets.clone(),
+            ..ConfigArgs::default()
+        };
+        let mut name = Vec::new();
+        for (key, value) in picks {
+            let text = value_text(value);
+            match key {
+                "algo" => layers.algo = Some(text.clone()),
+                "env" => layers.env = Some(text.clone()),
+                "noise" if text == "clean" => {}
+                "noise" => layers
+                    .configs
+                    .push(PathBuf::from(format!("noise/{text}.toml"))),
+                "seed" => layers.sets.push(format!("seed={text}")),
+                other => layers.sets.push(format!("{other}={text}")),
+            }
+            name.push(match key {
+                "algo" | "env" | "noise" => text,
+                "seed" => format!("s{text}"),
+                other => format!("{}={text}", other.rsplit('.').next().unwrap_or(other)),
+            });
+        }
+        let name: String = name
+            .join("-")
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || "-_.=".contains(c) {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        runs.push(RunSpec { name, layers });
+    }
+    Ok(runs)
+}
+
+/// Reads a sweep file into its output folder and runs.
+pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<(PathBuf, Vec<RunSpec>)> {
+    let text = std::fs::read_to_string(file)
+        .with_context(|| format!("cannot read sweep file {}", file.display()))?;
+    let sweep: SweepFile =
+        toml::from_str(&text).with_context(|| format!("{} is not a sweep file", file.display()))?;
+    let mut runs = expand(&sweep.grid, &sweep.set)
+        .with_context(|| format!("sweep file {}", file.display()))?;
+    let stem = file.file_stem().unwrap_or_default().to_string_lossy();
+    let out = sweep
+        .out_dir
+        .unwrap_or_else(|| PathBuf::from("runs/sweeps").join(stem.as_ref()));
+    let dir = config_dir
+        .map(Path::to_path_buf)
+        .unwrap_or_else(aeirl_core::config::default_config_dir);
+    for run in &mut runs {
+        run.layers.config_dir = Some(dir.clone());
+        // Noise files live in the config folder.
+        for c in &mut run.layers.configs {
+            if c.starts_with("noise") {
+                *c = dir.join(&*c);
+            }
+        }
+    }
+    Ok((out, runs))
+}
+
+/// Writes the run's resolved config into its folder; returns the worker's `aeirl` arguments.
+fn prepare(run: &RunSpec, dir: &Path) -> Result<Vec<String>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let config = run
+        .layers
+        .load()
+        .with_context(|| format!("run {}", run.name))?;
+    config
+        .validate_imitation()
+        .with_context(|| format!("run {}", run.name))?;
+    let requested = dir.join("requested.toml");
+    std::fs::write(&requested, aeirl_core::config::to_toml(&config)?)?;
+    let mut args = vec![
+        "train".to_string(),
+        "--config".to_string(),
+        requested.display().to_string(),
+        "--run-dir".to_string(),
+        dir.display().to_string(),
+    ];
+    if let Some(d) = &run.layers.config_dir {
+        args.extend(["--config-dir".to_string(), d.display().to_string()]);
+    }
+    Ok(args)
+}
+
+pub fn run(args: &SweepArgs) -> Result<()> {
+    crate::link_plugins();
+    ensure!(args.jobs >= 1, "--jobs must be at least 1");
+    let (out, runs) = load(&args.config, args.config_dir.as_deref())?;
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    if args.dry_run {
+        for r in &runs {
+            println!("{}", r.name);
+        }
+        println!("{} runs into {}", runs.len(), out.display());
+        return Ok(());
+    }
+    let mut prepared = Vec::with_capacity(runs.len());
+    for r in &runs {
+        let dir = out.join(&r.name);
+        prepared.push((r.name.clone(), dir.clone(), prepare(r, &dir)?));
+    }
+    match args.emit {
+        Some(Emit::Slurm) => emit_slurm(&out, &args.config, &prepared),
+        None => execute(&prepared, args.jobs),
+    }
+}
+
+fn is_done(dir: &Path) -> bool {
+    dir.join("done").is_file()
+}
+
+/// Runs every unfinished run as a worker process, at most `jobs` at once.
+fn execute(runs: &[(String, PathBuf, Vec<String>)], jobs: usize) -> Result<()> {
+    let exe = std::env::current_exe()?;
+    let (mut skipped, mut finished, mut failed) = (0usize, 0usize, Vec::new());
+    let mut running: Vec<(String, PathBuf, Child)> = Vec::new();
+    let mut queue = runs.iter();
+    loop {
+        while running.len() < jobs {
+            let Some((name, dir, args)) = queue.next() else {
+                break;
+            };
+            if is_done(dir) {
+                skipped += 1;
+                continue;
+            }
+            let mut args = args.clone();
+            if dir
+                .join("checkpoint")
+                .join(crate::checkpoint::STATE_FILE)
+                .is_file()
+            {
+                args.push("--resume".into());
+            }
+            let log = std::fs::File::create(dir.join("log.txt"))?;
+            let child = Command::new(&exe)
+                .args(&args)
+                .stdout(log.try_clone()?)
+                .stderr(log)
+                .stdin(Stdio::null())
+                .spawn()
+                .with_context(|| format!("cannot start run {name}"))?;
+            tracing::info!("started {name}");
+            running.push((name.clone(), dir.clone(), child));
+        }
+        if running.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        let mut i = 0;
+        while i < running.len() {
+            if let Some(status) = running[i].2.try_wait()? {
+                let (name, dir, _) = running.swap_remove(i);
+                if status.success() {
+                    std::fs::write(dir.join("done"), "")?;
+                    finished += 1;
+                    tracing::info!("finished {name}");
+                } else {
+                    tracing::error!("{name} failed; see {}", dir.join("log.txt").display());
+                    failed.push(name);
+                }
+            } else {
+                i += 1;
+            }
+        }
+    }
+    println!(
+        "{} runs: {finished} finished now, {skipped} already done, {} failed",
+        runs.len(),
+        failed.len()
+    );
+    if !failed.is_empty() {
+        bail!("runs failed: {}", failed.join(", "));
+    }
+    Ok(())
+}
+
+/// Quotes a word for bash.
+fn quote(s: &str) -> String {
+    format!("'{}'", s.replace('\'', r"'\''"))
+}
+
+fn emit_slurm(out: &Path, file: &Path, runs: &[(String, PathBuf, Vec<String>)]) -> Result<()> {
+    let exe = std::env::current_exe()?;
+    let cwd = std::env::current_dir()?;
+    let name = file.file_stem().unwrap_or_default().to_string_lossy();
+    let mut s = String::new();
+    s.push_str("#!/usr/bin/env bash\n");
+    s.push_str(&format!(
+        "# Written by `aeirl sweep --config {} --emit slurm`: one array task per run.\n",
+        file.display()
+    ));
+    s.push_str(&format!("#SBATCH --job-name=aeirl-{name}\n"));
+    s.push_str(&format!(
+        "#SBATCH --array=0-{}\n",
+        runs.len().saturating_sub(1)
+    ));
+    s.push_str("#SBATCH --cpus-per-task=1\n");
+    s.push_str(&format!(
+        "#SBATCH --output={}/slurm-%A_%a.out\n",
+        out.display()
+    ));
+    s.push_str("set -euo pipefail\n");
+    s.push_str(&format!(
+        "AEIRL=${{AEIRL:-{}}}\n",
+        quote(&exe.display().to_string())
+    ));
+    s.push_str(&format!("cd {}\n", quote(&cwd.display().to_string())));
+    s.push_str("DIRS=(\n");
+    for (_, dir, _) in runs {
+        s.push_str(&format!("  {}\n", quote(&dir.display().to_string())));
+    }
+    s.push_str(")\n");
+    s.push_str("i=${SLURM_ARRAY_TASK_ID:?set by Slurm: the run index}\n");
+    s.push_str("dir=${DIRS[$i]}\n");
+    s.push_str("[ -f \"$dir/done\" ] && { echo \"$dir is done\"; exit 0; }\n");
+    s.push_str("resume=()\n");
+    s.push_str("[ -f \"$dir/checkpoint/trainer.json\" ] && resume=(--resume)\n");
+    // Every run's command has the same shape: its resolved config and its folder.
+    let config_dir = runs.first().and_then(|(_, _, a)| {
+        a.iter()
+            .position(|x| x == "--config-dir")
+            .map(|p| a[p + 1].clone())
+    });
+    let mut cmd =
+        String::from("\"$AEIRL\" train --config \"$dir/requested.toml\" --run-dir \"$dir\"");
+    if let Some(d) = config_dir {
+        cmd.push_str(&format!(" --config-dir {}", quote(&d)));
+    }
+    cmd.push_str(" \"${resume[@]}\" > \"$dir/log.txt\" 2>&1");
+    s.push_str(&format!("{cmd}\n"));
+    s.push_str("touch \"$dir/done\"\n");
+    let path = out.join(format!("{name}.slurm"));
+    std::fs::write(&path, s)?;
+    println!(
+        "{} runs; wrote {} (submit with `sbatch {}`)",
+        runs.len(),
+        path.display(),
+        path.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grids_expand_in_order_with_nested_keys() {
+        let grid: toml::Table = toml::from_str(
+            r#"
+            algo = ["aeirl", "gail"]
+            noise = ["clean", "paper"]
+            seed = [0, 1]
+            [train]
+            total_steps = [1000, 2000]
+            "#,
+        )
+        .unwrap();
+        let shared: toml::Table = toml::from_str("[optimizer]\nmax_kl = 0.02\n").unwrap();
+        let runs = expand(&grid, &shared).unwrap();
+        assert_eq!(runs.len(), 16);
+        assert_eq!(runs[0].name, "aeirl-clean-s0-total_steps=1000");
+        assert_eq!(runs[1].name, "aeirl-clean-s0-total_steps=2000");
+        assert_eq!(runs[15].name, "gail-paper-s1-total_steps=2000");
+        let r = &runs[15];
+        assert_eq!(r.layers.algo.as_deref(), Some("gail"));
+        assert_eq!(r.layers.configs, vec![PathBuf::from("noise/paper.toml")]);
+        assert_eq!(
+            r.layers.sets,
+            vec!["optimizer.max_kl=0.02", "seed=1", "train.total_steps=2000"]
+        );
+        assert!(runs[0].layers.configs.is_empty(), "clean adds no layer");
+        let names: std::collections::BTreeSet<_> = runs.iter().map(|r| &r.name).collect();
+        assert_eq!(names.len(), 16, "names are unique");
+    }
+
+    #[test]
+    fn bad_grids_are_refused() {
+        let bad: toml::Table = toml::from_str("seed = 3").unwrap();
+        assert!(
+            expand(&bad, &toml::Table::new())
+                .unwrap_err()
+                .to_string()
+                .contains("list")
+        );
+        let empty: toml::Table = toml::from_str("seed = []").unwrap();
+        assert!(
+            expand(&empty, &toml::Table::new())
+                .unwrap_err()
+                .to_string()
+                .contains("no values")
+        );
+        assert!(expand(&toml::Table::new(), &toml::Table::new()).is_err());
+    }
+
+    #[test]
+    fn quoting_survives_bash() {
+        assert_eq!(quote("a b"), "'a b'");
+        assert_eq!(quote("it's"), r"'it'\''s'");
+    }
+}

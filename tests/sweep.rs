@@ -1,0 +1,143 @@
+//! `aeirl sweep`: a small grid runs as worker processes, a second call skips finished runs and resumes an
+//! unfinished one, and the emitted Slurm script is valid bash that runs one array index locally.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn aeirl(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_aeirl"))
+        .args(args)
+        .current_dir(dir)
+        .env(
+            "AEIRL_CONFIG_DIR",
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs"),
+        )
+        .env_remove("AEIRL_LOG")
+        .output()
+        .expect("the aeirl binary runs")
+}
+
+const SWEEP: &str = r#"
+out_dir = "out"
+[grid]
+algo = ["gail", "bc"]
+env = ["inverted_pendulum"]
+seed = [0, 1]
+[set]
+train.total_steps = 1024
+train.eval_episodes = 1
+optimizer.steps_per_update = 512
+imitation.bc.iterations = 100
+imitation.bc.eval_every = 50
+"#;
+
+#[test]
+fn a_sweep_runs_skips_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("tiny.toml"), SWEEP).unwrap();
+    let o = aeirl(
+        &["sweep", "--config", "tiny.toml", "--jobs", "2"],
+        dir.path(),
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{}{stdout}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        stdout.contains("4 runs: 4 finished now, 0 already done"),
+        "{stdout}"
+    );
+    let names = [
+        "gail-inverted_pendulum-s0",
+        "gail-inverted_pendulum-s1",
+        "bc-inverted_pendulum-s0",
+        "bc-inverted_pendulum-s1",
+    ];
+    for name in names {
+        let run = dir.path().join("out").join(name);
+        for file in [
+            "requested.toml",
+            "config.toml",
+            "eval.csv",
+            "log.txt",
+            "done",
+            "checkpoint/trainer.json",
+        ] {
+            assert!(run.join(file).is_file(), "{name}/{file}");
+        }
+    }
+    let config =
+        std::fs::read_to_string(dir.path().join("out/gail-inverted_pendulum-s1/config.toml"))
+            .unwrap();
+    assert!(
+        config.contains("seed = 1") && config.contains("kind = \"logistic\""),
+        "{config}"
+    );
+
+    // Finished runs are skipped; a run without its marker resumes from its checkpoint.
+    let unfinished = dir.path().join("out/gail-inverted_pendulum-s0");
+    std::fs::remove_file(unfinished.join("done")).unwrap();
+    let o = aeirl(
+        &["sweep", "--config", "tiny.toml", "--jobs", "2"],
+        dir.path(),
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("4 runs: 1 finished now, 3 already done"),
+        "{stdout}"
+    );
+    let log = std::fs::read_to_string(unfinished.join("log.txt")).unwrap();
+    assert!(log.contains("resuming"), "{log}");
+    let metrics = std::fs::read_to_string(unfinished.join("metrics.csv")).unwrap();
+    assert_eq!(
+        metrics.lines().count(),
+        1 + 1,
+        "one iteration of 3 x 512 steps, not repeated:\n{metrics}"
+    );
+
+    // The Slurm script: valid bash, and one array index runs locally.
+    let o = aeirl(
+        &["sweep", "--config", "tiny.toml", "--emit", "slurm"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let script = dir.path().join("out/tiny.slurm");
+    let text = std::fs::read_to_string(&script).unwrap();
+    assert!(text.contains("#SBATCH --array=0-3"), "{text}");
+    let check = Command::new("bash")
+        .arg("-n")
+        .arg(&script)
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    let target = dir.path().join("out/bc-inverted_pendulum-s1");
+    std::fs::remove_dir_all(&target).unwrap();
+    // Emitting prepared every run folder (its requested.toml) again.
+    let o = aeirl(
+        &["sweep", "--config", "tiny.toml", "--emit", "slurm"],
+        dir.path(),
+    );
+    assert!(o.status.success());
+    let local = Command::new("bash")
+        .arg(&script)
+        .current_dir(dir.path())
+        .env("SLURM_ARRAY_TASK_ID", "3")
+        .env(
+            "AEIRL_CONFIG_DIR",
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs"),
+        )
+        .output()
+        .unwrap();
+    assert!(
+        local.status.success(),
+        "{}",
+        String::from_utf8_lossy(&local.stderr)
+    );
+    assert!(target.join("done").is_file() && target.join("eval.csv").is_file());
+}
