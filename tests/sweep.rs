@@ -19,6 +19,7 @@ fn aeirl(args: &[&str], dir: &Path) -> Output {
 
 const SWEEP: &str = r#"
 out_dir = "out"
+summaries = "summaries"
 [grid]
 algo = ["gail", "bc"]
 env = ["inverted_pendulum"]
@@ -76,9 +77,30 @@ fn a_sweep_runs_skips_and_resumes() {
         "{config}"
     );
 
+    // Each finished run's summary (no checkpoints) is copied; a fresh checkout with only the summaries
+    // runs nothing again.
+    let summary = dir.path().join("summaries/bc-inverted_pendulum-s1");
+    for file in ["config.toml", "eval.csv", "log.txt", "done"] {
+        assert!(summary.join(file).is_file(), "summary {file}");
+    }
+    assert!(!summary.join("checkpoint").exists());
+    let clone = tempfile::tempdir().unwrap();
+    std::fs::write(clone.path().join("tiny.toml"), SWEEP).unwrap();
+    copy_dir(
+        &dir.path().join("summaries"),
+        &clone.path().join("summaries"),
+    );
+    let o = aeirl(&["sweep", "--config", "tiny.toml"], clone.path());
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("4 runs: 0 finished now, 4 already done"),
+        "{stdout}"
+    );
+
     // Finished runs are skipped; a run without its marker resumes from its checkpoint.
     let unfinished = dir.path().join("out/gail-inverted_pendulum-s0");
     std::fs::remove_file(unfinished.join("done")).unwrap();
+    std::fs::remove_dir_all(dir.path().join("summaries/gail-inverted_pendulum-s0")).unwrap();
     let o = aeirl(
         &["sweep", "--config", "tiny.toml", "--jobs", "2"],
         dir.path(),
@@ -118,6 +140,7 @@ fn a_sweep_runs_skips_and_resumes() {
     );
     let target = dir.path().join("out/bc-inverted_pendulum-s1");
     std::fs::remove_dir_all(&target).unwrap();
+    std::fs::remove_dir_all(dir.path().join("summaries/bc-inverted_pendulum-s1")).unwrap();
     // Emitting prepared every run folder (its requested.toml) again.
     let o = aeirl(
         &["sweep", "--config", "tiny.toml", "--emit", "slurm"],
@@ -140,4 +163,23 @@ fn a_sweep_runs_skips_and_resumes() {
         String::from_utf8_lossy(&local.stderr)
     );
     assert!(target.join("done").is_file() && target.join("eval.csv").is_file());
+    // It refreshed that run's summary too (and skips runs whose summary says done).
+    assert!(
+        dir.path()
+            .join("summaries/bc-inverted_pendulum-s1/eval.csv")
+            .is_file()
+    );
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), target).unwrap();
+        }
+    }
 }

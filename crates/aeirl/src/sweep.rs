@@ -53,6 +53,10 @@ pub enum Emit {
 struct SweepFile {
     /// Where the run folders go (default: `runs/sweeps/<file stem>`).
     out_dir: Option<PathBuf>,
+    /// Where each finished run's summary (resolved config, evaluation and metrics CSVs, log; no
+    /// checkpoints) is copied, e.g. a committed `docs/results/runs/<sweep>`. A run with a summary there
+    /// counts as finished, so a fresh clone does not run it again.
+    summaries: Option<PathBuf>,
     grid: toml::Table,
     #[serde(default)]
     set: toml::Table,
@@ -173,8 +177,25 @@ pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> 
     Ok(runs)
 }
 
+/// A sweep, read: where its runs go, where their summaries go, and the runs.
+pub struct Sweep {
+    pub out_dir: PathBuf,
+    pub summaries: Option<PathBuf>,
+    pub runs: Vec<RunSpec>,
+}
+
+/// The files of a finished run that its summary keeps.
+pub const SUMMARY_FILES: [&str; 6] = [
+    "config.toml",
+    "requested.toml",
+    "eval.csv",
+    "metrics.csv",
+    "bc.csv",
+    "log.txt",
+];
+
 /// Reads a sweep file into its output folder and runs.
-pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<(PathBuf, Vec<RunSpec>)> {
+pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
     let text = std::fs::read_to_string(file)
         .with_context(|| format!("cannot read sweep file {}", file.display()))?;
     let sweep: SweepFile =
@@ -197,7 +218,11 @@ pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<(PathBuf, Vec<RunS
             }
         }
     }
-    Ok((out, runs))
+    Ok(Sweep {
+        out_dir: out,
+        summaries: sweep.summaries,
+        runs,
+    })
 }
 
 /// Writes the run's resolved config into its folder; returns the worker's `aeirl` arguments.
@@ -228,7 +253,11 @@ fn prepare(run: &RunSpec, dir: &Path) -> Result<Vec<String>> {
 pub fn run(args: &SweepArgs) -> Result<()> {
     crate::link_plugins();
     ensure!(args.jobs >= 1, "--jobs must be at least 1");
-    let (out, runs) = load(&args.config, args.config_dir.as_deref())?;
+    let Sweep {
+        out_dir: out,
+        summaries,
+        runs,
+    } = load(&args.config, args.config_dir.as_deref())?;
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     if args.dry_run {
         for r in &runs {
@@ -243,8 +272,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         prepared.push((r.name.clone(), dir.clone(), prepare(r, &dir)?));
     }
     match args.emit {
-        Some(Emit::Slurm) => emit_slurm(&out, &args.config, &prepared),
-        None => execute(&prepared, args.jobs),
+        Some(Emit::Slurm) => emit_slurm(&out, &args.config, &prepared, summaries.as_deref()),
+        None => execute(&prepared, args.jobs, summaries.as_deref()),
     }
 }
 
@@ -252,10 +281,27 @@ fn is_done(dir: &Path) -> bool {
     dir.join("done").is_file()
 }
 
+/// Copies a finished run's summary files (and its `done` marker) into `to`.
+pub fn summarize(run: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to).with_context(|| format!("cannot create {}", to.display()))?;
+    for f in SUMMARY_FILES.iter().chain(&["done"]) {
+        if run.join(f).is_file() {
+            std::fs::copy(run.join(f), to.join(f))
+                .with_context(|| format!("cannot copy {} into {}", f, to.display()))?;
+        }
+    }
+    Ok(())
+}
+
 /// Runs every unfinished run as a worker process, at most `jobs` at once.
-fn execute(runs: &[(String, PathBuf, Vec<String>)], jobs: usize) -> Result<()> {
+fn execute(
+    runs: &[(String, PathBuf, Vec<String>)],
+    jobs: usize,
+    summaries: Option<&Path>,
+) -> Result<()> {
     let exe = std::env::current_exe()?;
     let (mut skipped, mut finished, mut failed) = (0usize, 0usize, Vec::new());
+    let summarized = |name: &str| summaries.is_some_and(|s| is_done(&s.join(name)));
     let mut running: Vec<(String, PathBuf, Child)> = Vec::new();
     let mut queue = runs.iter();
     loop {
@@ -263,7 +309,7 @@ fn execute(runs: &[(String, PathBuf, Vec<String>)], jobs: usize) -> Result<()> {
             let Some((name, dir, args)) = queue.next() else {
                 break;
             };
-            if is_done(dir) {
+            if is_done(dir) || summarized(name) {
                 skipped += 1;
                 continue;
             }
@@ -296,6 +342,9 @@ fn execute(runs: &[(String, PathBuf, Vec<String>)], jobs: usize) -> Result<()> {
                 let (name, dir, _) = running.swap_remove(i);
                 if status.success() {
                     std::fs::write(dir.join("done"), "")?;
+                    if let Some(s) = summaries {
+                        summarize(&dir, &s.join(&name))?;
+                    }
                     finished += 1;
                     tracing::info!("finished {name}");
                 } else {
@@ -323,7 +372,12 @@ fn quote(s: &str) -> String {
     format!("'{}'", s.replace('\'', r"'\''"))
 }
 
-fn emit_slurm(out: &Path, file: &Path, runs: &[(String, PathBuf, Vec<String>)]) -> Result<()> {
+fn emit_slurm(
+    out: &Path,
+    file: &Path,
+    runs: &[(String, PathBuf, Vec<String>)],
+    summaries: Option<&Path>,
+) -> Result<()> {
     let exe = std::env::current_exe()?;
     let cwd = std::env::current_dir()?;
     let name = file.file_stem().unwrap_or_default().to_string_lossy();
@@ -357,6 +411,13 @@ fn emit_slurm(out: &Path, file: &Path, runs: &[(String, PathBuf, Vec<String>)]) 
     s.push_str("i=${SLURM_ARRAY_TASK_ID:?set by Slurm: the run index}\n");
     s.push_str("dir=${DIRS[$i]}\n");
     s.push_str("[ -f \"$dir/done\" ] && { echo \"$dir is done\"; exit 0; }\n");
+    if let Some(sum) = summaries {
+        s.push_str(&format!(
+            "summary={}/\"$(basename \"$dir\")\"\n",
+            quote(&sum.display().to_string())
+        ));
+        s.push_str("[ -f \"$summary/done\" ] && { echo \"$summary is done\"; exit 0; }\n");
+    }
     s.push_str("resume=()\n");
     s.push_str("[ -f \"$dir/checkpoint/trainer.json\" ] && resume=(--resume)\n");
     // Every run's command has the same shape: its resolved config and its folder.
@@ -373,6 +434,13 @@ fn emit_slurm(out: &Path, file: &Path, runs: &[(String, PathBuf, Vec<String>)]) 
     cmd.push_str(" \"${resume[@]}\" > \"$dir/log.txt\" 2>&1");
     s.push_str(&format!("{cmd}\n"));
     s.push_str("touch \"$dir/done\"\n");
+    if summaries.is_some() {
+        s.push_str("mkdir -p \"$summary\"\n");
+        s.push_str(&format!(
+            "for f in {} done; do [ -f \"$dir/$f\" ] && cp \"$dir/$f\" \"$summary/\"; done\n",
+            SUMMARY_FILES.join(" ")
+        ));
+    }
     let path = out.join(format!("{name}.slurm"));
     std::fs::write(&path, s)?;
     println!(
