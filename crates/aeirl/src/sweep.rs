@@ -69,6 +69,8 @@ pub struct RunSpec {
     pub name: String,
     /// The config layers of the run.
     pub layers: ConfigArgs,
+    /// (axis, value) of each grid axis, in axis order (written to the run's `run.json`).
+    pub axes: Vec<(String, String)>,
 }
 
 /// A sweep file's axes, as (dotted key, values), in file order; nested tables flattened.
@@ -143,8 +145,10 @@ pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> 
             ..ConfigArgs::default()
         };
         let mut name = Vec::new();
+        let mut chosen = Vec::new();
         for (key, value) in picks {
             let text = value_text(value);
+            chosen.push((key.to_string(), text.clone()));
             match key {
                 "algo" => layers.algo = Some(text.clone()),
                 "env" => layers.env = Some(text.clone()),
@@ -172,7 +176,11 @@ pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> 
                 }
             })
             .collect();
-        runs.push(RunSpec { name, layers });
+        runs.push(RunSpec {
+            name,
+            layers,
+            axes: chosen,
+        });
     }
     Ok(runs)
 }
@@ -185,7 +193,8 @@ pub struct Sweep {
 }
 
 /// The files of a finished run that its summary keeps.
-pub const SUMMARY_FILES: [&str; 6] = [
+pub const SUMMARY_FILES: [&str; 7] = [
+    "run.json",
     "config.toml",
     "requested.toml",
     "eval.csv",
@@ -237,6 +246,12 @@ fn prepare(run: &RunSpec, dir: &Path) -> Result<Vec<String>> {
         .with_context(|| format!("run {}", run.name))?;
     let requested = dir.join("requested.toml");
     std::fs::write(&requested, aeirl_core::config::to_toml(&config)?)?;
+    let axes: serde_json::Map<String, serde_json::Value> = run
+        .axes
+        .iter()
+        .map(|(k, v)| (k.clone(), serde_json::Value::String(v.clone())))
+        .collect();
+    std::fs::write(dir.join("run.json"), serde_json::to_string_pretty(&axes)?)?;
     let mut args = vec![
         "train".to_string(),
         "--config".to_string(),
