@@ -39,6 +39,8 @@ enum Command {
     },
     /// Imitate demonstrations: a reward model learned adversarially (AEIRL, GAIL, ...), PWIL, or BC.
     Train(crate::train::TrainArgs),
+    /// The paper's tables (Markdown, CSV) and scaled scores from a folder of runs.
+    Report(crate::report::ReportArgs),
     /// Run a grid of training runs (worker processes, resumable), or write a Slurm array script.
     Sweep(crate::sweep::SweepArgs),
     /// Benchmarks.
@@ -111,6 +113,7 @@ pub fn main() -> Result<()> {
         Command::Dataset { file, env } => crate::rollout::check_dataset(&file, env.as_deref()),
         Command::Expert { what } => crate::expert::run(&what),
         Command::Sweep(args) => crate::sweep::run(&args),
+        Command::Report(args) => crate::report::run(&args),
         Command::Train(args) => {
             crate::train::train(&args, crate::train::Objective::Imitation).map(|_| ())
         }

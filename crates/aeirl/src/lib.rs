@@ -8,6 +8,7 @@ pub mod expert;
 pub mod logging;
 pub mod metrics;
 pub mod plugins;
+pub mod report;
 pub mod rollout;
 pub mod sweep;
 pub mod train;

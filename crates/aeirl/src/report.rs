@@ -1,0 +1,356 @@
+//! `aeirl report RUNS_DIR`: the paper's tables from run folders (or their committed summaries): the
+//! final ground-truth return of each run (its last evaluation: policy mode, 10 episodes), mean ± std over
+//! seeds per algorithm and task, clean and noisy, with Random and Expert reference rows and the scaled
+//! score (R - R_random) / (R_expert - R_random) averaged over tasks.
+//!
+//! A run folder is read from its `run.json` (the sweep's axis values: `algo`, `env`, `noise`, `seed`)
+//! and its `eval.csv`. References: the random policy's return over 10 episodes (seeds 0..9) and the
+//! mean episode return of the task's demonstrations (`imitation.dataset`).
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// A folder of run folders (a sweep's `out_dir` or its `summaries`).
+    pub runs: PathBuf,
+    /// Where the tables go (default: RUNS_DIR/report).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// One finished run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunResult {
+    pub algo: String,
+    /// The task's file stem (`hopper`).
+    pub task: String,
+    pub noisy: bool,
+    pub seed: u64,
+    pub final_return: f64,
+}
+
+/// Reads every run folder under `dir` that has a `run.json` and an `eval.csv`.
+pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
+    let mut out = Vec::new();
+    let entries =
+        std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+    let mut paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    paths.sort();
+    for run in paths {
+        let (meta, evals) = (run.join("run.json"), run.join("eval.csv"));
+        if !meta.is_file() || !evals.is_file() {
+            continue;
+        }
+        let axes: BTreeMap<String, String> = serde_json::from_str(&std::fs::read_to_string(&meta)?)
+            .with_context(|| format!("{} is malformed", meta.display()))?;
+        let get = |k: &str| {
+            axes.get(k)
+                .cloned()
+                .with_context(|| format!("{} has no `{k}`", meta.display()))
+        };
+        let Some(final_return) = last_column(&evals, "eval/return_mean")? else {
+            continue;
+        };
+        out.push(RunResult {
+            algo: get("algo")?,
+            task: get("env")?,
+            noisy: axes.get("noise").is_some_and(|n| n != "clean"),
+            seed: get("seed")?.parse().context("seed")?,
+            final_return,
+        });
+    }
+    Ok(out)
+}
+
+/// The last value of `column` in a CSV file (None for a file with no rows).
+fn last_column(file: &Path, column: &str) -> Result<Option<f64>> {
+    let text = std::fs::read_to_string(file)?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let Some(col) = header.iter().position(|h| *h == column) else {
+        bail!("{} has no column {column}", file.display());
+    };
+    Ok(lines
+        .last()
+        .and_then(|l| l.split(',').nth(col))
+        .and_then(|v| v.parse().ok()))
+}
+
+/// Mean and (population) standard deviation.
+pub fn mean_std(v: &[f64]) -> (f64, f64) {
+    aeirl_core::dataset::mean_std(v)
+}
+
+/// The paper's scaled score of a return.
+pub fn scaled(ret: f64, random: f64, expert: f64) -> f64 {
+    (ret - random) / (expert - random)
+}
+
+/// Reference returns of a task.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Reference {
+    pub random: f64,
+    pub expert: f64,
+}
+
+/// A table's cells: (algo, task) -> the final returns over seeds.
+pub type Cells = BTreeMap<(String, String), Vec<f64>>;
+
+pub fn cells(runs: &[RunResult], noisy: bool) -> Cells {
+    let mut c = Cells::new();
+    for r in runs.iter().filter(|r| r.noisy == noisy) {
+        c.entry((r.algo.clone(), r.task.clone()))
+            .or_default()
+            .push(r.final_return);
+    }
+    c
+}
+
+/// Each algorithm's scaled score averaged over the tasks it has (mean over seeds first).
+pub fn average_scaled(cells: &Cells, refs: &BTreeMap<String, Reference>) -> BTreeMap<String, f64> {
+    let mut per: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for ((algo, task), returns) in cells {
+        if let Some(r) = refs.get(task) {
+            per.entry(algo.clone()).or_default().push(scaled(
+                mean_std(returns).0,
+                r.random,
+                r.expert,
+            ));
+        }
+    }
+    per.into_iter()
+        .map(|(a, v)| (a, v.iter().sum::<f64>() / v.len() as f64))
+        .collect()
+}
+
+/// The Markdown table of one setting: algorithms as rows, tasks as columns, the best mean per task in
+/// bold, and the averaged scaled score.
+pub fn markdown(cells: &Cells, refs: &BTreeMap<String, Reference>, title: &str) -> String {
+    let tasks: Vec<String> = {
+        let mut t: Vec<String> = cells.keys().map(|(_, t)| t.clone()).collect();
+        t.sort();
+        t.dedup();
+        t
+    };
+    let algos: Vec<String> = {
+        let mut a: Vec<String> = cells.keys().map(|(a, _)| a.clone()).collect();
+        a.sort();
+        a.dedup();
+        a
+    };
+    let scores = average_scaled(cells, refs);
+    let mut s = format!(
+        "### {title}\n\n| | {} | scaled score |\n|---|",
+        tasks.join(" | ")
+    );
+    s.push_str(&"---|".repeat(tasks.len() + 1));
+    s.push('\n');
+    for (name, pick) in [("Random", 0), ("Expert", 1)] {
+        s.push_str(&format!("| {name} |"));
+        for t in &tasks {
+            match refs.get(t) {
+                Some(r) => s.push_str(&format!(
+                    " {:.1} |",
+                    if pick == 0 { r.random } else { r.expert }
+                )),
+                None => s.push_str(" - |"),
+            }
+        }
+        s.push_str(&format!(" {} |\n", if pick == 0 { "0" } else { "1" }));
+    }
+    for a in &algos {
+        s.push_str(&format!("| {a} |"));
+        for t in &tasks {
+            match cells.get(&(a.clone(), t.clone())) {
+                Some(v) => {
+                    let (m, sd) = mean_std(v);
+                    let best = algos
+                        .iter()
+                        .filter_map(|b| cells.get(&(b.clone(), t.clone())))
+                        .map(|v| mean_std(v).0)
+                        .fold(f64::MIN, f64::max);
+                    let cell = format!("{m:.1} ± {sd:.1} ({})", v.len());
+                    if m == best {
+                        s.push_str(&format!(" **{cell}** |"));
+                    } else {
+                        s.push_str(&format!(" {cell} |"));
+                    }
+                }
+                None => s.push_str(" - |"),
+            }
+        }
+        match scores.get(a) {
+            Some(x) => s.push_str(&format!(" {x:.3} |\n")),
+            None => s.push_str(" - |\n"),
+        }
+    }
+    s
+}
+
+/// The same cells as CSV rows: setting, algo, task, seeds, mean, std, scaled.
+pub fn csv_rows(cells: &Cells, refs: &BTreeMap<String, Reference>, setting: &str) -> Vec<String> {
+    cells
+        .iter()
+        .map(|((a, t), v)| {
+            let (m, sd) = mean_std(v);
+            let sc = refs.get(t).map_or(String::new(), |r| {
+                format!("{}", scaled(m, r.random, r.expert))
+            });
+            format!("{setting},{a},{t},{},{m},{sd},{sc}", v.len())
+        })
+        .collect()
+}
+
+/// Random-policy and demonstration returns of a task, from its config layers.
+pub fn reference(task: &str) -> Result<Reference> {
+    use aeirl_core::rollout::{RandomPolicy, collect as rollout};
+    let args = crate::cli::ConfigArgs {
+        env: Some(task.to_string()),
+        ..Default::default()
+    };
+    let config = args.load()?;
+    let mut env = config.env.build()?;
+    let spec = env.spec().clone();
+    let mut policy = RandomPolicy::new(&spec.action_space, 0);
+    let random = rollout(env.as_mut(), &mut policy, 10, 0, |_, _| {});
+    let data = config
+        .imitation
+        .demonstrations(&spec, &args.sources().config_dir, config.seed)
+        .with_context(|| format!("the expert reference of {task}"))?;
+    Ok(Reference {
+        random: mean_std(&random.metadata.episode_returns).0,
+        expert: mean_std(&data.episode_returns()).0,
+    })
+}
+
+pub fn run(args: &ReportArgs) -> Result<()> {
+    crate::link_plugins();
+    let runs = collect(&args.runs)?;
+    if runs.is_empty() {
+        bail!(
+            "no finished runs (run.json + eval.csv) in {}",
+            args.runs.display()
+        );
+    }
+    let mut refs = BTreeMap::new();
+    for task in runs.iter().map(|r| r.task.clone()) {
+        if !refs.contains_key(&task) {
+            refs.insert(task.clone(), reference(&task)?);
+        }
+    }
+    let out = args.out.clone().unwrap_or_else(|| args.runs.join("report"));
+    std::fs::create_dir_all(&out)?;
+    let (clean, noisy) = (cells(&runs, false), cells(&runs, true));
+    let mut md = String::from(
+        "Final ground-truth return (policy mode, 10 episodes), mean ± std over seeds (number of seeds); best per task in bold; scaled score = (R - R_random) / (R_expert - R_random), averaged over tasks.\n\n",
+    );
+    let mut csv = vec!["setting,algorithm,task,seeds,mean,std,scaled".to_string()];
+    for (c, name) in [(&clean, "clean"), (&noisy, "noisy")] {
+        if !c.is_empty() {
+            md.push_str(&markdown(c, &refs, &format!("{name} demonstrations")));
+            md.push('\n');
+            csv.extend(csv_rows(c, &refs, name));
+        }
+    }
+    std::fs::write(out.join("tables.md"), &md)?;
+    std::fs::write(out.join("tables.csv"), csv.join("\n") + "\n")?;
+    print!("{md}");
+    println!("wrote {} and tables.csv", out.join("tables.md").display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scaled_scores_are_the_papers_arithmetic() {
+        // Hand-computed: (2706 - 25.5) / (2719.8 - 25.5) = 0.99488...
+        assert!((scaled(2706.0, 25.5, 2719.8) - 0.994878).abs() < 1e-5);
+        assert_eq!(scaled(25.5, 25.5, 2719.8), 0.0);
+        assert_eq!(scaled(2719.8, 25.5, 2719.8), 1.0);
+        let refs = BTreeMap::from([
+            (
+                "a".to_string(),
+                Reference {
+                    random: 0.0,
+                    expert: 100.0,
+                },
+            ),
+            (
+                "b".to_string(),
+                Reference {
+                    random: -10.0,
+                    expert: 10.0,
+                },
+            ),
+        ]);
+        let mut c = Cells::new();
+        c.insert(("x".into(), "a".into()), vec![40.0, 60.0]); // 0.5
+        c.insert(("x".into(), "b".into()), vec![0.0]); // 0.5
+        c.insert(("y".into(), "a".into()), vec![100.0]); // 1.0
+        let s = average_scaled(&c, &refs);
+        assert!((s["x"] - 0.5).abs() < 1e-12 && (s["y"] - 1.0).abs() < 1e-12);
+        let md = markdown(&c, &refs, "t");
+        assert!(
+            md.contains("| x | 50.0 ± 10.0 (2) | **0.0 ± 0.0 (1)** | 0.500 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| y | **100.0 ± 0.0 (1)** | - | 1.000 |"),
+            "{md}"
+        );
+        assert!(md.contains("| Random | 0.0 | -10.0 | 0 |"), "{md}");
+    }
+
+    #[test]
+    fn runs_are_read_from_their_folders() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, json: &str, evals: &str| {
+            let d = dir.path().join(name);
+            std::fs::create_dir_all(&d).unwrap();
+            std::fs::write(d.join("run.json"), json).unwrap();
+            std::fs::write(d.join("eval.csv"), evals).unwrap();
+        };
+        let header = "env_steps,eval/return_mean,eval/return_std,iteration\n";
+        write(
+            "a",
+            r#"{"algo": "gail", "env": "hopper", "noise": "paper", "seed": "3"}"#,
+            &format!("{header}0,10,1,0\n1000,250.5,2,3\n"),
+        );
+        write(
+            "b",
+            r#"{"algo": "bc", "env": "hopper", "seed": "0"}"#,
+            &format!("{header}0,7,1,0\n"),
+        );
+        write(
+            "empty",
+            r#"{"algo": "bc", "env": "hopper", "seed": "1"}"#,
+            header,
+        );
+        std::fs::create_dir_all(dir.path().join("not-a-run")).unwrap();
+        let runs = collect(dir.path()).unwrap();
+        assert_eq!(
+            runs,
+            vec![
+                RunResult {
+                    algo: "gail".into(),
+                    task: "hopper".into(),
+                    noisy: true,
+                    seed: 3,
+                    final_return: 250.5
+                },
+                RunResult {
+                    algo: "bc".into(),
+                    task: "hopper".into(),
+                    noisy: false,
+                    seed: 0,
+                    final_return: 7.0
+                },
+            ]
+        );
+    }
+}
