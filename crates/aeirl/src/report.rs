@@ -30,6 +30,8 @@ pub struct RunResult {
     pub noisy: bool,
     pub seed: u64,
     pub final_return: f64,
+    /// (env steps, mean evaluation return) of every evaluation.
+    pub curve: Vec<(u64, f64)>,
 }
 
 /// Reads every run folder under `dir` that has a `run.json` and an `eval.csv`.
@@ -51,7 +53,8 @@ pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
                 .cloned()
                 .with_context(|| format!("{} has no `{k}`", meta.display()))
         };
-        let Some(final_return) = last_column(&evals, "eval/return_mean")? else {
+        let curve = series(&evals)?;
+        let Some(&(_, final_return)) = curve.last() else {
             continue;
         };
         out.push(RunResult {
@@ -60,23 +63,54 @@ pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
             noisy: axes.get("noise").is_some_and(|n| n != "clean"),
             seed: get("seed")?.parse().context("seed")?,
             final_return,
+            curve,
         });
     }
     Ok(out)
 }
 
-/// The last value of `column` in a CSV file (None for a file with no rows).
-fn last_column(file: &Path, column: &str) -> Result<Option<f64>> {
+/// (env_steps, eval/return_mean) of every row of an `eval.csv`.
+fn series(file: &Path) -> Result<Vec<(u64, f64)>> {
     let text = std::fs::read_to_string(file)?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let Some(col) = header.iter().position(|h| *h == column) else {
-        bail!("{} has no column {column}", file.display());
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .with_context(|| format!("{} has no column {name}", file.display()))
     };
-    Ok(lines
-        .last()
-        .and_then(|l| l.split(',').nth(col))
-        .and_then(|v| v.parse().ok()))
+    let (steps, ret) = (col("env_steps")?, col("eval/return_mean")?);
+    let mut out = Vec::new();
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        if let (Some(s), Some(r)) = (f.get(steps), f.get(ret))
+            && let (Ok(s), Ok(r)) = (s.parse::<f64>(), r.parse::<f64>())
+        {
+            out.push((s as u64, r));
+        }
+    }
+    Ok(out)
+}
+
+/// Training curves: per (setting, algo, task) and env step, mean and std over the seeds that
+/// evaluated at that step, as CSV rows.
+pub fn curve_rows(runs: &[RunResult]) -> Vec<String> {
+    let mut at: BTreeMap<(bool, String, String, u64), Vec<f64>> = BTreeMap::new();
+    for r in runs {
+        for &(steps, ret) in &r.curve {
+            at.entry((r.noisy, r.algo.clone(), r.task.clone(), steps))
+                .or_default()
+                .push(ret);
+        }
+    }
+    at.into_iter()
+        .map(|((noisy, a, t, steps), v)| {
+            let (m, sd) = mean_std(&v);
+            let setting = if noisy { "noisy" } else { "clean" };
+            format!("{setting},{a},{t},{steps},{m},{sd},{}", v.len())
+        })
+        .collect()
 }
 
 /// Mean and (population) standard deviation.
@@ -257,8 +291,14 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     }
     std::fs::write(out.join("tables.md"), &md)?;
     std::fs::write(out.join("tables.csv"), csv.join("\n") + "\n")?;
+    let mut curves = vec!["setting,algorithm,task,env_steps,mean,std,seeds".to_string()];
+    curves.extend(curve_rows(&runs));
+    std::fs::write(out.join("curves.csv"), curves.join("\n") + "\n")?;
     print!("{md}");
-    println!("wrote {} and tables.csv", out.join("tables.md").display());
+    println!(
+        "wrote {}, tables.csv and curves.csv",
+        out.join("tables.md").display()
+    );
     Ok(())
 }
 
@@ -341,15 +381,32 @@ mod tests {
                     task: "hopper".into(),
                     noisy: true,
                     seed: 3,
-                    final_return: 250.5
+                    final_return: 250.5,
+                    curve: vec![(0, 10.0), (1000, 250.5)],
                 },
                 RunResult {
                     algo: "bc".into(),
                     task: "hopper".into(),
                     noisy: false,
                     seed: 0,
-                    final_return: 7.0
+                    final_return: 7.0,
+                    curve: vec![(0, 7.0)],
                 },
+            ]
+        );
+        let mut two = runs.clone();
+        two[1] = RunResult {
+            algo: "gail".into(),
+            noisy: true,
+            seed: 4,
+            curve: vec![(0, 20.0)],
+            ..two[1].clone()
+        };
+        assert_eq!(
+            curve_rows(&two),
+            vec![
+                "noisy,gail,hopper,0,15,5,2",
+                "noisy,gail,hopper,1000,250.5,0,1"
             ]
         );
     }
