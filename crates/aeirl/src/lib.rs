@@ -7,6 +7,7 @@ pub mod example;
 pub mod expert;
 pub mod logging;
 pub mod metrics;
+pub mod plot;
 pub mod plugins;
 pub mod report;
 pub mod rollout;

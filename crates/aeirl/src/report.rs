@@ -113,6 +113,39 @@ pub fn curve_rows(runs: &[RunResult]) -> Vec<String> {
         .collect()
 }
 
+/// One panel per task, one series per algorithm: mean and std over seeds at each evaluation step.
+pub fn curve_panels(runs: &[RunResult], noisy: bool) -> Vec<(String, Vec<crate::plot::Series>)> {
+    let mut at: BTreeMap<String, BTreeMap<String, BTreeMap<u64, Vec<f64>>>> = BTreeMap::new();
+    for r in runs.iter().filter(|r| r.noisy == noisy) {
+        let per = at
+            .entry(r.task.clone())
+            .or_default()
+            .entry(r.algo.clone())
+            .or_default();
+        for &(steps, ret) in &r.curve {
+            per.entry(steps).or_default().push(ret);
+        }
+    }
+    at.into_iter()
+        .map(|(task, algos)| {
+            let series = algos
+                .into_iter()
+                .map(|(label, steps)| crate::plot::Series {
+                    label,
+                    points: steps
+                        .into_iter()
+                        .map(|(s, v)| {
+                            let (m, sd) = mean_std(&v);
+                            (s as f64, m, sd)
+                        })
+                        .collect(),
+                })
+                .collect();
+            (task, series)
+        })
+        .collect()
+}
+
 /// Mean and (population) standard deviation.
 pub fn mean_std(v: &[f64]) -> (f64, f64) {
     aeirl_core::dataset::mean_std(v)
@@ -294,6 +327,13 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     let mut curves = vec!["setting,algorithm,task,env_steps,mean,std,seeds".to_string()];
     curves.extend(curve_rows(&runs));
     std::fs::write(out.join("curves.csv"), curves.join("\n") + "\n")?;
+    for (noisy, name) in [(false, "clean"), (true, "noisy")] {
+        let panels = curve_panels(&runs, noisy);
+        if !panels.is_empty() {
+            crate::plot::curves(&panels, "env steps", "ground-truth return")
+                .save(&out.join(format!("curves-{name}.png")))?;
+        }
+    }
     print!("{md}");
     println!(
         "wrote {}, tables.csv and curves.csv",

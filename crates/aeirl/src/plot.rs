@@ -1,0 +1,369 @@
+//! Line plots as PNG with no font or system dependency: an RGB canvas, lines, translucent bands, and a
+//! built-in 5x7 pixel font for labels. Enough for training curves (mean line, +-std band, one panel per
+//! task, one colour per algorithm).
+
+use anyhow::{Context, Result};
+use std::path::Path;
+
+pub type Rgb = [u8; 3];
+
+/// Distinct line colours.
+pub const PALETTE: [Rgb; 12] = [
+    [0, 114, 178],
+    [213, 94, 0],
+    [0, 158, 115],
+    [204, 121, 167],
+    [230, 159, 0],
+    [86, 180, 233],
+    [120, 120, 120],
+    [0, 0, 0],
+    [140, 40, 40],
+    [100, 60, 160],
+    [150, 150, 0],
+    [0, 90, 60],
+];
+
+pub struct Canvas {
+    pub width: usize,
+    pub height: usize,
+    pixels: Vec<Rgb>,
+}
+
+impl Canvas {
+    pub fn new(width: usize, height: usize) -> Self {
+        Self {
+            width,
+            height,
+            pixels: vec![[255, 255, 255]; width * height],
+        }
+    }
+
+    pub fn get(&self, x: usize, y: usize) -> Rgb {
+        self.pixels[y * self.width + x]
+    }
+
+    /// Blends `c` over the pixel with opacity `alpha` (clipped to the canvas).
+    pub fn blend(&mut self, x: i64, y: i64, c: Rgb, alpha: f32) {
+        if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
+            return;
+        }
+        let p = &mut self.pixels[y as usize * self.width + x as usize];
+        for k in 0..3 {
+            p[k] = (p[k] as f32 * (1.0 - alpha) + c[k] as f32 * alpha).round() as u8;
+        }
+    }
+
+    /// A line two pixels wide from (x0, y0) to (x1, y1).
+    pub fn line(&mut self, (x0, y0): (f64, f64), (x1, y1): (f64, f64), c: Rgb) {
+        let n = (x1 - x0).abs().max((y1 - y0).abs()).ceil().max(1.0) as usize;
+        for i in 0..=n {
+            let t = i as f64 / n as f64;
+            let (x, y) = (x0 + (x1 - x0) * t, y0 + (y1 - y0) * t);
+            for (dx, dy) in [(0, 0), (1, 0), (0, 1)] {
+                self.blend(x.round() as i64 + dx, y.round() as i64 + dy, c, 1.0);
+            }
+        }
+    }
+
+    /// Fills the vertical span between `lo` and `hi` at every column from `x0` to `x1`, with the
+    /// bounds interpolated linearly (a band between two polylines' consecutive points).
+    pub fn band(
+        &mut self,
+        x0: f64,
+        x1: f64,
+        (lo0, hi0): (f64, f64),
+        (lo1, hi1): (f64, f64),
+        c: Rgb,
+    ) {
+        let (a, b) = (x0.round() as i64, x1.round() as i64);
+        for x in a.min(b)..=a.max(b) {
+            let t = if b == a {
+                0.0
+            } else {
+                (x - a) as f64 / (b - a) as f64
+            };
+            let (lo, hi) = (lo0 + (lo1 - lo0) * t, hi0 + (hi1 - hi0) * t);
+            for y in lo.min(hi).round() as i64..=lo.max(hi).round() as i64 {
+                self.blend(x, y, c, 0.2);
+            }
+        }
+    }
+
+    pub fn rect(&mut self, x0: i64, y0: i64, x1: i64, y1: i64, c: Rgb) {
+        for x in x0..=x1 {
+            self.blend(x, y0, c, 1.0);
+            self.blend(x, y1, c, 1.0);
+        }
+        for y in y0..=y1 {
+            self.blend(x0, y, c, 1.0);
+            self.blend(x1, y, c, 1.0);
+        }
+    }
+
+    /// Text in the built-in 5x7 font (lower-cased; unknown characters become boxes), top-left at (x, y).
+    pub fn text(&mut self, x: i64, y: i64, s: &str, c: Rgb) {
+        for (i, ch) in s.chars().enumerate() {
+            let rows = glyph(ch.to_ascii_lowercase());
+            for (r, bits) in rows.iter().enumerate() {
+                for col in 0..5 {
+                    if bits & (0b10000 >> col) != 0 {
+                        self.blend(x + i as i64 * 6 + col, y + r as i64, c, 1.0);
+                    }
+                }
+            }
+        }
+    }
+
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let file = std::fs::File::create(path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        let mut encoder = png::Encoder::new(
+            std::io::BufWriter::new(file),
+            self.width as u32,
+            self.height as u32,
+        );
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        let mut writer = encoder.write_header()?;
+        let data: Vec<u8> = self.pixels.iter().flatten().copied().collect();
+        writer.write_image_data(&data)?;
+        Ok(())
+    }
+}
+
+/// The width in pixels of a label.
+pub fn text_width(s: &str) -> i64 {
+    s.chars().count() as i64 * 6
+}
+
+/// 5x7 glyphs, one row per entry, bit 4 = leftmost column.
+fn glyph(c: char) -> [u8; 7] {
+    match c {
+        '0' => [14, 17, 19, 21, 25, 17, 14],
+        '1' => [4, 12, 4, 4, 4, 4, 14],
+        '2' => [14, 17, 1, 2, 4, 8, 31],
+        '3' => [30, 1, 1, 14, 1, 1, 30],
+        '4' => [2, 6, 10, 18, 31, 2, 2],
+        '5' => [31, 16, 30, 1, 1, 17, 14],
+        '6' => [6, 8, 16, 30, 17, 17, 14],
+        '7' => [31, 1, 2, 4, 8, 8, 8],
+        '8' => [14, 17, 17, 14, 17, 17, 14],
+        '9' => [14, 17, 17, 15, 1, 2, 12],
+        'a' => [0, 0, 14, 1, 15, 17, 15],
+        'b' => [16, 16, 22, 25, 17, 17, 30],
+        'c' => [0, 0, 14, 16, 16, 17, 14],
+        'd' => [1, 1, 13, 19, 17, 17, 15],
+        'e' => [0, 0, 14, 17, 31, 16, 14],
+        'f' => [6, 9, 8, 28, 8, 8, 8],
+        'g' => [0, 15, 17, 17, 15, 1, 14],
+        'h' => [16, 16, 22, 25, 17, 17, 17],
+        'i' => [4, 0, 12, 4, 4, 4, 14],
+        'j' => [2, 0, 6, 2, 2, 18, 12],
+        'k' => [16, 16, 18, 20, 24, 20, 18],
+        'l' => [12, 4, 4, 4, 4, 4, 14],
+        'm' => [0, 0, 26, 21, 21, 17, 17],
+        'n' => [0, 0, 22, 25, 17, 17, 17],
+        'o' => [0, 0, 14, 17, 17, 17, 14],
+        'p' => [0, 0, 30, 17, 30, 16, 16],
+        'q' => [0, 0, 13, 19, 15, 1, 1],
+        'r' => [0, 0, 22, 25, 16, 16, 16],
+        's' => [0, 0, 14, 16, 14, 1, 30],
+        't' => [8, 8, 28, 8, 8, 9, 6],
+        'u' => [0, 0, 17, 17, 17, 19, 13],
+        'v' => [0, 0, 17, 17, 17, 10, 4],
+        'w' => [0, 0, 17, 17, 21, 21, 10],
+        'x' => [0, 0, 17, 10, 4, 10, 17],
+        'y' => [0, 0, 17, 17, 15, 1, 14],
+        'z' => [0, 0, 31, 2, 4, 8, 31],
+        '-' => [0, 0, 0, 31, 0, 0, 0],
+        '_' => [0, 0, 0, 0, 0, 0, 31],
+        '.' => [0, 0, 0, 0, 0, 12, 12],
+        '+' => [0, 4, 4, 31, 4, 4, 0],
+        '=' => [0, 0, 31, 0, 31, 0, 0],
+        '(' => [2, 4, 8, 8, 8, 4, 2],
+        ')' => [8, 4, 2, 2, 2, 4, 8],
+        ':' => [0, 12, 12, 0, 12, 12, 0],
+        ' ' => [0; 7],
+        _ => [31, 17, 17, 17, 17, 17, 31],
+    }
+}
+
+/// One line of a panel: its label and (x, mean, std) points.
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+/// A labelled tick value: 1500000 -> "1.5m", 20000 -> "20k".
+pub fn tick_label(v: f64) -> String {
+    let a = v.abs();
+    let (x, unit) = if a >= 1e6 {
+        (v / 1e6, "m")
+    } else if a >= 1e4 {
+        (v / 1e3, "k")
+    } else {
+        (v, "")
+    };
+    let s = if (x - x.round()).abs() < 1e-9 {
+        format!("{}", x.round() as i64)
+    } else {
+        format!("{x:.1}")
+    };
+    format!("{s}{unit}")
+}
+
+/// Panels side by side (one per title), each with its series: the mean as a line and +-std as a band,
+/// a shared legend under the panels. Series with the same label share a colour across panels.
+pub fn curves(panels: &[(String, Vec<Series>)], x_label: &str, y_label: &str) -> Canvas {
+    let (pw, ph, margin) = (360usize, 260usize, 50usize);
+    let mut labels: Vec<String> = panels
+        .iter()
+        .flat_map(|(_, s)| s.iter().map(|s| s.label.clone()))
+        .collect();
+    labels.sort();
+    labels.dedup();
+    let width = panels.len().max(1) * (pw + margin) + margin;
+    let columns = ((width - margin) / 140).max(1);
+    let legend_rows = labels.len().div_ceil(columns);
+    let height = ph + 2 * margin + 12 * legend_rows + 10;
+    let mut c = Canvas::new(width, height);
+    let colour =
+        |label: &str| PALETTE[labels.iter().position(|l| l == label).unwrap_or(0) % PALETTE.len()];
+    for (i, (title, series)) in panels.iter().enumerate() {
+        let x0 = (margin + i * (pw + margin)) as f64;
+        let y0 = margin as f64;
+        let pts = || series.iter().flat_map(|s| s.points.iter());
+        let xmin = pts().map(|p| p.0).fold(f64::INFINITY, f64::min);
+        let xmax = pts().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
+        let ymin = pts().map(|p| p.1 - p.2).fold(f64::INFINITY, f64::min);
+        let ymax = pts().map(|p| p.1 + p.2).fold(f64::NEG_INFINITY, f64::max);
+        if !xmin.is_finite() {
+            continue;
+        }
+        let (xspan, yspan) = ((xmax - xmin).max(1e-9), (ymax - ymin).max(1e-9));
+        let sx = |x: f64| x0 + (x - xmin) / xspan * pw as f64;
+        let sy = |y: f64| y0 + ph as f64 - (y - ymin) / yspan * ph as f64;
+        c.rect(
+            x0 as i64,
+            y0 as i64,
+            (x0 + pw as f64) as i64,
+            (y0 + ph as f64) as i64,
+            [0, 0, 0],
+        );
+        c.text(
+            x0 as i64 + (pw as i64 - text_width(title)) / 2,
+            y0 as i64 - 14,
+            title,
+            [0, 0, 0],
+        );
+        for k in 0..=4 {
+            let f = k as f64 / 4.0;
+            let (xv, yv) = (xmin + f * xspan, ymin + f * yspan);
+            let xl = tick_label(xv);
+            c.text(
+                sx(xv) as i64 - text_width(&xl) / 2,
+                (y0 + ph as f64) as i64 + 4,
+                &xl,
+                [0, 0, 0],
+            );
+            let yl = tick_label(yv);
+            c.text(
+                x0 as i64 - text_width(&yl) - 3,
+                sy(yv) as i64 - 3,
+                &yl,
+                [0, 0, 0],
+            );
+        }
+        c.text(
+            x0 as i64 + (pw as i64 - text_width(x_label)) / 2,
+            (y0 + ph as f64) as i64 + 16,
+            x_label,
+            [0, 0, 0],
+        );
+        if i == 0 {
+            c.text(2, 2, y_label, [0, 0, 0]);
+        }
+        for s in series {
+            let col = colour(&s.label);
+            for w in s.points.windows(2) {
+                let (a, b) = (w[0], w[1]);
+                c.band(
+                    sx(a.0),
+                    sx(b.0),
+                    (sy(a.1 - a.2), sy(a.1 + a.2)),
+                    (sy(b.1 - b.2), sy(b.1 + b.2)),
+                    col,
+                );
+            }
+            for w in s.points.windows(2) {
+                c.line((sx(w[0].0), sy(w[0].1)), (sx(w[1].0), sy(w[1].1)), col);
+            }
+        }
+    }
+    let top = (ph + 2 * margin) as i64;
+    for (k, label) in labels.iter().enumerate() {
+        let (x, y) = (
+            margin as i64 + (k % 3) as i64 * 160,
+            top + (k / 3) as i64 * 12,
+        );
+        let col = colour(label);
+        c.line(
+            (x as f64, y as f64 + 3.0),
+            (x as f64 + 14.0, y as f64 + 3.0),
+            col,
+        );
+        c.text(x + 20, y, label, [0, 0, 0]);
+    }
+    c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ticks_read_well() {
+        assert_eq!(tick_label(1_500_000.0), "1.5m");
+        assert_eq!(tick_label(20_000.0), "20k");
+        assert_eq!(tick_label(250.0), "250");
+        assert_eq!(tick_label(-3.5), "-3.5");
+    }
+
+    #[test]
+    fn curves_draw_lines_bands_and_labels_and_save_as_png() {
+        let series = vec![
+            Series {
+                label: "aeirl".into(),
+                points: vec![(0.0, 0.0, 0.0), (1e6, 3000.0, 200.0)],
+            },
+            Series {
+                label: "gail".into(),
+                points: vec![(0.0, 100.0, 50.0), (1e6, 1000.0, 100.0)],
+            },
+        ];
+        let c = curves(&[("hopper".into(), series)], "env steps", "return");
+        let coloured = |rgb: Rgb| (0..c.height).any(|y| (0..c.width).any(|x| c.get(x, y) == rgb));
+        assert!(
+            coloured(PALETTE[0]) && coloured(PALETTE[1]),
+            "both lines drawn"
+        );
+        // A band pixel: a light tint of a palette colour, neither white nor the full colour.
+        let tinted = (0..c.height).any(|y| {
+            (0..c.width).any(|x| {
+                let p = c.get(x, y);
+                p != [255, 255, 255] && p != PALETTE[0] && p[2] > 200 && p[0] < 255
+            })
+        });
+        assert!(tinted, "a +-std band");
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("c.png");
+        c.save(&file).unwrap();
+        let decoder =
+            png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&file).unwrap()));
+        let reader = decoder.read_info().unwrap();
+        assert_eq!(
+            (reader.info().width as usize, reader.info().height as usize),
+            (c.width, c.height)
+        );
+    }
+}
