@@ -303,8 +303,8 @@ pub fn curves(panels: &[(String, Vec<Series>)], x_label: &str, y_label: &str) ->
     let top = (ph + 2 * margin) as i64;
     for (k, label) in labels.iter().enumerate() {
         let (x, y) = (
-            margin as i64 + (k % 3) as i64 * 160,
-            top + (k / 3) as i64 * 12,
+            margin as i64 + (k % columns) as i64 * 140,
+            top + (k / columns) as i64 * 12,
         );
         let col = colour(label);
         c.line(
