@@ -7,6 +7,17 @@ use aeirl::cli::ConfigArgs;
 use aeirl::train::{Objective, TrainArgs, TrainOutcome, train};
 
 fn run(algo: &str, dir: &std::path::Path, sets: &[&str]) -> anyhow::Result<TrainOutcome> {
+    train_with(algo, dir, sets, false)
+}
+
+/// `algo` on InvertedPendulum-v5 in `dir`, seed 0, small evaluations, then `sets`; `resume` continues
+/// the run in `dir`.
+fn train_with(
+    algo: &str,
+    dir: &std::path::Path,
+    sets: &[&str],
+    resume: bool,
+) -> anyhow::Result<TrainOutcome> {
     let mut all = vec![
         "train.eval_every=6144".to_string(),
         "train.eval_episodes=5".to_string(),
@@ -21,7 +32,7 @@ fn run(algo: &str, dir: &std::path::Path, sets: &[&str]) -> anyhow::Result<Train
                 ..ConfigArgs::default()
             },
             run_dir: Some(dir.to_path_buf()),
-            resume: false,
+            resume,
             seed: Some(0),
         },
         Objective::Imitation,
@@ -82,38 +93,17 @@ fn imitation_resumes_where_it_stopped() {
     let first = run("pwil", dir.path(), &[sets[0], "train.total_steps=6144"]).unwrap();
     assert_eq!(first.state.iteration, 2);
     assert!(dir.path().join("checkpoint/reward/pwil.json").is_file());
-    let resumed = train(
-        &TrainArgs {
-            config: ConfigArgs {
-                env: Some("inverted_pendulum".into()),
-                algo: Some("gail".into()),
-                sets: vec!["train.total_steps=12288".into()],
-                ..ConfigArgs::default()
-            },
-            run_dir: Some(dir.path().to_path_buf()),
-            resume: true,
-            seed: Some(0),
-        },
-        Objective::Imitation,
-    );
+    let resumed = train_with("gail", dir.path(), &["train.total_steps=12288"], true);
     // A checkpoint of one reward model does not load into another.
     assert!(resumed.is_err());
 
     let dir = tempfile::tempdir().unwrap();
     run("gail", dir.path(), &[sets[0], "train.total_steps=6144"]).unwrap();
-    let resumed = train(
-        &TrainArgs {
-            config: ConfigArgs {
-                env: Some("inverted_pendulum".into()),
-                algo: Some("gail".into()),
-                sets: vec!["train.total_steps=12288".into(), sets[0].into()],
-                ..ConfigArgs::default()
-            },
-            run_dir: Some(dir.path().to_path_buf()),
-            resume: true,
-            seed: Some(0),
-        },
-        Objective::Imitation,
+    let resumed = train_with(
+        "gail",
+        dir.path(),
+        &["train.total_steps=12288", sets[0]],
+        true,
     )
     .unwrap();
     assert_eq!(resumed.state.iteration, 4);
@@ -186,23 +176,11 @@ fn bc_resumes_from_its_checkpoint() {
     )
     .unwrap();
     assert_eq!(first.state.iteration, 2000);
-    let resumed = train(
-        &TrainArgs {
-            config: ConfigArgs {
-                env: Some("inverted_pendulum".into()),
-                algo: Some("bc".into()),
-                sets: vec![
-                    sets[0].into(),
-                    sets[1].into(),
-                    "imitation.bc.iterations=3000".into(),
-                ],
-                ..ConfigArgs::default()
-            },
-            run_dir: Some(dir.path().to_path_buf()),
-            resume: true,
-            seed: Some(0),
-        },
-        Objective::Imitation,
+    let resumed = train_with(
+        "bc",
+        dir.path(),
+        &[sets[0], sets[1], "imitation.bc.iterations=3000"],
+        true,
     )
     .unwrap();
     assert_eq!(resumed.state.iteration, 3000);
