@@ -84,6 +84,10 @@ pub struct TrainConfig {
     pub eval_episodes: usize,
     /// Write a checkpoint every this many env steps (and at the end).
     pub checkpoint_every: u64,
+    /// Save the policy every this many env steps (and before the first update) into
+    /// `<run>/snapshots/<env steps>`, for analyses over policy levels (`aeirl analyze denseness`).
+    /// 0: no snapshots.
+    pub snapshot_every: u64,
 }
 
 impl Default for TrainConfig {
@@ -93,6 +97,7 @@ impl Default for TrainConfig {
             eval_every: 20_480,
             eval_episodes: 10,
             checkpoint_every: 102_400,
+            snapshot_every: 0,
         }
     }
 }

@@ -41,6 +41,12 @@ enum Command {
     Train(crate::train::TrainArgs),
     /// The paper's tables (Markdown, CSV) and scaled scores from a folder of runs.
     Report(crate::report::ReportArgs),
+    /// The paper's analyses of trained runs: t-SNE of the reward's latent space, reward denseness,
+    /// training stability.
+    Analyze {
+        #[command(subcommand)]
+        what: crate::analysis::AnalyzeCommand,
+    },
     /// Run a grid of training runs (worker processes, resumable), or write a Slurm array script.
     Sweep(crate::sweep::SweepArgs),
     /// Benchmarks.
@@ -114,6 +120,7 @@ pub fn main() -> Result<()> {
         Command::Expert { what } => crate::expert::run(&what),
         Command::Sweep(args) => crate::sweep::run(&args),
         Command::Report(args) => crate::report::run(&args),
+        Command::Analyze { what } => crate::analysis::run(&what),
         Command::Train(args) => {
             crate::train::train(&args, crate::train::Objective::Imitation).map(|_| ())
         }

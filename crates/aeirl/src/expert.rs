@@ -46,12 +46,31 @@ pub fn run(command: &ExpertCommand) -> Result<()> {
 }
 
 /// A trained optimiser acting as a plain policy: its mode (or a sample), clipped to the bounds.
-struct Acting<'a> {
+/// A trained optimiser's policy as a [`Policy`] (actions clipped to the bounds): its mode, or
+/// samples when `stochastic`.
+pub struct Acting<'a> {
     optimizer: &'a mut dyn PolicyOptimizer,
     space: BoxSpace,
     name: String,
     stochastic: bool,
     obs: Vec<f32>,
+}
+
+impl<'a> Acting<'a> {
+    pub fn new(
+        optimizer: &'a mut dyn PolicyOptimizer,
+        space: BoxSpace,
+        name: String,
+        stochastic: bool,
+    ) -> Self {
+        Self {
+            optimizer,
+            space,
+            name,
+            stochastic,
+            obs: Vec::new(),
+        }
+    }
 }
 
 impl Policy for Acting<'_> {
@@ -72,13 +91,16 @@ impl Policy for Acting<'_> {
 /// Loads the optimiser of a checkpoint folder, with its run's config.
 pub fn load_checkpoint(ckpt: &Path) -> Result<(RunConfig, Box<dyn PolicyOptimizer>)> {
     let (found, _) = checkpoint::find(ckpt)?;
-    let run_dir = found
-        .parent()
-        .ok_or_else(|| anyhow::anyhow!("{} has no parent folder", found.display()))?;
-    let config_file = run_dir.join("config.toml");
-    if !config_file.is_file() {
+    // The run's config is beside a checkpoint, or one level up for a snapshot (`snapshots/<steps>`).
+    let Some(config_file) = found
+        .ancestors()
+        .skip(1)
+        .take(2)
+        .map(|d| d.join("config.toml"))
+        .find(|f| f.is_file())
+    else {
         bail!("{} has no config.toml beside it", found.display());
-    }
+    };
     let sources = aeirl_core::config::ConfigSources {
         files: vec![config_file],
         ..aeirl_core::config::ConfigSources::new()
@@ -100,13 +122,12 @@ fn collect_dataset(args: &CollectArgs) -> Result<()> {
     let (config, mut optimizer) = load_checkpoint(&args.policy)?;
     let mut env = config.env.build()?;
     let spec = env.spec().clone();
-    let mut policy = Acting {
-        optimizer: optimizer.as_mut(),
-        space: spec.action_space.clone(),
-        name: args.policy.display().to_string(),
-        stochastic: args.stochastic,
-        obs: Vec::new(),
-    };
+    let mut policy = Acting::new(
+        optimizer.as_mut(),
+        spec.action_space.clone(),
+        args.policy.display().to_string(),
+        args.stochastic,
+    );
     let bar = crate::logging::progress(args.episodes as u64, "episodes");
     let data = collect(
         env.as_mut(),

@@ -1,5 +1,6 @@
 //! The `aeirl` facade: links every plugin crate and implements the command line.
 
+pub mod analysis;
 pub mod bench;
 pub mod checkpoint;
 pub mod cli;

@@ -1,4 +1,5 @@
-//! CSV metrics files: a header from the first row's keys, one line per row, appended to on resume.
+//! CSV metrics files: a header from the first row's keys, one line per row, appended to on resume;
+//! and reading columns back.
 
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
@@ -58,5 +59,50 @@ impl CsvLog {
             .with_context(|| format!("cannot write {}", self.path.display()))?;
         self.file.flush()?;
         Ok(())
+    }
+}
+
+/// The named columns of a CSV file, row by row, keeping the rows where every one of them parses as a
+/// number. A missing column is an error naming the file.
+pub fn read_columns(file: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let index: Vec<usize> = names
+        .iter()
+        .map(|name| {
+            header
+                .iter()
+                .position(|h| h == name)
+                .with_context(|| format!("{} has no column {name}", file.display()))
+        })
+        .collect::<Result<_>>()?;
+    Ok(lines
+        .filter_map(|line| {
+            let fields: Vec<&str> = line.split(',').collect();
+            index
+                .iter()
+                .map(|&i| fields.get(i).and_then(|f| f.parse::<f64>().ok()))
+                .collect::<Option<Vec<f64>>>()
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_read_back_and_rows_with_gaps_are_skipped() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("m.csv");
+        std::fs::write(&file, "a,b,c\n1,2,3\n4,,6\n7,8,9\n").unwrap();
+        assert_eq!(
+            read_columns(&file, &["c", "b"]).unwrap(),
+            vec![vec![3.0, 2.0], vec![9.0, 8.0]]
+        );
+        let err = read_columns(&file, &["d"]).unwrap_err().to_string();
+        assert!(err.contains("no column d"), "{err}");
     }
 }

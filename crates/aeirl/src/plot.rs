@@ -1,6 +1,6 @@
 //! Line plots as PNG with no font or system dependency: an RGB canvas, lines, translucent bands, and a
 //! built-in 5x7 pixel font for labels. Enough for training curves (mean line, +-std band, one panel per
-//! task, one colour per algorithm).
+//! task, one colour per algorithm) and scatter plots (t-SNE embeddings).
 
 use anyhow::{Context, Result};
 use std::path::Path;
@@ -97,6 +97,18 @@ impl Canvas {
         for y in y0..=y1 {
             self.blend(x0, y, c, 1.0);
             self.blend(x1, y, c, 1.0);
+        }
+    }
+
+    /// A translucent dot of radius 2 centred at (x, y).
+    pub fn dot(&mut self, x: f64, y: f64, c: Rgb) {
+        let (cx, cy) = (x.round() as i64, y.round() as i64);
+        for dy in -2i64..=2 {
+            for dx in -2i64..=2 {
+                if dx * dx + dy * dy <= 4 {
+                    self.blend(cx + dx, cy + dy, c, 0.6);
+                }
+            }
         }
     }
 
@@ -212,108 +224,231 @@ pub fn tick_label(v: f64) -> String {
     format!("{s}{unit}")
 }
 
-/// Panels side by side (one per title), each with its series: the mean as a line and +-std as a band,
-/// a shared legend under the panels. Series with the same label share a colour across panels.
-pub fn curves(panels: &[(String, Vec<Series>)], x_label: &str, y_label: &str) -> Canvas {
-    let (pw, ph, margin) = (360usize, 260usize, 50usize);
-    let mut labels: Vec<String> = panels
-        .iter()
-        .flat_map(|(_, s)| s.iter().map(|s| s.label.clone()))
-        .collect();
-    labels.sort();
-    labels.dedup();
-    let width = panels.len().max(1) * (pw + margin) + margin;
-    let columns = ((width - margin) / 140).max(1);
-    let legend_rows = labels.len().div_ceil(columns);
-    let height = ph + 2 * margin + 12 * legend_rows + 10;
-    let mut c = Canvas::new(width, height);
-    let colour =
-        |label: &str| PALETTE[labels.iter().position(|l| l == label).unwrap_or(0) % PALETTE.len()];
-    for (i, (title, series)) in panels.iter().enumerate() {
-        let x0 = (margin + i * (pw + margin)) as f64;
-        let y0 = margin as f64;
-        let pts = || series.iter().flat_map(|s| s.points.iter());
-        let xmin = pts().map(|p| p.0).fold(f64::INFINITY, f64::min);
-        let xmax = pts().map(|p| p.0).fold(f64::NEG_INFINITY, f64::max);
-        let ymin = pts().map(|p| p.1 - p.2).fold(f64::INFINITY, f64::min);
-        let ymax = pts().map(|p| p.1 + p.2).fold(f64::NEG_INFINITY, f64::max);
-        if !xmin.is_finite() {
-            continue;
+const PANEL_W: usize = 360;
+const PANEL_H: usize = 260;
+const MARGIN: usize = 50;
+const LEGEND_COLUMN: usize = 140;
+
+/// One panel's box and data ranges: maps data to pixels and draws the frame, title and ticks.
+struct Frame {
+    x0: f64,
+    y0: f64,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Frame {
+    /// The panel at grid cell (`col`, `row`) over the data ranges, or None without finite data.
+    fn new(col: usize, row: usize, x: (f64, f64), y: (f64, f64)) -> Option<Self> {
+        if !(x.0.is_finite() && x.1.is_finite() && y.0.is_finite() && y.1.is_finite()) {
+            return None;
         }
-        let (xspan, yspan) = ((xmax - xmin).max(1e-9), (ymax - ymin).max(1e-9));
-        let sx = |x: f64| x0 + (x - xmin) / xspan * pw as f64;
-        let sy = |y: f64| y0 + ph as f64 - (y - ymin) / yspan * ph as f64;
-        c.rect(
-            x0 as i64,
-            y0 as i64,
-            (x0 + pw as f64) as i64,
-            (y0 + ph as f64) as i64,
-            [0, 0, 0],
+        let pad = |(lo, hi): (f64, f64)| {
+            if hi - lo > 1e-9 {
+                (lo, hi)
+            } else {
+                (lo - 0.5, hi + 0.5)
+            }
+        };
+        Some(Self {
+            x0: (MARGIN + col * (PANEL_W + MARGIN)) as f64,
+            y0: (MARGIN + row * (PANEL_H + MARGIN)) as f64,
+            x: pad(x),
+            y: pad(y),
+        })
+    }
+
+    fn sx(&self, x: f64) -> f64 {
+        self.x0 + (x - self.x.0) / (self.x.1 - self.x.0) * PANEL_W as f64
+    }
+
+    fn sy(&self, y: f64) -> f64 {
+        self.y0 + PANEL_H as f64 - (y - self.y.0) / (self.y.1 - self.y.0) * PANEL_H as f64
+    }
+
+    fn draw(&self, c: &mut Canvas, title: &str, x_label: &str) {
+        let black = [0, 0, 0];
+        let (x0, y0, bottom) = (
+            self.x0 as i64,
+            self.y0 as i64,
+            (self.y0 + PANEL_H as f64) as i64,
         );
+        c.rect(x0, y0, x0 + PANEL_W as i64, bottom, black);
         c.text(
-            x0 as i64 + (pw as i64 - text_width(title)) / 2,
-            y0 as i64 - 14,
+            x0 + (PANEL_W as i64 - text_width(title)) / 2,
+            y0 - 14,
             title,
-            [0, 0, 0],
+            black,
         );
         for k in 0..=4 {
             let f = k as f64 / 4.0;
-            let (xv, yv) = (xmin + f * xspan, ymin + f * yspan);
+            let xv = self.x.0 + f * (self.x.1 - self.x.0);
+            let yv = self.y.0 + f * (self.y.1 - self.y.0);
             let xl = tick_label(xv);
             c.text(
-                sx(xv) as i64 - text_width(&xl) / 2,
-                (y0 + ph as f64) as i64 + 4,
+                self.sx(xv) as i64 - text_width(&xl) / 2,
+                bottom + 4,
                 &xl,
-                [0, 0, 0],
+                black,
             );
             let yl = tick_label(yv);
-            c.text(
-                x0 as i64 - text_width(&yl) - 3,
-                sy(yv) as i64 - 3,
-                &yl,
-                [0, 0, 0],
-            );
+            c.text(x0 - text_width(&yl) - 3, self.sy(yv) as i64 - 3, &yl, black);
         }
         c.text(
-            x0 as i64 + (pw as i64 - text_width(x_label)) / 2,
-            (y0 + ph as f64) as i64 + 16,
+            x0 + (PANEL_W as i64 - text_width(x_label)) / 2,
+            bottom + 16,
             x_label,
-            [0, 0, 0],
+            black,
         );
+    }
+}
+
+/// The sorted distinct labels of some panels' series, and the colour of each.
+struct Legend {
+    labels: Vec<String>,
+}
+
+impl Legend {
+    fn new(labels: impl Iterator<Item = String>) -> Self {
+        let mut labels: Vec<String> = labels.collect();
+        labels.sort();
+        labels.dedup();
+        Self { labels }
+    }
+
+    fn colour(&self, label: &str) -> Rgb {
+        PALETTE[self.labels.iter().position(|l| l == label).unwrap_or(0) % PALETTE.len()]
+    }
+
+    /// Rows the legend takes at a canvas width.
+    fn rows(&self, width: usize) -> usize {
+        self.labels.len().div_ceil(Self::columns(width))
+    }
+
+    fn columns(width: usize) -> usize {
+        ((width - MARGIN) / LEGEND_COLUMN).max(1)
+    }
+
+    /// Draws the entries from pixel row `top`: a short line (or a dot) and the label.
+    fn draw(&self, c: &mut Canvas, top: i64, dots: bool) {
+        let columns = Self::columns(c.width);
+        for (k, label) in self.labels.iter().enumerate() {
+            let x = MARGIN as i64 + (k % columns) as i64 * LEGEND_COLUMN as i64;
+            let y = top + (k / columns) as i64 * 12;
+            let col = self.colour(label);
+            if dots {
+                c.dot(x as f64 + 7.0, y as f64 + 3.0, col);
+            } else {
+                c.line(
+                    (x as f64, y as f64 + 3.0),
+                    (x as f64 + 14.0, y as f64 + 3.0),
+                    col,
+                );
+            }
+            c.text(x + 20, y, label, [0, 0, 0]);
+        }
+    }
+}
+
+/// A canvas for `cols` x `rows` panels and a legend.
+fn canvas_for(cols: usize, rows: usize, legend: &Legend) -> Canvas {
+    let width = cols.max(1) * (PANEL_W + MARGIN) + MARGIN;
+    let height = rows.max(1) * (PANEL_H + MARGIN) + MARGIN + 12 * legend.rows(width) + 10;
+    Canvas::new(width, height)
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    })
+}
+
+/// Panels side by side (one per title), each with its series: the mean as a line and +-std as a band,
+/// a shared legend under the panels. Series with the same label share a colour across panels.
+pub fn curves(panels: &[(String, Vec<Series>)], x_label: &str, y_label: &str) -> Canvas {
+    let legend = Legend::new(
+        panels
+            .iter()
+            .flat_map(|(_, s)| s.iter().map(|s| s.label.clone())),
+    );
+    let mut c = canvas_for(panels.len(), 1, &legend);
+    for (i, (title, series)) in panels.iter().enumerate() {
+        let pts = || series.iter().flat_map(|s| s.points.iter());
+        let Some(frame) = Frame::new(
+            i,
+            0,
+            range(pts().map(|p| p.0)),
+            (
+                range(pts().map(|p| p.1 - p.2)).0,
+                range(pts().map(|p| p.1 + p.2)).1,
+            ),
+        ) else {
+            continue;
+        };
+        frame.draw(&mut c, title, x_label);
         if i == 0 {
             c.text(2, 2, y_label, [0, 0, 0]);
         }
         for s in series {
-            let col = colour(&s.label);
+            let col = legend.colour(&s.label);
             for w in s.points.windows(2) {
                 let (a, b) = (w[0], w[1]);
                 c.band(
-                    sx(a.0),
-                    sx(b.0),
-                    (sy(a.1 - a.2), sy(a.1 + a.2)),
-                    (sy(b.1 - b.2), sy(b.1 + b.2)),
+                    frame.sx(a.0),
+                    frame.sx(b.0),
+                    (frame.sy(a.1 - a.2), frame.sy(a.1 + a.2)),
+                    (frame.sy(b.1 - b.2), frame.sy(b.1 + b.2)),
                     col,
                 );
             }
             for w in s.points.windows(2) {
-                c.line((sx(w[0].0), sy(w[0].1)), (sx(w[1].0), sy(w[1].1)), col);
+                c.line(
+                    (frame.sx(w[0].0), frame.sy(w[0].1)),
+                    (frame.sx(w[1].0), frame.sy(w[1].1)),
+                    col,
+                );
             }
         }
     }
-    let top = (ph + 2 * margin) as i64;
-    for (k, label) in labels.iter().enumerate() {
-        let (x, y) = (
-            margin as i64 + (k % columns) as i64 * 140,
-            top + (k / columns) as i64 * 12,
-        );
-        let col = colour(label);
-        c.line(
-            (x as f64, y as f64 + 3.0),
-            (x as f64 + 14.0, y as f64 + 3.0),
-            col,
-        );
-        c.text(x + 20, y, label, [0, 0, 0]);
+    legend.draw(&mut c, (PANEL_H + 2 * MARGIN) as i64, false);
+    c
+}
+
+/// One group of points of a scatter panel.
+pub struct Points {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+}
+
+/// Scatter panels in a grid of `columns`, a dot per point, one colour per label (shared legend).
+pub fn scatter(panels: &[(String, Vec<Points>)], columns: usize) -> Canvas {
+    let legend = Legend::new(
+        panels
+            .iter()
+            .flat_map(|(_, g)| g.iter().map(|g| g.label.clone())),
+    );
+    let columns = columns.clamp(1, panels.len().max(1));
+    let rows = panels.len().div_ceil(columns);
+    let mut c = canvas_for(columns, rows, &legend);
+    for (i, (title, groups)) in panels.iter().enumerate() {
+        let pts = || groups.iter().flat_map(|g| g.points.iter());
+        let Some(frame) = Frame::new(
+            i % columns,
+            i / columns,
+            range(pts().map(|p| p.0)),
+            range(pts().map(|p| p.1)),
+        ) else {
+            continue;
+        };
+        frame.draw(&mut c, title, "");
+        for g in groups {
+            let col = legend.colour(&g.label);
+            for &(x, y) in &g.points {
+                c.dot(frame.sx(x), frame.sy(y), col);
+            }
+        }
     }
+    legend.draw(&mut c, (rows * (PANEL_H + MARGIN) + MARGIN) as i64, true);
     c
 }
 

@@ -71,26 +71,12 @@ pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
 
 /// (env_steps, eval/return_mean) of every row of an `eval.csv`.
 fn series(file: &Path) -> Result<Vec<(u64, f64)>> {
-    let text = std::fs::read_to_string(file)?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .with_context(|| format!("{} has no column {name}", file.display()))
-    };
-    let (steps, ret) = (col("env_steps")?, col("eval/return_mean")?);
-    let mut out = Vec::new();
-    for line in lines {
-        let f: Vec<&str> = line.split(',').collect();
-        if let (Some(s), Some(r)) = (f.get(steps), f.get(ret))
-            && let (Ok(s), Ok(r)) = (s.parse::<f64>(), r.parse::<f64>())
-        {
-            out.push((s as u64, r));
-        }
-    }
-    Ok(out)
+    Ok(
+        crate::metrics::read_columns(file, &["env_steps", "eval/return_mean"])?
+            .into_iter()
+            .map(|r| (r[0] as u64, r[1]))
+            .collect(),
+    )
 }
 
 /// Training curves: per (setting, algo, task) and env step, mean and std over the seeds that

@@ -57,7 +57,10 @@ pub struct TrainOutcome {
 
 /// The folder of the reward model inside a checkpoint. (`<run>/checkpoint` is the latest state,
 /// `<run>/best` the state of the best evaluation so far.)
-const REWARD_DIR: &str = "reward";
+pub const REWARD_DIR: &str = "reward";
+
+/// The folder of a run's policy snapshots (`train.snapshot_every`).
+pub const SNAPSHOTS_DIR: &str = "snapshots";
 
 pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
     let mut config_args = args.config.clone();
@@ -244,6 +247,16 @@ impl Run<'_> {
         })
     }
 
+    /// Saves the policy (no reward model) as `<run>/snapshots/<env steps, 9 digits>`.
+    fn snapshot(&self) -> Result<()> {
+        let dir = self
+            .run_dir
+            .join(SNAPSHOTS_DIR)
+            .join(format!("{:09}", self.state.env_steps));
+        std::fs::create_dir_all(dir.parent().expect("has a parent"))?;
+        checkpoint::save(&dir, &self.state, |d| self.optimizer.save(d))
+    }
+
     /// Ends the run on a non-finite value: the state of the previous iteration (kept in
     /// `last_good`) becomes the checkpoint, and the message says so.
     fn diverged(&self, what: String, last_good: &Path) -> anyhow::Error {
@@ -384,6 +397,10 @@ impl Run<'_> {
         let mut recent: Vec<f64> = Vec::new();
         let mut next_eval = next_multiple(self.state.env_steps, train.eval_every);
         let mut next_ckpt = next_multiple(self.state.env_steps, train.checkpoint_every);
+        let mut next_snapshot = next_multiple(self.state.env_steps, train.snapshot_every);
+        if train.snapshot_every > 0 && self.state.env_steps == 0 {
+            self.snapshot()?;
+        }
 
         while self.state.env_steps < train.total_steps {
             // Seconds spent in each phase of this iteration (metrics columns `time/*`).
@@ -461,6 +478,7 @@ impl Run<'_> {
                 timing.reward_update += t.elapsed().as_secs_f64();
             }
             self.state.iteration += 1;
+            row.extend(self.optimizer.weight_norms());
             row.extend(timing.stats());
             self.state.wall_seconds = wall_before + start.elapsed().as_secs_f64();
             let keep = recent.len().saturating_sub(20);
@@ -484,6 +502,10 @@ impl Run<'_> {
             if self.state.env_steps >= next_ckpt || last {
                 next_ckpt = next_multiple(self.state.env_steps, train.checkpoint_every);
                 self.save_to(&self.ckpt_dir)?;
+            }
+            if train.snapshot_every > 0 && (self.state.env_steps >= next_snapshot || last) {
+                next_snapshot = next_multiple(self.state.env_steps, train.snapshot_every);
+                self.snapshot()?;
             }
         }
         bar.finish_and_clear();

@@ -45,6 +45,12 @@ pub struct TrpoConfig {
     pub vf_epochs: usize,
     pub vf_lr: f64,
     pub vf_minibatch: usize,
+    /// A diagnostic (the paper's Figure 11): when at least 2, each update also computes the policy
+    /// gradient on this many disjoint minibatches of its batch (rows i, i + k, i + 2k, ...) and logs
+    /// their variance, `grad/variance` (mean over parameters) and `grad/relative_variance` (summed
+    /// over parameters, over the squared norm of the weights). Costs about one more backward pass;
+    /// does not change training. 0 turns it off.
+    pub gradient_variance_batches: usize,
     pub network: NetworkConfig,
 }
 
@@ -65,6 +71,7 @@ impl Default for TrpoConfig {
             vf_epochs: 5,
             vf_lr: 1e-3,
             vf_minibatch: 128,
+            gradient_variance_batches: 0,
             network: NetworkConfig::default(),
         }
     }
@@ -129,6 +136,56 @@ impl Trpo {
         let kl =
             mean_kl(b.mu_old.clone(), b.log_std_old.clone(), mu, ls).into_scalar::<f32>() as f64;
         (surr, kl)
+    }
+
+    /// The gradient of the mean surrogate ratio * advantage over the rows `rows` of the batch.
+    fn surrogate_gradient(
+        &self,
+        obs_norm: &[f32],
+        r: &Rollout,
+        adv: &[f32],
+        logp_old: &[f32],
+        rows: &[usize],
+    ) -> Vec<f32> {
+        let (obs_dim, act_dim) = (self.ac.obs_dim, self.ac.act_dim);
+        let dev = &self.ac.device;
+        let pick = |v: &[f32], d: usize| -> Vec<f32> {
+            rows.iter()
+                .flat_map(|&i| v[i * d..(i + 1) * d].iter().copied())
+                .collect()
+        };
+        let obs = matrix(pick(obs_norm, obs_dim), rows.len(), obs_dim, dev);
+        let actions = matrix(pick(&r.actions, act_dim), rows.len(), act_dim, dev);
+        let logp = self.ac.policy.log_prob(obs, actions);
+        let ratio = (logp - vector(pick(logp_old, 1), dev)).exp();
+        let surr = (ratio * vector(pick(adv, 1), dev)).mean();
+        flat_grads(&self.ac.policy, &surr.backward())
+    }
+
+    /// Variance of the policy gradient over `k` disjoint minibatches (rows i mod k): the mean
+    /// per-parameter variance, and the summed variance relative to the squared weight norm.
+    fn gradient_variance(
+        &self,
+        obs_norm: &[f32],
+        r: &Rollout,
+        adv: &[f32],
+        logp_old: &[f32],
+        k: usize,
+    ) -> (f64, f64) {
+        let grads: Vec<Vec<f32>> = (0..k)
+            .map(|j| {
+                let rows: Vec<usize> = (j..r.len()).step_by(k).collect();
+                self.surrogate_gradient(obs_norm, r, adv, logp_old, &rows)
+            })
+            .collect();
+        let p = grads[0].len();
+        let mut total = 0.0f64;
+        for i in 0..p {
+            let m = grads.iter().map(|g| g[i] as f64).sum::<f64>() / k as f64;
+            total += grads.iter().map(|g| (g[i] as f64 - m).powi(2)).sum::<f64>() / (k - 1) as f64;
+        }
+        let w = norm(&flat_params(&self.ac.policy));
+        (total / p as f64, total / (w * w).max(1e-12))
     }
 
     /// F v + damping v on the subsampled batch `obs_ad` (autodiff) / `obs_inf` (plain).
@@ -219,7 +276,7 @@ impl PolicyOptimizer for Trpo {
         let obs_ad = matrix(obs_norm.clone(), rows, obs_dim, &dev);
         let actions_ad = matrix(r.actions.clone(), rows, act_dim, &dev);
         let logp = self.ac.policy.log_prob(obs_ad, actions_ad);
-        let ratio = (logp - Tensor::from_inner(logp_old)).exp();
+        let ratio = (logp - Tensor::from_inner(logp_old.clone())).exp();
         let mut surr = (ratio * vector(adv.clone(), &dev)).mean();
         if cfg.entropy_coef != 0.0 {
             surr = surr + self.ac.policy.entropy().mul_scalar(cfg.entropy_coef as f32);
@@ -229,6 +286,13 @@ impl PolicyOptimizer for Trpo {
             bail!("trpo: the policy gradient is not finite");
         }
         let mut stats = Stats::new();
+        let k = cfg.gradient_variance_batches;
+        if k >= 2 && rows >= 2 * k {
+            let logp_old = values(logp_old.clone());
+            let (var, relative) = self.gradient_variance(&obs_norm, r, &adv, &logp_old, k);
+            stats.insert("grad/variance".into(), var);
+            stats.insert("grad/relative_variance".into(), relative);
+        }
         let theta = flat_params(&self.ac.policy);
         let mut step_size = 0.0;
         let mut kl_after = 0.0;

@@ -1,0 +1,182 @@
+//! `aeirl analyze tsne RUN...`: the paper's Figure 4. For each run, the reward model's first hidden
+//! layer on `--samples` policy transitions (the final policy, sampled) and as many expert transitions
+//! (the demonstrations the run trained on, noisy for a noisy run), embedded together by t-SNE.
+//!
+//! Writes `tsne.csv` (every embedded point), `tsne-summary.csv` and `tsne.png` (one panel per run).
+//! The summary's `agreement` is the mean fraction of a point's 10 nearest neighbours from its own set,
+//! in the embedding and in the latent space itself: 0.5 when policy and expert samples are
+//! indistinguishable, 1 when they separate (the figure's claim, as a number).
+
+use super::tsne::{TsneConfig, embed, neighbour_agreement};
+use super::{TrainedRun, batch_of, episodes, load_run, sampling};
+use crate::plot::{Points, scatter};
+use aeirl_core::reward::Batch;
+use anyhow::{Result, ensure};
+use clap::Args;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct TsneArgs {
+    /// Run folders (with `checkpoint/`) of learned reward models.
+    #[arg(required = true)]
+    pub runs: Vec<PathBuf>,
+    /// Policy transitions, and as many expert transitions, per run.
+    #[arg(long, default_value_t = 500)]
+    pub samples: usize,
+    #[arg(long, default_value_t = 30.0)]
+    pub perplexity: f64,
+    #[arg(long, default_value_t = 1000)]
+    pub iterations: usize,
+    /// Neighbours counted by the agreement score.
+    #[arg(long, default_value_t = 10)]
+    pub neighbours: usize,
+    /// Seeds the policy's episodes and the choice of rows.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Panels per row of the figure.
+    #[arg(long, default_value_t = 4)]
+    pub columns: usize,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// One run's embedding.
+pub struct RunEmbedding {
+    pub label: String,
+    /// (x, y, from the expert) per point.
+    pub points: Vec<(f64, f64, bool)>,
+    pub kl: f64,
+    pub iterations: usize,
+    pub agreement_embedding: f64,
+    pub agreement_latent: f64,
+}
+
+/// `n` rows of a batch, chosen at random.
+fn rows_of(b: &Batch, n: usize, rng: &mut rand_pcg::Pcg64) -> Batch {
+    let mut order: Vec<usize> = (0..b.len()).collect();
+    order.shuffle(rng);
+    order.truncate(n);
+    let mut out = Batch::new(b.obs_dim, b.act_dim);
+    for i in order {
+        let (o, a) = (b.obs_dim, b.act_dim);
+        out.push(
+            &b.observations[i * o..(i + 1) * o],
+            &b.actions[i * a..(i + 1) * a],
+            &b.next_observations[i * o..(i + 1) * o],
+            b.terminals[i],
+        );
+    }
+    out
+}
+
+/// Embeds one run's policy and expert latents.
+pub fn embed_run(run: &mut TrainedRun, args: &TsneArgs) -> Result<RunEmbedding> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(args.seed);
+    let spec = run.spec.clone();
+    let policy_eps = episodes(
+        run.env.as_mut(),
+        &mut sampling(run.optimizer.as_mut(), &spec),
+        args.samples,
+        args.seed,
+    );
+    let policy = rows_of(&batch_of(&policy_eps), args.samples, &mut rng);
+    ensure!(
+        run.expert.len() >= args.samples,
+        "{}: the demonstrations hold {} transitions, fewer than --samples {}",
+        run.dir.display(),
+        run.expert.len(),
+        args.samples
+    );
+    let expert = rows_of(
+        &Batch::from_dataset(&run.expert, 0..run.expert.len()),
+        args.samples,
+        &mut rng,
+    );
+    let (hp, width) = run.reward.latent(&policy)?;
+    let (he, width_e) = run.reward.latent(&expert)?;
+    ensure!(
+        width == width_e && width > 0,
+        "the reward model's latent widths differ"
+    );
+    let x: Vec<f64> = hp.iter().chain(&he).map(|&v| v as f64).collect();
+    let n = policy.len() + expert.len();
+    let labels: Vec<usize> = (0..n).map(|i| usize::from(i >= policy.len())).collect();
+    let config = TsneConfig {
+        perplexity: args.perplexity,
+        iterations: args.iterations,
+        ..TsneConfig::default()
+    };
+    let e = embed(&x, n, width, &config)?;
+    Ok(RunEmbedding {
+        label: run.label.clone(),
+        points: (0..n)
+            .map(|i| (e.points[2 * i], e.points[2 * i + 1], labels[i] == 1))
+            .collect(),
+        kl: e.kl,
+        iterations: e.iterations,
+        agreement_embedding: neighbour_agreement(&e.points, n, 2, &labels, args.neighbours),
+        agreement_latent: neighbour_agreement(&x, n, width, &labels, args.neighbours),
+    })
+}
+
+pub fn run(args: &TsneArgs) -> Result<()> {
+    ensure!(args.samples >= 10, "--samples must be at least 10");
+    std::fs::create_dir_all(&args.out)?;
+    let mut points = vec!["run,label,source,x,y".to_string()];
+    let mut summary = vec![
+        "run,label,perplexity,samples,kl,iterations,agreement_embedding,agreement_latent"
+            .to_string(),
+    ];
+    let mut panels = Vec::new();
+    for dir in &args.runs {
+        let mut run = load_run(dir)?;
+        let e = embed_run(&mut run, args)?;
+        let name = dir.file_name().unwrap_or_default().to_string_lossy();
+        for &(x, y, expert) in &e.points {
+            let source = if expert { "expert" } else { "policy" };
+            points.push(format!("{name},{},{source},{x},{y}", e.label));
+        }
+        summary.push(format!(
+            "{name},{},{},{},{:.4},{},{:.4},{:.4}",
+            e.label,
+            args.perplexity,
+            args.samples,
+            e.kl,
+            e.iterations,
+            e.agreement_embedding,
+            e.agreement_latent
+        ));
+        tracing::info!(
+            run = %name,
+            "t-SNE: KL {:.3} after {} iterations; neighbour agreement {:.3} (embedding), {:.3} (latent)",
+            e.kl,
+            e.iterations,
+            e.agreement_embedding,
+            e.agreement_latent
+        );
+        let group = |expert: bool, label: &str| Points {
+            label: label.into(),
+            points: e
+                .points
+                .iter()
+                .filter(|p| p.2 == expert)
+                .map(|p| (p.0, p.1))
+                .collect(),
+        };
+        panels.push((
+            format!("{} {}", e.label, run.spec.id),
+            vec![group(false, "policy"), group(true, "expert")],
+        ));
+    }
+    std::fs::write(args.out.join("tsne.csv"), points.join("\n") + "\n")?;
+    std::fs::write(args.out.join("tsne-summary.csv"), summary.join("\n") + "\n")?;
+    scatter(&panels, args.columns).save(&args.out.join("tsne.png"))?;
+    println!("{}", summary.join("\n"));
+    println!(
+        "wrote {}, tsne-summary.csv and tsne.png",
+        args.out.join("tsne.csv").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,159 @@
+//! `aeirl analyze`: the paper's Section 5 analyses of trained runs.
+//! - `tsne`: the reward model's first hidden layer on policy and expert samples, embedded by t-SNE
+//!   (Figure 4), with a neighbour-agreement score of how separable the two sets are;
+//! - `denseness`: a learned reward's per-step score of trajectories from policy levels between random
+//!   and expert, scaled so random = 0 and expert = 1 (Figure 5);
+//! - `stability`: the policy's weight norm and policy-gradient variance over training (Figure 11).
+//!
+//! A run is read from its folder: `config.toml` (its resolved config), `checkpoint/` (the policy and
+//! `reward/`), and `run.json` (the sweep's axis values) for its label.
+
+pub mod denseness;
+pub mod latent;
+pub mod stability;
+pub mod tsne;
+
+use crate::expert::Acting;
+use aeirl_core::config::RunConfig;
+use aeirl_core::dataset::Dataset;
+use aeirl_core::reward::{Batch, RewardModel};
+use aeirl_core::rollout::{Policy, collect};
+use aeirl_core::{EnvSpec, Environment, PolicyOptimizer};
+use anyhow::{Context, Result, bail};
+use clap::Subcommand;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Subcommand)]
+pub enum AnalyzeCommand {
+    /// t-SNE of the reward model's first hidden layer on policy vs expert samples (Figure 4).
+    Tsne(latent::TsneArgs),
+    /// Learned rewards of trajectories from policy levels, random = 0, expert = 1 (Figure 5).
+    Denseness(denseness::DensenessArgs),
+    /// Policy weight norm and policy-gradient variance over training (Figure 11).
+    Stability(stability::StabilityArgs),
+}
+
+pub fn run(command: &AnalyzeCommand) -> Result<()> {
+    crate::link_plugins();
+    match command {
+        AnalyzeCommand::Tsne(args) => latent::run(args),
+        AnalyzeCommand::Denseness(args) => denseness::run(args),
+        AnalyzeCommand::Stability(args) => stability::run(args),
+    }
+}
+
+/// A trained imitation run: its config, policy, reward model and demonstrations.
+pub struct TrainedRun {
+    pub dir: PathBuf,
+    /// `algo` (with ` noisy` for noisy demonstrations) from `run.json`, else the folder's name.
+    pub label: String,
+    pub config: RunConfig,
+    pub spec: EnvSpec,
+    pub env: Box<dyn Environment>,
+    pub optimizer: Box<dyn PolicyOptimizer>,
+    pub reward: Box<dyn RewardModel>,
+    /// The demonstrations as the run saw them (noisy if its config adds noise).
+    pub expert: Dataset,
+}
+
+/// Reads a run folder's axis values (`run.json`), empty when it has none.
+pub fn axes(dir: &Path) -> Result<BTreeMap<String, String>> {
+    let file = dir.join("run.json");
+    if !file.is_file() {
+        return Ok(BTreeMap::new());
+    }
+    serde_json::from_str(&std::fs::read_to_string(&file)?)
+        .with_context(|| format!("{} is malformed", file.display()))
+}
+
+/// A run's label: its algorithm and, for noisy demonstrations, ` noisy`.
+pub fn label(dir: &Path) -> Result<String> {
+    let axes = axes(dir)?;
+    Ok(match axes.get("algo") {
+        Some(algo) => match axes.get("noise") {
+            Some(n) if n != "clean" => format!("{algo} noisy"),
+            _ => algo.clone(),
+        },
+        None => dir
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned(),
+    })
+}
+
+/// Loads a run's latest checkpoint with its reward model.
+pub fn load_run(dir: &Path) -> Result<TrainedRun> {
+    let (config, optimizer) = crate::expert::load_checkpoint(&dir.join("checkpoint"))
+        .with_context(|| format!("cannot load the run in {}", dir.display()))?;
+    let (found, _) = crate::checkpoint::find(&dir.join("checkpoint"))?;
+    let env = config.env.build()?;
+    let spec = env.spec().clone();
+    let sources = aeirl_core::config::ConfigSources::new();
+    let expert = config
+        .imitation
+        .demonstrations(&spec, &sources.config_dir, config.seed)?;
+    let Some(reward_config) = &config.reward else {
+        bail!(
+            "{} has no reward model (its config has no [reward] section)",
+            dir.display()
+        );
+    };
+    if config.imitation.mode != aeirl_core::imitation::Mode::Reward {
+        bail!(
+            "{} is behaviour cloning: it has no reward model",
+            dir.display()
+        );
+    }
+    let mut reward = reward_config.build(&aeirl_core::reward::RewardContext {
+        spec: &spec,
+        expert: &expert,
+        num_envs: config.vec_env.num_envs,
+        seed: config.seed,
+    })?;
+    reward.load(&found.join(crate::train::REWARD_DIR))?;
+    Ok(TrainedRun {
+        dir: dir.to_path_buf(),
+        label: label(dir)?,
+        config,
+        spec,
+        env,
+        optimizer,
+        reward,
+        expert,
+    })
+}
+
+/// Runs whole episodes of a policy, one dataset each, until at least `rows` transitions are recorded
+/// (episode `i` reset with `seed + i`).
+pub fn episodes(
+    env: &mut dyn Environment,
+    policy: &mut dyn Policy,
+    rows: usize,
+    seed: u64,
+) -> Vec<Dataset> {
+    let mut out: Vec<Dataset> = Vec::new();
+    while out.is_empty() || out.iter().map(Dataset::len).sum::<usize>() < rows {
+        out.push(collect(env, policy, 1, seed + out.len() as u64, |_, _| {}));
+    }
+    out
+}
+
+/// Every transition of some datasets as one reward-model batch.
+pub fn batch_of(data: &[Dataset]) -> Batch {
+    let mut b = Batch::new(data[0].obs_dim, data[0].act_dim);
+    for d in data {
+        let part = Batch::from_dataset(d, 0..d.len());
+        b.observations.extend(part.observations);
+        b.actions.extend(part.actions);
+        b.next_observations.extend(part.next_observations);
+        b.terminals.extend(part.terminals);
+    }
+    b
+}
+
+/// A trained optimiser's policy as a sampling [`Policy`].
+pub fn sampling<'a>(optimizer: &'a mut dyn PolicyOptimizer, spec: &EnvSpec) -> Acting<'a> {
+    Acting::new(optimizer, spec.action_space.clone(), "policy".into(), true)
+}
