@@ -171,6 +171,54 @@ fn a_sweep_runs_skips_and_resumes() {
     );
 }
 
+#[test]
+fn summaries_can_keep_the_final_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let sweep = r#"
+out_dir = "out"
+summaries = "summaries"
+summary_checkpoint = true
+[grid]
+algo = ["bc"]
+env = ["inverted_pendulum"]
+seed = [0]
+[set]
+train.eval_episodes = 1
+imitation.bc.iterations = 20
+imitation.bc.eval_every = 10
+"#;
+    std::fs::write(dir.path().join("keep.toml"), sweep).unwrap();
+    let o = aeirl(&["sweep", "--config", "keep.toml"], dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = dir.path().join("summaries/bc-inverted_pendulum-s0");
+    assert!(summary.join("checkpoint/trainer.json").is_file());
+    assert!(summary.join("checkpoint/policy.bpk").is_file());
+    // The Slurm array copies it too.
+    std::fs::remove_dir_all(&summary).unwrap();
+    std::fs::remove_dir_all(dir.path().join("out")).unwrap();
+    let o = aeirl(
+        &["sweep", "--config", "keep.toml", "--emit", "slurm"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let local = Command::new("bash")
+        .arg(dir.path().join("out/keep.slurm"))
+        .current_dir(dir.path())
+        .env("SLURM_ARRAY_TASK_ID", "0")
+        .env(
+            "AEIRL_CONFIG_DIR",
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs"),
+        )
+        .output()
+        .unwrap();
+    assert!(
+        local.status.success(),
+        "{}",
+        String::from_utf8_lossy(&local.stderr)
+    );
+    assert!(summary.join("checkpoint/trainer.json").is_file());
+}
+
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for entry in std::fs::read_dir(from).unwrap() {

@@ -501,4 +501,30 @@ mod tests {
             (c.width, c.height)
         );
     }
+
+    #[test]
+    fn scatter_draws_each_group_in_its_colour_in_a_grid() {
+        let group = |label: &str, at: f64| Points {
+            label: label.into(),
+            points: (0..20).map(|i| (at + i as f64, at - i as f64)).collect(),
+        };
+        let panels: Vec<(String, Vec<Points>)> = (0..3)
+            .map(|k| {
+                (
+                    format!("p{k}"),
+                    vec![group("expert", 0.0), group("policy", 50.0)],
+                )
+            })
+            .collect();
+        let c = scatter(&panels, 2);
+        // Two columns, two rows of panels.
+        assert_eq!(c.width, 2 * (PANEL_W + MARGIN) + MARGIN);
+        assert!(c.height > 2 * (PANEL_H + MARGIN));
+        // A dot pixel drawn once: the colour at opacity 0.6 over white.
+        let near = |rgb: Rgb| {
+            let tint: Rgb = rgb.map(|v| (255.0 * 0.4 + v as f32 * 0.6).round() as u8);
+            (0..c.height).any(|y| (0..c.width).any(|x| c.get(x, y) == tint))
+        };
+        assert!(near(PALETTE[0]) && near(PALETTE[1]), "both groups drawn");
+    }
 }

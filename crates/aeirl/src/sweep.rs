@@ -57,6 +57,11 @@ struct SweepFile {
     /// checkpoints) is copied, e.g. a committed `docs/results/runs/<sweep>`. A run with a summary there
     /// counts as finished, so a fresh clone does not run it again.
     summaries: Option<PathBuf>,
+    /// Also copy each finished run's final `checkpoint/` (policy and reward model, a few hundred KB)
+    /// into its summary, so analyses that need the trained models (`aeirl analyze tsne`, `denseness`)
+    /// run from a fresh clone.
+    #[serde(default)]
+    summary_checkpoint: bool,
     grid: toml::Table,
     #[serde(default)]
     set: toml::Table,
@@ -188,8 +193,15 @@ pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> 
 /// A sweep, read: where its runs go, where their summaries go, and the runs.
 pub struct Sweep {
     pub out_dir: PathBuf,
-    pub summaries: Option<PathBuf>,
+    pub summaries: Option<Summaries>,
     pub runs: Vec<RunSpec>,
+}
+
+/// Where finished runs' summaries go, and whether they keep the final checkpoint.
+#[derive(Clone, Debug)]
+pub struct Summaries {
+    pub dir: PathBuf,
+    pub checkpoint: bool,
 }
 
 /// The files of a finished run that its summary keeps.
@@ -229,7 +241,10 @@ pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
     }
     Ok(Sweep {
         out_dir: out,
-        summaries: sweep.summaries,
+        summaries: sweep.summaries.map(|dir| Summaries {
+            dir,
+            checkpoint: sweep.summary_checkpoint,
+        }),
         runs,
     })
 }
@@ -287,8 +302,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         prepared.push((r.name.clone(), dir.clone(), prepare(r, &dir)?));
     }
     match args.emit {
-        Some(Emit::Slurm) => emit_slurm(&out, &args.config, &prepared, summaries.as_deref()),
-        None => execute(&prepared, args.jobs, summaries.as_deref()),
+        Some(Emit::Slurm) => emit_slurm(&out, &args.config, &prepared, summaries.as_ref()),
+        None => execute(&prepared, args.jobs, summaries.as_ref()),
     }
 }
 
@@ -296,13 +311,35 @@ fn is_done(dir: &Path) -> bool {
     dir.join("done").is_file()
 }
 
-/// Copies a finished run's summary files (and its `done` marker) into `to`.
-pub fn summarize(run: &Path, to: &Path) -> Result<()> {
+/// Copies a finished run's summary files (and its `done` marker, and with `checkpoint` its final
+/// checkpoint folder) into `to`.
+pub fn summarize(run: &Path, to: &Path, checkpoint: bool) -> Result<()> {
     std::fs::create_dir_all(to).with_context(|| format!("cannot create {}", to.display()))?;
     for f in SUMMARY_FILES.iter().chain(&["done"]) {
         if run.join(f).is_file() {
             std::fs::copy(run.join(f), to.join(f))
                 .with_context(|| format!("cannot copy {} into {}", f, to.display()))?;
+        }
+    }
+    if checkpoint {
+        copy_tree(&run.join("checkpoint"), &to.join("checkpoint"))?;
+    }
+    Ok(())
+}
+
+/// Copies a folder and everything in it.
+fn copy_tree(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to).with_context(|| format!("cannot create {}", to.display()))?;
+    for entry in
+        std::fs::read_dir(from).with_context(|| format!("cannot read {}", from.display()))?
+    {
+        let path = entry?.path();
+        let target = to.join(path.file_name().unwrap_or_default());
+        if path.is_dir() {
+            copy_tree(&path, &target)?;
+        } else {
+            std::fs::copy(&path, &target)
+                .with_context(|| format!("cannot copy {}", path.display()))?;
         }
     }
     Ok(())
@@ -312,11 +349,11 @@ pub fn summarize(run: &Path, to: &Path) -> Result<()> {
 fn execute(
     runs: &[(String, PathBuf, Vec<String>)],
     jobs: usize,
-    summaries: Option<&Path>,
+    summaries: Option<&Summaries>,
 ) -> Result<()> {
     let exe = std::env::current_exe()?;
     let (mut skipped, mut finished, mut failed) = (0usize, 0usize, Vec::new());
-    let summarized = |name: &str| summaries.is_some_and(|s| is_done(&s.join(name)));
+    let summarized = |name: &str| summaries.is_some_and(|s| is_done(&s.dir.join(name)));
     let mut running: Vec<(String, PathBuf, Child)> = Vec::new();
     let mut queue = runs.iter();
     loop {
@@ -358,7 +395,7 @@ fn execute(
                 if status.success() {
                     std::fs::write(dir.join("done"), "")?;
                     if let Some(s) = summaries {
-                        summarize(&dir, &s.join(&name))?;
+                        summarize(&dir, &s.dir.join(&name), s.checkpoint)?;
                     }
                     finished += 1;
                     tracing::info!("finished {name}");
@@ -391,7 +428,7 @@ fn emit_slurm(
     out: &Path,
     file: &Path,
     runs: &[(String, PathBuf, Vec<String>)],
-    summaries: Option<&Path>,
+    summaries: Option<&Summaries>,
 ) -> Result<()> {
     let exe = std::env::current_exe()?;
     let cwd = std::env::current_dir()?;
@@ -429,7 +466,7 @@ fn emit_slurm(
     if let Some(sum) = summaries {
         s.push_str(&format!(
             "summary={}/\"$(basename \"$dir\")\"\n",
-            quote(&sum.display().to_string())
+            quote(&sum.dir.display().to_string())
         ));
         s.push_str("[ -f \"$summary/done\" ] && { echo \"$summary is done\"; exit 0; }\n");
     }
@@ -449,12 +486,15 @@ fn emit_slurm(
     cmd.push_str(" \"${resume[@]}\" > \"$dir/log.txt\" 2>&1");
     s.push_str(&format!("{cmd}\n"));
     s.push_str("touch \"$dir/done\"\n");
-    if summaries.is_some() {
+    if let Some(sum) = summaries {
         s.push_str("mkdir -p \"$summary\"\n");
         s.push_str(&format!(
             "for f in {} done; do [ -f \"$dir/$f\" ] && cp \"$dir/$f\" \"$summary/\"; done\n",
             SUMMARY_FILES.join(" ")
         ));
+        if sum.checkpoint {
+            s.push_str("cp -r \"$dir/checkpoint\" \"$summary/\"\n");
+        }
     }
     let path = out.join(format!("{name}.slurm"));
     std::fs::write(&path, s)?;
