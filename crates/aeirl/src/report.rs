@@ -1,4 +1,4 @@
-//! `aeirl report RUNS_DIR`: the paper's tables from run folders (or their committed summaries): the
+//! `aeirl report RUNS_DIR...`: the paper's tables from run folders (or their committed summaries): the
 //! final ground-truth return of each run (its last evaluation: policy mode, 10 episodes), mean ± std over
 //! seeds per algorithm and task, clean and noisy, with Random and Expert reference rows and the scaled
 //! score (R - R_random) / (R_expert - R_random) averaged over tasks.
@@ -6,6 +6,11 @@
 //! A run folder is read from its `run.json` (the sweep's axis values: `algo`, `env`, `noise`, `seed`)
 //! and its `eval.csv`. References: the random policy's return over 10 episodes (seeds 0..9) and the
 //! mean episode return of the task's demonstrations (`imitation.dataset`).
+//!
+//! Besides `tables.md`, `tables.csv`, `curves.csv` and `curves-{clean,noisy}.png`, it writes
+//! `README.md`: the scaled scores next to the paper's over the same tasks (`--paper`, the paper's
+//! Tables 1 and 2 as CSV), the tables, the curves, every figure and summary table under
+//! `<out>/analysis/` (from `aeirl analyze`), and `<out>/discussion.md`, the hand-written part.
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -14,11 +19,16 @@ use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct ReportArgs {
-    /// A folder of run folders (a sweep's `out_dir` or its `summaries`).
-    pub runs: PathBuf,
-    /// Where the tables go (default: RUNS_DIR/report).
+    /// Folders of run folders (sweeps' `out_dir`s or their `summaries`).
+    #[arg(required = true)]
+    pub runs: Vec<PathBuf>,
+    /// Where the tables go (default: the first RUNS_DIR/report).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// The paper's results as CSV (setting,algorithm,task,mean,std; algorithms `Random` and `Expert`
+    /// give its reference rows), for the scaled-score comparison.
+    #[arg(long)]
+    pub paper: Option<PathBuf>,
 }
 
 /// One finished run.
@@ -279,22 +289,172 @@ pub fn reference(task: &str) -> Result<Reference> {
     })
 }
 
+/// The paper's table: (setting, algo, task) -> mean return.
+pub type PaperTable = BTreeMap<(String, String, String), f64>;
+
+pub fn read_paper(file: &Path) -> Result<PaperTable> {
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
+    let mut out = PaperTable::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let mean = f.get(3).and_then(|m| m.trim().parse::<f64>().ok());
+        let (Some(mean), true) = (mean, f.len() >= 4) else {
+            bail!(
+                "{} line {}: expected setting,algorithm,task,mean,std",
+                file.display(),
+                i + 1
+            );
+        };
+        out.insert((f[0].into(), f[1].into(), f[2].into()), mean);
+    }
+    Ok(out)
+}
+
+/// The paper's averaged scaled score of an algorithm over `tasks`, from its own Random and Expert
+/// rows (the clean table's, which both tables share); None if a cell is missing.
+pub fn paper_scaled(
+    paper: &PaperTable,
+    setting: &str,
+    algo: &str,
+    tasks: &[String],
+) -> Option<f64> {
+    let get = |s: &str, a: &str, t: &str| paper.get(&(s.into(), a.into(), t.into())).copied();
+    let mut v = Vec::new();
+    for t in tasks {
+        let (random, expert) = (get("clean", "Random", t)?, get("clean", "Expert", t)?);
+        v.push(scaled(get(setting, algo, t)?, random, expert));
+    }
+    (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+}
+
+/// Markdown: per setting and algorithm, our averaged scaled score and the paper's over the same tasks.
+pub fn comparison(
+    settings: &[(&str, &Cells)],
+    refs: &BTreeMap<String, Reference>,
+    paper: Option<&PaperTable>,
+) -> String {
+    let mut s = String::from(
+        "| setting | algorithm | tasks | seeds | scaled score (ours) | scaled score (paper, same tasks) |\n|---|---|---|---|---|---|\n",
+    );
+    for (setting, cells) in settings {
+        let ours = average_scaled(cells, refs);
+        for (algo, score) in &ours {
+            let tasks: Vec<String> = cells
+                .keys()
+                .filter(|(a, _)| a == algo)
+                .map(|(_, t)| t.clone())
+                .collect();
+            let seeds: Vec<String> = tasks
+                .iter()
+                .map(|t| cells[&(algo.clone(), t.clone())].len().to_string())
+                .collect();
+            let theirs = paper
+                .and_then(|p| paper_scaled(p, setting, algo, &tasks))
+                .map_or("-".to_string(), |x| format!("{x:.3}"));
+            s.push_str(&format!(
+                "| {setting} | {algo} | {} | {} | {score:.3} | {theirs} |\n",
+                tasks.join(", "),
+                seeds.join(", ")
+            ));
+        }
+    }
+    s
+}
+
+/// A CSV file as a Markdown table.
+fn csv_table(file: &Path) -> Result<String> {
+    let text = std::fs::read_to_string(file)?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let mut s = format!(
+        "| {} |\n|{}\n",
+        header.join(" | "),
+        "---|".repeat(header.len())
+    );
+    for l in lines {
+        s.push_str(&format!(
+            "| {} |\n",
+            l.split(',').collect::<Vec<_>>().join(" | ")
+        ));
+    }
+    Ok(s)
+}
+
+/// The figures (`*.png`) and summary tables (`*-summary.csv`) of each folder under `analysis`, with
+/// links relative to `out`.
+fn analyses(out: &Path) -> Result<String> {
+    let dir = out.join("analysis");
+    if !dir.is_dir() {
+        return Ok(String::new());
+    }
+    let mut folders: Vec<PathBuf> = std::fs::read_dir(&dir)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_dir())
+        .collect();
+    folders.sort();
+    let mut s = String::new();
+    for f in folders {
+        let name = f
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned();
+        s.push_str(&format!("### {name}\n\n"));
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&f)?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .collect();
+        files.sort();
+        for file in &files {
+            let fname = file.file_name().unwrap_or_default().to_string_lossy();
+            if fname.ends_with("-summary.csv") {
+                s.push_str(&csv_table(file)?);
+                s.push('\n');
+            }
+        }
+        for file in &files {
+            let fname = file.file_name().unwrap_or_default().to_string_lossy();
+            if fname.ends_with(".png") {
+                s.push_str(&format!("![{name} {fname}](analysis/{name}/{fname})\n\n"));
+            }
+        }
+    }
+    Ok(s)
+}
+
+/// The command line that made the report, for its README.
+fn command_line() -> String {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    format!("aeirl {}", args.join(" "))
+}
+
 pub fn run(args: &ReportArgs) -> Result<()> {
     crate::link_plugins();
-    let runs = collect(&args.runs)?;
+    let mut runs = Vec::new();
+    for dir in &args.runs {
+        runs.extend(collect(dir)?);
+    }
     if runs.is_empty() {
         bail!(
             "no finished runs (run.json + eval.csv) in {}",
-            args.runs.display()
+            args.runs
+                .iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         );
     }
+    let paper = args.paper.as_deref().map(read_paper).transpose()?;
     let mut refs = BTreeMap::new();
     for task in runs.iter().map(|r| r.task.clone()) {
         if !refs.contains_key(&task) {
             refs.insert(task.clone(), reference(&task)?);
         }
     }
-    let out = args.out.clone().unwrap_or_else(|| args.runs.join("report"));
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.runs[0].join("report"));
     std::fs::create_dir_all(&out)?;
     let (clean, noisy) = (cells(&runs, false), cells(&runs, true));
     let mut md = String::from(
@@ -313,17 +473,46 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     let mut curves = vec!["setting,algorithm,task,env_steps,mean,std,seeds".to_string()];
     curves.extend(curve_rows(&runs));
     std::fs::write(out.join("curves.csv"), curves.join("\n") + "\n")?;
+    let mut figures = String::new();
     for (noisy, name) in [(false, "clean"), (true, "noisy")] {
         let panels = curve_panels(&runs, noisy);
         if !panels.is_empty() {
+            let file = format!("curves-{name}.png");
             crate::plot::curves(&panels, "env steps", "ground-truth return")
-                .save(&out.join(format!("curves-{name}.png")))?;
+                .save(&out.join(&file))?;
+            figures.push_str(&format!(
+                "![training curves, {name} demonstrations]({file})\n\n"
+            ));
         }
     }
+
+    let discussion = out.join("discussion.md");
+    let mut readme = format!(
+        "# Results\n\nGenerated by `{}` from the committed run summaries (each run's resolved config, evaluation and metrics CSVs, and log); do not edit by hand: the discussion is `discussion.md`, included at the end.\n\n## Scaled scores\n\n",
+        command_line()
+    );
+    readme.push_str(&comparison(
+        &[("clean", &clean), ("noisy", &noisy)],
+        &refs,
+        paper.as_ref(),
+    ));
+    readme.push_str("\n## Tables\n\n");
+    readme.push_str(&md);
+    readme.push_str("## Training curves\n\nGround-truth return of the policy's mode (10 episodes) against env steps; mean ± std over seeds. Data: `curves.csv`.\n\n");
+    readme.push_str(&figures);
+    let analysis = analyses(&out)?;
+    if !analysis.is_empty() {
+        readme.push_str("## Analyses (`aeirl analyze`)\n\n");
+        readme.push_str(&analysis);
+    }
+    if discussion.is_file() {
+        readme.push_str(&std::fs::read_to_string(&discussion)?);
+    }
+    std::fs::write(out.join("README.md"), readme)?;
     print!("{md}");
     println!(
-        "wrote {}, tables.csv and curves.csv",
-        out.join("tables.md").display()
+        "wrote {}, tables.md, tables.csv and curves.csv",
+        out.join("README.md").display()
     );
     Ok(())
 }
@@ -370,6 +559,38 @@ mod tests {
             "{md}"
         );
         assert!(md.contains("| Random | 0.0 | -10.0 | 0 |"), "{md}");
+    }
+
+    #[test]
+    fn the_papers_own_averages_come_out_of_its_tables() {
+        let file =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/paper-tables.csv");
+        let paper = read_paper(&file).unwrap();
+        let all: Vec<String> = [
+            "walker2d",
+            "hopper",
+            "swimmer",
+            "halfcheetah",
+            "ant",
+            "humanoid",
+        ]
+        .map(String::from)
+        .to_vec();
+        // The paper's text: AEIRL 0.907 clean and 0.795 noisy, AEIRL-VAE 0.845 and 0.727, FAIRL 0.78 clean.
+        for (setting, algo, expected) in [
+            ("clean", "aeirl", 0.907),
+            ("noisy", "aeirl", 0.795),
+            ("clean", "aeirl-vae", 0.845),
+            ("noisy", "aeirl-vae", 0.727),
+            ("clean", "fairl", 0.781),
+        ] {
+            let got = paper_scaled(&paper, setting, algo, &all).unwrap();
+            assert!((got - expected).abs() < 5e-4, "{setting} {algo}: {got}");
+        }
+        // Over a subset of tasks, and a missing cell.
+        let hopper = paper_scaled(&paper, "clean", "aeirl", &["hopper".into()]).unwrap();
+        assert!((hopper - 0.994878).abs() < 1e-5);
+        assert!(paper_scaled(&paper, "clean", "red", &all).is_none());
     }
 
     #[test]
