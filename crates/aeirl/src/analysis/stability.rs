@@ -75,19 +75,18 @@ pub fn collect(dir: &Path) -> Result<Vec<RunSeries>> {
     Ok(out)
 }
 
+/// (panel, algo) -> bin -> (the bin's centre in env steps, one mean per run).
+pub type Binned = BTreeMap<(String, String), BTreeMap<usize, (f64, Vec<f64>)>>;
+
 /// (panel, algo, bin) -> per-run bin means of column `col` (1: weights, 2: variance), with the bin's
 /// centre in env steps.
-pub fn binned(
-    runs: &[RunSeries],
-    bins: usize,
-    col: usize,
-) -> BTreeMap<(String, String), BTreeMap<usize, (f64, Vec<f64>)>> {
+pub fn binned(runs: &[RunSeries], bins: usize, col: usize) -> Binned {
     let max_steps = runs
         .iter()
         .flat_map(|r| r.rows.iter().map(|x| x[0]))
         .fold(0.0, f64::max);
     let width = (max_steps / bins.max(1) as f64).max(1.0);
-    let mut out: BTreeMap<(String, String), BTreeMap<usize, (f64, Vec<f64>)>> = BTreeMap::new();
+    let mut out = Binned::new();
     for r in runs {
         let mut per_bin: BTreeMap<usize, Vec<f64>> = BTreeMap::new();
         for x in &r.rows {
@@ -105,9 +104,7 @@ pub fn binned(
     out
 }
 
-fn panels(
-    data: &BTreeMap<(String, String), BTreeMap<usize, (f64, Vec<f64>)>>,
-) -> Vec<(String, Vec<Series>)> {
+fn panels(data: &Binned) -> Vec<(String, Vec<Series>)> {
     let mut by_panel: BTreeMap<String, Vec<Series>> = BTreeMap::new();
     for ((panel, algo), bins) in data {
         by_panel.entry(panel.clone()).or_default().push(Series {
