@@ -73,6 +73,7 @@ pub fn spread(n: usize, count: usize) -> Vec<usize> {
 
 /// The mean over episodes of each episode's per-step learned reward.
 pub fn per_step_score(run: &mut TrainedRun, data: &Dataset) -> Result<f64> {
+    ensure!(!data.is_empty(), "no trajectories to score");
     let mut scores = Vec::new();
     for span in data.episodes() {
         let r = run
@@ -145,6 +146,14 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
             args.count
         );
     }
+    // The levels' task, from the first snapshot's config, before any rollout.
+    let task = crate::expert::load_checkpoint(&all[0])?
+        .0
+        .env
+        .build()?
+        .spec()
+        .id
+        .clone();
     let mut runs: Vec<TrainedRun> = args
         .rewards
         .iter()
@@ -164,13 +173,19 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
 
     // The levels' trajectories.
     let bar = crate::logging::progress(chosen.len() as u64, "policy levels");
+    for r in &runs {
+        ensure!(
+            r.spec.id == task,
+            "{} is a {} run, but the levels are {task}",
+            r.dir.display(),
+            r.spec.id
+        );
+    }
     let mut levels = Vec::new();
-    let mut task = String::new();
     for (k, &i) in chosen.iter().enumerate() {
         let (config, mut optimizer) = crate::expert::load_checkpoint(&all[i])?;
         let mut env = config.env.build()?;
         let spec = env.spec().clone();
-        task = spec.id.clone();
         let data = collect(
             env.as_mut(),
             &mut sampling(optimizer.as_mut(), &spec),
@@ -191,14 +206,6 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    for r in &runs {
-        ensure!(
-            r.spec.id == task,
-            "{} is a {} run, but the levels are {task}",
-            r.dir.display(),
-            r.spec.id
-        );
-    }
     levels.sort_by(|a, b| a.ret.total_cmp(&b.ret));
 
     // References: the uniform random policy and the clean demonstrations.
@@ -228,6 +235,10 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
     let returns: Vec<f64> = levels.iter().map(|l| l.ret).collect();
     for (run, label) in runs.iter_mut().zip(&labels) {
         let (s_random, s_expert) = (per_step_score(run, &random)?, per_step_score(run, &expert)?);
+        ensure!(
+            (s_expert - s_random).abs() > 1e-9 * s_expert.abs().max(s_random.abs()).max(1e-12),
+            "{label}: the reward scores the random policy and the demonstrations alike ({s_random} and {s_expert}); nothing to scale by",
+        );
         let scaled: Vec<f64> = levels
             .iter()
             .map(|l| {

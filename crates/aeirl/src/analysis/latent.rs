@@ -74,6 +74,13 @@ fn rows_of(b: &Batch, n: usize, rng: &mut rand_pcg::Pcg64) -> Batch {
 /// Embeds one run's policy and expert latents.
 pub fn embed_run(run: &mut TrainedRun, args: &TsneArgs) -> Result<RunEmbedding> {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(args.seed);
+    ensure!(
+        run.expert.len() >= args.samples,
+        "{}: the demonstrations hold {} transitions, fewer than --samples {}",
+        run.dir.display(),
+        run.expert.len(),
+        args.samples
+    );
     let spec = run.spec.clone();
     let policy_eps = episodes(
         run.env.as_mut(),
@@ -82,13 +89,6 @@ pub fn embed_run(run: &mut TrainedRun, args: &TsneArgs) -> Result<RunEmbedding> 
         args.seed,
     );
     let policy = rows_of(&batch_of(&policy_eps), args.samples, &mut rng);
-    ensure!(
-        run.expert.len() >= args.samples,
-        "{}: the demonstrations hold {} transitions, fewer than --samples {}",
-        run.dir.display(),
-        run.expert.len(),
-        args.samples
-    );
     let expert = rows_of(
         &Batch::from_dataset(&run.expert, 0..run.expert.len()),
         args.samples,
@@ -123,6 +123,16 @@ pub fn embed_run(run: &mut TrainedRun, args: &TsneArgs) -> Result<RunEmbedding> 
 
 pub fn run(args: &TsneArgs) -> Result<()> {
     ensure!(args.samples >= 10, "--samples must be at least 10");
+    ensure!(
+        args.perplexity > 0.0 && args.perplexity < (2 * args.samples - 1) as f64,
+        "--perplexity {} must be below 2 x --samples - 1 = {}",
+        args.perplexity,
+        2 * args.samples - 1
+    );
+    ensure!(
+        args.neighbours >= 1 && args.iterations >= 1,
+        "--neighbours and --iterations must be at least 1"
+    );
     std::fs::create_dir_all(&args.out)?;
     let mut points = vec!["run,label,source,x,y".to_string()];
     let mut summary = vec![

@@ -46,15 +46,24 @@ pub fn collect(dir: &Path) -> Result<Vec<RunSeries>> {
     paths.sort();
     let mut out = Vec::new();
     for p in paths {
-        let axes = axes(&p)?;
+        let axes = match axes(&p) {
+            Ok(a) => a,
+            Err(e) => {
+                tracing::warn!("{e:#}; skipped");
+                continue;
+            }
+        };
         let cols =
             crate::metrics::read_columns(&p.join("metrics.csv"), &["env_steps", WEIGHTS, VARIANCE]);
         let rows = match cols {
             Ok(rows) if !rows.is_empty() => rows,
-            _ => {
+            Ok(_) => {
+                tracing::warn!("{}: metrics.csv has no rows yet; skipped", p.display());
+                continue;
+            }
+            Err(e) => {
                 tracing::warn!(
-                    "{}: no {WEIGHTS} and {VARIANCE} columns (train with --set optimizer.gradient_variance_batches=8); skipped",
-                    p.display()
+                    "{e:#} (TRPO logs {VARIANCE} with --set optimizer.gradient_variance_batches=8); skipped"
                 );
                 continue;
             }
@@ -156,14 +165,34 @@ pub fn run(args: &StabilityArgs) -> Result<()> {
         "relative policy-gradient variance",
     )
     .save(&args.out.join("stability-variance.png"))?;
-    // Each algorithm's variance averaged over training, per panel: the figure's claim as a number.
-    for ((panel, algo), bins) in &variance {
+    // Each algorithm's variance and weight norm averaged over training, per panel: the figure's
+    // claim as numbers.
+    let mut summary = vec![
+        "panel,algorithm,runs,mean_relative_variance,mean_weight_norm,final_weight_norm"
+            .to_string(),
+    ];
+    for (key, bins) in &variance {
         let all: Vec<f64> = bins.values().flat_map(|(_, v)| v.iter().copied()).collect();
-        println!(
-            "{panel}: {algo}: mean relative gradient variance {:.3e}",
-            mean_std(&all).0
-        );
+        let w = &weights[key];
+        let w_all: Vec<f64> = w.values().flat_map(|(_, v)| v.iter().copied()).collect();
+        let w_last = w.values().last().map_or(f64::NAN, |(_, v)| mean_std(v).0);
+        let count = runs
+            .iter()
+            .filter(|r| r.panel == key.0 && r.algo == key.1)
+            .count();
+        summary.push(format!(
+            "{},{},{count},{:.4e},{:.3},{w_last:.3}",
+            key.0,
+            key.1,
+            mean_std(&all).0,
+            mean_std(&w_all).0
+        ));
     }
+    std::fs::write(
+        args.out.join("stability-summary.csv"),
+        summary.join("\n") + "\n",
+    )?;
+    println!("{}", summary.join("\n"));
     println!(
         "wrote {}, stability-weights.png and stability-variance.png",
         args.out.join("stability.csv").display()

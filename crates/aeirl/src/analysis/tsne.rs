@@ -2,7 +2,9 @@
 //! reports (Appendix A.4): 2 components, perplexity 30, early exaggeration 12 for the first 250
 //! iterations (momentum 0.5, then 0.8), learning rate 200, 1000 iterations, delta-bar-delta gains, PCA
 //! initialisation scaled to a first-component std of 1e-4, stop after 300 iterations without progress or
-//! a gradient norm under 1e-7. O(n^2) per iteration: meant for the paper's few thousand points.
+//! a gradient norm under 1e-7 (both checked every 50 iterations), momentum and gains restarted when the
+//! exaggeration ends. One deviation: scikit-learn's default `method` is Barnes-Hut (an approximation);
+//! this is the exact gradient, O(n^2) per iteration, meant for the paper's few thousand points.
 
 use anyhow::{Result, ensure};
 
@@ -182,7 +184,8 @@ pub fn embed(x: &[f64], n: usize, d: usize, config: &TsneConfig) -> Result<Embed
     let mut p = vec![0.0; n * n];
     for i in 0..n {
         for j in 0..n {
-            p[i * n + j] = ((cond[i * n + j] + cond[j * n + i]) / (2.0 * n as f64)).max(1e-12);
+            p[i * n + j] =
+                ((cond[i * n + j] + cond[j * n + i]) / (2.0 * n as f64)).max(f64::EPSILON);
         }
     }
     let mut y = pca(x, n, d, 2);
@@ -226,24 +229,36 @@ pub fn embed(x: &[f64], n: usize, d: usize, config: &TsneConfig) -> Result<Embed
                 }
                 let w = q[i * n + j];
                 let pij = ex * p[i * n + j];
-                let qij = (w / sum_q).max(1e-12);
+                let qij = (w / sum_q).max(f64::EPSILON);
                 let f = 4.0 * (pij - qij) * w;
                 grad[2 * i] += f * (y[2 * i] - y[2 * j]);
                 grad[2 * i + 1] += f * (y[2 * i + 1] - y[2 * j + 1]);
                 kl += pij * (pij / qij).ln();
             }
         }
+        if it == config.exaggeration_iterations {
+            // scikit-learn runs the two phases as separate descents.
+            update.iter_mut().for_each(|u| *u = 0.0);
+            gains.iter_mut().for_each(|g| *g = 1.0);
+        }
         for k in 0..2 * n {
-            let same = (update[k] > 0.0) == (grad[k] > 0.0);
-            gains[k] = if same { gains[k] * 0.8 } else { gains[k] + 0.2 };
+            // Delta-bar-delta: grow the gain where the step reverses the gradient's sign.
+            let inc = update[k] * grad[k] < 0.0;
+            gains[k] = if inc { gains[k] + 0.2 } else { gains[k] * 0.8 };
             gains[k] = f64::max(gains[k], 0.01);
             update[k] = momentum * update[k] - config.learning_rate * gains[k] * grad[k];
             y[k] += update[k];
         }
         done = it + 1;
-        let grad_norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
-        if !exaggerating {
-            if kl < best_kl {
+        // Checked every 50 iterations of each phase, as scikit-learn does.
+        let phase_start = if exaggerating {
+            0
+        } else {
+            config.exaggeration_iterations
+        };
+        if (it + 1 - phase_start) % 50 == 0 {
+            let grad_norm = grad.iter().map(|g| g * g).sum::<f64>().sqrt();
+            if it == phase_start + 49 || kl < best_kl {
                 (best_kl, best_iter) = (kl, it);
             } else if it - best_iter > config.no_progress_iterations {
                 break;
