@@ -1,21 +1,9 @@
 //! The `aeirl` command as a user runs it: listings, resolved configs, errors, rollouts and datasets.
 
+mod common;
+use common::aeirl;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn aeirl(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_aeirl"))
-        .args(args)
-        .current_dir(dir)
-        .env(
-            "AEIRL_CONFIG_DIR",
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs"),
-        )
-        .env("RUST_BACKTRACE", "1")
-        .env_remove("AEIRL_LOG")
-        .output()
-        .expect("the aeirl binary runs")
-}
+use std::process::Output;
 
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()

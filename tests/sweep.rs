@@ -1,21 +1,10 @@
 //! `aeirl sweep`: a small grid runs as worker processes, a second call skips finished runs and resumes an
 //! unfinished one, and the emitted Slurm script is valid bash that runs one array index locally.
 
+mod common;
+use common::aeirl;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn aeirl(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_aeirl"))
-        .args(args)
-        .current_dir(dir)
-        .env(
-            "AEIRL_CONFIG_DIR",
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs"),
-        )
-        .env_remove("AEIRL_LOG")
-        .output()
-        .expect("the aeirl binary runs")
-}
+use std::process::Command;
 
 const SWEEP: &str = r#"
 out_dir = "out"
@@ -151,10 +140,7 @@ fn a_sweep_runs_skips_and_resumes() {
         .arg(&script)
         .current_dir(dir.path())
         .env("SLURM_ARRAY_TASK_ID", "3")
-        .env(
-            "AEIRL_CONFIG_DIR",
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs"),
-        )
+        .env("AEIRL_CONFIG_DIR", common::config_dir())
         .output()
         .unwrap();
     assert!(
@@ -205,10 +191,7 @@ imitation.bc.eval_every = 10
         .arg(dir.path().join("out/keep.slurm"))
         .current_dir(dir.path())
         .env("SLURM_ARRAY_TASK_ID", "0")
-        .env(
-            "AEIRL_CONFIG_DIR",
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs"),
-        )
+        .env("AEIRL_CONFIG_DIR", common::config_dir())
         .output()
         .unwrap();
     assert!(

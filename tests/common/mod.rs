@@ -1,0 +1,22 @@
+//! Helpers shared by the tests that run the `aeirl` binary.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository's `configs/` folder.
+pub fn config_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
+}
+
+/// Runs the `aeirl` binary with `args` in `dir`, with the repository's configs and default logging.
+pub fn aeirl(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_aeirl"))
+        .args(args)
+        .current_dir(dir)
+        .env("AEIRL_CONFIG_DIR", config_dir())
+        .env("RUST_BACKTRACE", "1")
+        .env_remove("AEIRL_LOG")
+        .output()
+        .expect("the aeirl binary runs")
+}
