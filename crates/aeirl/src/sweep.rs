@@ -78,38 +78,8 @@ pub struct RunSpec {
     pub axes: Vec<(String, String)>,
 }
 
-/// A sweep file's axes, as (dotted key, values), in file order; nested tables flattened.
-fn axes(grid: &toml::Table) -> Result<Vec<(String, Vec<toml::Value>)>> {
-    fn walk(
-        prefix: &str,
-        t: &toml::Table,
-        out: &mut Vec<(String, Vec<toml::Value>)>,
-    ) -> Result<()> {
-        for (k, v) in t {
-            let key = if prefix.is_empty() {
-                k.clone()
-            } else {
-                format!("{prefix}.{k}")
-            };
-            match v {
-                toml::Value::Table(inner) => walk(&key, inner, out)?,
-                toml::Value::Array(values) => {
-                    ensure!(!values.is_empty(), "sweep axis `{key}` has no values");
-                    out.push((key, values.clone()));
-                }
-                other => bail!("sweep axis `{key}` must be a list of values, not {other}"),
-            }
-        }
-        Ok(())
-    }
-    let mut out = Vec::new();
-    walk("", grid, &mut out)?;
-    ensure!(!out.is_empty(), "the sweep's [grid] has no axes");
-    Ok(out)
-}
-
-/// Dotted `key=value` overrides of a (possibly nested) table.
-fn sets(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
+/// The leaves of a (possibly nested) table as (dotted key, value), in file order.
+fn leaves<'a>(prefix: &str, t: &'a toml::Table, out: &mut Vec<(String, &'a toml::Value)>) {
     for (k, v) in t {
         let key = if prefix.is_empty() {
             k.clone()
@@ -117,10 +87,35 @@ fn sets(prefix: &str, t: &toml::Table, out: &mut Vec<String>) {
             format!("{prefix}.{k}")
         };
         match v {
-            toml::Value::Table(inner) => sets(&key, inner, out),
-            other => out.push(format!("{key}={}", value_text(other))),
+            toml::Value::Table(inner) => leaves(&key, inner, out),
+            other => out.push((key, other)),
         }
     }
+}
+
+/// A sweep file's axes, as (dotted key, values), in file order; nested tables flattened.
+fn axes(grid: &toml::Table) -> Result<Vec<(String, Vec<toml::Value>)>> {
+    let mut flat = Vec::new();
+    leaves("", grid, &mut flat);
+    ensure!(!flat.is_empty(), "the sweep's [grid] has no axes");
+    flat.into_iter()
+        .map(|(key, v)| match v {
+            toml::Value::Array(values) => {
+                ensure!(!values.is_empty(), "sweep axis `{key}` has no values");
+                Ok((key, values.clone()))
+            }
+            other => bail!("sweep axis `{key}` must be a list of values, not {other}"),
+        })
+        .collect()
+}
+
+/// Dotted `key=value` overrides of a (possibly nested) table.
+fn sets(t: &toml::Table) -> Vec<String> {
+    let mut flat = Vec::new();
+    leaves("", t, &mut flat);
+    flat.into_iter()
+        .map(|(key, v)| format!("{key}={}", value_text(v)))
+        .collect()
 }
 
 fn value_text(v: &toml::Value) -> String {
@@ -133,8 +128,7 @@ fn value_text(v: &toml::Value) -> String {
 /// The runs of a grid: the cartesian product of its axes, the first axis varying slowest.
 pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> {
     let axes = axes(grid)?;
-    let mut shared_sets = Vec::new();
-    sets("", shared, &mut shared_sets);
+    let shared_sets = sets(shared);
     let total: usize = axes.iter().map(|(_, v)| v.len()).product();
     let mut runs = Vec::with_capacity(total);
     for index in 0..total {
