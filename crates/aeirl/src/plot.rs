@@ -76,7 +76,9 @@ impl Canvas {
         c: Rgb,
     ) {
         let (a, b) = (x0.round() as i64, x1.round() as i64);
-        for x in a.min(b)..=a.max(b) {
+        // The right end column belongs to the next segment, so adjacent bands do not overlap.
+        let last = if a == b { a } else { a.max(b) - 1 };
+        for x in a.min(b)..=last {
             let t = if b == a {
                 0.0
             } else {
