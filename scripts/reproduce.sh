@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release
 aeirl=target/release/aeirl
-sweeps=${SWEEPS:-core aeirl-d10 extended walker-ant}
+sweeps=${SWEEPS:-core aeirl-d10 long extended walker-ant}
 for s in $sweeps; do
   "$aeirl" sweep --config "configs/sweeps/$s.toml" --jobs "${JOBS:-2}"
 done
@@ -18,3 +18,7 @@ for s in core aeirl-d10 extended walker-ant; do
   [ -d "docs/results/runs/$s" ] && runs+=("docs/results/runs/$s")
 done
 "$aeirl" report "${runs[@]}" --paper docs/results/paper-tables.csv --out docs/results
+# AEIRL at the authors' 1e7-step budget, reported apart from the 1M-step tables.
+if [ -d docs/results/runs/long ]; then
+  "$aeirl" report docs/results/runs/long --paper docs/results/paper-tables.csv --out docs/results/long
+fi
