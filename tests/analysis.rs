@@ -4,8 +4,8 @@
 //! untrained one's, stability curves come from the metrics, and misuse fails with a clear message.
 
 use aeirl::analysis::{denseness, latent, stability};
-use aeirl::cli::ConfigArgs;
-use aeirl::train::{Objective, TrainArgs, TrainOutcome, train};
+mod common;
+use aeirl::train::TrainOutcome;
 use std::path::{Path, PathBuf};
 
 fn run(algo: &str, dir: &Path, sets: &[&str]) -> TrainOutcome {
@@ -14,21 +14,7 @@ fn run(algo: &str, dir: &Path, sets: &[&str]) -> TrainOutcome {
         "train.eval_episodes=3".to_string(),
     ];
     all.extend(sets.iter().map(|s| s.to_string()));
-    train(
-        &TrainArgs {
-            config: ConfigArgs {
-                env: Some("inverted_pendulum".into()),
-                algo: Some(algo.into()),
-                sets: all,
-                ..ConfigArgs::default()
-            },
-            run_dir: Some(dir.to_path_buf()),
-            resume: false,
-            seed: Some(0),
-        },
-        Objective::Imitation,
-    )
-    .unwrap()
+    common::train_pendulum(algo, dir, all, false).unwrap()
 }
 
 fn csv(file: &Path) -> Vec<Vec<String>> {

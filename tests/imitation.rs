@@ -3,8 +3,8 @@
 //! where it stopped, and a diverging run stops with the quantity named and the last good checkpoint
 //! saved.
 
-use aeirl::cli::ConfigArgs;
-use aeirl::train::{Objective, TrainArgs, TrainOutcome, train};
+mod common;
+use aeirl::train::TrainOutcome;
 
 fn run(algo: &str, dir: &std::path::Path, sets: &[&str]) -> anyhow::Result<TrainOutcome> {
     train_with(algo, dir, sets, false)
@@ -23,20 +23,7 @@ fn train_with(
         "train.eval_episodes=5".to_string(),
     ];
     all.extend(sets.iter().map(|s| s.to_string()));
-    train(
-        &TrainArgs {
-            config: ConfigArgs {
-                env: Some("inverted_pendulum".into()),
-                algo: Some(algo.into()),
-                sets: all,
-                ..ConfigArgs::default()
-            },
-            run_dir: Some(dir.to_path_buf()),
-            resume,
-            seed: Some(0),
-        },
-        Objective::Imitation,
-    )
+    common::train_pendulum(algo, dir, all, resume)
 }
 
 #[test]

@@ -136,18 +136,7 @@ fn a_sweep_runs_skips_and_resumes() {
         dir.path(),
     );
     assert!(o.status.success());
-    let local = Command::new("bash")
-        .arg(&script)
-        .current_dir(dir.path())
-        .env("SLURM_ARRAY_TASK_ID", "3")
-        .env("AEIRL_CONFIG_DIR", common::config_dir())
-        .output()
-        .unwrap();
-    assert!(
-        local.status.success(),
-        "{}",
-        String::from_utf8_lossy(&local.stderr)
-    );
+    run_array_task(&script, dir.path(), 3);
     assert!(target.join("done").is_file() && target.join("eval.csv").is_file());
     // It refreshed that run's summary too (and skips runs whose summary says done).
     assert!(
@@ -187,10 +176,16 @@ imitation.bc.eval_every = 10
         dir.path(),
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run_array_task(&dir.path().join("out/keep.slurm"), dir.path(), 0);
+    assert!(summary.join("checkpoint/trainer.json").is_file());
+}
+
+/// Runs one task of an emitted Slurm array script locally, as Slurm would, and checks it succeeds.
+fn run_array_task(script: &Path, dir: &Path, index: usize) {
     let local = Command::new("bash")
-        .arg(dir.path().join("out/keep.slurm"))
-        .current_dir(dir.path())
-        .env("SLURM_ARRAY_TASK_ID", "0")
+        .arg(script)
+        .current_dir(dir)
+        .env("SLURM_ARRAY_TASK_ID", index.to_string())
         .env("AEIRL_CONFIG_DIR", common::config_dir())
         .output()
         .unwrap();
@@ -199,7 +194,6 @@ imitation.bc.eval_every = 10
         "{}",
         String::from_utf8_lossy(&local.stderr)
     );
-    assert!(summary.join("checkpoint/trainer.json").is_file());
 }
 
 fn copy_dir(from: &Path, to: &Path) {

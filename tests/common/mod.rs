@@ -20,3 +20,27 @@ pub fn aeirl(args: &[&str], dir: &Path) -> Output {
         .output()
         .expect("the aeirl binary runs")
 }
+
+/// Imitation with `algo` on InvertedPendulum-v5 in `dir`, seed 0, with the overrides `sets`; `resume`
+/// continues the run in `dir`.
+pub fn train_pendulum(
+    algo: &str,
+    dir: &Path,
+    sets: Vec<String>,
+    resume: bool,
+) -> anyhow::Result<aeirl::train::TrainOutcome> {
+    aeirl::train::train(
+        &aeirl::train::TrainArgs {
+            config: aeirl::cli::ConfigArgs {
+                env: Some("inverted_pendulum".into()),
+                algo: Some(algo.into()),
+                sets,
+                ..aeirl::cli::ConfigArgs::default()
+            },
+            run_dir: Some(dir.to_path_buf()),
+            resume,
+            seed: Some(0),
+        },
+        aeirl::train::Objective::Imitation,
+    )
+}
