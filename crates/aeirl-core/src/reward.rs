@@ -53,11 +53,43 @@ impl Batch {
         &self.actions[row * self.act_dim..(row + 1) * self.act_dim]
     }
 
+    pub fn next_observation(&self, row: usize) -> &[f32] {
+        &self.next_observations[row * self.obs_dim..(row + 1) * self.obs_dim]
+    }
+
     pub fn push(&mut self, obs: &[f32], act: &[f32], next_obs: &[f32], terminal: bool) {
         self.observations.extend_from_slice(obs);
         self.actions.extend_from_slice(act);
         self.next_observations.extend_from_slice(next_obs);
         self.terminals.push(terminal);
+    }
+
+    /// The given rows of this batch, in the given order.
+    pub fn select(&self, rows: impl IntoIterator<Item = usize>) -> Self {
+        let mut b = Self::new(self.obs_dim, self.act_dim);
+        for i in rows {
+            b.push(
+                self.observation(i),
+                self.action(i),
+                self.next_observation(i),
+                self.terminals[i],
+            );
+        }
+        b
+    }
+
+    /// Appends another batch's rows (of the same dimensions).
+    pub fn append(&mut self, other: &Batch) {
+        assert_eq!(
+            (self.obs_dim, self.act_dim),
+            (other.obs_dim, other.act_dim),
+            "appending a batch of other dimensions"
+        );
+        self.observations.extend_from_slice(&other.observations);
+        self.actions.extend_from_slice(&other.actions);
+        self.next_observations
+            .extend_from_slice(&other.next_observations);
+        self.terminals.extend_from_slice(&other.terminals);
     }
 
     /// The given rows of a dataset.
@@ -198,5 +230,23 @@ mod tests {
         assert_eq!(b.terminals, vec![false, true, false, false, false, false]);
         assert_eq!(b.action(3), &[-3.0]);
         assert_eq!(b.concatenated()[..4], [0.0, -0.0, 1.0, -1.0]);
+    }
+
+    #[test]
+    fn select_and_append_keep_rows_whole() {
+        let mut a = Batch::new(2, 1);
+        for i in 0..3 {
+            let x = i as f32;
+            a.push(&[x, x + 0.5], &[-x], &[x + 1.0, x + 1.5], i == 2);
+        }
+        let picked = a.select([2, 0]);
+        assert_eq!(picked.observations, vec![2.0, 2.5, 0.0, 0.5]);
+        assert_eq!(picked.next_observation(0), &[3.0, 3.5]);
+        assert_eq!(picked.terminals, vec![true, false]);
+        let mut joined = picked.clone();
+        joined.append(&a.select([1]));
+        assert_eq!(joined.len(), 3);
+        assert_eq!(joined.action(2), &[-1.0]);
+        assert_eq!(joined.select([0, 1]), picked);
     }
 }

@@ -58,17 +58,7 @@ fn rows_of(b: &Batch, n: usize, rng: &mut rand_pcg::Pcg64) -> Batch {
     let mut order: Vec<usize> = (0..b.len()).collect();
     order.shuffle(rng);
     order.truncate(n);
-    let mut out = Batch::new(b.obs_dim, b.act_dim);
-    for i in order {
-        let (o, a) = (b.obs_dim, b.act_dim);
-        out.push(
-            &b.observations[i * o..(i + 1) * o],
-            &b.actions[i * a..(i + 1) * a],
-            &b.next_observations[i * o..(i + 1) * o],
-            b.terminals[i],
-        );
-    }
-    out
+    b.select(order)
 }
 
 /// Embeds one run's policy and expert latents.

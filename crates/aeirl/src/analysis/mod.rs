@@ -144,11 +144,7 @@ pub fn episodes(
 pub fn batch_of(data: &[Dataset]) -> Batch {
     let mut b = Batch::new(data[0].obs_dim, data[0].act_dim);
     for d in data {
-        let part = Batch::from_dataset(d, 0..d.len());
-        b.observations.extend(part.observations);
-        b.actions.extend(part.actions);
-        b.next_observations.extend(part.next_observations);
-        b.terminals.extend(part.terminals);
+        b.append(&Batch::from_dataset(d, 0..d.len()));
     }
     b
 }
