@@ -101,6 +101,17 @@ fn a_sweep_runs_skips_and_resumes() {
     );
     let log = std::fs::read_to_string(unfinished.join("log.txt")).unwrap();
     assert!(log.contains("resuming"), "{log}");
+    // The resumed part is appended after the first part's closing line, and closes with the final
+    // evaluation too (made before the checkpoint, read back from eval.csv).
+    let first = log
+        .find("final evaluation return")
+        .expect("the first part's log");
+    assert!(first < log.find("resuming").unwrap(), "{log}");
+    assert_eq!(
+        log.matches("final evaluation return 113.0").count(),
+        2,
+        "{log}"
+    );
     let metrics = std::fs::read_to_string(unfinished.join("metrics.csv")).unwrap();
     assert_eq!(
         metrics.lines().count(),
@@ -138,6 +149,15 @@ fn a_sweep_runs_skips_and_resumes() {
     assert!(o.status.success());
     run_array_task(&script, dir.path(), 3);
     assert!(target.join("done").is_file() && target.join("eval.csv").is_file());
+    // An array task of an interrupted run resumes it and appends to its log.
+    std::fs::remove_file(target.join("done")).unwrap();
+    std::fs::remove_dir_all(dir.path().join("summaries/bc-inverted_pendulum-s1")).unwrap();
+    run_array_task(&script, dir.path(), 3);
+    let log = std::fs::read_to_string(target.join("log.txt")).unwrap();
+    let first = log
+        .find("final evaluation return")
+        .expect("the first part's log");
+    assert!(first < log.find("resuming").unwrap(), "{log}");
     // It refreshed that run's summary too (and skips runs whose summary says done).
     assert!(
         dir.path()

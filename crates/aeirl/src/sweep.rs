@@ -15,7 +15,8 @@
 //!
 //! Each run gets `<out_dir>/<name>/` with `requested.toml` (its fully resolved config, which is all the
 //! worker command reads), the run's own `config.toml`, `metrics.csv`, `eval.csv`, checkpoints and
-//! `log.txt`. A run with a `done` marker is skipped; one with a checkpoint and no marker is resumed.
+//! `log.txt`. A run with a `done` marker is skipped; one with a checkpoint and no marker is resumed (its
+//! log appended to).
 
 use crate::cli::ConfigArgs;
 use anyhow::{Context, Result, bail, ensure};
@@ -360,14 +361,20 @@ fn execute(
                 continue;
             }
             let mut args = args.clone();
-            if dir
+            let resume = dir
                 .join("checkpoint")
                 .join(crate::checkpoint::STATE_FILE)
-                .is_file()
-            {
+                .is_file();
+            if resume {
                 args.push("--resume".into());
             }
-            let log = std::fs::File::create(dir.join("log.txt"))?;
+            // A resumed run keeps the log of its earlier part.
+            let log = std::fs::OpenOptions::new()
+                .create(true)
+                .write(true)
+                .append(resume)
+                .truncate(!resume)
+                .open(dir.join("log.txt"))?;
             let child = Command::new(&exe)
                 .args(&args)
                 .stdout(log.try_clone()?)
@@ -464,8 +471,11 @@ fn emit_slurm(
         ));
         s.push_str("[ -f \"$summary/done\" ] && { echo \"$summary is done\"; exit 0; }\n");
     }
+    // A resumed run appends to the log of its earlier part.
     s.push_str("resume=()\n");
-    s.push_str("[ -f \"$dir/checkpoint/trainer.json\" ] && resume=(--resume)\n");
+    s.push_str(
+        "[ -f \"$dir/checkpoint/trainer.json\" ] && resume=(--resume) || : > \"$dir/log.txt\"\n",
+    );
     // Every run's command has the same shape: its resolved config and its folder.
     let config_dir = runs.first().and_then(|(_, _, a)| {
         a.iter()
@@ -477,7 +487,7 @@ fn emit_slurm(
     if let Some(d) = config_dir {
         cmd.push_str(&format!(" --config-dir {}", quote(&d)));
     }
-    cmd.push_str(" \"${resume[@]}\" > \"$dir/log.txt\" 2>&1");
+    cmd.push_str(" \"${resume[@]}\" >> \"$dir/log.txt\" 2>&1");
     s.push_str(&format!("{cmd}\n"));
     s.push_str("touch \"$dir/done\"\n");
     if let Some(sum) = summaries {

@@ -132,6 +132,11 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
         run_dir.join("config.toml"),
         aeirl_core::config::to_toml(&config)?,
     )?;
+    let evaluations = if args.resume {
+        earlier_evaluations(&run_dir.join("eval.csv"), state.env_steps)?
+    } else {
+        Vec::new()
+    };
     let mut run = Run {
         config: &config,
         run_dir: run_dir.clone(),
@@ -140,7 +145,7 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
         reward,
         state,
         evals: CsvLog::open(&run_dir.join("eval.csv"), args.resume)?,
-        evaluations: Vec::new(),
+        evaluations,
     };
 
     if let Some(data) = &expert {
@@ -155,6 +160,20 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
     }
     run.train_policy(expert.as_ref(), env.as_mut(), args.resume)?;
     run.finish(&spec.id)
+}
+
+/// The evaluations a resumed run made up to its checkpoint (`eval.csv` rows past it are of a part
+/// that is redone).
+fn earlier_evaluations(file: &std::path::Path, up_to: u64) -> Result<Vec<(u64, f64)>> {
+    if !file.is_file() {
+        return Ok(Vec::new());
+    }
+    let rows = crate::metrics::read_columns(file, &["env_steps", "eval/return_mean"])?;
+    Ok(rows
+        .iter()
+        .map(|row| (row[0] as u64, row[1]))
+        .filter(|&(steps, _)| steps <= up_to)
+        .collect())
 }
 
 /// A run's name: the `--algo` file, else what the config trains.
