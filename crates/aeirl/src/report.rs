@@ -389,10 +389,25 @@ fn csv_table(file: &Path) -> Result<String> {
     for l in lines {
         s.push_str(&format!(
             "| {} |\n",
-            l.split(',').collect::<Vec<_>>().join(" | ")
+            l.split(',').map(readable).collect::<Vec<_>>().join(" | ")
         ));
     }
     Ok(s)
+}
+
+/// A table cell for reading: a fractional number to four significant digits, anything else as it is.
+fn readable(cell: &str) -> String {
+    let Ok(x) = cell.parse::<f64>() else {
+        return cell.to_owned();
+    };
+    if cell.parse::<i64>().is_ok() || !x.is_finite() || x == 0.0 {
+        return cell.to_owned();
+    }
+    let magnitude = x.abs().log10().floor();
+    if !(-3.0..6.0).contains(&magnitude) {
+        return format!("{x:.3e}");
+    }
+    format!("{x:.*}", (3.0 - magnitude).max(0.0) as usize)
 }
 
 /// The figures (`*.png`) and summary tables (`*-summary.csv`) of each folder under `analysis`, with
@@ -539,6 +554,21 @@ pub fn run(args: &ReportArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn summary_cells_read_to_four_significant_digits() {
+        assert_eq!(readable("0.01713192098507924"), "0.01713");
+        assert_eq!(readable("1.1443e0"), "1.144");
+        assert_eq!(readable("-13.595870932098919"), "-13.60");
+        assert_eq!(readable("3654.35"), "3654");
+        assert_eq!(readable("0.00001234"), "1.234e-5");
+        assert_eq!(readable("500"), "500");
+        assert_eq!(readable("hopper clean"), "hopper clean");
+        assert_eq!(
+            readable("docs/results/runs/analysis/gail-hopper-clean-s0"),
+            "docs/results/runs/analysis/gail-hopper-clean-s0"
+        );
+    }
 
     #[test]
     fn scaled_scores_are_the_papers_arithmetic() {
