@@ -8,13 +8,13 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release
 aeirl=target/release/aeirl
-sweeps=${SWEEPS:-core aeirl-d10 long extended walker-ant}
+sweeps=${SWEEPS:-core aeirl-d10 long extended walker-ant swimmer-gamma}
 for s in $sweeps; do
   "$aeirl" sweep --config "configs/sweeps/$s.toml" --jobs "${JOBS:-2}"
 done
 AEIRL=$aeirl JOBS=${JOBS:-2} scripts/analyses.sh
 runs=()
-for s in core aeirl-d10 extended walker-ant; do
+for s in core aeirl-d10 extended walker-ant swimmer-gamma; do
   [ -d "docs/results/runs/$s" ] && runs+=("docs/results/runs/$s")
 done
 "$aeirl" report "${runs[@]}" --paper docs/results/paper-tables.csv --out docs/results

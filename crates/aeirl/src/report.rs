@@ -3,8 +3,9 @@
 //! seeds per algorithm and task, clean and noisy, with Random and Expert reference rows and the scaled
 //! score (R - R_random) / (R_expert - R_random) averaged over tasks.
 //!
-//! A run folder is read from its `run.json` (the sweep's axis values: `algo`, `env`, `noise`, `seed`)
-//! and its `eval.csv`. References: the random policy's return over 10 episodes (seeds 0..9) and the
+//! A run folder is read from its `run.json` (the sweep's axis values: `algo`, `env`, `noise`, `seed`;
+//! any other axis, such as an ablation's `optimizer.gamma`, is added to the row's name) and its
+//! `eval.csv`. References: the random policy's return over 10 episodes (seeds 0..9) and the
 //! mean episode return of the task's demonstrations (`imitation.dataset`).
 //!
 //! Besides `tables.md`, `tables.csv`, `curves.csv` and `curves-{clean,noisy}.png`, it writes
@@ -77,8 +78,16 @@ pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
         }
         let final_return = curve.last().expect("not empty").1;
         let seed = get("seed")?;
+        // Axes other than the algorithm, task, noise and seed (an ablation's `optimizer.gamma`, say)
+        // make rows of their own.
+        let mut algo = get("algo")?;
+        for (k, v) in &axes {
+            if !["algo", "env", "noise", "seed"].contains(&k.as_str()) {
+                algo.push_str(&format!(" {k}={v}"));
+            }
+        }
         out.push(RunResult {
-            algo: get("algo")?,
+            algo,
             task: get("env")?,
             noisy: axes.get("noise").is_some_and(|n| n != "clean"),
             seed: seed
@@ -668,7 +677,16 @@ mod tests {
             header,
         );
         std::fs::create_dir_all(dir.path().join("not-a-run")).unwrap();
-        let runs = collect(dir.path()).unwrap();
+        write(
+            "c",
+            r#"{"algo": "gail", "env": "hopper", "noise": "clean", "optimizer.gamma": "0.9999", "seed": "0"}"#,
+            &format!("{header}0,5,1,0\n"),
+        );
+        let mut runs = collect(dir.path()).unwrap();
+        // An ablation axis names its own row.
+        let ablation = runs.pop().unwrap();
+        assert_eq!(ablation.algo, "gail optimizer.gamma=0.9999");
+        assert!(!ablation.noisy);
         assert_eq!(
             runs,
             vec![
