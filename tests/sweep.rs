@@ -39,6 +39,14 @@ fn a_sweep_runs_skips_and_resumes() {
         stdout.contains("4 runs: 4 finished now, 0 already done"),
         "{stdout}"
     );
+    // Progress on the log: how many runs are left, each finished run's final return, time left.
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        stderr.contains("4 runs: 4 to run, 0 already done"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("(4/4), final return "), "{stderr}");
+    assert!(stderr.contains("about 0h00m left"), "{stderr}");
     let names = [
         "gail-inverted_pendulum-s0",
         "gail-inverted_pendulum-s1",

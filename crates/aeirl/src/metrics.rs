@@ -89,6 +89,14 @@ pub fn read_columns(file: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
         .collect())
 }
 
+/// (env_steps, eval/return_mean) of every row of a run's `eval.csv`.
+pub fn evaluations(file: &Path) -> Result<Vec<(u64, f64)>> {
+    Ok(read_columns(file, &["env_steps", "eval/return_mean"])?
+        .into_iter()
+        .map(|row| (row[0] as u64, row[1]))
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -65,7 +65,7 @@ pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
                 .with_context(|| format!("{} has no `{k}`", meta.display()))
         };
         // A run that has just started has an empty eval.csv; one that has not finished is left out.
-        let curve = match series(&evals) {
+        let curve = match crate::metrics::evaluations(&evals) {
             Ok(c) if !c.is_empty() => c,
             _ => continue,
         };
@@ -98,16 +98,6 @@ pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
         });
     }
     Ok(out)
-}
-
-/// (env_steps, eval/return_mean) of every row of an `eval.csv`.
-fn series(file: &Path) -> Result<Vec<(u64, f64)>> {
-    Ok(
-        crate::metrics::read_columns(file, &["env_steps", "eval/return_mean"])?
-            .into_iter()
-            .map(|r| (r[0] as u64, r[1]))
-            .collect(),
-    )
 }
 
 /// Training curves: per (setting, algo, task) and env step, mean and std over the seeds that

@@ -349,6 +349,16 @@ fn execute(
     let exe = std::env::current_exe()?;
     let (mut skipped, mut finished, mut failed) = (0usize, 0usize, Vec::new());
     let summarized = |name: &str| summaries.is_some_and(|s| is_done(&s.dir.join(name)));
+    let todo = runs
+        .iter()
+        .filter(|(name, dir, _)| !(is_done(dir) || summarized(name)))
+        .count();
+    tracing::info!(
+        "{} runs: {todo} to run, {} already done, {jobs} at a time",
+        runs.len(),
+        runs.len() - todo
+    );
+    let start = std::time::Instant::now();
     let mut running: Vec<(String, PathBuf, Child)> = Vec::new();
     let mut queue = runs.iter();
     loop {
@@ -399,7 +409,11 @@ fn execute(
                         summarize(&dir, &s.dir.join(&name), s.checkpoint)?;
                     }
                     finished += 1;
-                    tracing::info!("finished {name}");
+                    tracing::info!(
+                        "finished {name} ({finished}/{todo}){}; {}",
+                        final_return(&dir),
+                        time_left(start.elapsed(), finished, todo)
+                    );
                 } else {
                     tracing::error!("{name} failed; see {}", dir.join("log.txt").display());
                     failed.push(name);
@@ -418,6 +432,22 @@ fn execute(
         bail!("runs failed: {}", failed.join(", "));
     }
     Ok(())
+}
+
+/// `, final return R` from a finished run's last evaluation, or nothing.
+fn final_return(dir: &Path) -> String {
+    crate::metrics::evaluations(&dir.join("eval.csv"))
+        .ok()
+        .and_then(|rows| rows.last().copied())
+        .map(|(_, ret)| format!(", final return {ret:.1}"))
+        .unwrap_or_default()
+}
+
+/// The remaining time at the rate so far (runs finished per wall-clock second, all workers together).
+fn time_left(elapsed: std::time::Duration, finished: usize, todo: usize) -> String {
+    let left = elapsed.as_secs_f64() / finished.max(1) as f64 * (todo - finished) as f64;
+    let minutes = (left / 60.0).round() as u64;
+    format!("about {}h{:02}m left", minutes / 60, minutes % 60)
 }
 
 /// Quotes a word for bash.
@@ -514,6 +544,14 @@ fn emit_slurm(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn time_left_is_the_rate_so_far_times_the_runs_left() {
+        let ten_minutes = std::time::Duration::from_secs(600);
+        assert_eq!(time_left(ten_minutes, 2, 6), "about 0h20m left");
+        assert_eq!(time_left(ten_minutes, 1, 10), "about 1h30m left");
+        assert_eq!(time_left(ten_minutes, 6, 6), "about 0h00m left");
+    }
 
     #[test]
     fn grids_expand_in_order_with_nested_keys() {

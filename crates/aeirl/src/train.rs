@@ -168,12 +168,9 @@ fn earlier_evaluations(file: &std::path::Path, up_to: u64) -> Result<Vec<(u64, f
     if !file.is_file() {
         return Ok(Vec::new());
     }
-    let rows = crate::metrics::read_columns(file, &["env_steps", "eval/return_mean"])?;
-    Ok(rows
-        .iter()
-        .map(|row| (row[0] as u64, row[1]))
-        .filter(|&(steps, _)| steps <= up_to)
-        .collect())
+    let mut rows = crate::metrics::evaluations(file)?;
+    rows.retain(|&(steps, _)| steps <= up_to);
+    Ok(rows)
 }
 
 /// A run's name: the `--algo` file, else what the config trains.
