@@ -347,29 +347,25 @@ fn execute(
     summaries: Option<&Summaries>,
 ) -> Result<()> {
     let exe = std::env::current_exe()?;
-    let (mut skipped, mut finished, mut failed) = (0usize, 0usize, Vec::new());
+    let (mut finished, mut failed) = (0usize, Vec::new());
     let summarized = |name: &str| summaries.is_some_and(|s| is_done(&s.dir.join(name)));
-    let todo = runs
+    let pending: Vec<_> = runs
         .iter()
         .filter(|(name, dir, _)| !(is_done(dir) || summarized(name)))
-        .count();
+        .collect();
+    let (todo, skipped) = (pending.len(), runs.len() - pending.len());
     tracing::info!(
-        "{} runs: {todo} to run, {} already done, {jobs} at a time",
-        runs.len(),
-        runs.len() - todo
+        "{} runs: {todo} to run, {skipped} already done, {jobs} at a time",
+        runs.len()
     );
     let start = std::time::Instant::now();
     let mut running: Vec<(String, PathBuf, Child)> = Vec::new();
-    let mut queue = runs.iter();
+    let mut queue = pending.into_iter();
     loop {
         while running.len() < jobs {
             let Some((name, dir, args)) = queue.next() else {
                 break;
             };
-            if is_done(dir) || summarized(name) {
-                skipped += 1;
-                continue;
-            }
             let mut args = args.clone();
             let resume = dir
                 .join("checkpoint")
