@@ -324,18 +324,24 @@ impl Legend {
 
     /// Rows the legend takes at a canvas width.
     fn rows(&self, width: usize) -> usize {
-        self.labels.len().div_ceil(Self::columns(width))
+        self.labels.len().div_ceil(self.columns(width))
     }
 
-    fn columns(width: usize) -> usize {
-        ((width - MARGIN) / LEGEND_COLUMN).max(1)
+    /// The width of an entry: the marker, the longest label and a gap, at least `LEGEND_COLUMN`.
+    fn column_width(&self) -> usize {
+        let longest = self.labels.iter().map(|l| text_width(l)).max().unwrap_or(0);
+        (longest as usize + 20 + 12).max(LEGEND_COLUMN)
+    }
+
+    fn columns(&self, width: usize) -> usize {
+        ((width - MARGIN) / self.column_width()).max(1)
     }
 
     /// Draws the entries from pixel row `top`: a short line (or a dot) and the label.
     fn draw(&self, c: &mut Canvas, top: i64, dots: bool) {
-        let columns = Self::columns(c.width);
+        let (columns, column_width) = (self.columns(c.width), self.column_width() as i64);
         for (k, label) in self.labels.iter().enumerate() {
-            let x = MARGIN as i64 + (k % columns) as i64 * LEGEND_COLUMN as i64;
+            let x = MARGIN as i64 + (k % columns) as i64 * column_width;
             let y = top + (k / columns) as i64 * 12;
             let col = self.colour(label);
             if dots {
@@ -501,6 +507,21 @@ mod tests {
         assert_eq!(
             (reader.info().width as usize, reader.info().height as usize),
             (c.width, c.height)
+        );
+    }
+
+    #[test]
+    fn legend_entries_are_wide_enough_for_their_longest_label() {
+        let short = Legend::new(["aeirl".to_string(), "gail".to_string()].into_iter());
+        assert_eq!(short.column_width(), LEGEND_COLUMN);
+        let long_label = "aeirl optimizer.gamma=0.9999";
+        let long = Legend::new(["bc".to_string(), long_label.to_string()].into_iter());
+        // The marker (20 px) and the label fit before the next entry starts.
+        assert!(long.column_width() as i64 > 20 + text_width(long_label));
+        assert_eq!(
+            long.rows(MARGIN + long.column_width()),
+            2,
+            "one entry per row"
         );
     }
 
