@@ -230,6 +230,8 @@ const PANEL_W: usize = 360;
 const PANEL_H: usize = 260;
 const MARGIN: usize = 50;
 const LEGEND_COLUMN: usize = 140;
+/// Pixels from a legend entry's start to its label (the line or dot sits in between).
+const LEGEND_MARKER: usize = 20;
 
 /// One panel's box and data ranges: maps data to pixels and draws the frame, title and ticks.
 struct Frame {
@@ -330,7 +332,7 @@ impl Legend {
     /// The width of an entry: the marker, the longest label and a gap, at least `LEGEND_COLUMN`.
     fn column_width(&self) -> usize {
         let longest = self.labels.iter().map(|l| text_width(l)).max().unwrap_or(0);
-        (longest as usize + 20 + 12).max(LEGEND_COLUMN)
+        (LEGEND_MARKER + longest as usize + 12).max(LEGEND_COLUMN)
     }
 
     fn columns(&self, width: usize) -> usize {
@@ -353,7 +355,7 @@ impl Legend {
                     col,
                 );
             }
-            c.text(x + 20, y, label, [0, 0, 0]);
+            c.text(x + LEGEND_MARKER as i64, y, label, [0, 0, 0]);
         }
     }
 }
@@ -516,8 +518,8 @@ mod tests {
         assert_eq!(short.column_width(), LEGEND_COLUMN);
         let long_label = "aeirl optimizer.gamma=0.9999";
         let long = Legend::new(["bc".to_string(), long_label.to_string()].into_iter());
-        // The marker (20 px) and the label fit before the next entry starts.
-        assert!(long.column_width() as i64 > 20 + text_width(long_label));
+        // The marker and the label fit before the next entry starts.
+        assert!(long.column_width() as i64 > (LEGEND_MARKER as i64) + text_width(long_label));
         assert_eq!(
             long.rows(MARGIN + long.column_width()),
             2,
