@@ -361,3 +361,92 @@ fn train_refuses_bad_imitation_configs_in_one_line() {
         );
     }
 }
+
+/// The values of `column` in every row of a CSV file.
+fn column(file: &Path, column: &str) -> Vec<f64> {
+    aeirl::metrics::read_columns(file, &[column])
+        .unwrap()
+        .into_iter()
+        .map(|row| row[0])
+        .collect()
+}
+
+/// The trainer state's iteration of a run's checkpoint, if it has one.
+fn checkpoint_iteration(run: &Path) -> Option<u64> {
+    let text = std::fs::read_to_string(run.join("checkpoint/trainer.json")).ok()?;
+    let state: serde_json::Value = serde_json::from_str(&text).ok()?;
+    state["iteration"].as_u64()
+}
+
+#[test]
+fn a_run_killed_after_its_checkpoint_resumes_with_every_iteration_logged_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let args = |resume: bool| {
+        let mut a = vec![
+            "train",
+            "--algo",
+            "gail",
+            "--env",
+            "InvertedPendulum-v5",
+            "--run-dir",
+            "run",
+            "--set",
+            "train.total_steps=30720",
+            "--set",
+            "train.checkpoint_every=6144",
+            "--set",
+            "train.eval_every=3072",
+            "--set",
+            "train.eval_episodes=2",
+        ];
+        if resume {
+            a.push("--resume");
+        }
+        a
+    };
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_aeirl"))
+        .args(args(false))
+        .current_dir(dir.path())
+        .env("AEIRL_CONFIG_DIR", common::config_dir())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill it (SIGKILL) once it has logged iterations past its first checkpoint, so that the rows
+    // after the checkpoint are redone by the resumed run.
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    let killed_at = loop {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the run made no progress"
+        );
+        if let Some(ckpt) = checkpoint_iteration(&run) {
+            let logged = std::fs::read_to_string(run.join("metrics.csv"))
+                .map(|t| t.lines().count().saturating_sub(1) as u64)
+                .unwrap_or(0);
+            if logged > ckpt {
+                child.kill().unwrap();
+                child.wait().unwrap();
+                break ckpt;
+            }
+        }
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    };
+    // Killed between a row and the next checkpoint: the log holds rows the resume will redo.
+    let before = column(&run.join("metrics.csv"), "iteration");
+    assert!(before.len() as u64 > killed_at, "{before:?}");
+    let o = aeirl(&args(true), dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let iterations = column(&run.join("metrics.csv"), "iteration");
+    let expected: Vec<f64> = (1..=10).map(|i| i as f64).collect();
+    assert_eq!(iterations, expected, "each iteration once, in order");
+    let evals = column(&run.join("eval.csv"), "iteration");
+    let mut unique = evals.clone();
+    unique.dedup();
+    assert_eq!(evals, unique, "each evaluation once: {evals:?}");
+    assert_eq!(evals.first(), Some(&0.0));
+    assert_eq!(evals.last(), Some(&10.0));
+    assert!(evals.windows(2).all(|w| w[0] < w[1]), "{evals:?}");
+}

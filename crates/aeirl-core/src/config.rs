@@ -11,9 +11,10 @@ use crate::imitation::ImitationConfig;
 use crate::optimizer::OptimizerConfig;
 use crate::reward::RewardConfig;
 use figment::Figment;
-use figment::providers::{Env, Format, Serialized, Toml};
+use figment::providers::{Env, Serialized};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -203,13 +204,20 @@ pub struct Layers {
 
 impl Layers {
     pub fn load(sources: &ConfigSources) -> Result<Self, ConfigError> {
-        let base = sources.config_dir.join("base.toml");
-        let mut figment = Figment::new().merge(toml_file(&base)?);
+        let mut layers = vec![Layer::File(FileLayer::read(
+            &sources.config_dir.join("base.toml"),
+        )?)];
         if let Some(task) = &sources.task {
-            figment = match find_task_file(&sources.config_dir, task)? {
-                Some(file) => figment.merge(toml_file(&file)?),
-                None => figment.merge(Serialized::default("env", KindOnly { kind: task })),
-            };
+            layers.push(match find_task_file(&sources.config_dir, task)? {
+                Some(file) => Layer::File(FileLayer::read(&file)?),
+                None => Layer::Task(Serialized::default(
+                    "env",
+                    toml::Value::Table(toml::Table::from_iter([(
+                        "kind".to_string(),
+                        toml::Value::String(task.clone()),
+                    )])),
+                )),
+            });
         }
         if let Some(algo) = &sources.algo {
             let file = sources.config_dir.join("algo").join(format!("{algo}.toml"));
@@ -220,26 +228,47 @@ impl Layers {
                     stems(&sources.config_dir.join("algo")).join(", ")
                 )));
             }
-            figment = figment.merge(toml_file(&file)?);
+            layers.push(Layer::File(FileLayer::read(&file)?));
         }
         for file in &sources.files {
-            figment = figment.merge(toml_file(file)?);
+            layers.push(Layer::File(FileLayer::read(file)?));
         }
         if sources.use_env {
-            figment = figment.merge(
+            layers.push(Layer::Env(
                 Env::prefixed("AEIRL_")
                     .ignore(&NON_CONFIG_ENV)
                     .split("__")
                     .lowercase(true),
-            );
+            ));
         }
         for set in &sources.sets {
             let (key, value) = parse_set(set)?;
-            figment = figment.merge(SetOverride {
+            layers.push(Layer::Set(SetOverride {
                 raw: set.clone(),
                 inner: Serialized::default(&key, value),
-            });
+            }));
         }
+        // `[when.<section>.<kind>]` tables apply once the kinds are known: the kinds come from the
+        // layers without them (a `when` table may not set a kind), then every layer is merged again
+        // with its matching `when` tables right after it, so later layers still override them.
+        let plain = merge(&layers, &BTreeMap::new());
+        let mut kinds = BTreeMap::new();
+        for layer in &layers {
+            let Layer::File(file) = layer else { continue };
+            for w in &file.when {
+                kinds.entry(w.section.clone()).or_insert_with(|| {
+                    plain
+                        .extract_inner::<toml::Value>(&format!("{}.kind", w.section))
+                        .ok()
+                        .and_then(|v| v.as_str().map(str::to_owned))
+                });
+            }
+        }
+        let figment = if kinds.is_empty() {
+            plain
+        } else {
+            merge(&layers, &kinds)
+        };
         Ok(Self { figment })
     }
 
@@ -329,24 +358,140 @@ impl figment::Provider for SetOverride {
     }
 }
 
-#[derive(Serialize)]
-struct KindOnly<'a> {
-    kind: &'a str,
+/// One config layer, in merge order.
+enum Layer {
+    File(FileLayer),
+    /// A task given as a bare id: `env.kind`.
+    Task(Serialized<toml::Value>),
+    Env(Env),
+    Set(SetOverride),
 }
 
-fn toml_file(path: &Path) -> Result<figment::providers::Data<Toml>, ConfigError> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        ConfigError::plain(format!("cannot read config file {}: {e}", path.display()))
-    })?;
-    // Parse here so that a syntax error names the file and line.
-    if let Err(e) = text.parse::<toml::Table>() {
-        return Err(ConfigError {
-            key: None,
-            source: Some(path.display().to_string()),
-            message: one_line(&e.to_string()),
-        });
+/// The layers merged in order, each file followed by those of its `when` tables whose section has
+/// that kind in `kinds` (section -> resolved kind).
+fn merge(layers: &[Layer], kinds: &BTreeMap<String, Option<String>>) -> Figment {
+    let mut figment = Figment::new();
+    for layer in layers {
+        figment = match layer {
+            Layer::File(file) => {
+                let mut figment = figment.merge(file);
+                for w in &file.when {
+                    if kinds
+                        .get(&w.section)
+                        .is_some_and(|k| k.as_deref() == Some(&w.kind))
+                    {
+                        figment = figment.merge(w);
+                    }
+                }
+                figment
+            }
+            Layer::Task(task) => figment.merge(task),
+            Layer::Env(env) => figment.merge(env.clone()),
+            Layer::Set(set) => figment.merge(set),
+        };
     }
-    Ok(Toml::file_exact(path))
+    figment
+}
+
+/// A TOML file's settings, and its `when` tables apart.
+struct FileLayer {
+    path: PathBuf,
+    table: toml::Table,
+    when: Vec<When>,
+}
+
+/// `[when.<section>.<kind>]`: settings of `[<section>]` that apply only when its `kind` is `<kind>`.
+/// `[when.reward.adversarial.score] init = "xavier"` sets `reward.score.init` for the adversarial
+/// reward models (AEIRL, GAIL, ...) and leaves a PWIL or BC config alone, so one file can hold
+/// settings for several plugin kinds.
+struct When {
+    section: String,
+    kind: String,
+    /// `{ <section> = settings }`.
+    table: toml::Table,
+    path: PathBuf,
+}
+
+impl FileLayer {
+    fn read(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            ConfigError::plain(format!("cannot read config file {}: {e}", path.display()))
+        })?;
+        let error = |key: Option<String>, message: String| ConfigError {
+            key,
+            source: Some(path.display().to_string()),
+            message,
+        };
+        // Parse here so that a syntax error names the file and line.
+        let mut table = text
+            .parse::<toml::Table>()
+            .map_err(|e| error(None, one_line(&e.to_string())))?;
+        let mut when = Vec::new();
+        let shape = || {
+            let message =
+                "`when` holds tables [when.<section>.<kind>], e.g. [when.reward.adversarial]";
+            error(Some("when".into()), message.into())
+        };
+        if let Some(value) = table.remove("when") {
+            let toml::Value::Table(sections) = value else {
+                return Err(shape());
+            };
+            for (section, kinds) in sections {
+                let toml::Value::Table(kinds) = kinds else {
+                    return Err(shape());
+                };
+                for (kind, settings) in kinds {
+                    let toml::Value::Table(settings) = settings else {
+                        return Err(shape());
+                    };
+                    if settings.contains_key("kind") {
+                        return Err(error(
+                            Some(format!("when.{section}.{kind}.kind")),
+                            "a `when` table cannot choose the kind it depends on".into(),
+                        ));
+                    }
+                    when.push(When {
+                        table: toml::Table::from_iter([(section.clone(), settings.into())]),
+                        section: section.clone(),
+                        kind,
+                        path: path.to_path_buf(),
+                    });
+                }
+            }
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            table,
+            when,
+        })
+    }
+}
+
+impl figment::Provider for FileLayer {
+    fn metadata(&self) -> figment::Metadata {
+        figment::Metadata::from("TOML file", figment::Source::File(self.path.clone()))
+    }
+
+    fn data(
+        &self,
+    ) -> Result<figment::value::Map<figment::Profile, figment::value::Dict>, figment::Error> {
+        Serialized::defaults(&self.table).data()
+    }
+}
+
+impl figment::Provider for When {
+    fn metadata(&self) -> figment::Metadata {
+        figment::Metadata::from(
+            format!("[when.{}.{}]", self.section, self.kind),
+            figment::Source::File(self.path.clone()),
+        )
+    }
+
+    fn data(
+        &self,
+    ) -> Result<figment::value::Map<figment::Profile, figment::value::Dict>, figment::Error> {
+        Serialized::defaults(&self.table).data()
+    }
 }
 
 fn find_task_file(dir: &Path, task: &str) -> Result<Option<PathBuf>, ConfigError> {
@@ -518,6 +663,54 @@ mod tests {
         let mut s = sources(dir.path());
         s.task = Some("Walk-v0".into());
         assert_eq!(walk(&load::<RunConfig>(&s).unwrap()).step_size, 0.2);
+    }
+
+    #[test]
+    fn when_tables_apply_only_to_their_kind_and_yield_to_later_layers() {
+        let dir = folder();
+        let profile = dir.path().join("profile.toml");
+        fs::write(
+            &profile,
+            concat!(
+                "seed = 5\n",
+                "[when.env.\"Walk-v0\"]\nstep_size = 0.4\n",
+                "[when.env.\"Run-v0\"]\nstep_size = 9.0\nno_such_field = 1\n",
+                // A section this config does not have (no [reward]): ignored.
+                "[when.reward.adversarial.score]\ninit = \"xavier\"\n",
+            ),
+        )
+        .unwrap();
+        let mut s = sources(dir.path());
+        s.task = Some("walk".into());
+        s.files = vec![profile.clone()];
+        let c: RunConfig = load(&s).unwrap();
+        assert_eq!((c.seed, walk(&c).step_size), (5, 0.4));
+        assert!(c.reward.is_none());
+        // A later layer overrides a `when` value, as it would a plain one.
+        s.sets = vec!["env.step_size=0.6".into()];
+        assert_eq!(walk(&load::<RunConfig>(&s).unwrap()).step_size, 0.6);
+        // A `when` table placed before a layer that sets the same key yields to it.
+        let later = dir.path().join("later.toml");
+        fs::write(&later, "[env]\nstep_size = 0.7\n").unwrap();
+        s.sets.clear();
+        s.files = vec![profile.clone(), later];
+        assert_eq!(walk(&load::<RunConfig>(&s).unwrap()).step_size, 0.7);
+        // Its errors name the key and the file.
+        fs::write(&profile, "[when.env.\"Walk-v0\"]\nstep_sise = 1.0\n").unwrap();
+        s.files = vec![profile.clone()];
+        let e = load::<RunConfig>(&s).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("env.step_sise"));
+        assert!(e.to_string().contains("profile.toml"), "{e}");
+        fs::write(&profile, "[when.env.\"Walk-v0\"]\nkind = \"Run-v0\"\n").unwrap();
+        let e = load::<RunConfig>(&s).unwrap_err();
+        assert_eq!(e.key.as_deref(), Some("when.env.Walk-v0.kind"));
+        fs::write(&profile, "when = 3\n").unwrap();
+        assert!(
+            load::<RunConfig>(&s)
+                .unwrap_err()
+                .to_string()
+                .contains("[when.<section>.<kind>]")
+        );
     }
 
     #[test]

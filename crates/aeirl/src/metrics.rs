@@ -1,5 +1,5 @@
-//! CSV metrics files: a header from the first row's keys, one line per row, appended to on resume;
-//! and reading columns back.
+//! CSV metrics files: a header from the first row's keys, one line per row, appended to on resume
+//! (after cutting the rows a resumed run redoes); and reading columns back.
 
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
@@ -7,6 +7,7 @@ use std::fs::{File, OpenOptions};
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 
+#[derive(Debug)]
 pub struct CsvLog {
     path: PathBuf,
     columns: Option<Vec<String>>,
@@ -40,6 +41,25 @@ impl CsvLog {
         })
     }
 
+    /// Opens the log of a resumed run for appending, after cutting it back to the checkpoint: only
+    /// the rows whose `column` is at most `up_to` are kept (the rows after it are of the part the run
+    /// redoes), and so is nothing of a partial last line (a run killed mid-write) or of a row whose
+    /// field count is not the header's. Rewritten atomically; a missing file starts afresh.
+    pub fn resume(path: &Path, column: &str, up_to: f64) -> Result<Self> {
+        if path.is_file() {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            let kept = rows_up_to(&text, column, up_to)
+                .with_context(|| format!("cannot resume {}", path.display()))?;
+            let tmp = path.with_extension("csv.tmp");
+            std::fs::write(&tmp, kept)
+                .with_context(|| format!("cannot write {}", tmp.display()))?;
+            std::fs::rename(&tmp, path)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        Self::open(path, true)
+    }
+
     /// Writes one row; the first row fixes the columns (a later row's unknown keys are dropped,
     /// missing ones left empty).
     pub fn write(&mut self, row: &BTreeMap<String, f64>) -> Result<()> {
@@ -60,6 +80,29 @@ impl CsvLog {
         self.file.flush()?;
         Ok(())
     }
+}
+
+/// The header and the complete rows of a CSV text whose `column` is at most `up_to`, as text.
+fn rows_up_to(text: &str, column: &str, up_to: f64) -> Result<String> {
+    // Only lines that end in a newline were written whole.
+    let mut lines = text.split_inclusive('\n').filter(|l| l.ends_with('\n'));
+    let Some(header) = lines.next() else {
+        return Ok(String::new());
+    };
+    let names: Vec<&str> = header.trim_end().split(',').collect();
+    let index = names
+        .iter()
+        .position(|h| *h == column)
+        .with_context(|| format!("it has no column {column}"))?;
+    let mut out = header.to_string();
+    for line in lines {
+        let fields: Vec<&str> = line.trim_end().split(',').collect();
+        let at = fields.get(index).and_then(|f| f.parse::<f64>().ok());
+        if fields.len() == names.len() && at.is_some_and(|x| x <= up_to) {
+            out.push_str(line);
+        }
+    }
+    Ok(out)
 }
 
 /// The named columns of a CSV file, row by row, keeping the rows where every one of them parses as a
@@ -112,5 +155,35 @@ mod tests {
         );
         let err = read_columns(&file, &["d"]).unwrap_err().to_string();
         assert!(err.contains("no column d"), "{err}");
+    }
+
+    #[test]
+    fn resume_keeps_the_rows_up_to_the_checkpoint_and_drops_a_partial_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("metrics.csv");
+        // Iterations 1-4 written, the run checkpointed at 2, killed while writing the fifth row.
+        std::fs::write(&file, "iteration,x\n1,10\n2,20\n3,30\n4,40\n5,5").unwrap();
+        let mut log = CsvLog::resume(&file, "iteration", 2.0).unwrap();
+        log.write(&BTreeMap::from([
+            ("iteration".into(), 3.0),
+            ("x".into(), 31.0),
+        ]))
+        .unwrap();
+        drop(log);
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert_eq!(text, "iteration,x\n1,10\n2,20\n3,31\n");
+        // A row with the wrong number of fields (glued to a partial one) is dropped too.
+        std::fs::write(&file, "iteration,x\n1,10\n2,202,20\n").unwrap();
+        drop(CsvLog::resume(&file, "iteration", 9.0).unwrap());
+        assert_eq!(
+            std::fs::read_to_string(&file).unwrap(),
+            "iteration,x\n1,10\n"
+        );
+        let err = CsvLog::resume(&file, "step", 1.0).unwrap_err();
+        assert!(format!("{err:#}").contains("no column step"), "{err:#}");
+        // No file yet: a fresh log.
+        let fresh = dir.path().join("new.csv");
+        drop(CsvLog::resume(&fresh, "iteration", 1.0).unwrap());
+        assert!(fresh.is_file());
     }
 }

@@ -132,8 +132,14 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
         run_dir.join("config.toml"),
         aeirl_core::config::to_toml(&config)?,
     )?;
+    let eval_file = run_dir.join("eval.csv");
+    let evals = if args.resume {
+        CsvLog::resume(&eval_file, "iteration", state.iteration as f64)?
+    } else {
+        CsvLog::open(&eval_file, false)?
+    };
     let evaluations = if args.resume {
-        earlier_evaluations(&run_dir.join("eval.csv"), state.env_steps)?
+        crate::metrics::evaluations(&eval_file)?
     } else {
         Vec::new()
     };
@@ -144,7 +150,7 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
         optimizer,
         reward,
         state,
-        evals: CsvLog::open(&run_dir.join("eval.csv"), args.resume)?,
+        evals,
         evaluations,
     };
 
@@ -160,17 +166,6 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
     }
     run.train_policy(expert.as_ref(), env.as_mut(), args.resume)?;
     run.finish(&spec.id)
-}
-
-/// The evaluations a resumed run made up to its checkpoint (`eval.csv` rows past it are of a part
-/// that is redone).
-fn earlier_evaluations(file: &std::path::Path, up_to: u64) -> Result<Vec<(u64, f64)>> {
-    if !file.is_file() {
-        return Ok(Vec::new());
-    }
-    let mut rows = crate::metrics::evaluations(file)?;
-    rows.retain(|&(steps, _)| steps <= up_to);
-    Ok(rows)
 }
 
 /// A run's name: the `--algo` file, else what the config trains.
@@ -318,7 +313,12 @@ impl Run<'_> {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(
             self.config.seed ^ 0xbc ^ (first as u64).wrapping_mul(7919),
         );
-        let mut log = CsvLog::open(&self.run_dir.join("bc.csv"), as_algorithm && resumed)?;
+        let bc_file = self.run_dir.join("bc.csv");
+        let mut log = if as_algorithm && resumed {
+            CsvLog::resume(&bc_file, "bc/iteration", self.state.iteration as f64)?
+        } else {
+            CsvLog::open(&bc_file, false)?
+        };
         let bar = crate::logging::progress(iterations as u64, "BC steps");
         bar.set_position(first as u64 - 1);
         let (start, wall_before) = (Instant::now(), self.state.wall_seconds);
@@ -389,7 +389,12 @@ impl Run<'_> {
             .seed
             .wrapping_add(self.state.iteration.wrapping_mul(1_000_003));
         let mut sampler = Sampler::new(venv, sample_seed);
-        let mut metrics = CsvLog::open(&self.run_dir.join("metrics.csv"), resumed)?;
+        let metrics_file = self.run_dir.join("metrics.csv");
+        let mut metrics = if resumed {
+            CsvLog::resume(&metrics_file, "iteration", self.state.iteration as f64)?
+        } else {
+            CsvLog::open(&metrics_file, false)?
+        };
         let mut rng = rand_pcg::Pcg64::seed_from_u64(
             config.seed ^ 0xd15c ^ self.state.iteration.wrapping_mul(7919),
         );
