@@ -78,17 +78,38 @@ impl RunConfig {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TrainConfig {
-    /// Env steps to train for.
+    /// How long to train, in `unit`s.
     pub total_steps: u64,
-    /// Evaluate (policy mode, `eval_episodes` episodes) every this many env steps.
+    /// The unit of `total_steps`: `env_steps` (real environment steps), `counted_steps` (the
+    /// authors' counter, about a third of them: see [`StepUnit::CountedSteps`]) or `iterations`.
+    pub unit: StepUnit,
+    /// Evaluate (policy mode, `eval_episodes` episodes) every this many `cadence_unit`s.
     pub eval_every: u64,
     pub eval_episodes: usize,
-    /// Write a checkpoint every this many env steps (and at the end).
+    /// Write a checkpoint every this many `cadence_unit`s (and at the end).
     pub checkpoint_every: u64,
-    /// Save the policy every this many env steps (and before the first update) into
+    /// Save the policy every this many `cadence_unit`s (and before the first update) into
     /// `<run>/snapshots/<env steps>`, for analyses over policy levels (`aeirl analyze denseness`).
     /// 0: no snapshots.
     pub snapshot_every: u64,
+    /// The unit of `eval_every`, `checkpoint_every` and `snapshot_every` (as `unit`).
+    pub cadence_unit: StepUnit,
+}
+
+/// How training time is counted. Every run logs all three (`env_steps`, `counted_steps`,
+/// `iteration` columns of `metrics.csv` and `eval.csv`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StepUnit {
+    /// Real environment steps.
+    #[default]
+    EnvSteps,
+    /// The authors' "timesteps" (OpenAI baselines' GAIL counter): per iteration, the lengths of
+    /// the episodes that end inside its *last* policy-update rollout. About a third of the env
+    /// steps at 3 updates per iteration: their `--num_timesteps 1e7` is about 3e7 env steps.
+    CountedSteps,
+    /// Loop iterations (policy updates plus reward-model updates; for BC, its steps).
+    Iterations,
 }
 
 impl Default for TrainConfig {
@@ -99,6 +120,8 @@ impl Default for TrainConfig {
             eval_episodes: 10,
             checkpoint_every: 102_400,
             snapshot_every: 0,
+            unit: StepUnit::EnvSteps,
+            cadence_unit: StepUnit::EnvSteps,
         }
     }
 }

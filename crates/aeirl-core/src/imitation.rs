@@ -37,6 +37,13 @@ pub struct ImitationConfig {
     pub d_steps: usize,
     /// Policy (and as many expert) samples per reward-model update.
     pub reward_batch: usize,
+    /// How minibatches of expert rows (reward-model updates, behaviour cloning) and of the rollout
+    /// (reward-model updates) are drawn: `independent` (each minibatch on its own: expert rows
+    /// uniformly with replacement, rollout rows without replacement within the minibatch) or
+    /// `epochs` (the authors': consecutive slices of a shuffled permutation, reshuffled once every
+    /// row has been drawn, so each epoch visits every row once; an iteration's `d_steps` minibatches
+    /// partition its rollout when `d_steps * reward_batch` is the rollout's length).
+    pub minibatches: Minibatches,
     pub noise: NoiseConfig,
     pub bc: BcConfig,
 }
@@ -50,8 +57,59 @@ impl Default for ImitationConfig {
             g_steps: 3,
             d_steps: 1,
             reward_batch: 1024,
+            minibatches: Minibatches::Independent,
             noise: NoiseConfig::default(),
             bc: BcConfig::default(),
+        }
+    }
+}
+
+/// How minibatches are drawn (`imitation.minibatches`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Minibatches {
+    #[default]
+    Independent,
+    Epochs,
+}
+
+/// Draws minibatches of row indices of a data set of `len` rows, as [`Minibatches`] says.
+#[derive(Clone, Debug)]
+pub struct RowSampler {
+    len: usize,
+    mode: Minibatches,
+    order: Vec<usize>,
+    next: usize,
+}
+
+impl RowSampler {
+    pub fn new(len: usize, mode: Minibatches) -> Self {
+        Self {
+            len,
+            mode,
+            order: Vec::new(),
+            next: 0,
+        }
+    }
+
+    /// `n` row indices. `independent`: uniform with replacement. `epochs`: the next `n` rows of
+    /// the current permutation, continuing in a fresh one when it runs out.
+    pub fn draw(&mut self, n: usize, rng: &mut impl rand::Rng) -> Vec<usize> {
+        match self.mode {
+            Minibatches::Independent => sample_rows(self.len, n, rng),
+            Minibatches::Epochs => {
+                let mut rows = Vec::with_capacity(n);
+                while rows.len() < n && self.len > 0 {
+                    if self.next == self.order.len() {
+                        self.order = shuffled(self.len, rng);
+                        self.next = 0;
+                    }
+                    let take = (n - rows.len()).min(self.order.len() - self.next);
+                    rows.extend_from_slice(&self.order[self.next..self.next + take]);
+                    self.next += take;
+                }
+                rows
+            }
         }
     }
 }
@@ -84,6 +142,11 @@ pub enum BcLoss {
     Gaussian,
     /// Squared error of the policy's mean (log-std untouched).
     Mse,
+    /// The authors' (OpenAI baselines'): the mean squared error between the expert action and the
+    /// policy's reparameterised sample, mean + sigma * noise, over rows and dimensions; its gradient
+    /// also drives sigma towards 0.
+    #[serde(rename = "sample-mse")]
+    SampleMse,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -99,6 +162,12 @@ pub struct BcConfig {
     pub loss: BcLoss,
     /// Evaluate every this many iterations in `mode = "bc"`.
     pub eval_every: usize,
+    /// Train on the first this fraction of the transitions (the authors: 0.7, the rest held out).
+    pub train_fraction: f64,
+    /// Fit the policy's observation normaliser to the demonstrations before cloning. The authors do
+    /// not: their policy clones raw observations (clipped to +-5) and the normaliser is fitted from
+    /// the first policy update on.
+    pub fit_normalizer: bool,
 }
 
 impl Default for BcConfig {
@@ -110,6 +179,8 @@ impl Default for BcConfig {
             lr: 3e-4,
             loss: BcLoss::Gaussian,
             eval_every: 10_000,
+            train_fraction: 1.0,
+            fit_normalizer: true,
         }
     }
 }
@@ -140,6 +211,11 @@ impl ImitationConfig {
         ensure!(
             self.bc.lr.is_finite() && self.bc.lr > 0.0,
             "imitation.bc.lr must be > 0"
+        );
+        ensure!(
+            self.bc.train_fraction > 0.0 && self.bc.train_fraction <= 1.0,
+            "imitation.bc.train_fraction must lie in (0, 1], not {}",
+            self.bc.train_fraction
         );
         if self.episodes == Some(0) {
             bail!("imitation.episodes must be at least 1");
@@ -298,6 +374,27 @@ mod tests {
         let mut same = clean.clone();
         add_noise(&mut same, 0.0, 1);
         assert_eq!(same, clean, "sigma 0 leaves the data alone");
+    }
+
+    #[test]
+    fn epochs_visit_every_row_once_before_any_row_again() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
+        let mut sampler = RowSampler::new(10, Minibatches::Epochs);
+        // Batches of 4 over 10 rows: the third batch crosses into the second epoch.
+        let rows: Vec<usize> = (0..5).flat_map(|_| sampler.draw(4, &mut rng)).collect();
+        for epoch in rows.chunks(10) {
+            let mut seen = epoch.to_vec();
+            seen.sort();
+            assert_eq!(seen, (0..10).collect::<Vec<_>>(), "{rows:?}");
+        }
+        assert_ne!(rows[..10], rows[10..], "reshuffled per epoch");
+        // Independent draws repeat rows within an epoch's worth.
+        let mut uniform = RowSampler::new(10, Minibatches::Independent);
+        let drawn = uniform.draw(10, &mut rng);
+        let mut unique = drawn.clone();
+        unique.sort();
+        unique.dedup();
+        assert!(unique.len() < 10, "{drawn:?}");
     }
 
     #[test]

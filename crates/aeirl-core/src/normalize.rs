@@ -8,6 +8,10 @@ pub struct RunningMeanStd {
     pub mean: Vec<f64>,
     pub var: Vec<f64>,
     pub count: f64,
+    /// The smallest standard deviation `normalize` divides by (0: none; OpenAI baselines' filter
+    /// floors it at 0.1, i.e. sqrt(max(var, 1e-2))).
+    #[serde(default)]
+    pub min_std: f64,
 }
 
 impl RunningMeanStd {
@@ -17,6 +21,15 @@ impl RunningMeanStd {
             var: vec![1.0; dim],
             // A tiny prior count, as in baselines, so the first batch dominates.
             count: 1e-4,
+            min_std: 0.0,
+        }
+    }
+
+    /// A normaliser whose standard deviation is floored at `min_std`.
+    pub fn with_min_std(dim: usize, min_std: f64) -> Self {
+        Self {
+            min_std,
+            ..Self::new(dim)
         }
     }
 
@@ -56,10 +69,14 @@ impl RunningMeanStd {
         self.count = total;
     }
 
-    /// `clip((x - mean) / sqrt(var + eps), -clip, clip)`, row by row, in place.
+    /// `clip((x - mean) / max(sqrt(var + eps), min_std), -clip, clip)`, row by row, in place.
     pub fn normalize(&self, rows: &mut [f32], clip: f32) {
         let dim = self.dim();
-        let scale: Vec<f64> = self.var.iter().map(|v| 1.0 / (v + 1e-8).sqrt()).collect();
+        let scale: Vec<f64> = self
+            .var
+            .iter()
+            .map(|v| 1.0 / (v + 1e-8).sqrt().max(self.min_std))
+            .collect();
         for row in rows.chunks_exact_mut(dim) {
             for ((x, m), s) in row.iter_mut().zip(&self.mean).zip(&scale) {
                 *x = (((*x as f64 - m) * s) as f32).clamp(-clip, clip);
@@ -103,5 +120,44 @@ mod tests {
         rms.normalize(&mut x, 5.0);
         assert!((x[0] - 1.0).abs() < 1e-3 && (x[1] + 1.0).abs() < 1e-3);
         assert_eq!(x[2], 5.0);
+    }
+
+    #[test]
+    fn the_std_floor_bounds_the_scale_of_near_constant_dimensions() {
+        // Column 0 varies (std 1), column 1 hardly (std 0.001).
+        let rows: Vec<f32> = (0..1000)
+            .flat_map(|i| {
+                let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+                [sign, 0.001 * sign]
+            })
+            .collect();
+        let mut free = RunningMeanStd::new(2);
+        free.update(&rows);
+        let mut floored = RunningMeanStd::with_min_std(2, 0.1);
+        floored.update(&rows);
+        let (mut a, mut b) = ([1.0f32, 0.001], [1.0f32, 0.001]);
+        free.normalize(&mut a, f32::INFINITY);
+        floored.normalize(&mut b, f32::INFINITY);
+        assert!(
+            (a[0] - 1.0).abs() < 1e-3 && (b[0] - 1.0).abs() < 1e-3,
+            "{a:?} {b:?}"
+        );
+        assert!((a[1] - 1.0).abs() < 0.1, "unfloored: one std {}", a[1]);
+        assert!(
+            (b[1] - 0.01).abs() < 1e-3,
+            "floored: 0.001 / 0.1 = {}",
+            b[1]
+        );
+        // The floor travels with the saved state; old states without it read as no floor.
+        let text = serde_json::to_string(&floored).unwrap();
+        assert_eq!(
+            serde_json::from_str::<RunningMeanStd>(&text).unwrap(),
+            floored
+        );
+        let old = r#"{"mean":[0.0],"var":[1.0],"count":1.0}"#;
+        assert_eq!(
+            serde_json::from_str::<RunningMeanStd>(old).unwrap().min_std,
+            0.0
+        );
     }
 }

@@ -1,6 +1,6 @@
 //! The Gaussian policy: an MLP for the mean and a state-independent log standard deviation.
 
-use crate::mlp::{Mlp, MlpConfig};
+use crate::mlp::{Init, Mlp, MlpConfig};
 use burn::module::{Module, Param};
 use burn::tensor::{Device, Tensor};
 
@@ -19,10 +19,11 @@ impl GaussianPolicy {
         act_dim: usize,
         hidden: &[usize],
         init_log_std: f32,
+        init: Init,
         device: &Device,
     ) -> Self {
         Self {
-            mean: MlpConfig::new(obs_dim, hidden, act_dim).init(device, 0.01),
+            mean: MlpConfig::new(obs_dim, hidden, act_dim).init_with(device, init, 0.01),
             log_std: Param::from_tensor(
                 Tensor::<1>::ones([act_dim], device).mul_scalar(init_log_std),
             ),

@@ -15,7 +15,7 @@ pub mod record;
 pub use backend::Backend;
 pub use burn;
 pub use gaussian::GaussianPolicy;
-pub use mlp::{Mlp, MlpConfig, softplus, tanh};
+pub use mlp::{Init, Mlp, MlpConfig, softplus, tanh};
 
 pub use burn::tensor::{Device, Tensor, TensorData};
 

@@ -38,6 +38,9 @@ pub struct AdversarialConfig {
     /// Normalise the observations fed to the network by a running mean/std of both batches.
     #[serde(default = "default_true")]
     pub normalize_observations: bool,
+    /// Floor of that normaliser's standard deviation (0: none; the authors' 0.1).
+    #[serde(default)]
+    pub normalizer_min_std: f64,
     /// Weight of the gradient penalty (||grad_x score|| - 1)^2 on interpolates of expert and
     /// policy inputs. Unset: the divergence's default (10 for `wasserstein` and `forward-kl`, else 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -128,6 +131,11 @@ impl RewardConfig for AdversarialConfig {
             self.lr
         );
         ensure!(
+            self.normalizer_min_std.is_finite() && self.normalizer_min_std >= 0.0,
+            "reward.normalizer_min_std must be >= 0, not {}",
+            self.normalizer_min_std
+        );
+        ensure!(
             self.regularizer_weight.is_finite(),
             "reward.regularizer_weight must be finite"
         );
@@ -172,7 +180,7 @@ impl RewardConfig for AdversarialConfig {
             weight_clip: self.weight_clip,
             regularizer_weight: self.regularizer_weight,
             normalize: self.normalize_observations,
-            obs_rms: RunningMeanStd::new(obs_dim),
+            obs_rms: RunningMeanStd::with_min_std(obs_dim, self.normalizer_min_std),
             rng: rand_pcg::Pcg64::seed_from_u64(ctx.seed ^ 0xad7e_25a1),
             device,
             dims,

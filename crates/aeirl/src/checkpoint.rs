@@ -1,6 +1,7 @@
 //! Checkpoint folders, replaced atomically: a checkpoint is written to `<dir>.tmp`, then swapped in, so a
 //! run killed at any moment leaves either the old checkpoint or the new one, never half of one.
 
+use aeirl_core::config::StepUnit;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -10,11 +11,25 @@ use std::path::{Path, PathBuf};
 pub struct TrainerState {
     pub iteration: u64,
     pub env_steps: u64,
+    /// The authors' counted timesteps (see [`StepUnit::CountedSteps`]).
+    #[serde(default)]
+    pub counted_steps: u64,
     pub episodes: u64,
     pub wall_seconds: f64,
     /// The best mean evaluation return so far (its state is in the run's `best/` folder).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub best_return: Option<f64>,
+}
+
+impl TrainerState {
+    /// How far training has come, in `unit`s.
+    pub fn at(&self, unit: StepUnit) -> u64 {
+        match unit {
+            StepUnit::EnvSteps => self.env_steps,
+            StepUnit::CountedSteps => self.counted_steps,
+            StepUnit::Iterations => self.iteration,
+        }
+    }
 }
 
 pub const STATE_FILE: &str = "trainer.json";
@@ -70,6 +85,7 @@ mod tests {
         let state = TrainerState {
             iteration: 3,
             env_steps: 3072,
+            counted_steps: 1000,
             episodes: 9,
             wall_seconds: 1.5,
             best_return: None,

@@ -7,6 +7,7 @@
 //! algo = ["aeirl", "gail"]          # configs/algo/<name>.toml
 //! env = ["hopper", "swimmer"]       # configs/env/<name>.toml
 //! noise = ["clean", "paper"]        # "clean", or configs/noise/<name>.toml
+//! profile = ["none", "authors"]     # "none", or configs/profile/<name>.toml
 //! seed = [0, 1, 2, 3, 4]
 //! train.total_steps = [1_000_000]   # any other key is a config key (nested tables work too)
 //! [set]                             # overrides every run shares
@@ -63,6 +64,10 @@ struct SweepFile {
     /// run from a fresh clone.
     #[serde(default)]
     summary_checkpoint: bool,
+    /// Config files (paths in the config folder, e.g. `profile/authors.toml`) layered over every
+    /// run, after its algorithm file and before its noise and profile axes.
+    #[serde(default)]
+    configs: Vec<PathBuf>,
     grid: toml::Table,
     #[serde(default)]
     set: toml::Table,
@@ -156,11 +161,16 @@ pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> 
                 "noise" => layers
                     .configs
                     .push(PathBuf::from(format!("noise/{text}.toml"))),
+                "profile" if text == "none" => {}
+                "profile" => layers
+                    .configs
+                    .push(PathBuf::from(format!("profile/{text}.toml"))),
                 "seed" => layers.sets.push(format!("seed={text}")),
                 other => layers.sets.push(format!("{other}={text}")),
             }
             name.push(match key {
                 "algo" | "env" | "noise" => text,
+                "profile" => format!("profile={text}"),
                 "seed" => format!("s{text}"),
                 other => format!("{}={text}", other.rsplit('.').next().unwrap_or(other)),
             });
@@ -227,12 +237,14 @@ pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
         .unwrap_or_else(aeirl_core::config::default_config_dir);
     for run in &mut runs {
         run.layers.config_dir = Some(dir.clone());
-        // Noise files live in the config folder.
-        for c in &mut run.layers.configs {
-            if c.starts_with("noise") {
-                *c = dir.join(&*c);
-            }
-        }
+        // The sweep's own files, the noise and profile files live in the config folder.
+        let axis_files = std::mem::take(&mut run.layers.configs);
+        run.layers.configs = sweep
+            .configs
+            .iter()
+            .chain(&axis_files)
+            .map(|c| dir.join(c))
+            .collect();
     }
     Ok(Sweep {
         out_dir: out,
@@ -577,6 +589,41 @@ mod tests {
         assert!(runs[0].layers.configs.is_empty(), "clean adds no layer");
         let names: std::collections::BTreeSet<_> = runs.iter().map(|r| &r.name).collect();
         assert_eq!(names.len(), 16, "names are unique");
+    }
+
+    #[test]
+    fn profiles_and_sweep_configs_layer_from_the_config_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("s.toml");
+        std::fs::write(
+            &file,
+            concat!(
+                "configs = [\"profile/budget.toml\"]\n",
+                "[grid]\nalgo = [\"gail\"]\nnoise = [\"paper\"]\n",
+                "profile = [\"none\", \"authors\"]\nseed = [0]\n",
+            ),
+        )
+        .unwrap();
+        let configs = Path::new("/cfg");
+        let sweep = load(&file, Some(configs)).unwrap();
+        let names: Vec<&str> = sweep.runs.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "gail-paper-profile=none-s0",
+                "gail-paper-profile=authors-s0"
+            ]
+        );
+        assert_eq!(
+            sweep.runs[1].layers.configs,
+            ["budget", "noise/paper", "profile/authors"]
+                .map(|f| configs.join(format!("{}.toml", f.replace("budget", "profile/budget"))))
+        );
+        assert_eq!(
+            sweep.runs[0].layers.configs.len(),
+            2,
+            "`none` adds no layer"
+        );
     }
 
     #[test]

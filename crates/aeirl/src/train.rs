@@ -12,8 +12,9 @@ use crate::checkpoint::{self, TrainerState};
 use crate::cli::ConfigArgs;
 use crate::metrics::CsvLog;
 use aeirl_core::config::RunConfig;
+use aeirl_core::config::StepUnit;
 use aeirl_core::dataset::{Dataset, mean_std};
-use aeirl_core::imitation::{self, Mode};
+use aeirl_core::imitation::{self, Minibatches, Mode, RowSampler};
 use aeirl_core::reward::{Batch, RewardContext, RewardModel};
 use aeirl_core::sampler::{Sampler, evaluate};
 use aeirl_core::{Environment, PolicyOptimizer, Stats, VecEnv};
@@ -224,6 +225,7 @@ impl Run<'_> {
         let (mean, std) = mean_std(&returns);
         self.evals.write(&BTreeMap::from([
             ("env_steps".into(), self.state.env_steps as f64),
+            ("counted_steps".into(), self.state.counted_steps as f64),
             ("iteration".into(), self.state.iteration as f64),
             ("eval/return_mean".into(), mean),
             ("eval/return_std".into(), std),
@@ -303,16 +305,24 @@ impl Run<'_> {
         let Some(target) = self.optimizer.cloning() else {
             bail!("the configured optimiser cannot be trained by behaviour cloning");
         };
+        let (o, a) = (data.obs_dim, data.act_dim);
+        // Cloning learns from the first `train_fraction` of the transitions.
+        let rows = ((data.len() as f64 * bc.train_fraction) as usize)
+            .max(1)
+            .min(data.len());
         let first = if as_algorithm && resumed {
             self.state.iteration as usize + 1
         } else {
             // A resumed run keeps the normaliser its checkpoint restored.
-            target.fit_normalizer(&data.observations);
+            if bc.fit_normalizer {
+                target.fit_normalizer(&data.observations[..rows * o]);
+            }
             1
         };
         let mut rng = rand_pcg::Pcg64::seed_from_u64(
             self.config.seed ^ 0xbc ^ (first as u64).wrapping_mul(7919),
         );
+        let mut sampler = RowSampler::new(rows, self.config.imitation.minibatches);
         let bc_file = self.run_dir.join("bc.csv");
         let mut log = if as_algorithm && resumed {
             CsvLog::resume(&bc_file, "bc/iteration", self.state.iteration as f64)?
@@ -322,10 +332,9 @@ impl Run<'_> {
         let bar = crate::logging::progress(iterations as u64, "BC steps");
         bar.set_position(first as u64 - 1);
         let (start, wall_before) = (Instant::now(), self.state.wall_seconds);
-        let (o, a) = (data.obs_dim, data.act_dim);
         let mut recent = 0.0;
         for it in first..=iterations {
-            let rows = imitation::sample_rows(data.len(), bc.batch_size, &mut rng);
+            let rows = sampler.draw(bc.batch_size, &mut rng);
             let mut obs = Vec::with_capacity(rows.len() * o);
             let mut act = Vec::with_capacity(rows.len() * a);
             for &r in &rows {
@@ -408,22 +417,26 @@ impl Run<'_> {
         let steps_per_update = opt_config.steps_per_update();
         let last_good = self.run_dir.join(".last_good");
 
-        let bar = crate::logging::progress(train.total_steps, "env steps");
-        bar.set_position(self.state.env_steps.min(train.total_steps));
+        let (unit, cadence) = (train.unit, train.cadence_unit);
+        let bar = crate::logging::progress(train.total_steps, unit_label(unit));
+        bar.set_position(self.state.at(unit).min(train.total_steps));
         if imitating && self.state.env_steps == 0 {
             self.evaluate(env, &bar)?;
         }
         let start = Instant::now();
         let wall_before = self.state.wall_seconds;
         let mut recent: Vec<f64> = Vec::new();
-        let mut next_eval = next_multiple(self.state.env_steps, train.eval_every);
-        let mut next_ckpt = next_multiple(self.state.env_steps, train.checkpoint_every);
-        let mut next_snapshot = next_multiple(self.state.env_steps, train.snapshot_every);
+        let now = self.state.at(cadence);
+        let mut next_eval = next_multiple(now, train.eval_every);
+        let mut next_ckpt = next_multiple(now, train.checkpoint_every);
+        let mut next_snapshot = next_multiple(now, train.snapshot_every);
         if train.snapshot_every > 0 && self.state.env_steps == 0 {
             self.snapshot()?;
         }
+        let minibatches = config.imitation.minibatches;
+        let mut expert_rows = expert.map(|d| RowSampler::new(d.len(), minibatches));
 
-        while self.state.env_steps < train.total_steps {
+        while self.state.at(unit) < train.total_steps {
             // Seconds spent in each phase of this iteration (metrics columns `time/*`).
             let mut timing = Timing::default();
             let t = Instant::now();
@@ -471,17 +484,28 @@ impl Run<'_> {
                 row.extend(stats);
                 rollout = Some(r);
             }
-            if let (Some(model), Some(data), Some(r)) = (self.reward.as_mut(), expert, &rollout)
+            // The authors' counter: the lengths of the episodes that ended in the last rollout.
+            if let Some(r) = &rollout {
+                self.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
+            }
+            if let (Some(model), Some(data), Some(r), Some(expert_rows)) =
+                (self.reward.as_mut(), expert, &rollout, expert_rows.as_mut())
                 && model.is_learned()
             {
                 let t = Instant::now();
+                let mut policy_rows = RowSampler::new(r.len(), Minibatches::Epochs);
                 for _ in 0..d_steps {
                     let n = config.imitation.reward_batch.min(r.len());
-                    let mut order = imitation::shuffled(r.len(), &mut rng);
-                    order.truncate(n);
+                    let order = match minibatches {
+                        Minibatches::Independent => {
+                            let mut order = imitation::shuffled(r.len(), &mut rng);
+                            order.truncate(n);
+                            order
+                        }
+                        Minibatches::Epochs => policy_rows.draw(n, &mut rng),
+                    };
                     let policy = Batch::from_rollout(r, order);
-                    let rows = imitation::sample_rows(data.len(), n, &mut rng);
-                    let expert = Batch::from_dataset(data, rows);
+                    let expert = Batch::from_dataset(data, expert_rows.draw(n, &mut rng));
                     let stats = match model.update(&expert, &policy) {
                         Ok(s) => s,
                         Err(e) => {
@@ -507,25 +531,27 @@ impl Run<'_> {
 
             row.insert("iteration".into(), self.state.iteration as f64);
             row.insert("env_steps".into(), self.state.env_steps as f64);
+            row.insert("counted_steps".into(), self.state.counted_steps as f64);
             row.insert("wall_seconds".into(), self.state.wall_seconds);
             row.insert("episodes".into(), self.state.episodes as f64);
             let (train_ret, _) = mean_std(&recent);
             row.insert("charts/episodic_return".into(), train_ret);
             metrics.write(&row)?;
-            bar.set_position(self.state.env_steps.min(train.total_steps));
+            bar.set_position(self.state.at(unit).min(train.total_steps));
             bar.set_prefix(format!("return {train_ret:.1}"));
 
-            let last = self.state.env_steps >= train.total_steps;
-            if self.state.env_steps >= next_eval || last {
-                next_eval = next_multiple(self.state.env_steps, train.eval_every);
+            let last = self.state.at(unit) >= train.total_steps;
+            let now = self.state.at(cadence);
+            if now >= next_eval || last {
+                next_eval = next_multiple(now, train.eval_every);
                 self.evaluate(env, &bar)?;
             }
-            if self.state.env_steps >= next_ckpt || last {
-                next_ckpt = next_multiple(self.state.env_steps, train.checkpoint_every);
+            if now >= next_ckpt || last {
+                next_ckpt = next_multiple(now, train.checkpoint_every);
                 self.save_to(&self.ckpt_dir)?;
             }
-            if train.snapshot_every > 0 && (self.state.env_steps >= next_snapshot || last) {
-                next_snapshot = next_multiple(self.state.env_steps, train.snapshot_every);
+            if train.snapshot_every > 0 && (now >= next_snapshot || last) {
+                next_snapshot = next_multiple(now, train.snapshot_every);
                 self.snapshot()?;
             }
         }
@@ -592,6 +618,15 @@ fn promote(from: &Path, to: &Path) -> std::io::Result<()> {
             let _ = std::fs::rename(&old, to);
             Err(e)
         }
+    }
+}
+
+/// The progress bar's name of a unit.
+fn unit_label(unit: StepUnit) -> &'static str {
+    match unit {
+        StepUnit::EnvSteps => "env steps",
+        StepUnit::CountedSteps => "counted steps",
+        StepUnit::Iterations => "iterations",
     }
 }
 

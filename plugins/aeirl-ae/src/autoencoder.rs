@@ -2,7 +2,7 @@
 
 use crate::{Reduction, Target, reconstruction_error};
 use aeirl_nn::params::flat_params;
-use aeirl_nn::{Device, Mlp, MlpConfig, Tensor};
+use aeirl_nn::{Device, Init, Mlp, MlpConfig, Tensor};
 use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
 use anyhow::{Result, ensure};
 use serde::{Deserialize, Serialize};
@@ -16,6 +16,9 @@ pub struct AutoEncoderConfig {
     pub reduction: Reduction,
     /// `raw` [obs, act] (the authors' code) or the network's own `input` (normalised observations).
     pub target: Target,
+    /// Weight initialisation: `default` (burn's) or `xavier` (Xavier-uniform, zero biases: the
+    /// authors' auto-encoder, OpenAI baselines' discriminator).
+    pub init: Init,
 }
 
 impl Default for AutoEncoderConfig {
@@ -24,6 +27,7 @@ impl Default for AutoEncoderConfig {
             hidden: vec![100, 100],
             reduction: Reduction::Sum,
             target: Target::Raw,
+            init: Init::Default,
         }
     }
 }
@@ -55,7 +59,7 @@ impl ScoreConfig for AutoEncoderConfig {
     fn build(&self, dims: ScoreDims, device: &Device, seed: u64) -> Result<Box<dyn ScoreNetwork>> {
         let width = dims.obs_dim + dims.act_dim;
         let net = aeirl_nn::seeded(device, seed, || {
-            let net = MlpConfig::new(width, &self.hidden, width).init(device, 1.0);
+            let net = MlpConfig::new(width, &self.hidden, width).init_with(device, self.init, 1.0);
             flat_params(&net);
             net
         });

@@ -7,7 +7,7 @@ use crate::{Reduction, Target, reconstruction_error};
 use aeirl_nn::burn;
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::params::flat_params;
-use aeirl_nn::{Device, Mlp, MlpConfig, Tensor, matrix};
+use aeirl_nn::{Device, Init, Mlp, MlpConfig, Tensor, matrix};
 use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
 use anyhow::{Result, ensure};
 use rand_distr::{Distribution, StandardNormal};
@@ -27,6 +27,9 @@ pub struct VaeConfig {
     pub target: Target,
     /// The log-variance is clamped to [-c, c], keeping exp() finite.
     pub log_var_clamp: f32,
+    /// Weight initialisation: `default` (burn's) or `xavier` (Xavier-uniform, zero biases: the
+    /// authors' auto-encoder, OpenAI baselines' discriminator).
+    pub init: Init,
 }
 
 impl Default for VaeConfig {
@@ -38,6 +41,7 @@ impl Default for VaeConfig {
             reduction: Reduction::Sum,
             target: Target::Raw,
             log_var_clamp: 10.0,
+            init: Init::Default,
         }
     }
 }
@@ -80,8 +84,9 @@ impl ScoreConfig for VaeConfig {
         let net = aeirl_nn::seeded(device, seed, || {
             let net = VaeNet {
                 encoder: MlpConfig::new(width, &self.encoder_hidden, 2 * self.latent)
-                    .init(device, 1.0),
-                decoder: MlpConfig::new(self.latent, &self.decoder_hidden, width).init(device, 1.0),
+                    .init_with(device, self.init, 1.0),
+                decoder: MlpConfig::new(self.latent, &self.decoder_hidden, width)
+                    .init_with(device, self.init, 1.0),
             };
             flat_params(&net);
             net

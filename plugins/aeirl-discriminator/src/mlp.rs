@@ -3,7 +3,7 @@
 use aeirl_nn::burn;
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::params::flat_params;
-use aeirl_nn::{Device, Mlp, MlpConfig, Tensor};
+use aeirl_nn::{Device, Init, Mlp, MlpConfig, Tensor};
 use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
 use anyhow::{Result, ensure};
 use serde::{Deserialize, Serialize};
@@ -15,6 +15,9 @@ pub struct MlpDiscriminatorConfig {
     pub hidden: Vec<usize>,
     /// AIRL's potential shaping (off unless set).
     pub shaping: Option<ShapingConfig>,
+    /// Weight initialisation: `default` (burn's) or `xavier` (Xavier-uniform, zero biases: the
+    /// authors' auto-encoder, OpenAI baselines' discriminator).
+    pub init: Init,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -40,6 +43,7 @@ impl Default for MlpDiscriminatorConfig {
         Self {
             hidden: vec![100, 100],
             shaping: None,
+            init: Init::Default,
         }
     }
 }
@@ -74,11 +78,10 @@ impl ScoreConfig for MlpDiscriminatorConfig {
         let width = dims.obs_dim + dims.act_dim;
         let net = aeirl_nn::seeded(device, seed, || {
             let net = DiscriminatorNet {
-                g: MlpConfig::new(width, &self.hidden, 1).init(device, 1.0),
-                potential: self
-                    .shaping
-                    .as_ref()
-                    .map(|s| MlpConfig::new(dims.obs_dim, &s.hidden, 1).init(device, 1.0)),
+                g: MlpConfig::new(width, &self.hidden, 1).init_with(device, self.init, 1.0),
+                potential: self.shaping.as_ref().map(|s| {
+                    MlpConfig::new(dims.obs_dim, &s.hidden, 1).init_with(device, self.init, 1.0)
+                }),
             };
             flat_params(&net);
             net

@@ -5,7 +5,7 @@ use aeirl_core::normalize::RunningMeanStd;
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::burn::optim::{AdamConfig, GradientsParams};
 use aeirl_nn::params::flat_params;
-use aeirl_nn::{Backend, Device, GaussianPolicy, Mlp, MlpConfig, Tensor, matrix, values};
+use aeirl_nn::{Backend, Device, GaussianPolicy, Init, Mlp, MlpConfig, Tensor, matrix, values};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -21,9 +21,23 @@ pub struct NetworkConfig {
     pub hidden: Vec<usize>,
     /// The initial log standard deviation of the policy.
     pub init_log_std: f32,
+    /// Whether the optimiser's policy updates train the log standard deviation. The authors' TRPO
+    /// never does (it selects the variables by a name the log-std does not have), so sigma stays at
+    /// its initial value, or at what a behaviour-cloning warm start left; behaviour cloning trains it
+    /// either way.
+    pub train_log_std: bool,
+    /// Weight initialisation of the policy and value networks: `default` (burn's) or `normc` (the
+    /// authors' and OpenAI baselines': unit-norm weight columns, 0.01 for the policy mean's output
+    /// layer, zero biases).
+    pub init: Init,
     /// Normalise observations by a running mean and std, then clip to +-obs_clip.
     pub normalize_observations: bool,
     pub obs_clip: f32,
+    /// Floor of the normaliser's standard deviation (0: none; the authors' 0.1).
+    pub obs_min_std: f64,
+    /// Also update the normaliser on every value-function minibatch, as the authors' TRPO does (so
+    /// each observation is counted 1 + vf_epochs times), not only once per batch.
+    pub normalizer_in_value_fit: bool,
     /// `flex` (default) or `ndarray`.
     pub backend: Backend,
 }
@@ -33,8 +47,12 @@ impl Default for NetworkConfig {
         Self {
             hidden: vec![64, 64],
             init_log_std: 0.0,
+            train_log_std: true,
+            init: Init::Default,
             normalize_observations: true,
             obs_clip: 5.0,
+            obs_min_std: 0.0,
+            normalizer_in_value_fit: false,
             backend: Backend::Flex,
         }
     }
@@ -74,9 +92,11 @@ impl ActorCritic {
                 act_dim,
                 &config.hidden,
                 config.init_log_std,
+                config.init,
                 &device,
             );
-            let value = MlpConfig::new(obs_dim, &config.hidden, 1).init(&device, 1.0);
+            let value =
+                MlpConfig::new(obs_dim, &config.hidden, 1).init_with(&device, config.init, 1.0);
             // burn initialises lazily: touch every parameter now, in a fixed order.
             flat_params(&policy);
             flat_params(&value);
@@ -89,7 +109,7 @@ impl ActorCritic {
             value,
             value_opt: AdamConfig::new().with_epsilon(1e-8).init(),
             bc_opt: None,
-            obs_rms: RunningMeanStd::new(obs_dim),
+            obs_rms: RunningMeanStd::with_min_std(obs_dim, config.obs_min_std),
             rng: rand_pcg::Pcg64::seed_from_u64(seed ^ 0x5eed_ac70),
             config: config.clone(),
             obs_dim,
@@ -149,11 +169,12 @@ impl ActorCritic {
         values(self.value.valid().forward(x))
     }
 
-    /// Regresses the value network on `targets` with Adam, `epochs` passes of shuffled minibatches;
-    /// returns the mean squared error of the last epoch.
+    /// Regresses the value network on `targets` with Adam, `epochs` passes of shuffled minibatches of
+    /// the raw observations `obs` (normalised per minibatch, after updating the normaliser on it if
+    /// `normalizer_in_value_fit`); returns the mean squared error of the last epoch.
     pub fn fit_value(
         &mut self,
-        obs_norm: &[f32],
+        obs: &[f32],
         targets: &[f32],
         epochs: usize,
         minibatch: usize,
@@ -162,6 +183,7 @@ impl ActorCritic {
         let n = targets.len();
         let mut order: Vec<usize> = (0..n).collect();
         let mut last = 0.0;
+        let update_rms = self.config.normalize_observations && self.config.normalizer_in_value_fit;
         for _ in 0..epochs {
             order.shuffle(&mut self.rng);
             let (mut sum, mut batches) = (0.0, 0);
@@ -169,10 +191,13 @@ impl ActorCritic {
                 let mut x = Vec::with_capacity(chunk.len() * self.obs_dim);
                 let mut y = Vec::with_capacity(chunk.len());
                 for &i in chunk {
-                    x.extend_from_slice(&obs_norm[i * self.obs_dim..(i + 1) * self.obs_dim]);
+                    x.extend_from_slice(&obs[i * self.obs_dim..(i + 1) * self.obs_dim]);
                     y.push(targets[i]);
                 }
-                let x = matrix(x, chunk.len(), self.obs_dim, &self.device);
+                if update_rms {
+                    self.obs_rms.update(&x);
+                }
+                let x = matrix(self.normalized(&x), chunk.len(), self.obs_dim, &self.device);
                 let y = matrix(y, chunk.len(), 1, &self.device);
                 let loss = (self.value.forward(x) - y).square().mean();
                 sum += loss.clone().into_scalar::<f32>() as f64;
@@ -273,7 +298,7 @@ impl ActorCritic {
 impl aeirl_core::CloningTarget for ActorCritic {
     fn fit_normalizer(&mut self, observations: &[f32]) {
         if self.config.normalize_observations {
-            self.obs_rms = RunningMeanStd::new(self.obs_dim);
+            self.obs_rms = RunningMeanStd::with_min_std(self.obs_dim, self.config.obs_min_std);
             self.obs_rms.update(observations);
         }
     }
@@ -296,6 +321,15 @@ impl aeirl_core::CloningTarget for ActorCritic {
             aeirl_core::imitation::BcLoss::Gaussian => self.policy.log_prob(x, a).mean().neg(),
             aeirl_core::imitation::BcLoss::Mse => {
                 (self.policy.mean.forward(x) - a).square().sum_dim(1).mean()
+            }
+            aeirl_core::imitation::BcLoss::SampleMse => {
+                let noise: Vec<f32> = (0..n * self.act_dim)
+                    .map(|_| StandardNormal.sample(&mut self.rng))
+                    .collect();
+                let noise = matrix(noise, n, self.act_dim, &self.device);
+                let std: Tensor<2> = self.policy.log_std.val().exp().unsqueeze_dim(0);
+                let sample = self.policy.mean.forward(x) + noise * std;
+                (sample - a).square().mean()
             }
         };
         let value = objective.clone().into_scalar::<f32>() as f64;

@@ -64,11 +64,9 @@ impl PpoConfig {
             .with_grad_clipping(self.max_grad_norm.map(GradientClippingConfig::Norm))
             .init()
     }
-}
 
-#[typetag::serde(name = "ppo")]
-impl OptimizerConfig for PpoConfig {
-    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
+    /// The optimiser with fresh networks for a task.
+    pub fn ppo(&self, spec: &EnvSpec, seed: u64) -> Result<Ppo> {
         if self.steps_per_update == 0 || self.epochs == 0 || self.minibatch == 0 {
             bail!("ppo: steps_per_update, epochs and minibatch must be positive");
         }
@@ -79,11 +77,18 @@ impl OptimizerConfig for PpoConfig {
             seed,
         );
         ac.value_opt = self.adam();
-        Ok(Box::new(Ppo {
+        Ok(Ppo {
             policy_opt: self.adam(),
             config: self.clone(),
             ac,
-        }))
+        })
+    }
+}
+
+#[typetag::serde(name = "ppo")]
+impl OptimizerConfig for PpoConfig {
+    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
+        Ok(Box::new(self.ppo(spec, seed)?))
     }
 
     fn steps_per_update(&self) -> usize {
@@ -181,7 +186,11 @@ impl PolicyOptimizer for Ppo {
                     .mean()
                     .into_scalar::<f32>() as f64;
                 pg_sum += loss.clone().into_scalar::<f32>() as f64;
-                let grads = GradientsParams::from_grads(loss.backward(), &self.ac.policy);
+                let mut grads = GradientsParams::from_grads(loss.backward(), &self.ac.policy);
+                if !cfg.network.train_log_std {
+                    // Adam leaves a parameter without a gradient untouched.
+                    grads.remove::<1>(self.ac.policy.log_std.id);
+                }
                 self.ac.policy =
                     self.policy_opt
                         .step(cfg.learning_rate, self.ac.policy.clone(), grads);

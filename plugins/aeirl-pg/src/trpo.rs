@@ -284,7 +284,14 @@ impl PolicyOptimizer for Trpo {
         if cfg.entropy_coef != 0.0 {
             surr = surr + self.ac.policy.entropy().mul_scalar(cfg.entropy_coef as f32);
         }
-        let g = flat_grads(&self.ac.policy, &surr.backward());
+        let mut g = flat_grads(&self.ac.policy, &surr.backward());
+        if !cfg.network.train_log_std {
+            // The log-std is the last act_dim entries. With its gradient zero, the Fisher (block
+            // diagonal between the mean and the log-std) keeps CG's direction, and so the step, at
+            // exactly zero there.
+            let mean_params = g.len() - act_dim;
+            g[mean_params..].iter_mut().for_each(|x| *x = 0.0);
+        }
         if g.iter().any(|x| !x.is_finite()) {
             bail!("trpo: the policy gradient is not finite");
         }
@@ -373,7 +380,7 @@ impl PolicyOptimizer for Trpo {
 
         // The value function, on the lambda-returns.
         let vf_loss = self.ac.fit_value(
-            &obs_norm,
+            &r.observations,
             &returns,
             cfg.vf_epochs,
             cfg.vf_minibatch,
