@@ -242,3 +242,43 @@ fn invalid_combinations_are_refused_with_the_keys_named() {
     let err = config("aeirl", &["imitation.g_steps=0"]).unwrap_err();
     assert!(err.contains("imitation.g_steps"), "{err}");
 }
+
+#[test]
+fn pretraining_on_the_demonstrations_alone_rewards_them_before_any_policy_sample() {
+    let expert_data = cloud(1.0, 256, 0.0);
+    let far = Batch::from_dataset(&cloud(-1.0, 256, 0.5), 0..256);
+    let expert = Batch::from_dataset(&expert_data, 0..256);
+    for algo in ["aeirl", "aeirl-vae", "aeirl-sigmoid"] {
+        let plain = config(algo, &[]).unwrap();
+        let pretrained = config(algo, &["reward.pretrain_steps=300"]).unwrap();
+        let (mut a, mut b) = (
+            build(&plain, &expert_data),
+            build(&pretrained, &expert_data),
+        );
+        assert!(
+            a.pretrain(&expert_data).unwrap().is_empty(),
+            "{algo}: off by default"
+        );
+        let stats = b.pretrain(&expert_data).unwrap();
+        let (first, last) = (stats["pretrain/error_first"], stats["pretrain/error_last"]);
+        assert!(
+            last < 0.5 * first,
+            "{algo}: reconstruction error {first} -> {last}"
+        );
+        // The pretrained model prefers the demonstrations to pairs it has not seen, and more so than
+        // the untrained one.
+        let gap = |m: &mut Box<dyn RewardModel>| {
+            mean(&m.reward(&expert).unwrap()) - mean(&m.reward(&far).unwrap())
+        };
+        let (gap_a, gap_b) = (gap(&mut a), gap(&mut b));
+        assert!(
+            gap_b > 0.0 && gap_b > gap_a,
+            "{algo}: gap {gap_a} -> {gap_b}"
+        );
+    }
+    let err = config("gail", &["reward.pretrain_steps=10"]).unwrap_err();
+    assert!(
+        err.contains("reward.pretrain_steps") && err.contains("discriminator logit"),
+        "{err}"
+    );
+}

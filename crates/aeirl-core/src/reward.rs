@@ -164,6 +164,12 @@ pub trait RewardModel: Send {
     /// One update on an expert batch and a policy batch of the same size.
     fn update(&mut self, expert: &Batch, policy: &Batch) -> Result<Stats>;
 
+    /// Learning from the demonstrations alone, once before the adversarial loop (an auto-encoder's
+    /// reconstruction of the expert data, say); returns statistics of it. Default: nothing.
+    fn pretrain(&mut self, _expert: &Dataset) -> Result<Stats> {
+        Ok(Stats::new())
+    }
+
     /// The representation the model scores from (a learned model's first hidden layer), row-major
     /// (len, dim), and `dim`. For analyses (t-SNE).
     fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)>;

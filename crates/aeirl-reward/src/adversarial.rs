@@ -24,6 +24,9 @@ fn default_true() -> bool {
 fn default_one() -> f64 {
     1.0
 }
+fn default_pretrain_batch() -> usize {
+    256
+}
 
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -51,6 +54,14 @@ pub struct AdversarialConfig {
     /// Weight of the score network's regulariser (a VAE's KL terms).
     #[serde(default = "default_one")]
     pub regularizer_weight: f64,
+    /// Adam steps on the expert data alone before the adversarial loop, minimising its score (an
+    /// auto-encoder's reconstruction error, plus a VAE's regulariser), so that the first rewards
+    /// already prefer expert-like pairs. Only for reconstruction-error scores. 0: none.
+    #[serde(default)]
+    pub pretrain_steps: usize,
+    /// Expert rows per pretraining step.
+    #[serde(default = "default_pretrain_batch")]
+    pub pretrain_batch: usize,
     #[serde(default)]
     pub backend: Backend,
 }
@@ -149,6 +160,18 @@ impl RewardConfig for AdversarialConfig {
                 "reward.gradient_penalty = {gp} needs the score network's input gradient, which reward.score.kind = \"{score}\" does not provide; set reward.gradient_penalty = 0"
             );
         }
+        if self.pretrain_steps > 0 {
+            ensure!(
+                output == ScoreKind::ReconstructionError,
+                "reward.pretrain_steps = {} pretrains a reconstruction error on the expert data alone, but reward.score.kind = \"{score}\" gives {}; set reward.pretrain_steps = 0",
+                self.pretrain_steps,
+                output.describe()
+            );
+            ensure!(
+                self.pretrain_batch >= 1,
+                "reward.pretrain_batch must be at least 1"
+            );
+        }
         if let Some(c) = self.weight_clip {
             ensure!(
                 c.is_finite() && c > 0.0,
@@ -179,6 +202,7 @@ impl RewardConfig for AdversarialConfig {
             gradient_penalty: self.gradient_penalty(),
             weight_clip: self.weight_clip,
             regularizer_weight: self.regularizer_weight,
+            pretrain: (self.pretrain_steps, self.pretrain_batch),
             normalize: self.normalize_observations,
             obs_rms: RunningMeanStd::with_min_std(obs_dim, self.normalizer_min_std),
             rng: rand_pcg::Pcg64::seed_from_u64(ctx.seed ^ 0xad7e_25a1),
@@ -201,6 +225,8 @@ pub struct Adversarial {
     gradient_penalty: f64,
     weight_clip: Option<f32>,
     regularizer_weight: f64,
+    /// (steps, batch) of pretraining on the expert data.
+    pretrain: (usize, usize),
     normalize: bool,
     pub obs_rms: RunningMeanStd,
     rng: rand_pcg::Pcg64,
@@ -311,6 +337,42 @@ impl RewardModel for Adversarial {
             self.score.clip_weights(c);
         }
         stats.insert("weights/reward_model".into(), self.score.weight_norm());
+        Ok(stats)
+    }
+
+    fn pretrain(&mut self, expert: &aeirl_core::dataset::Dataset) -> Result<Stats> {
+        let (steps, batch) = self.pretrain;
+        let mut stats = Stats::new();
+        if steps == 0 || expert.is_empty() {
+            return Ok(stats);
+        }
+        if self.normalize {
+            self.obs_rms.update(&expert.observations);
+        }
+        let dev = self.device.clone();
+        let mut first = None;
+        let mut last = 0.0;
+        for _ in 0..steps {
+            let rows: Vec<usize> = (0..batch)
+                .map(|_| self.rng.random_range(0..expert.len()))
+                .collect();
+            let x = self.input(&Batch::from_dataset(expert, rows), &dev);
+            let scored = self.score.score(&x, &mut self.rng);
+            let mut loss = scored.score.mean();
+            let error = scalar(&loss);
+            if let Some(reg) = scored.regularizer {
+                loss = loss + reg.mean().mul_scalar(self.regularizer_weight);
+            }
+            ensure!(
+                error.is_finite(),
+                "reward-model pretraining: the error is {error}"
+            );
+            first.get_or_insert(error);
+            last = error;
+            self.score.step(loss, self.lr);
+        }
+        stats.insert("pretrain/error_first".into(), first.unwrap_or(last));
+        stats.insert("pretrain/error_last".into(), last);
         Ok(stats)
     }
 

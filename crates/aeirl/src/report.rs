@@ -30,6 +30,35 @@ pub struct ReportArgs {
     /// give its reference rows), for the scaled-score comparison.
     #[arg(long)]
     pub paper: Option<PathBuf>,
+    /// The x-axis of the training curves: real env steps, or the authors' counted timesteps (the
+    /// lengths of the episodes that end in each iteration's last rollout, about a third).
+    #[arg(long, value_enum, default_value = "env-steps")]
+    pub x: XAxis,
+}
+
+/// What the training curves are drawn against.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum XAxis {
+    #[default]
+    EnvSteps,
+    CountedSteps,
+}
+
+impl XAxis {
+    /// The `eval.csv` column.
+    pub fn column(self) -> &'static str {
+        match self {
+            XAxis::EnvSteps => "env_steps",
+            XAxis::CountedSteps => "counted_steps",
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            XAxis::EnvSteps => "env steps",
+            XAxis::CountedSteps => "counted timesteps (the authors' counter)",
+        }
+    }
 }
 
 /// One finished run.
@@ -41,12 +70,16 @@ pub struct RunResult {
     pub noisy: bool,
     pub seed: u64,
     pub final_return: f64,
-    /// (env steps, mean evaluation return) of every evaluation.
+    /// (x, mean evaluation return) of every evaluation, x as the report's [`XAxis`] says.
     pub curve: Vec<(u64, f64)>,
+    /// The env steps and (for runs that recorded them) the authors' counted timesteps of the last
+    /// evaluation.
+    pub env_steps: u64,
+    pub counted_steps: Option<u64>,
 }
 
-/// Reads every run folder under `dir` that has a `run.json` and an `eval.csv`.
-pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
+/// Reads every run folder under `dir` that has a `run.json` and an `eval.csv`, its curve against `x`.
+pub fn collect(dir: &Path, x: XAxis) -> Result<Vec<RunResult>> {
     let mut out = Vec::new();
     let entries =
         std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
@@ -65,9 +98,26 @@ pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
                 .with_context(|| format!("{} has no `{k}`", meta.display()))
         };
         // A run that has just started has an empty eval.csv; one that has not finished is left out.
-        let curve = match crate::metrics::evaluations(&evals) {
+        let by_env_steps = match crate::metrics::evaluations(&evals) {
             Ok(c) if !c.is_empty() => c,
             _ => continue,
+        };
+        // Runs from before step accounting have no counted_steps column.
+        let counted: Option<Vec<u64>> =
+            crate::metrics::read_columns(&evals, &[XAxis::CountedSteps.column()])
+                .ok()
+                .map(|rows| rows.into_iter().map(|r| r[0] as u64).collect());
+        let curve = match (x, &counted) {
+            (XAxis::EnvSteps, _) => by_env_steps.clone(),
+            (XAxis::CountedSteps, Some(c)) if c.len() == by_env_steps.len() => c
+                .iter()
+                .zip(&by_env_steps)
+                .map(|(&c, &(_, ret))| (c, ret))
+                .collect(),
+            (XAxis::CountedSteps, _) => bail!(
+                "{} has no counted_steps column (a run from before step accounting): draw its curves with --x env-steps",
+                evals.display()
+            ),
         };
         if !run.join("done").is_file() && run.join("checkpoint").exists() {
             tracing::warn!(
@@ -77,6 +127,8 @@ pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
             continue;
         }
         let final_return = curve.last().expect("not empty").1;
+        let env_steps = by_env_steps.last().expect("not empty").0;
+        let counted_steps = counted.and_then(|c| c.last().copied());
         let seed = get("seed")?;
         // Axes other than the algorithm, task, noise and seed (an ablation's `optimizer.gamma`, say)
         // make rows of their own.
@@ -95,6 +147,8 @@ pub fn collect(dir: &Path) -> Result<Vec<RunResult>> {
                 .with_context(|| format!("{}: seed `{seed}` is not an integer", meta.display()))?,
             final_return,
             curve,
+            env_steps,
+            counted_steps,
         });
     }
     Ok(out)
@@ -151,6 +205,32 @@ pub fn curve_panels(runs: &[RunResult], noisy: bool) -> Vec<(String, Vec<crate::
             (task, series)
         })
         .collect()
+}
+
+/// The budget the runs ended at, in both units: env steps and the authors' counted timesteps.
+pub fn budget(runs: &[RunResult]) -> String {
+    let (lo, hi) = runs.iter().fold((u64::MAX, 0), |(lo, hi), r| {
+        (lo.min(r.env_steps), hi.max(r.env_steps))
+    });
+    let steps = if lo == hi {
+        format!("{lo}")
+    } else {
+        format!("{lo} to {hi}")
+    };
+    let counted: Vec<f64> = runs
+        .iter()
+        .filter_map(|r| r.counted_steps.map(|c| c as f64))
+        .collect();
+    let counted = if counted.is_empty() {
+        String::new()
+    } else {
+        let (m, _) = mean_std(&counted);
+        format!(
+            "; the authors' counter (the lengths of the episodes that end in each iteration's last rollout) gives {m:.0} timesteps on average over the {} runs that record it",
+            counted.len()
+        )
+    };
+    format!("Budget: the runs end at {steps} env steps{counted}.\n\n")
 }
 
 /// Mean and (population) standard deviation.
@@ -460,7 +540,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     crate::link_plugins();
     let mut runs = Vec::new();
     for dir in &args.runs {
-        runs.extend(collect(dir)?);
+        runs.extend(collect(dir, args.x)?);
     }
     if runs.is_empty() {
         bail!(
@@ -498,7 +578,10 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     }
     std::fs::write(out.join("tables.md"), &md)?;
     std::fs::write(out.join("tables.csv"), csv.join("\n") + "\n")?;
-    let mut curves = vec!["setting,algorithm,task,env_steps,mean,std,seeds".to_string()];
+    let mut curves = vec![format!(
+        "setting,algorithm,task,{},mean,std,seeds",
+        args.x.column()
+    )];
     curves.extend(curve_rows(&runs));
     std::fs::write(out.join("curves.csv"), curves.join("\n") + "\n")?;
     let mut figures = String::new();
@@ -506,7 +589,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         let panels = curve_panels(&runs, noisy);
         if !panels.is_empty() {
             let file = format!("curves-{name}.png");
-            crate::plot::curves(&panels, "env steps", "ground-truth return")
+            crate::plot::curves(&panels, args.x.label(), "ground-truth return")
                 .save(&out.join(&file))?;
             figures.push_str(&format!(
                 "![training curves, {name} demonstrations]({file})\n\n"
@@ -530,8 +613,9 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         paper.as_ref(),
     ));
     readme.push_str("\n## Tables\n\n");
+    readme.push_str(&budget(&runs));
     readme.push_str(&md);
-    readme.push_str("## Training curves\n\nGround-truth return of the policy's mode (10 episodes) against env steps; mean ± std over seeds. Data: `curves.csv`.\n\n");
+    readme.push_str(&format!("## Training curves\n\nGround-truth return of the policy's mode (10 episodes) against {}; mean ± std over seeds. Data: `curves.csv`.\n\n", args.x.label()));
     readme.push_str(&figures);
     let analysis = analyses(&out)?;
     if !analysis.is_empty() {
@@ -672,7 +756,7 @@ mod tests {
             r#"{"algo": "gail", "env": "hopper", "noise": "clean", "optimizer.gamma": "0.9999", "seed": "0"}"#,
             &format!("{header}0,5,1,0\n"),
         );
-        let mut runs = collect(dir.path()).unwrap();
+        let mut runs = collect(dir.path(), XAxis::EnvSteps).unwrap();
         // An ablation axis names its own row.
         let ablation = runs.pop().unwrap();
         assert_eq!(ablation.algo, "gail optimizer.gamma=0.9999");
@@ -687,6 +771,8 @@ mod tests {
                     seed: 3,
                     final_return: 250.5,
                     curve: vec![(0, 10.0), (1000, 250.5)],
+                    env_steps: 1000,
+                    counted_steps: None,
                 },
                 RunResult {
                     algo: "bc".into(),
@@ -695,6 +781,8 @@ mod tests {
                     seed: 0,
                     final_return: 7.0,
                     curve: vec![(0, 7.0)],
+                    env_steps: 0,
+                    counted_steps: None,
                 },
             ]
         );
@@ -712,6 +800,39 @@ mod tests {
                 "noisy,gail,hopper,0,15,5,2",
                 "noisy,gail,hopper,1000,250.5,0,1"
             ]
+        );
+        // These runs predate step accounting: no counted-steps curves, said plainly.
+        let err = collect(dir.path(), XAxis::CountedSteps).unwrap_err();
+        assert!(err.to_string().contains("--x env-steps"), "{err}");
+    }
+
+    #[test]
+    fn curves_follow_either_step_count() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path().join("r");
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(
+            d.join("run.json"),
+            r#"{"algo": "aeirl", "env": "hopper", "seed": "0"}"#,
+        )
+        .unwrap();
+        std::fs::write(
+            d.join("eval.csv"),
+            "counted_steps,env_steps,eval/return_mean,eval/return_std,iteration\n0,0,5,1,0\n1000,3072,50,2,1\n",
+        )
+        .unwrap();
+        let by_env = collect(dir.path(), XAxis::EnvSteps).unwrap();
+        let by_counted = collect(dir.path(), XAxis::CountedSteps).unwrap();
+        assert_eq!(by_env[0].curve, vec![(0, 5.0), (3072, 50.0)]);
+        assert_eq!(by_counted[0].curve, vec![(0, 5.0), (1000, 50.0)]);
+        assert_eq!(
+            (by_env[0].env_steps, by_env[0].counted_steps),
+            (3072, Some(1000))
+        );
+        let line = budget(&by_env);
+        assert!(
+            line.contains("3072 env steps") && line.contains("1000 timesteps"),
+            "{line}"
         );
     }
 }

@@ -164,6 +164,19 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
         if bc.warm_start > 0 && !args.resume {
             run.behaviour_cloning(data, env.as_mut(), bc.warm_start, false, false)?;
         }
+        if let Some(model) = run.reward.as_mut()
+            && !args.resume
+        {
+            let stats = model.pretrain(data).context("reward-model pretraining")?;
+            if let (Some(first), Some(last)) = (
+                stats.get("pretrain/error_first"),
+                stats.get("pretrain/error_last"),
+            ) {
+                tracing::info!(
+                    "reward model pretrained on the demonstrations: error {first:.3} -> {last:.3}"
+                );
+            }
+        }
     }
     run.train_policy(expert.as_ref(), env.as_mut(), args.resume)?;
     run.finish(&spec.id)

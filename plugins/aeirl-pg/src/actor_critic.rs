@@ -26,6 +26,9 @@ pub struct NetworkConfig {
     /// its initial value, or at what a behaviour-cloning warm start left; behaviour cloning trains it
     /// either way.
     pub train_log_std: bool,
+    /// A floor under the log standard deviation, applied after every update (none if unset): keeps
+    /// the policy exploring while a learned reward is still catching up with it.
+    pub min_log_std: Option<f32>,
     /// Weight initialisation of the policy and value networks: `default` (burn's) or `normc` (the
     /// authors' and OpenAI baselines': unit-norm weight columns, 0.01 for the policy mean's output
     /// layer, zero biases).
@@ -48,6 +51,7 @@ impl Default for NetworkConfig {
             hidden: vec![64, 64],
             init_log_std: 0.0,
             train_log_std: true,
+            min_log_std: None,
             init: Init::Default,
             normalize_observations: true,
             obs_clip: 5.0,
@@ -123,8 +127,18 @@ impl ActorCritic {
         self.device.clone().without_autodiff()
     }
 
-    /// Refreshes the acting copy after the policy changed.
+    /// Refreshes the acting copy after the policy changed (flooring the log-std first, if asked).
     pub fn sync(&mut self) {
+        if let Some(min) = self.config.min_log_std
+            && values(self.policy.log_std.val()).iter().any(|&x| x < min)
+        {
+            let mut flat = flat_params(&self.policy);
+            let n = flat.len();
+            flat[n - self.act_dim..]
+                .iter_mut()
+                .for_each(|x| *x = x.max(min));
+            self.policy = aeirl_nn::params::set_flat_params(self.policy.clone(), &flat);
+        }
         self.policy_inf = self.policy.valid();
         self.policy_std = values(self.policy_inf.log_std.val().exp());
     }

@@ -177,3 +177,26 @@ fn the_normaliser_can_count_every_value_minibatch() {
         assert!((counted - want).abs() < 1e-6, "{in_value_fit}: {counted}");
     }
 }
+
+#[test]
+fn a_floored_log_std_stops_at_its_floor() {
+    let obs: Vec<f32> = (0..64 * 4)
+        .map(|i| ((i * 37 % 101) as f32 / 50.0) - 1.0)
+        .collect();
+    let act: Vec<f32> = obs.chunks(4).map(|o| o[0].tanh()).collect();
+    let config = NetworkConfig {
+        min_log_std: Some(-0.5),
+        ..NetworkConfig::default()
+    };
+    let mut ac = ActorCritic::new(4, 1, &config, 3);
+    for _ in 0..300 {
+        ac.clone_step(&obs, &act, BcLoss::SampleMse, 3e-3).unwrap();
+    }
+    let ls = values(ac.policy_inf.log_std.val())[0];
+    assert_eq!(ls, -0.5, "held at the floor");
+    assert_eq!(
+        values(ac.policy.log_std.val())[0],
+        -0.5,
+        "in the trained copy too"
+    );
+}
