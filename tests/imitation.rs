@@ -180,3 +180,49 @@ fn bc_resumes_from_its_checkpoint() {
     let log = std::fs::read_to_string(dir.path().join("bc.csv")).unwrap();
     assert_eq!(log.lines().count(), 1 + 3, "bc.csv appended:\n{log}");
 }
+
+#[test]
+fn a_budget_in_counted_timesteps_stops_where_the_authors_counter_says() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = run(
+        "gail",
+        dir.path(),
+        &[
+            "train.unit=counted_steps",
+            "train.total_steps=5000",
+            "train.cadence_unit=iterations",
+            "train.eval_every=2",
+            "train.checkpoint_every=2",
+        ],
+    )
+    .unwrap();
+    let metrics = aeirl::metrics::read_columns(
+        &dir.path().join("metrics.csv"),
+        &["iteration", "env_steps", "counted_steps"],
+    )
+    .unwrap();
+    let last = metrics.last().unwrap();
+    let before = &metrics[metrics.len() - 2];
+    assert!(last[2] >= 5000.0 && before[2] < 5000.0, "{metrics:?}");
+    assert_eq!(out.state.counted_steps as f64, last[2]);
+    for (prev, row) in metrics.iter().zip(&metrics[1..]) {
+        // Per iteration, at most the last of its 3 rollouts (1024 steps) ends episodes that count,
+        // each at most 1000 steps long from before it: never more than the 3 rollouts.
+        let counted = row[2] - prev[2];
+        assert!((0.0..=3072.0).contains(&counted), "{prev:?} -> {row:?}");
+        assert_eq!(row[1] - prev[1], 3072.0);
+    }
+    // About a third of the env steps.
+    let ratio = last[2] / last[1];
+    assert!((0.2..0.5).contains(&ratio), "counted / env steps = {ratio}");
+    let evals = aeirl::metrics::read_columns(&dir.path().join("eval.csv"), &["iteration"]).unwrap();
+    let iterations: Vec<f64> = evals.iter().map(|r| r[0]).collect();
+    assert!(
+        iterations[..iterations.len() - 1]
+            .iter()
+            .enumerate()
+            .all(|(i, &it)| it == 2.0 * i as f64),
+        "every 2 iterations, and at the end: {iterations:?}"
+    );
+    assert_eq!(*iterations.last().unwrap(), last[0]);
+}
