@@ -41,6 +41,9 @@ pub struct NetworkConfig {
     /// Also update the normaliser on every value-function minibatch, as the authors' TRPO does (so
     /// each observation is counted 1 + vf_epochs times), not only once per batch.
     pub normalizer_in_value_fit: bool,
+    /// Divide the rewards by the running standard deviation of the discounted return (SB3's
+    /// VecNormalize), clipped to +-10, before advantages and value targets are computed.
+    pub normalize_rewards: bool,
     /// `flex` (default) or `ndarray`.
     pub backend: Backend,
 }
@@ -57,6 +60,7 @@ impl Default for NetworkConfig {
             obs_clip: 5.0,
             obs_min_std: 0.0,
             normalizer_in_value_fit: false,
+            normalize_rewards: false,
             backend: Backend::Flex,
         }
     }
@@ -66,6 +70,41 @@ impl Default for NetworkConfig {
 struct SavedState {
     obs_rms: RunningMeanStd,
     rng: rand_pcg::Pcg64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    reward_scale: Option<RewardScale>,
+}
+
+/// The running statistics of `normalize_rewards`: each copy's discounted return so far, and the
+/// running variance of those returns.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RewardScale {
+    pub returns: Vec<f64>,
+    pub rms: RunningMeanStd,
+}
+
+impl RewardScale {
+    /// The rewards of `r` divided by the running std of the discounted return, clipped to +-10.
+    fn scale(&mut self, r: &aeirl_core::Rollout, gamma: f32) -> Vec<f32> {
+        let n = r.num_envs;
+        if self.returns.len() != n {
+            self.returns = vec![0.0; n];
+        }
+        let mut seen = Vec::with_capacity(r.len());
+        for row in 0..r.len() {
+            let e = row % n;
+            self.returns[e] = self.returns[e] * gamma as f64 + r.rewards[row] as f64;
+            seen.push(self.returns[e] as f32);
+            if r.terminated[row] || r.truncated[row] {
+                self.returns[e] = 0.0;
+            }
+        }
+        self.rms.update(&seen);
+        let std = (self.rms.var[0] + 1e-8).sqrt();
+        r.rewards
+            .iter()
+            .map(|&x| ((x as f64 / std) as f32).clamp(-10.0, 10.0))
+            .collect()
+    }
 }
 
 pub struct ActorCritic {
@@ -81,6 +120,8 @@ pub struct ActorCritic {
     /// Adam for behaviour cloning of the policy (made at the first cloning step; not checkpointed).
     pub bc_opt: Option<aeirl_nn::burn::optim::ModuleOptimizer>,
     pub obs_rms: RunningMeanStd,
+    /// `normalize_rewards`' statistics (None when off).
+    pub reward_scale: Option<RewardScale>,
     pub rng: rand_pcg::Pcg64,
     pub config: NetworkConfig,
     pub obs_dim: usize,
@@ -114,6 +155,10 @@ impl ActorCritic {
             value_opt: AdamConfig::new().with_epsilon(1e-8).init(),
             bc_opt: None,
             obs_rms: RunningMeanStd::with_min_std(obs_dim, config.obs_min_std),
+            reward_scale: config.normalize_rewards.then(|| RewardScale {
+                returns: Vec::new(),
+                rms: RunningMeanStd::new(1),
+            }),
             rng: rand_pcg::Pcg64::seed_from_u64(seed ^ 0x5eed_ac70),
             config: config.clone(),
             obs_dim,
@@ -235,6 +280,7 @@ impl ActorCritic {
         let state = SavedState {
             obs_rms: self.obs_rms.clone(),
             rng: self.rng.clone(),
+            reward_scale: self.reward_scale.clone(),
         };
         std::fs::write(
             dir.join("actor_critic.json"),
@@ -266,20 +312,34 @@ impl ActorCritic {
         );
         self.obs_rms = state.obs_rms;
         self.rng = state.rng;
+        if self.reward_scale.is_some() {
+            self.reward_scale = state.reward_scale.or(self.reward_scale.take());
+        }
         self.sync();
         Ok(())
     }
 
     /// GAE advantages (standardised if asked) and value targets for a rollout, with the values it
-    /// used, all under the current normaliser.
+    /// used, all under the current normaliser (the rewards scaled first if `normalize_rewards`).
     pub fn advantages(
-        &self,
+        &mut self,
         r: &aeirl_core::Rollout,
         gamma: f32,
         lambda: f32,
         bootstrap_timeouts: bool,
         standardize: bool,
     ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let scaled;
+        let r = match self.reward_scale.as_mut() {
+            Some(scale) => {
+                scaled = aeirl_core::Rollout {
+                    rewards: scale.scale(r, gamma),
+                    ..r.clone()
+                };
+                &scaled
+            }
+            None => r,
+        };
         let p = crate::gae::plan(r, bootstrap_timeouts);
         let values = self.values_of(self.normalized(&r.observations));
         let extra = self.values_of(self.normalized(&p.extra_observations));
@@ -375,4 +435,58 @@ pub fn explained_variance(pred: &[f32], target: &[f32]) -> f64 {
     let rmean = resid.iter().sum::<f64>() / n;
     let rvar = resid.iter().map(|r| (r - rmean).powi(2)).sum::<f64>() / n;
     if var == 0.0 { 0.0 } else { 1.0 - rvar / var }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rollout(scale: f32) -> aeirl_core::Rollout {
+        let rows = 2000;
+        aeirl_core::Rollout {
+            num_envs: 1,
+            steps: rows,
+            obs_dim: 1,
+            act_dim: 1,
+            observations: vec![0.0; rows],
+            actions: vec![0.0; rows],
+            rewards: (0..rows)
+                .map(|i| scale * (1.0 + (i as f32 * 0.37).sin()))
+                .collect(),
+            env_rewards: vec![0.0; rows],
+            terminated: (0..rows).map(|i| i % 100 == 99).collect(),
+            truncated: vec![false; rows],
+            ..aeirl_core::Rollout::default()
+        }
+    }
+
+    #[test]
+    fn scaled_rewards_give_returns_of_unit_std_whatever_the_reward_scale() {
+        let fresh = || RewardScale {
+            returns: Vec::new(),
+            rms: RunningMeanStd::new(1),
+        };
+        let (small, large) = (rollout(0.01), rollout(100.0));
+        let a = fresh().scale(&small, 0.99);
+        let b = fresh().scale(&large, 0.99);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-4 * x.abs().max(1.0), "{x} vs {y}");
+        }
+        // The discounted returns of the scaled rewards have a std of about 1.
+        let mut ret = 0.0f64;
+        let returns: Vec<f64> = a
+            .iter()
+            .enumerate()
+            .map(|(i, &r)| {
+                ret = ret * 0.99 + r as f64;
+                let out = ret;
+                if i % 100 == 99 {
+                    ret = 0.0;
+                }
+                out
+            })
+            .collect();
+        let (m, sd) = aeirl_core::dataset::mean_std(&returns);
+        assert!((sd - 1.0).abs() < 0.05, "std {sd} (mean {m})");
+    }
 }
