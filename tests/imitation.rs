@@ -226,3 +226,78 @@ fn a_budget_in_counted_timesteps_stops_where_the_authors_counter_says() {
     );
     assert_eq!(*iterations.last().unwrap(), last[0]);
 }
+
+/// A reward model that records the policy rows of every update (as bit patterns of their
+/// observations), to see what the trainer hands it.
+mod recorder {
+    use aeirl_core::reward::{Batch, RewardConfig, RewardContext, RewardModel};
+    use serde::{Deserialize, Serialize};
+    use std::collections::BTreeSet;
+    use std::sync::Mutex;
+
+    pub static UPDATES: Mutex<Vec<(usize, BTreeSet<Vec<u32>>)>> = Mutex::new(Vec::new());
+
+    #[derive(Debug, Default, Serialize, Deserialize)]
+    pub struct RecorderConfig {}
+
+    #[typetag::serde(name = "test-recorder")]
+    impl RewardConfig for RecorderConfig {
+        fn build(&self, _: &RewardContext) -> anyhow::Result<Box<dyn RewardModel>> {
+            Ok(Box::new(Recorder))
+        }
+    }
+
+    aeirl_core::register_plugin!(dyn RewardConfig, RecorderConfig, "records its updates");
+
+    struct Recorder;
+
+    impl RewardModel for Recorder {
+        fn reward(&mut self, batch: &Batch) -> anyhow::Result<Vec<f32>> {
+            Ok(vec![1.0; batch.len()])
+        }
+        fn update(&mut self, _: &Batch, policy: &Batch) -> anyhow::Result<aeirl_core::Stats> {
+            let rows = (0..policy.len())
+                .map(|i| policy.observation(i).iter().map(|x| x.to_bits()).collect())
+                .collect();
+            UPDATES.lock().unwrap().push((policy.len(), rows));
+            Ok(aeirl_core::Stats::new())
+        }
+        fn latent(&mut self, _: &Batch) -> anyhow::Result<(Vec<f32>, usize)> {
+            anyhow::bail!("no latent")
+        }
+        fn save(&self, _: &std::path::Path) -> anyhow::Result<()> {
+            Ok(())
+        }
+        fn load(&mut self, _: &std::path::Path) -> anyhow::Result<()> {
+            Ok(())
+        }
+    }
+}
+
+#[test]
+fn the_reward_model_learns_from_the_last_policy_buffer_rollouts() {
+    let dir = tempfile::tempdir().unwrap();
+    // Two iterations of 3 rollouts of 1024 steps; a buffer of 6 rollouts, minibatches as large as it.
+    run(
+        "gail",
+        dir.path(),
+        &[
+            "reward={kind = \"test-recorder\"}",
+            "train.total_steps=6144",
+            "imitation.policy_buffer=6",
+            "imitation.reward_batch=100000",
+        ],
+    )
+    .unwrap();
+    let updates = std::mem::take(&mut *recorder::UPDATES.lock().unwrap());
+    assert_eq!(updates.len(), 2);
+    assert_eq!(
+        (updates[0].0, updates[1].0),
+        (3072, 6144),
+        "all rows of 3, then 6 rollouts"
+    );
+    assert!(
+        updates[1].1.is_superset(&updates[0].1),
+        "the second update still sees the first iteration's rollouts"
+    );
+}

@@ -33,8 +33,12 @@ pub struct ImitationConfig {
     pub episodes: Option<usize>,
     /// Policy updates per iteration (each on a fresh rollout relabelled by the reward model).
     pub g_steps: usize,
-    /// Reward-model updates per iteration, on minibatches of the iteration's last rollout.
+    /// Reward-model updates per iteration, on minibatches of the last `policy_buffer` rollouts.
     pub d_steps: usize,
+    /// How many of the most recent rollouts (of `optimizer.steps_per_update` steps each) the reward
+    /// model's policy samples come from: 1 (the authors') is the iteration's last rollout, 3 all of
+    /// the iteration's at the paper's schedule, more reach back into earlier iterations.
+    pub policy_buffer: usize,
     /// Policy (and as many expert) samples per reward-model update.
     pub reward_batch: usize,
     /// How minibatches of expert rows (reward-model updates, behaviour cloning) and of the rollout
@@ -56,6 +60,7 @@ impl Default for ImitationConfig {
             episodes: None,
             g_steps: 3,
             d_steps: 1,
+            policy_buffer: 1,
             reward_batch: 1024,
             minibatches: Minibatches::Independent,
             noise: NoiseConfig::default(),
@@ -189,6 +194,10 @@ impl ImitationConfig {
     /// Checks the schedule; messages name the key.
     pub fn validate(&self) -> Result<()> {
         ensure!(self.g_steps >= 1, "imitation.g_steps must be at least 1");
+        ensure!(
+            self.policy_buffer >= 1,
+            "imitation.policy_buffer must be at least 1 (rollouts)"
+        );
         ensure!(
             self.reward_batch >= 1,
             "imitation.reward_batch must be at least 1"

@@ -448,6 +448,10 @@ impl Run<'_> {
         }
         let minibatches = config.imitation.minibatches;
         let mut expert_rows = expert.map(|d| RowSampler::new(d.len(), minibatches));
+        // The most recent rollouts, the reward model's policy samples.
+        let keep_rollouts = config.imitation.policy_buffer;
+        let mut recent_policy: std::collections::VecDeque<Batch> =
+            std::collections::VecDeque::with_capacity(keep_rollouts + 1);
 
         while self.state.at(unit) < train.total_steps {
             // Seconds spent in each phase of this iteration (metrics columns `time/*`).
@@ -495,29 +499,40 @@ impl Run<'_> {
                 self.state.episodes += r.episodes.len() as u64;
                 recent.extend(r.episodes.iter().map(|e| e.ret));
                 row.extend(stats);
+                if imitating {
+                    recent_policy.push_back(Batch::from_rollout_all(&r));
+                    if recent_policy.len() > keep_rollouts {
+                        recent_policy.pop_front();
+                    }
+                }
                 rollout = Some(r);
             }
             // The authors' counter: the lengths of the episodes that ended in the last rollout.
             if let Some(r) = &rollout {
                 self.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
             }
-            if let (Some(model), Some(data), Some(r), Some(expert_rows)) =
-                (self.reward.as_mut(), expert, &rollout, expert_rows.as_mut())
+            if let (Some(model), Some(data), Some(expert_rows)) =
+                (self.reward.as_mut(), expert, expert_rows.as_mut())
                 && model.is_learned()
+                && !recent_policy.is_empty()
             {
                 let t = Instant::now();
-                let mut policy_rows = RowSampler::new(r.len(), Minibatches::Epochs);
+                let mut pool = recent_policy[0].clone();
+                for b in recent_policy.iter().skip(1) {
+                    pool.append(b);
+                }
+                let mut policy_rows = RowSampler::new(pool.len(), Minibatches::Epochs);
                 for _ in 0..d_steps {
-                    let n = config.imitation.reward_batch.min(r.len());
+                    let n = config.imitation.reward_batch.min(pool.len());
                     let order = match minibatches {
                         Minibatches::Independent => {
-                            let mut order = imitation::shuffled(r.len(), &mut rng);
+                            let mut order = imitation::shuffled(pool.len(), &mut rng);
                             order.truncate(n);
                             order
                         }
                         Minibatches::Epochs => policy_rows.draw(n, &mut rng),
                     };
-                    let policy = Batch::from_rollout(r, order);
+                    let policy = pool.select(order);
                     let expert = Batch::from_dataset(data, expert_rows.draw(n, &mut rng));
                     let stats = match model.update(&expert, &policy) {
                         Ok(s) => s,
