@@ -29,6 +29,17 @@ pub fn train_pendulum(
     sets: Vec<String>,
     resume: bool,
 ) -> anyhow::Result<aeirl::train::TrainOutcome> {
+    train_pendulum_seeded(algo, dir, sets, resume, 0)
+}
+
+/// [`train_pendulum`] with another seed.
+pub fn train_pendulum_seeded(
+    algo: &str,
+    dir: &Path,
+    sets: Vec<String>,
+    resume: bool,
+    seed: u64,
+) -> anyhow::Result<aeirl::train::TrainOutcome> {
     aeirl::train::train(
         &aeirl::train::TrainArgs {
             config: aeirl::cli::ConfigArgs {
@@ -39,7 +50,7 @@ pub fn train_pendulum(
             },
             run_dir: Some(dir.to_path_buf()),
             resume,
-            seed: Some(0),
+            seed: Some(seed),
         },
         aeirl::train::Objective::Imitation,
     )
