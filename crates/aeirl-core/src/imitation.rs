@@ -48,6 +48,12 @@ pub struct ImitationConfig {
     /// row has been drawn, so each epoch visits every row once; an iteration's `d_steps` minibatches
     /// partition its rollout when `d_steps * reward_batch` is the rollout's length).
     pub minibatches: Minibatches,
+    /// Perturb the expert's actions in every reward-model minibatch by the policy's current
+    /// exploration noise, N(0, sigma_pi^2) per action dimension: the reward model then compares the
+    /// demonstrations as the learner would act them, and cannot tell the two apart by the learner's
+    /// noise alone (the demonstrations are an expert's mode; the learner's samples are its mean plus
+    /// noise). Needs an optimiser with Gaussian exploration (TRPO, PPO).
+    pub match_exploration_noise: bool,
     pub noise: NoiseConfig,
     pub bc: BcConfig,
 }
@@ -63,6 +69,7 @@ impl Default for ImitationConfig {
             policy_buffer: 1,
             reward_batch: 1024,
             minibatches: Minibatches::Independent,
+            match_exploration_noise: false,
             noise: NoiseConfig::default(),
             bc: BcConfig::default(),
         }

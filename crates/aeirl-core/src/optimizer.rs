@@ -83,6 +83,12 @@ pub trait PolicyOptimizer: Send {
         Stats::new()
     }
 
+    /// The standard deviation of the policy's exploration noise per action dimension, for a policy
+    /// that acts as its mode plus state-independent Gaussian noise (None otherwise).
+    fn exploration_std(&self) -> Option<Vec<f32>> {
+        None
+    }
+
     /// The policy as a target of behaviour cloning, if this optimiser's policy can be trained on
     /// demonstrated actions.
     fn cloning(&mut self) -> Option<&mut dyn CloningTarget> {

@@ -21,6 +21,7 @@ use aeirl_core::{Environment, PolicyOptimizer, Stats, VecEnv};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use rand::SeedableRng;
+use rand_distr::Distribution;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -522,6 +523,18 @@ impl Run<'_> {
                     pool.append(b);
                 }
                 let mut policy_rows = RowSampler::new(pool.len(), Minibatches::Epochs);
+                let exploration_std = if config.imitation.match_exploration_noise {
+                    let std = self.optimizer.exploration_std().context(
+                        "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
+                    )?;
+                    row.insert(
+                        "reward/expert_action_noise".into(),
+                        std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
+                    );
+                    Some(std)
+                } else {
+                    None
+                };
                 for _ in 0..d_steps {
                     let n = config.imitation.reward_batch.min(pool.len());
                     let order = match minibatches {
@@ -533,7 +546,13 @@ impl Run<'_> {
                         Minibatches::Epochs => policy_rows.draw(n, &mut rng),
                     };
                     let policy = pool.select(order);
-                    let expert = Batch::from_dataset(data, expert_rows.draw(n, &mut rng));
+                    let mut expert = Batch::from_dataset(data, expert_rows.draw(n, &mut rng));
+                    if let Some(std) = &exploration_std {
+                        for (i, a) in expert.actions.iter_mut().enumerate() {
+                            let z: f32 = rand_distr::StandardNormal.sample(&mut rng);
+                            *a += std[i % std.len()] * z;
+                        }
+                    }
                     let stats = match model.update(&expert, &policy) {
                         Ok(s) => s,
                         Err(e) => {

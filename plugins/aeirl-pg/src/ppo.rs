@@ -267,4 +267,8 @@ impl PolicyOptimizer for Ppo {
     fn weight_norms(&self) -> Stats {
         self.ac.weight_norms()
     }
+
+    fn exploration_std(&self) -> Option<Vec<f32>> {
+        Some(self.ac.policy_std.clone())
+    }
 }
