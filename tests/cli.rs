@@ -329,7 +329,7 @@ fn a_missing_checkpoint_is_a_clear_error() {
 #[test]
 fn train_refuses_bad_imitation_configs_in_one_line() {
     let dir = tempfile::tempdir().unwrap();
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 9] = [
         (
             &[
                 "--algo",
@@ -348,6 +348,22 @@ fn train_refuses_bad_imitation_configs_in_one_line() {
         (
             &["--algo", "gail", "--set", "imitation.episodes=99"],
             "imitation.episodes = 99",
+        ),
+        (
+            &["--algo", "gail", "--set", "optimizer.network.hidden=[0]"],
+            "optimizer.network.hidden must list",
+        ),
+        (
+            &["--algo", "gail", "--set", "optimizer.network.obs_clip=-1"],
+            "optimizer.network.obs_clip must be > 0",
+        ),
+        (
+            &["--algo", "aeirl", "--set", "imitation.bc.train_fraction=0"],
+            "imitation.bc.train_fraction must lie in (0, 1]",
+        ),
+        (
+            &["--algo", "gail", "--set", "reward.pretrain_steps=5"],
+            "reward.pretrain_steps = 5 pretrains a reconstruction error",
         ),
     ];
     for (extra, expected) in cases {

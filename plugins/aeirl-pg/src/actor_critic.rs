@@ -66,6 +66,37 @@ impl Default for NetworkConfig {
     }
 }
 
+impl NetworkConfig {
+    /// Checks the values; messages name the key under `optimizer.network`.
+    pub fn validate(&self) -> Result<()> {
+        anyhow::ensure!(
+            !self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0),
+            "optimizer.network.hidden must list at least one positive width"
+        );
+        anyhow::ensure!(
+            self.init_log_std.is_finite(),
+            "optimizer.network.init_log_std must be finite"
+        );
+        if let Some(min) = self.min_log_std {
+            anyhow::ensure!(
+                min.is_finite(),
+                "optimizer.network.min_log_std must be finite, not {min}"
+            );
+        }
+        anyhow::ensure!(
+            self.obs_clip > 0.0,
+            "optimizer.network.obs_clip must be > 0, not {}",
+            self.obs_clip
+        );
+        anyhow::ensure!(
+            self.obs_min_std.is_finite() && self.obs_min_std >= 0.0,
+            "optimizer.network.obs_min_std must be >= 0, not {}",
+            self.obs_min_std
+        );
+        Ok(())
+    }
+}
+
 #[derive(Serialize, Deserialize)]
 struct SavedState {
     obs_rms: RunningMeanStd,

@@ -70,6 +70,7 @@ impl PpoConfig {
         if self.steps_per_update == 0 || self.epochs == 0 || self.minibatch == 0 {
             bail!("ppo: steps_per_update, epochs and minibatch must be positive");
         }
+        self.network.validate()?;
         let mut ac = ActorCritic::new(
             spec.observation_space.dim(),
             spec.action_space.dim(),

@@ -83,6 +83,7 @@ impl OptimizerConfig for TrpoConfig {
         if self.steps_per_update == 0 || self.cg_iters == 0 || self.max_kl <= 0.0 {
             bail!("trpo: steps_per_update and cg_iters must be positive, and max_kl > 0");
         }
+        self.network.validate()?;
         if self.gradient_variance_batches == 1 {
             bail!("trpo: gradient_variance_batches = 1 has no variance; use 0 (off) or at least 2");
         }
