@@ -89,6 +89,8 @@ fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
     let policy = Batch::from_dataset(&policy_data, 0..256);
     let variants = ALGOS.iter().map(|a| (*a, vec![])).chain([
         ("aeirl", vec!["reward.score.target=input"]),
+        ("aeirl", vec!["reward.score.target=expert-std"]),
+        ("aeirl", vec!["imitation.match_exploration_noise=true"]),
         ("aeirl", vec!["reward.score.reduction=mean"]),
         ("aeirl-vae", vec!["reward.score.target=input"]),
         (
@@ -166,6 +168,37 @@ fn the_reconstruction_target_and_reduction_options_take_effect() {
             "{algo}: reduction"
         );
     }
+    // In the expert's units the error does not depend on the data's own units: the same data with
+    // its observations in centimetres instead of metres scores (almost) the same, where the raw target
+    // makes the error grow with the square of the scale.
+    let mut scaled = data.clone();
+    scaled.observations.iter_mut().for_each(|x| *x *= 100.0);
+    scaled
+        .next_observations
+        .iter_mut()
+        .for_each(|x| *x *= 100.0);
+    let scaled_batch = Batch::from_dataset(&scaled, 0..64);
+    let mut scaled_other = other.clone();
+    scaled_other
+        .observations
+        .iter_mut()
+        .for_each(|x| *x *= 100.0);
+    let reward_of = |d: &Dataset, b: &Batch, o: &Batch, sets: &[&str]| {
+        let mut model = build(&config("aeirl", sets).unwrap(), d);
+        model.update(b, o).unwrap();
+        mean(&model.reward(b).unwrap())
+    };
+    let units = ["reward.score.target=expert-std"];
+    let (m, cm) = (
+        reward_of(&data, &batch, &other, &units),
+        reward_of(&scaled, &scaled_batch, &scaled_other, &units),
+    );
+    assert!((m - cm).abs() < 1e-3 * m, "expert-std: {m} vs {cm}");
+    let (m, cm) = (
+        reward_of(&data, &batch, &other, &[]),
+        reward_of(&scaled, &scaled_batch, &scaled_other, &[]),
+    );
+    assert!(cm < 0.01 * m, "raw: {m} vs {cm}");
 }
 
 #[test]

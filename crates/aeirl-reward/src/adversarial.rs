@@ -203,6 +203,7 @@ impl RewardConfig for AdversarialConfig {
             weight_clip: self.weight_clip,
             regularizer_weight: self.regularizer_weight,
             pretrain: (self.pretrain_steps, self.pretrain_batch),
+            expert_scale: expert_scale(ctx.expert),
             normalize: self.normalize_observations,
             obs_rms: RunningMeanStd::with_min_std(obs_dim, self.normalizer_min_std),
             rng: rand_pcg::Pcg64::seed_from_u64(ctx.seed ^ 0xad7e_25a1),
@@ -227,6 +228,8 @@ pub struct Adversarial {
     regularizer_weight: f64,
     /// (steps, batch) of pretraining on the expert data.
     pretrain: (usize, usize),
+    /// Per-dimension mean and std (floored at 1e-3) of the demonstrations' [obs, act].
+    expert_scale: (Vec<f64>, Vec<f64>),
     normalize: bool,
     pub obs_rms: RunningMeanStd,
     rng: rand_pcg::Pcg64,
@@ -253,9 +256,19 @@ impl Adversarial {
             input.extend_from_slice(&obs[i * o..(i + 1) * o]);
             input.extend_from_slice(b.action(i));
         }
+        let raw = b.concatenated();
+        let standardized: Vec<f32> = raw
+            .iter()
+            .enumerate()
+            .map(|(i, &x)| {
+                let d = i % (o + a);
+                ((x as f64 - self.expert_scale.0[d]) / self.expert_scale.1[d]) as f32
+            })
+            .collect();
         ScoreInput {
             input: matrix(input, n, o + a, device),
-            target: matrix(b.concatenated(), n, o + a, device),
+            target: matrix(raw, n, o + a, device),
+            standardized: matrix(standardized, n, o + a, device),
             obs: matrix(obs, n, o, device),
             next_obs: matrix(next, n, o, device),
             terminal: vector(
@@ -277,6 +290,7 @@ impl Adversarial {
         let interp = ScoreInput {
             input: mix(&expert.input, &policy.input),
             target: mix(&expert.target, &policy.target),
+            standardized: mix(&expert.standardized, &policy.standardized),
             obs: mix(&expert.obs, &policy.obs),
             next_obs: mix(&expert.next_obs, &policy.next_obs),
             terminal: policy.terminal.clone().slice(0..n),
@@ -414,6 +428,17 @@ impl RewardModel for Adversarial {
         self.rng = state.rng;
         Ok(())
     }
+}
+
+/// Per-dimension mean and std of a dataset's [obs, act] rows (std floored at 1e-3, so a constant
+/// dimension does not divide by zero).
+fn expert_scale(data: &aeirl_core::dataset::Dataset) -> (Vec<f64>, Vec<f64>) {
+    let width = data.obs_dim + data.act_dim;
+    let mut rms = RunningMeanStd::new(width);
+    let rows = Batch::from_dataset(data, 0..data.len()).concatenated();
+    rms.update(&rows);
+    let std = rms.var.iter().map(|v| v.sqrt().max(1e-3)).collect();
+    (rms.mean, std)
 }
 
 fn scalar(t: &Tensor<1>) -> f64 {

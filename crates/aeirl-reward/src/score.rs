@@ -28,6 +28,9 @@ pub struct ScoreInput {
     pub input: Tensor<2>,
     /// The reconstruction target: [raw obs, raw act], (n, obs_dim + act_dim).
     pub target: Tensor<2>,
+    /// The same, standardised by the demonstrations' per-dimension mean and std (fixed at build;
+    /// every dimension of [obs, act] in units of the expert's spread).
+    pub standardized: Tensor<2>,
     /// Normalised observations and next observations, (n, obs_dim) (for potential shaping).
     pub obs: Tensor<2>,
     pub next_obs: Tensor<2>,

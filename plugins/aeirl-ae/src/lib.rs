@@ -39,6 +39,10 @@ pub enum Target {
     Raw,
     /// Its own input, [normalised obs, act]: every observation dimension on the same scale.
     Input,
+    /// The raw [obs, act] standardised by the demonstrations' per-dimension mean and std: every
+    /// dimension, actions included, in units of the expert's spread, on a fixed scale.
+    #[serde(rename = "expert-std")]
+    ExpertStd,
 }
 
 impl Target {
@@ -46,6 +50,7 @@ impl Target {
         match self {
             Self::Raw => x.target.clone(),
             Self::Input => x.input.clone(),
+            Self::ExpertStd => x.standardized.clone(),
         }
     }
 }
