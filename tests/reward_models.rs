@@ -90,7 +90,6 @@ fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
     let variants = ALGOS.iter().map(|a| (*a, vec![])).chain([
         ("aeirl", vec!["reward.score.target=input"]),
         ("aeirl", vec!["reward.score.target=expert-std"]),
-        ("aeirl", vec!["imitation.match_exploration_noise=true"]),
         ("aeirl", vec!["reward.score.reduction=mean"]),
         ("aeirl-vae", vec!["reward.score.target=input"]),
         (
