@@ -70,6 +70,9 @@ pub struct RunResult {
     pub noisy: bool,
     pub seed: u64,
     pub final_return: f64,
+    /// The first evaluation's return: at env step 0, after any BC warm start, before any policy
+    /// update (how much of a score the warm start explains).
+    pub initial_return: f64,
     /// (x, mean evaluation return) of every evaluation, x as the report's [`XAxis`] says.
     pub curve: Vec<(u64, f64)>,
     /// The env steps and (for runs that recorded them) the authors' counted timesteps of the last
@@ -127,6 +130,7 @@ pub fn collect(dir: &Path, x: XAxis) -> Result<Vec<RunResult>> {
             continue;
         }
         let final_return = curve.last().expect("not empty").1;
+        let initial_return = curve[0].1;
         let env_steps = by_env_steps.last().expect("not empty").0;
         let counted_steps = counted.and_then(|c| c.last().copied());
         let seed = get("seed")?;
@@ -146,6 +150,7 @@ pub fn collect(dir: &Path, x: XAxis) -> Result<Vec<RunResult>> {
                 .parse()
                 .with_context(|| format!("{}: seed `{seed}` is not an integer", meta.display()))?,
             final_return,
+            initial_return,
             curve,
             env_steps,
             counted_steps,
@@ -254,11 +259,20 @@ pub struct Reference {
 pub type Cells = BTreeMap<(String, String), Vec<f64>>;
 
 pub fn cells(runs: &[RunResult], noisy: bool) -> Cells {
+    cells_of(runs, noisy, |r| r.final_return)
+}
+
+/// The cells of the first evaluations (env step 0).
+pub fn start_cells(runs: &[RunResult], noisy: bool) -> Cells {
+    cells_of(runs, noisy, |r| r.initial_return)
+}
+
+fn cells_of(runs: &[RunResult], noisy: bool, value: impl Fn(&RunResult) -> f64) -> Cells {
     let mut c = Cells::new();
     for r in runs.iter().filter(|r| r.noisy == noisy) {
         c.entry((r.algo.clone(), r.task.clone()))
             .or_default()
-            .push(r.final_return);
+            .push(value(r));
     }
     c
 }
@@ -615,6 +629,18 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     readme.push_str("\n## Tables\n\n");
     readme.push_str(&budget(&runs));
     readme.push_str(&md);
+    readme.push_str("## Where the runs start\n\nThe first evaluation of each run, at env step 0: after any behaviour-cloning warm start (Ant, HalfCheetah and Humanoid by default), before any policy update; the part of each final score a warm start already explains.\n\n");
+    for (noisy, name) in [(false, "clean"), (true, "noisy")] {
+        let start = start_cells(&runs, noisy);
+        if !start.is_empty() {
+            readme.push_str(&markdown(
+                &start,
+                &refs,
+                &format!("{name} demonstrations, env step 0"),
+            ));
+            readme.push('\n');
+        }
+    }
     readme.push_str(&format!("## Training curves\n\nGround-truth return of the policy's mode (10 episodes) against {}; mean ± std over seeds. Data: `curves.csv`.\n\n", args.x.label()));
     readme.push_str(&figures);
     let analysis = analyses(&out)?;
@@ -770,6 +796,7 @@ mod tests {
                     noisy: true,
                     seed: 3,
                     final_return: 250.5,
+                    initial_return: 10.0,
                     curve: vec![(0, 10.0), (1000, 250.5)],
                     env_steps: 1000,
                     counted_steps: None,
@@ -780,6 +807,7 @@ mod tests {
                     noisy: false,
                     seed: 0,
                     final_return: 7.0,
+                    initial_return: 7.0,
                     curve: vec![(0, 7.0)],
                     env_steps: 0,
                     counted_steps: None,
