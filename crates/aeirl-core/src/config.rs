@@ -227,19 +227,17 @@ pub struct Layers {
 
 impl Layers {
     pub fn load(sources: &ConfigSources) -> Result<Self, ConfigError> {
-        let mut layers = vec![Layer::File(FileLayer::read(
-            &sources.config_dir.join("base.toml"),
-        )?)];
+        let mut layers = file_layers(&sources.config_dir.join("base.toml"))?;
         if let Some(task) = &sources.task {
-            layers.push(match find_task_file(&sources.config_dir, task)? {
-                Some(file) => Layer::File(FileLayer::read(&file)?),
-                None => Layer::Task(Serialized::default(
+            layers.extend(match find_task_file(&sources.config_dir, task)? {
+                Some(file) => file_layers(&file)?,
+                None => vec![Layer::Task(Serialized::default(
                     "env",
                     toml::Value::Table(toml::Table::from_iter([(
                         "kind".to_string(),
                         toml::Value::String(task.clone()),
                     )])),
-                )),
+                ))],
             });
         }
         if let Some(algo) = &sources.algo {
@@ -251,10 +249,10 @@ impl Layers {
                     stems(&sources.config_dir.join("algo")).join(", ")
                 )));
             }
-            layers.push(Layer::File(FileLayer::read(&file)?));
+            layers.extend(file_layers(&file)?);
         }
         for file in &sources.files {
-            layers.push(Layer::File(FileLayer::read(file)?));
+            layers.extend(file_layers(file)?);
         }
         if sources.use_env {
             layers.push(Layer::Env(
@@ -414,6 +412,67 @@ fn merge(layers: &[Layer], kinds: &BTreeMap<String, Option<String>>) -> Figment 
         };
     }
     figment
+}
+
+/// A file's layers: the files its `include = [...]` names (paths relative to the file's folder), each
+/// with its own includes, in order, then the file itself, so that the file overrides what it includes.
+/// `configs/algo/aeirl.toml` includes `../profile/aeirl-schedule.toml`, the schedule every AE variant
+/// shares.
+fn file_layers(path: &Path) -> Result<Vec<Layer>, ConfigError> {
+    let mut layers = Vec::new();
+    collect_file_layers(path, &mut Vec::new(), &mut layers)?;
+    Ok(layers)
+}
+
+fn collect_file_layers(
+    path: &Path,
+    including: &mut Vec<PathBuf>,
+    layers: &mut Vec<Layer>,
+) -> Result<(), ConfigError> {
+    let mut file = FileLayer::read(path)?;
+    let error = |message: String| ConfigError {
+        key: Some("include".into()),
+        source: Some(path.display().to_string()),
+        message,
+    };
+    let includes = match file.table.remove("include") {
+        None => Vec::new(),
+        Some(toml::Value::Array(items)) => items
+            .into_iter()
+            .map(|item| match item {
+                toml::Value::String(s) => Ok(s),
+                _ => Err(error("`include` is a list of file paths".into())),
+            })
+            .collect::<Result<Vec<_>, _>>()?,
+        Some(_) => return Err(error("`include` is a list of file paths".into())),
+    };
+    let here = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    if including.contains(&here) {
+        return Err(error(format!(
+            "{} includes itself (through {})",
+            path.display(),
+            including
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(" -> ")
+        )));
+    }
+    including.push(here);
+    let folder = path.parent().unwrap_or(Path::new("."));
+    for include in includes {
+        let target = folder.join(&include);
+        if !target.is_file() {
+            return Err(error(format!(
+                "no file {include} (looked for {})",
+                target.display()
+            )));
+        }
+        collect_file_layers(&target, including, layers)?;
+    }
+    including.pop();
+    layers.push(Layer::File(file));
+    Ok(())
 }
 
 /// A TOML file's settings, and its `when` tables apart.
@@ -686,6 +745,65 @@ mod tests {
         let mut s = sources(dir.path());
         s.task = Some("Walk-v0".into());
         assert_eq!(walk(&load::<RunConfig>(&s).unwrap()).step_size, 0.2);
+    }
+
+    #[test]
+    fn an_included_file_applies_before_the_file_that_includes_it() {
+        let dir = folder();
+        let p = dir.path();
+        fs::create_dir_all(p.join("profile")).unwrap();
+        fs::write(
+            p.join("profile/shared.toml"),
+            "seed = 7\n[vec_env]\nnum_envs = 3\n[env]\nstep_size = 0.4\n",
+        )
+        .unwrap();
+        fs::write(
+            p.join("algo/fast.toml"),
+            "include = [\"../profile/shared.toml\"]\n[vec_env]\nnum_envs = 4\n",
+        )
+        .unwrap();
+        let mut s = sources(p);
+        s.task = Some("walk".into());
+        s.algo = Some("fast".into());
+        let c: RunConfig = load(&s).unwrap();
+        // The including file wins over what it includes; the include wins over earlier layers.
+        assert_eq!(
+            (c.seed, c.vec_env.num_envs, walk(&c).step_size),
+            (7, 4, 0.4)
+        );
+        let user = p.join("u.toml");
+        fs::write(&user, "seed = 8\n").unwrap();
+        s.files = vec![user];
+        assert_eq!(load::<RunConfig>(&s).unwrap().seed, 8);
+
+        fs::write(
+            p.join("algo/fast.toml"),
+            "include = [\"../profile/none.toml\"]\n",
+        )
+        .unwrap();
+        let e = load::<RunConfig>(&s).unwrap_err().to_string();
+        assert!(e.contains("none.toml") && e.contains("fast.toml"), "{e}");
+
+        fs::write(
+            p.join("profile/shared.toml"),
+            "include = [\"../algo/fast.toml\"]\n",
+        )
+        .unwrap();
+        fs::write(
+            p.join("algo/fast.toml"),
+            "include = [\"../profile/shared.toml\"]\n",
+        )
+        .unwrap();
+        let e = load::<RunConfig>(&s).unwrap_err().to_string();
+        assert!(e.contains("includes itself"), "{e}");
+
+        fs::write(
+            p.join("algo/fast.toml"),
+            "include = \"../profile/shared.toml\"\n",
+        )
+        .unwrap();
+        let e = load::<RunConfig>(&s).unwrap_err().to_string();
+        assert!(e.contains("list of file paths"), "{e}");
     }
 
     #[test]
