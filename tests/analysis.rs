@@ -35,9 +35,11 @@ fn analyses_of_a_trained_run() {
     let root = tempfile::tempdir().unwrap();
     let (plain, run_dir) = (root.path().join("plain"), root.path().join("runs/aeirl"));
     let steps = "train.total_steps=12288";
-    let a = run("aeirl", &plain, &[steps]);
+    // The paper's schedule: it reaches the expert within 12,288 steps (the shipped one, with its
+    // log-std floor and ten auto-encoder steps, takes longer on this task).
+    let a = run("aeirl-paper", &plain, &[steps]);
     let b = run(
-        "aeirl",
+        "aeirl-paper",
         &run_dir,
         &[
             steps,

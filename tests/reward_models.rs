@@ -150,12 +150,14 @@ fn the_reconstruction_target_and_reduction_options_take_effect() {
         model.reward(&batch).unwrap()
     };
     for algo in ["aeirl", "aeirl-vae"] {
-        let raw = rewards(algo, &[]);
+        // The shipped AE configs reconstruct in the expert's units; the plugins' own default is raw.
         assert_eq!(
-            raw,
-            rewards(algo, &["reward.score.target=raw"]),
-            "{algo}: raw is the default"
+            rewards(algo, &[]),
+            rewards(algo, &["reward.score.target=expert-std"]),
+            "{algo}: expert-std is the configs' default"
         );
+        let raw = rewards(algo, &["reward.score.target=raw"]);
+        assert_ne!(raw, rewards(algo, &[]), "{algo}: target");
         assert_ne!(
             raw,
             rewards(algo, &["reward.score.target=input"]),
@@ -193,9 +195,10 @@ fn the_reconstruction_target_and_reduction_options_take_effect() {
         reward_of(&scaled, &scaled_batch, &scaled_other, &units),
     );
     assert!((m - cm).abs() < 1e-3 * m, "expert-std: {m} vs {cm}");
+    let raw = ["reward.score.target=raw"];
     let (m, cm) = (
-        reward_of(&data, &batch, &other, &[]),
-        reward_of(&scaled, &scaled_batch, &scaled_other, &[]),
+        reward_of(&data, &batch, &other, &raw),
+        reward_of(&scaled, &scaled_batch, &scaled_other, &raw),
     );
     assert!(cm < 0.01 * m, "raw: {m} vs {cm}");
 }
@@ -281,8 +284,14 @@ fn pretraining_on_the_demonstrations_alone_rewards_them_before_any_policy_sample
     let far = Batch::from_dataset(&cloud(-1.0, 256, 0.5), 0..256);
     let expert = Batch::from_dataset(&expert_data, 0..256);
     for algo in ["aeirl", "aeirl-vae", "aeirl-sigmoid"] {
-        let plain = config(algo, &[]).unwrap();
-        let pretrained = config(algo, &["reward.pretrain_steps=300"]).unwrap();
+        // On the raw target, where 300 steps halve the error for every form (the VAE's KL term slows
+        // it in the expert's units: 5.3 -> 3.1).
+        let plain = config(algo, &["reward.score.target=raw"]).unwrap();
+        let pretrained = config(
+            algo,
+            &["reward.score.target=raw", "reward.pretrain_steps=300"],
+        )
+        .unwrap();
         let (mut a, mut b) = (
             build(&plain, &expert_data),
             build(&pretrained, &expert_data),
