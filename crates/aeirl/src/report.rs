@@ -212,9 +212,14 @@ pub fn curve_panels(runs: &[RunResult], noisy: bool) -> Vec<(String, Vec<crate::
         .collect()
 }
 
-/// The budget the runs ended at, in both units: env steps and the authors' counted timesteps.
+/// The budget the runs ended at, in both units: env steps and the authors' counted timesteps. Runs
+/// that step no environment (BC) are left out.
 pub fn budget(runs: &[RunResult]) -> String {
-    let (lo, hi) = runs.iter().fold((u64::MAX, 0), |(lo, hi), r| {
+    let stepped: Vec<&RunResult> = runs.iter().filter(|r| r.env_steps > 0).collect();
+    if stepped.is_empty() {
+        return String::new();
+    }
+    let (lo, hi) = stepped.iter().fold((u64::MAX, 0), |(lo, hi), r| {
         (lo.min(r.env_steps), hi.max(r.env_steps))
     });
     let steps = if lo == hi {
@@ -222,7 +227,7 @@ pub fn budget(runs: &[RunResult]) -> String {
     } else {
         format!("{lo} to {hi}")
     };
-    let counted: Vec<f64> = runs
+    let counted: Vec<f64> = stepped
         .iter()
         .filter_map(|r| r.counted_steps.map(|c| c as f64))
         .collect();
@@ -862,5 +867,13 @@ mod tests {
             line.contains("3072 env steps") && line.contains("1000 timesteps"),
             "{line}"
         );
+        // A BC run steps no environment: it does not widen the budget to "0 to ...".
+        let mut with_bc = by_env.clone();
+        with_bc.push(RunResult {
+            env_steps: 0,
+            counted_steps: None,
+            ..by_env[0].clone()
+        });
+        assert_eq!(budget(&with_bc), line);
     }
 }
