@@ -435,16 +435,11 @@ fn collect_file_layers(
         source: Some(path.display().to_string()),
         message,
     };
-    let includes = match file.table.remove("include") {
+    let includes: Vec<String> = match file.table.remove("include") {
         None => Vec::new(),
-        Some(toml::Value::Array(items)) => items
-            .into_iter()
-            .map(|item| match item {
-                toml::Value::String(s) => Ok(s),
-                _ => Err(error("`include` is a list of file paths".into())),
-            })
-            .collect::<Result<Vec<_>, _>>()?,
-        Some(_) => return Err(error("`include` is a list of file paths".into())),
+        Some(value) => value
+            .try_into()
+            .map_err(|_| error("`include` is a list of file paths".into()))?,
     };
     let here = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
     if including.contains(&here) {
@@ -751,17 +746,16 @@ mod tests {
     fn an_included_file_applies_before_the_file_that_includes_it() {
         let dir = folder();
         let p = dir.path();
+        let write = |name: &str, text: &str| fs::write(p.join(name), text).unwrap();
         fs::create_dir_all(p.join("profile")).unwrap();
-        fs::write(
-            p.join("profile/shared.toml"),
+        write(
+            "profile/shared.toml",
             "seed = 7\n[vec_env]\nnum_envs = 3\n[env]\nstep_size = 0.4\n",
-        )
-        .unwrap();
-        fs::write(
-            p.join("algo/fast.toml"),
+        );
+        write(
+            "algo/fast.toml",
             "include = [\"../profile/shared.toml\"]\n[vec_env]\nnum_envs = 4\n",
-        )
-        .unwrap();
+        );
         let mut s = sources(p);
         s.task = Some("walk".into());
         s.algo = Some("fast".into());
@@ -776,32 +770,16 @@ mod tests {
         s.files = vec![user];
         assert_eq!(load::<RunConfig>(&s).unwrap().seed, 8);
 
-        fs::write(
-            p.join("algo/fast.toml"),
-            "include = [\"../profile/none.toml\"]\n",
-        )
-        .unwrap();
+        write("algo/fast.toml", "include = [\"../profile/none.toml\"]\n");
         let e = load::<RunConfig>(&s).unwrap_err().to_string();
         assert!(e.contains("none.toml") && e.contains("fast.toml"), "{e}");
 
-        fs::write(
-            p.join("profile/shared.toml"),
-            "include = [\"../algo/fast.toml\"]\n",
-        )
-        .unwrap();
-        fs::write(
-            p.join("algo/fast.toml"),
-            "include = [\"../profile/shared.toml\"]\n",
-        )
-        .unwrap();
+        write("profile/shared.toml", "include = [\"../algo/fast.toml\"]\n");
+        write("algo/fast.toml", "include = [\"../profile/shared.toml\"]\n");
         let e = load::<RunConfig>(&s).unwrap_err().to_string();
         assert!(e.contains("includes itself"), "{e}");
 
-        fs::write(
-            p.join("algo/fast.toml"),
-            "include = \"../profile/shared.toml\"\n",
-        )
-        .unwrap();
+        write("algo/fast.toml", "include = \"../profile/shared.toml\"\n");
         let e = load::<RunConfig>(&s).unwrap_err().to_string();
         assert!(e.contains("list of file paths"), "{e}");
     }
