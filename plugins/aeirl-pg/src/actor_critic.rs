@@ -26,8 +26,10 @@ pub struct NetworkConfig {
     /// its initial value, or at what a behaviour-cloning warm start left; behaviour cloning trains it
     /// either way.
     pub train_log_std: bool,
-    /// A floor under the log standard deviation, applied after every update (none if unset): keeps
-    /// the policy exploring while a learned reward is still catching up with it.
+    /// A floor under the log standard deviation, applied after every policy update (none if unset):
+    /// keeps the policy exploring while a learned reward is still catching up with it. It never
+    /// raises sigma above where behaviour cloning left it: a warm start that ends below the floor
+    /// lowers the floor to there (per dimension), so the floor adds no noise to a cloned policy.
     pub min_log_std: Option<f32>,
     /// Weight initialisation of the policy and value networks: `default` (burn's) or `normc` (the
     /// authors' and OpenAI baselines': unit-norm weight columns, 0.01 for the policy mean's output
@@ -103,6 +105,8 @@ struct SavedState {
     rng: rand_pcg::Pcg64,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     reward_scale: Option<RewardScale>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    cloned_log_std: Option<Vec<f32>>,
 }
 
 /// The running statistics of `normalize_rewards`: each copy's discounted return so far, and the
@@ -153,6 +157,9 @@ pub struct ActorCritic {
     pub obs_rms: RunningMeanStd,
     /// `normalize_rewards`' statistics (None when off).
     pub reward_scale: Option<RewardScale>,
+    /// The log-std after the last behaviour-cloning step (None if the policy was never cloned):
+    /// `min_log_std` floors at no more than this.
+    pub cloned_log_std: Option<Vec<f32>>,
     pub rng: rand_pcg::Pcg64,
     pub config: NetworkConfig,
     pub obs_dim: usize,
@@ -190,6 +197,7 @@ impl ActorCritic {
                 returns: Vec::new(),
                 rms: RunningMeanStd::new(1),
             }),
+            cloned_log_std: None,
             rng: rand_pcg::Pcg64::seed_from_u64(seed ^ 0x5eed_ac70),
             config: config.clone(),
             obs_dim,
@@ -205,18 +213,29 @@ impl ActorCritic {
 
     /// Refreshes the acting copy after the policy changed (flooring the log-std first, if asked).
     pub fn sync(&mut self) {
-        if let Some(min) = self.config.min_log_std
-            && values(self.policy.log_std.val()).iter().any(|&x| x < min)
-        {
-            let mut flat = flat_params(&self.policy);
-            let n = flat.len();
-            flat[n - self.act_dim..]
-                .iter_mut()
-                .for_each(|x| *x = x.max(min));
-            self.policy = aeirl_nn::params::set_flat_params(self.policy.clone(), &flat);
+        if let Some(floor) = self.log_std_floor() {
+            let log_std = values(self.policy.log_std.val());
+            if log_std.iter().zip(&floor).any(|(x, f)| x < f) {
+                let mut flat = flat_params(&self.policy);
+                let n = flat.len();
+                flat[n - self.act_dim..]
+                    .iter_mut()
+                    .zip(&floor)
+                    .for_each(|(x, f)| *x = x.max(*f));
+                self.policy = aeirl_nn::params::set_flat_params(self.policy.clone(), &flat);
+            }
         }
         self.policy_inf = self.policy.valid();
         self.policy_std = values(self.policy_inf.log_std.val().exp());
+    }
+
+    /// The floor of each log-std dimension: `min_log_std`, lowered to where cloning left it.
+    pub fn log_std_floor(&self) -> Option<Vec<f32>> {
+        let min = self.config.min_log_std?;
+        Some(match &self.cloned_log_std {
+            Some(cloned) => cloned.iter().map(|&c| c.min(min)).collect(),
+            None => vec![min; self.act_dim],
+        })
     }
 
     /// Normalised observations, row-major.
@@ -312,6 +331,7 @@ impl ActorCritic {
             obs_rms: self.obs_rms.clone(),
             rng: self.rng.clone(),
             reward_scale: self.reward_scale.clone(),
+            cloned_log_std: self.cloned_log_std.clone(),
         };
         std::fs::write(
             dir.join("actor_critic.json"),
@@ -346,6 +366,7 @@ impl ActorCritic {
         if self.reward_scale.is_some() {
             self.reward_scale = state.reward_scale.or(self.reward_scale.take());
         }
+        self.cloned_log_std = state.cloned_log_std;
         self.sync();
         Ok(())
     }
@@ -444,6 +465,7 @@ impl aeirl_core::CloningTarget for ActorCritic {
             .bc_opt
             .get_or_insert_with(|| AdamConfig::new().with_epsilon(1e-8).init());
         self.policy = opt.step(lr, self.policy.clone(), grads);
+        self.cloned_log_std = Some(values(self.policy.log_std.val()));
         self.sync();
         Ok(value)
     }

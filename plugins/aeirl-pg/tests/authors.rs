@@ -1,11 +1,13 @@
 //! The switches of the authors' profile on the optimiser side, each doing what it says: a frozen
 //! log-std stays bit-identical through TRPO and PPO updates while the mean moves; normc starts with
 //! unit-norm columns; behaviour cloning on the sampled action lowers sigma; the normaliser counts
-//! every value-function minibatch when asked to.
+//! every value-function minibatch when asked to; the log-std floor holds, but never above where
+//! cloning left sigma.
 
 use aeirl_core::imitation::BcLoss;
 use aeirl_core::sampler::Sampler;
 use aeirl_core::{CloningTarget, EnvConfig, EnvSpec, PolicyOptimizer, VecEnv};
+use aeirl_nn::params::{flat_params, set_flat_params};
 use aeirl_nn::{Init, values};
 use aeirl_pg::actor_critic::{ActorCritic, NetworkConfig};
 use aeirl_pg::ppo::{Ppo, PpoConfig};
@@ -178,8 +180,18 @@ fn the_normaliser_can_count_every_value_minibatch() {
     }
 }
 
+/// Sets the policy's log-std (as a policy update would) and refreshes the acting copy.
+fn set_log_std(ac: &mut ActorCritic, log_std: f32) -> f32 {
+    let mut flat = flat_params(&ac.policy);
+    let n = flat.len();
+    flat[n - 1] = log_std;
+    ac.policy = set_flat_params(ac.policy.clone(), &flat);
+    ac.sync();
+    values(ac.policy_inf.log_std.val())[0]
+}
+
 #[test]
-fn a_floored_log_std_stops_at_its_floor() {
+fn a_floored_log_std_stops_at_its_floor_but_never_above_a_cloned_one() {
     let obs: Vec<f32> = (0..64 * 4)
         .map(|i| ((i * 37 % 101) as f32 / 50.0) - 1.0)
         .collect();
@@ -188,15 +200,27 @@ fn a_floored_log_std_stops_at_its_floor() {
         min_log_std: Some(-0.5),
         ..NetworkConfig::default()
     };
+    // No warm start: an update below the floor is raised to it, in both copies.
+    let mut fresh = ActorCritic::new(4, 1, &config, 3);
+    assert_eq!(set_log_std(&mut fresh, -2.0), -0.5, "held at the floor");
+    assert_eq!(values(fresh.policy.log_std.val())[0], -0.5, "trained copy");
+    assert_eq!(set_log_std(&mut fresh, -0.25), -0.25, "free above it");
+
+    // Cloning the sampled action takes sigma below the floor, and the floor does not undo it.
     let mut ac = ActorCritic::new(4, 1, &config, 3);
     for _ in 0..300 {
         ac.clone_step(&obs, &act, BcLoss::SampleMse, 3e-3).unwrap();
     }
-    let ls = values(ac.policy_inf.log_std.val())[0];
-    assert_eq!(ls, -0.5, "held at the floor");
-    assert_eq!(
-        values(ac.policy.log_std.val())[0],
-        -0.5,
-        "in the trained copy too"
-    );
+    let cloned = values(ac.policy_inf.log_std.val())[0];
+    assert!(cloned < -0.55, "cloning lowered the log-std to {cloned}");
+    assert_eq!(ac.log_std_floor(), Some(vec![cloned]));
+    // Later updates are floored at the cloned value, not raised to -0.5 ...
+    assert_eq!(set_log_std(&mut ac, cloned - 1.0), cloned);
+    // ... and the lowered floor survives a checkpoint round trip.
+    let dir = tempfile::tempdir().unwrap();
+    ac.save(dir.path()).unwrap();
+    let mut resumed = ActorCritic::new(4, 1, &config, 3);
+    resumed.load(dir.path()).unwrap();
+    assert_eq!(resumed.log_std_floor(), Some(vec![cloned]));
+    assert_eq!(set_log_std(&mut resumed, cloned - 1.0), cloned);
 }
