@@ -320,3 +320,33 @@ fn the_reward_model_learns_from_the_last_policy_buffer_rollouts() {
         "the second update still sees the first iteration's rollouts"
     );
 }
+
+#[test]
+fn matched_exploration_noise_tops_noisy_demonstrations_up_to_the_policy_sigma() {
+    // (demonstrations' own noise, the noise added to their actions at policy sigma 1 (log-std 0)).
+    for (demo_sigma, want) in [(0.0, 1.0), (0.6, 0.8)] {
+        let dir = tempfile::tempdir().unwrap();
+        run(
+            "gail",
+            dir.path(),
+            &[
+                "train.total_steps=3072",
+                "imitation.match_exploration_noise=true",
+                "optimizer.network.train_log_std=false",
+                &format!("imitation.noise.sigma={demo_sigma}"),
+            ],
+        )
+        .unwrap();
+        let metrics = std::fs::read_to_string(dir.path().join("metrics.csv")).unwrap();
+        let mut lines = metrics.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |name: &str| -> f64 {
+            let i = header.iter().position(|h| *h == name).expect(name);
+            row[i].parse().unwrap()
+        };
+        assert_eq!(col("policy/log_std_mean"), 0.0, "sigma stays 1");
+        let added = col("reward/expert_action_noise");
+        assert!((added - want).abs() < 1e-6, "sigma_d {demo_sigma}: {added}");
+    }
+}

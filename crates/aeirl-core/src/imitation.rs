@@ -48,11 +48,13 @@ pub struct ImitationConfig {
     /// row has been drawn, so each epoch visits every row once; an iteration's `d_steps` minibatches
     /// partition its rollout when `d_steps * reward_batch` is the rollout's length).
     pub minibatches: Minibatches,
-    /// Perturb the expert's actions in every reward-model minibatch by the policy's current
-    /// exploration noise, N(0, sigma_pi^2) per action dimension: the reward model then compares the
-    /// demonstrations as the learner would act them, and cannot tell the two apart by the learner's
-    /// noise alone (the demonstrations are an expert's mode; the learner's samples are its mean plus
-    /// noise). Needs an optimiser with Gaussian exploration (TRPO, PPO).
+    /// Perturb the expert's actions in every reward-model minibatch so that their noise matches the
+    /// policy's current exploration noise: the reward model then compares the demonstrations as the
+    /// learner would act them, and cannot tell the two apart by the learner's noise alone (the
+    /// demonstrations are an expert's mode; the learner's samples are its mean plus noise). Noisy
+    /// demonstrations (`noise`) already carry N(0, sigma_d^2) on every action, so only the rest is
+    /// added: N(0, sigma_pi^2 - sigma_d^2) per dimension ([`matched_action_noise`]). Needs an
+    /// optimiser with Gaussian exploration (TRPO, PPO).
     pub match_exploration_noise: bool,
     pub noise: NoiseConfig,
     pub bc: BcConfig,
@@ -288,6 +290,16 @@ pub fn resolve(path: &Path, config_dir: &Path) -> PathBuf {
     }
 }
 
+/// The std of the noise that brings demonstrated actions, which already carry i.i.d. noise of std
+/// `demo_sigma`, to the policy's exploration std, per action dimension: sqrt(sigma_pi^2 - demo_sigma^2),
+/// or 0 where the demonstrations are already the noisier.
+pub fn matched_action_noise(policy_std: &[f32], demo_sigma: f64) -> Vec<f32> {
+    policy_std
+        .iter()
+        .map(|&s| ((s as f64).powi(2) - demo_sigma.powi(2)).max(0.0).sqrt() as f32)
+        .collect()
+}
+
 /// Adds i.i.d. N(0, sigma^2) noise to every observation and action entry (next observations get the
 /// noise of the following row's observation within an episode, so the pairs stay consistent).
 pub fn add_noise(data: &mut Dataset, sigma: f64, seed: u64) {
@@ -336,6 +348,41 @@ pub fn shuffled(len: usize, rng: &mut impl rand::Rng) -> Vec<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn matched_noise_tops_noisy_demonstrations_up_to_the_policy_std() {
+        // Clean demonstrations get all of the policy's noise.
+        assert_eq!(matched_action_noise(&[0.5, 1.0], 0.0), vec![0.5, 1.0]);
+        // Noisy ones only the rest: 0.3^2 + 0.4^2 = 0.5^2.
+        let topped = matched_action_noise(&[0.5], 0.3);
+        assert!((topped[0] - 0.4).abs() < 1e-6, "{topped:?}");
+        // None where the demonstrations are already noisier than the policy.
+        assert_eq!(matched_action_noise(&[0.2], 0.3), vec![0.0]);
+        // Drawn through `add_noise`, the two stages together have the policy's std.
+        let mut data = Dataset {
+            obs_dim: 1,
+            act_dim: 1,
+            observations: vec![0.0; 20_000],
+            next_observations: vec![0.0; 20_000],
+            actions: vec![0.0; 20_000],
+            rewards: vec![0.0; 20_000],
+            terminals: vec![false; 20_000],
+            timeouts: vec![false; 20_000],
+            ..Dataset::default()
+        };
+        add_noise(&mut data, 0.3, 1);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(2);
+        let total: Vec<f64> = data
+            .actions
+            .iter()
+            .map(|&a| {
+                let z: f32 = rand_distr::StandardNormal.sample(&mut rng);
+                (a + topped[0] * z) as f64
+            })
+            .collect();
+        let (_, sd) = crate::dataset::mean_std(&total);
+        assert!((sd - 0.5).abs() < 0.01, "total std {sd}");
+    }
 
     fn tiny() -> Dataset {
         let mut d = Dataset::new(2, 1);

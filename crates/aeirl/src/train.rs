@@ -429,6 +429,8 @@ impl Run<'_> {
             (1, 0)
         };
         let steps_per_update = opt_config.steps_per_update();
+        // The noise the demonstrations' actions already carry (noisy demonstrations).
+        let demo_sigma = config.imitation.noise.sigma_for(&env.spec().id);
         let last_good = self.run_dir.join(".last_good");
 
         let (unit, cadence) = (train.unit, train.cadence_unit);
@@ -524,9 +526,10 @@ impl Run<'_> {
                 }
                 let mut policy_rows = RowSampler::new(pool.len(), Minibatches::Epochs);
                 let exploration_std = if config.imitation.match_exploration_noise {
-                    let std = self.optimizer.exploration_std().context(
+                    let policy_std = self.optimizer.exploration_std().context(
                         "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
                     )?;
+                    let std = imitation::matched_action_noise(&policy_std, demo_sigma);
                     row.insert(
                         "reward/expert_action_noise".into(),
                         std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
