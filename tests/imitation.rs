@@ -322,9 +322,9 @@ fn the_reward_model_learns_from_the_last_policy_buffer_rollouts() {
 }
 
 #[test]
-fn matched_exploration_noise_tops_noisy_demonstrations_up_to_the_policy_sigma() {
-    // (demonstrations' own noise, the noise added to their actions at policy sigma 1 (log-std 0)).
-    for (demo_sigma, want) in [(0.0, 1.0), (0.6, 0.8)] {
+fn matched_exploration_noise_adds_the_policy_sigma_or_tops_noisy_demonstrations_up_to_it() {
+    // (demonstrations' own noise, net of it, the noise added to their actions at policy sigma 1).
+    for (demo_sigma, net, want) in [(0.0, true, 1.0), (0.6, false, 1.0), (0.6, true, 0.8)] {
         let dir = tempfile::tempdir().unwrap();
         run(
             "gail",
@@ -334,6 +334,7 @@ fn matched_exploration_noise_tops_noisy_demonstrations_up_to_the_policy_sigma() 
                 "imitation.match_exploration_noise=true",
                 "optimizer.network.train_log_std=false",
                 &format!("imitation.noise.sigma={demo_sigma}"),
+                &format!("imitation.net_of_demonstration_noise={net}"),
             ],
         )
         .unwrap();
@@ -347,6 +348,9 @@ fn matched_exploration_noise_tops_noisy_demonstrations_up_to_the_policy_sigma() 
         };
         assert_eq!(col("policy/log_std_mean"), 0.0, "sigma stays 1");
         let added = col("reward/expert_action_noise");
-        assert!((added - want).abs() < 1e-6, "sigma_d {demo_sigma}: {added}");
+        assert!(
+            (added - want).abs() < 1e-6,
+            "sigma_d {demo_sigma}, net {net}: {added}"
+        );
     }
 }

@@ -51,11 +51,14 @@ pub struct ImitationConfig {
     /// Perturb the expert's actions in every reward-model minibatch so that their noise matches the
     /// policy's current exploration noise: the reward model then compares the demonstrations as the
     /// learner would act them, and cannot tell the two apart by the learner's noise alone (the
-    /// demonstrations are an expert's mode; the learner's samples are its mean plus noise). Noisy
-    /// demonstrations (`noise`) already carry N(0, sigma_d^2) on every action, so only the rest is
-    /// added: N(0, sigma_pi^2 - sigma_d^2) per dimension ([`matched_action_noise`]). Needs an
+    /// demonstrations are an expert's mode; the learner's samples are its mean plus noise). Needs an
     /// optimiser with Gaussian exploration (TRPO, PPO).
     pub match_exploration_noise: bool,
+    /// With `match_exploration_noise`, add only the noise that noisy demonstrations (`noise`, which
+    /// carry N(0, sigma_d^2) on every action already) lack: N(0, sigma_pi^2 - sigma_d^2) per
+    /// dimension ([`matched_action_noise`]), instead of all of sigma_pi. Off by default: on noisy
+    /// Hopper it did not help (docs/results/discussion.md, triage 9).
+    pub net_of_demonstration_noise: bool,
     pub noise: NoiseConfig,
     pub bc: BcConfig,
 }
@@ -72,6 +75,7 @@ impl Default for ImitationConfig {
             reward_batch: 1024,
             minibatches: Minibatches::Independent,
             match_exploration_noise: false,
+            net_of_demonstration_noise: false,
             noise: NoiseConfig::default(),
             bc: BcConfig::default(),
         }

@@ -429,8 +429,12 @@ impl Run<'_> {
             (1, 0)
         };
         let steps_per_update = opt_config.steps_per_update();
-        // The noise the demonstrations' actions already carry (noisy demonstrations).
-        let demo_sigma = config.imitation.noise.sigma_for(&env.spec().id);
+        // The noise the demonstrations' actions already carry, if matching counts it.
+        let demo_sigma = if config.imitation.net_of_demonstration_noise {
+            config.imitation.noise.sigma_for(&env.spec().id)
+        } else {
+            0.0
+        };
         let last_good = self.run_dir.join(".last_good");
 
         let (unit, cadence) = (train.unit, train.cadence_unit);
