@@ -8,7 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release
 aeirl=target/release/aeirl
-sweeps=${SWEEPS:-core aeirl-d10 long extended walker-ant swimmer-gamma}
+sweeps=${SWEEPS:-core aeirl-d10 long extended walker-ant swimmer-gamma authors study/triage1 study/triage2 \
+  study/triage4 study/triage7 study/triage8 study/triage9 aeirl-1m gail-schedule variants-1m}
 for s in $sweeps; do
   "$aeirl" sweep --config "configs/sweeps/$s.toml" --jobs "${JOBS:-2}"
 done
@@ -21,4 +22,17 @@ done
 # AEIRL at the authors' 1e7-step budget, reported apart from the 1M-step tables.
 if [ -d docs/results/runs/long ]; then
   "$aeirl" report docs/results/runs/long --paper docs/results/paper-tables.csv --out docs/results/long
+fi
+# Issue 12: the study's triages and the shipped AEIRL schedule (with GAIL on it, and the AE variants).
+study=()
+for t in triage1 triage2 triage4 triage7 triage8 triage9; do
+  [ -d "docs/results/runs/study/$t" ] && study+=("docs/results/runs/study/$t")
+done
+[ ${#study[@]} -gt 0 ] && "$aeirl" report "${study[@]}" --out docs/results/study
+schedule=()
+for s in aeirl-1m gail-schedule variants-1m; do
+  [ -d "docs/results/runs/$s" ] && schedule+=("docs/results/runs/$s")
+done
+if [ ${#schedule[@]} -gt 0 ]; then
+  "$aeirl" report "${schedule[@]}" --paper docs/results/paper-tables.csv --out docs/results/schedule
 fi
