@@ -14,25 +14,22 @@ for s in $sweeps; do
   "$aeirl" sweep --config "configs/sweeps/$s.toml" --jobs "${JOBS:-2}"
 done
 AEIRL=$aeirl JOBS=${JOBS:-2} scripts/analyses.sh
-runs=()
-for s in core aeirl-d10 extended walker-ant swimmer-gamma; do
-  [ -d "docs/results/runs/$s" ] && runs+=("docs/results/runs/$s")
-done
-"$aeirl" report "${runs[@]}" --paper docs/results/paper-tables.csv --out docs/results
+# Reports the committed summaries among the named folders of docs/results/runs into OUT (nothing if
+# none is there yet); the remaining arguments go to `aeirl report`.
+report_runs() {
+  local out=$1 names=$2 dirs=()
+  shift 2
+  for n in $names; do
+    [ -d "docs/results/runs/$n" ] && dirs+=("docs/results/runs/$n")
+  done
+  if [ ${#dirs[@]} -gt 0 ]; then
+    "$aeirl" report "${dirs[@]}" "$@" --out "$out"
+  fi
+}
+paper=(--paper docs/results/paper-tables.csv)
+report_runs docs/results "core aeirl-d10 extended walker-ant swimmer-gamma" "${paper[@]}"
 # AEIRL at the authors' 1e7-step budget, reported apart from the 1M-step tables.
-if [ -d docs/results/runs/long ]; then
-  "$aeirl" report docs/results/runs/long --paper docs/results/paper-tables.csv --out docs/results/long
-fi
+report_runs docs/results/long long "${paper[@]}"
 # Issue 12: the study's triages and the shipped AEIRL schedule (with GAIL on it, and the AE variants).
-study=()
-for t in triage1 triage2 triage4 triage7 triage8 triage9; do
-  [ -d "docs/results/runs/study/$t" ] && study+=("docs/results/runs/study/$t")
-done
-[ ${#study[@]} -gt 0 ] && "$aeirl" report "${study[@]}" --out docs/results/study
-schedule=()
-for s in aeirl-1m gail-schedule variants-1m; do
-  [ -d "docs/results/runs/$s" ] && schedule+=("docs/results/runs/$s")
-done
-if [ ${#schedule[@]} -gt 0 ]; then
-  "$aeirl" report "${schedule[@]}" --paper docs/results/paper-tables.csv --out docs/results/schedule
-fi
+report_runs docs/results/study "study/triage1 study/triage2 study/triage4 study/triage7 study/triage8 study/triage9"
+report_runs docs/results/schedule "aeirl-1m gail-schedule variants-1m" "${paper[@]}"
