@@ -92,6 +92,7 @@ fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
         ("aeirl", vec!["reward.score.target=expert-std"]),
         ("aeirl", vec!["reward.score.reduction=mean"]),
         ("aeirl-vae", vec!["reward.score.target=input"]),
+        ("aeirl-vae", vec!["reward.regularizer_sides=expert"]),
         (
             "wgail",
             vec!["reward.gradient_penalty=0", "reward.weight_clip=0.05"],
@@ -135,6 +136,29 @@ fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
             "{algo}: expert - policy reward {gap_before} -> {gap_after}"
         );
     }
+}
+
+#[test]
+fn the_vae_policy_kl_grows_without_bound_under_eq_9_and_stays_put_when_only_the_expert_side_counts() {
+    let expert_data = cloud(1.0, 256, 0.0);
+    let expert = Batch::from_dataset(&expert_data, 0..256);
+    let policy = Batch::from_dataset(&cloud(-1.0, 256, 0.5), 0..256);
+    let run = |sides: &str| {
+        let config = config("aeirl-vae", &[&format!("reward.regularizer_sides={sides}")]).unwrap();
+        let mut model = build(&config, &expert_data);
+        let mut kl = Vec::new();
+        for _ in 0..300 {
+            let stats = model.update(&expert, &policy).unwrap();
+            kl.push(stats["reward/regularizer_policy"]);
+        }
+        (kl[0], kl[kl.len() - 1])
+    };
+    let (first, last) = run("both");
+    println!("both: policy KL {first} -> {last}");
+    assert!(last > 50.0 * first, "both: policy KL {first} -> {last}");
+    let (first, last) = run("expert");
+    println!("expert: policy KL {first} -> {last}");
+    assert!(last < 5.0 * first, "expert: policy KL {first} -> {last}");
 }
 
 #[test]

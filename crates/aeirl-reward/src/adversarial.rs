@@ -54,6 +54,12 @@ pub struct AdversarialConfig {
     /// Weight of the score network's regulariser (a VAE's KL terms).
     #[serde(default = "default_one")]
     pub regularizer_weight: f64,
+    /// Which batches' regulariser enters the loss: `"both"` adds the expert's and subtracts the
+    /// policy's (the paper's Eq. 9); `"expert"` only adds the expert's (an ordinary VAE on the
+    /// demonstrations), because the subtracted policy KL is unbounded below and, left in, the network
+    /// drives it up instead of learning to reconstruct.
+    #[serde(default)]
+    pub regularizer_sides: RegularizerSides,
     /// Adam steps on the expert data alone before the adversarial loop, minimising its score (an
     /// auto-encoder's reconstruction error, plus a VAE's regulariser), so that the first rewards
     /// already prefer expert-like pairs. Only for reconstruction-error scores. 0: none.
@@ -64,6 +70,15 @@ pub struct AdversarialConfig {
     pub pretrain_batch: usize,
     #[serde(default)]
     pub backend: Backend,
+}
+
+/// See [`AdversarialConfig::regularizer_sides`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RegularizerSides {
+    #[default]
+    Both,
+    Expert,
 }
 
 const DEFAULT: &str = r#"
@@ -202,6 +217,7 @@ impl RewardConfig for AdversarialConfig {
             gradient_penalty: self.gradient_penalty(),
             weight_clip: self.weight_clip,
             regularizer_weight: self.regularizer_weight,
+            regularizer_sides: self.regularizer_sides,
             pretrain: (self.pretrain_steps, self.pretrain_batch),
             expert_scale: expert_scale(ctx.expert),
             normalize: self.normalize_observations,
@@ -226,6 +242,7 @@ pub struct Adversarial {
     gradient_penalty: f64,
     weight_clip: Option<f32>,
     regularizer_weight: f64,
+    regularizer_sides: RegularizerSides,
     /// (steps, batch) of pretraining on the expert data.
     pretrain: (usize, usize),
     /// Per-dimension mean and std (floored at 1e-3) of the demonstrations' [obs, act].
@@ -334,7 +351,11 @@ impl RewardModel for Adversarial {
             let (ge, gp) = (ge.mean(), gp.mean());
             stats.insert("reward/regularizer_expert".into(), scalar(&ge));
             stats.insert("reward/regularizer_policy".into(), scalar(&gp));
-            loss = loss + (ge - gp).mul_scalar(self.regularizer_weight);
+            let regularizer = match self.regularizer_sides {
+                RegularizerSides::Both => ge - gp,
+                RegularizerSides::Expert => ge,
+            };
+            loss = loss + regularizer.mul_scalar(self.regularizer_weight);
         }
         if self.gradient_penalty > 0.0 {
             let penalty = self
