@@ -5,7 +5,7 @@
 
 use aeirl::analysis::{denseness, latent, stability};
 mod common;
-use aeirl::train::TrainOutcome;
+use aeirl_train::TrainOutcome;
 use std::path::{Path, PathBuf};
 
 fn run(algo: &str, dir: &Path, sets: &[&str]) -> TrainOutcome {

@@ -380,7 +380,7 @@ fn train_refuses_bad_imitation_configs_in_one_line() {
 
 /// The values of `column` in every row of a CSV file.
 fn column(file: &Path, column: &str) -> Vec<f64> {
-    aeirl::metrics::read_columns(file, &[column])
+    aeirl_train::metrics::read_columns(file, &[column])
         .unwrap()
         .into_iter()
         .map(|row| row[0])

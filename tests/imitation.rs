@@ -5,7 +5,7 @@
 //! saved.
 
 mod common;
-use aeirl::train::TrainOutcome;
+use aeirl_train::TrainOutcome;
 
 fn run(algo: &str, dir: &std::path::Path, sets: &[&str]) -> anyhow::Result<TrainOutcome> {
     train_with(algo, dir, sets, false)
@@ -215,7 +215,7 @@ fn a_budget_in_counted_timesteps_stops_where_the_authors_counter_says() {
         ],
     )
     .unwrap();
-    let metrics = aeirl::metrics::read_columns(
+    let metrics = aeirl_train::metrics::read_columns(
         &dir.path().join("metrics.csv"),
         &["iteration", "env_steps", "counted_steps"],
     )
@@ -234,7 +234,8 @@ fn a_budget_in_counted_timesteps_stops_where_the_authors_counter_says() {
     // About a third of the env steps.
     let ratio = last[2] / last[1];
     assert!((0.2..0.5).contains(&ratio), "counted / env steps = {ratio}");
-    let evals = aeirl::metrics::read_columns(&dir.path().join("eval.csv"), &["iteration"]).unwrap();
+    let evals =
+        aeirl_train::metrics::read_columns(&dir.path().join("eval.csv"), &["iteration"]).unwrap();
     let iterations: Vec<f64> = evals.iter().map(|r| r[0]).collect();
     assert!(
         iterations[..iterations.len() - 1]

@@ -139,7 +139,8 @@ fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
 }
 
 #[test]
-fn the_vae_policy_kl_grows_without_bound_under_eq_9_and_stays_put_when_only_the_expert_side_counts() {
+fn the_vae_policy_kl_grows_without_bound_under_eq_9_and_stays_put_when_only_the_expert_side_counts()
+{
     let expert_data = cloud(1.0, 256, 0.0);
     let expert = Batch::from_dataset(&expert_data, 0..256);
     let policy = Batch::from_dataset(&cloud(-1.0, 256, 0.5), 0..256);

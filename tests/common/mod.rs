@@ -28,7 +28,7 @@ pub fn train_pendulum(
     dir: &Path,
     sets: Vec<String>,
     resume: bool,
-) -> anyhow::Result<aeirl::train::TrainOutcome> {
+) -> anyhow::Result<aeirl_train::TrainOutcome> {
     train_pendulum_seeded(algo, dir, sets, resume, 0)
 }
 
@@ -39,7 +39,7 @@ pub fn train_pendulum_seeded(
     sets: Vec<String>,
     resume: bool,
     seed: u64,
-) -> anyhow::Result<aeirl::train::TrainOutcome> {
+) -> anyhow::Result<aeirl_train::TrainOutcome> {
     aeirl::train::train(
         &aeirl::train::TrainArgs {
             config: aeirl::cli::ConfigArgs {
@@ -52,6 +52,6 @@ pub fn train_pendulum_seeded(
             resume,
             seed: Some(seed),
         },
-        aeirl::train::Objective::Imitation,
+        aeirl_train::Objective::Imitation,
     )
 }

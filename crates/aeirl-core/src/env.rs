@@ -25,6 +25,16 @@ impl BoxSpace {
         self.low.len()
     }
 
+    /// Clips an action (or a row-major batch of them) to the bounds, as float32.
+    pub fn clip(&self, actions: &mut [f32]) {
+        let dim = self.dim().max(1);
+        for row in actions.chunks_mut(dim) {
+            for (d, a) in row.iter_mut().enumerate() {
+                *a = a.clamp(self.low[d] as f32, self.high[d] as f32);
+            }
+        }
+    }
+
     pub fn contains(&self, x: &[f64]) -> bool {
         x.len() == self.dim()
             && x.iter()

@@ -15,7 +15,7 @@ pub mod sampler;
 pub mod vec_env;
 
 pub use env::{BoxSpace, EnvConfig, EnvSpec, Environment, SimState, Step, TimeLimit};
-pub use optimizer::{CloningTarget, OptimizerConfig, PolicyOptimizer, Rollout, Stats};
+pub use optimizer::{CloningTarget, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats};
 pub use reward::{Batch, RewardConfig, RewardContext, RewardModel};
 pub use vec_env::{VecEnv, VecStep};
 

@@ -64,7 +64,17 @@ impl Rollout {
 /// Named statistics of an update (`loss/value`, `kl`, ...), for logs and metrics files.
 pub type Stats = BTreeMap<String, f64>;
 
+/// How a learner wants its experience collected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Schedule {
+    /// A fresh rollout of (at least) `steps_per_update` env steps before each update (TRPO, PPO).
+    OnPolicy { steps_per_update: usize },
+}
+
 pub trait PolicyOptimizer: Send {
+    /// The experience each update needs.
+    fn schedule(&self) -> Schedule;
+
     /// Actions for a batch of observations, (n, obs_dim) -> (n, act_dim). Stochastic unless
     /// `deterministic` (then the distribution's mode).
     fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]);
@@ -116,9 +126,6 @@ pub trait CloningTarget {
 pub trait OptimizerConfig: Send + Sync + std::fmt::Debug {
     /// Builds the optimiser (fresh networks) for a task.
     fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>>;
-
-    /// The env steps per update this optimiser wants from the sampler.
-    fn steps_per_update(&self) -> usize;
 }
 
 impl crate::registry::PluginFamily for dyn OptimizerConfig {

@@ -1,6 +1,6 @@
 //! Collecting on-policy experience from a vectorised environment, and evaluating a policy.
 
-use crate::env::Environment;
+use crate::env::{BoxSpace, Environment};
 use crate::optimizer::{EpisodeStat, PolicyOptimizer, Rollout};
 use crate::vec_env::VecEnv;
 
@@ -10,8 +10,7 @@ pub struct Sampler {
     obs: Vec<Vec<f64>>,
     ep_return: Vec<f64>,
     ep_len: Vec<usize>,
-    low: Vec<f32>,
-    high: Vec<f32>,
+    space: BoxSpace,
     /// Env steps taken so far.
     pub total_steps: u64,
     /// Seconds spent inside the environment's `step` so far.
@@ -23,16 +22,13 @@ impl Sampler {
     pub fn new(mut venv: VecEnv, seed: u64) -> Self {
         let obs = venv.reset(Some(seed));
         let n = venv.len();
-        let space = &venv.spec().action_space;
-        let low = space.low.iter().map(|&x| x as f32).collect();
-        let high = space.high.iter().map(|&x| x as f32).collect();
+        let space = venv.spec().action_space.clone();
         Self {
             venv,
             obs,
             ep_return: vec![0.0; n],
             ep_len: vec![0; n],
-            low,
-            high,
+            space,
             total_steps: 0,
             env_seconds: 0.0,
         }
@@ -73,10 +69,8 @@ impl Sampler {
             }
             let acts = &mut r.actions[first * act_dim..(first + n) * act_dim];
             policy.act(&r.observations[obs_start..], false, acts);
-            for (i, (c, a)) in clipped.iter_mut().zip(acts.iter()).enumerate() {
-                let d = i % act_dim;
-                *c = a.clamp(self.low[d], self.high[d]);
-            }
+            clipped.copy_from_slice(acts);
+            self.space.clip(&mut clipped);
             let t0 = std::time::Instant::now();
             let step = self.venv.step(&clipped);
             self.env_seconds += t0.elapsed().as_secs_f64();
@@ -129,9 +123,7 @@ pub fn evaluate(
         let mut total = 0.0;
         loop {
             policy.act(&obs, true, &mut action);
-            for (d, a) in action.iter_mut().enumerate() {
-                *a = a.clamp(space.low[d] as f32, space.high[d] as f32);
-            }
+            space.clip(&mut action);
             let step = env.step(&action);
             total += step.reward;
             if step.done() {

@@ -176,7 +176,8 @@ pub fn train(args: &BenchTrainArgs) -> Result<()> {
     let start = Instant::now();
     while sampler.total_steps < args.steps {
         let t0 = Instant::now();
-        let rollout = sampler.collect(optimizer.as_mut(), opt_config.steps_per_update());
+        let aeirl_core::Schedule::OnPolicy { steps_per_update } = optimizer.schedule();
+        let rollout = sampler.collect(optimizer.as_mut(), steps_per_update);
         let t1 = Instant::now();
         optimizer.update(&rollout)?;
         updating += t1.elapsed().as_secs_f64();
@@ -237,7 +238,7 @@ pub fn imitation(args: &BenchImitationArgs) -> Result<()> {
             resume: false,
             seed: Some(loaded.seed),
         },
-        crate::train::Objective::Imitation,
+        aeirl_train::Objective::Imitation,
     )?;
     let rate = outcome.state.env_steps as f64 / outcome.state.wall_seconds;
     let peak = peak_memory_mb();

@@ -122,7 +122,7 @@ pub fn main() -> Result<()> {
         Command::Report(args) => crate::report::run(&args),
         Command::Analyze { what } => crate::analysis::run(&what),
         Command::Train(args) => {
-            crate::train::train(&args, crate::train::Objective::Imitation).map(|_| ())
+            crate::train::train(&args, aeirl_train::Objective::Imitation).map(|_| ())
         }
         Command::Bench { what } => match what {
             BenchCommand::Env(args) => crate::bench::env(&args),

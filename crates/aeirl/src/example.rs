@@ -3,7 +3,8 @@
 //! `--env`/`--config`/`--set` layers on top (`--set env.kind=Walker2d-v5`, `--env walker2d`).
 
 use crate::cli::ConfigArgs;
-use crate::train::{Objective, TrainArgs, train};
+use crate::train::{TrainArgs, train};
+use aeirl_train::Objective;
 use anyhow::Result;
 use clap::Parser;
 use std::path::PathBuf;

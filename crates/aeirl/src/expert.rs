@@ -2,14 +2,12 @@
 //! a progress bar, periodic evaluation, CSV metrics, atomic checkpoints and `--resume`.
 //! `aeirl expert collect`: roll out a trained policy and write a demonstration dataset.
 
-use crate::checkpoint;
-use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::mean_std;
-use aeirl_core::rollout::{Policy, collect};
-use aeirl_core::{BoxSpace, PolicyOptimizer};
+use aeirl_core::rollout::collect;
+use aeirl_train::{Acting, load_checkpoint};
 use anyhow::{Result, bail};
 use clap::{Args, Subcommand};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 #[derive(Subcommand)]
 pub enum ExpertCommand {
@@ -39,80 +37,10 @@ pub struct CollectArgs {
 pub fn run(command: &ExpertCommand) -> Result<()> {
     match command {
         ExpertCommand::Train(args) => {
-            crate::train::train(args, crate::train::Objective::Environment).map(|_| ())
+            crate::train::train(args, aeirl_train::Objective::Environment).map(|_| ())
         }
         ExpertCommand::Collect(args) => collect_dataset(args),
     }
-}
-
-/// A trained optimiser acting as a plain policy: its mode (or a sample), clipped to the bounds.
-/// A trained optimiser's policy as a [`Policy`] (actions clipped to the bounds): its mode, or
-/// samples when `stochastic`.
-pub struct Acting<'a> {
-    optimizer: &'a mut dyn PolicyOptimizer,
-    space: BoxSpace,
-    name: String,
-    stochastic: bool,
-    obs: Vec<f32>,
-}
-
-impl<'a> Acting<'a> {
-    pub fn new(
-        optimizer: &'a mut dyn PolicyOptimizer,
-        space: BoxSpace,
-        name: String,
-        stochastic: bool,
-    ) -> Self {
-        Self {
-            optimizer,
-            space,
-            name,
-            stochastic,
-            obs: Vec::new(),
-        }
-    }
-}
-
-impl Policy for Acting<'_> {
-    fn name(&self) -> String {
-        self.name.clone()
-    }
-
-    fn act(&mut self, observation: &[f64], action: &mut [f32]) {
-        self.obs.clear();
-        self.obs.extend(observation.iter().map(|&x| x as f32));
-        self.optimizer.act(&self.obs, !self.stochastic, action);
-        for (d, a) in action.iter_mut().enumerate() {
-            *a = a.clamp(self.space.low[d] as f32, self.space.high[d] as f32);
-        }
-    }
-}
-
-/// Loads the optimiser of a checkpoint folder, with its run's config.
-pub fn load_checkpoint(ckpt: &Path) -> Result<(RunConfig, Box<dyn PolicyOptimizer>)> {
-    let (found, _) = checkpoint::find(ckpt)?;
-    // The run's config is beside a checkpoint, or one level up for a snapshot (`snapshots/<steps>`).
-    let Some(config_file) = found
-        .ancestors()
-        .skip(1)
-        .take(2)
-        .map(|d| d.join("config.toml"))
-        .find(|f| f.is_file())
-    else {
-        bail!("{} has no config.toml beside it", found.display());
-    };
-    let sources = aeirl_core::config::ConfigSources {
-        files: vec![config_file],
-        ..aeirl_core::config::ConfigSources::new()
-    };
-    let config: RunConfig = aeirl_core::config::load(&sources)?;
-    let Some(opt_config) = &config.optimizer else {
-        bail!("the run's config has no [optimizer] section");
-    };
-    let spec = config.env.build()?.spec().clone();
-    let mut optimizer = opt_config.build(&spec, config.seed)?;
-    optimizer.load(&found)?;
-    Ok((config, optimizer))
 }
 
 fn collect_dataset(args: &CollectArgs) -> Result<()> {
@@ -128,7 +56,7 @@ fn collect_dataset(args: &CollectArgs) -> Result<()> {
         args.policy.display().to_string(),
         args.stochastic,
     );
-    let bar = crate::logging::progress(args.episodes as u64, "episodes");
+    let bar = aeirl_train::progress::bar(args.episodes as u64, "episodes");
     let data = collect(
         env.as_mut(),
         &mut policy,

@@ -2,12 +2,10 @@
 
 pub mod analysis;
 pub mod bench;
-pub mod checkpoint;
 pub mod cli;
 pub mod example;
 pub mod expert;
 pub mod logging;
-pub mod metrics;
 pub mod plot;
 pub mod plugins;
 pub mod report;

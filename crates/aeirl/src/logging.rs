@@ -11,16 +11,3 @@ pub fn init() {
         .compact()
         .try_init();
 }
-
-/// A progress bar on stderr (hidden when stderr is not a terminal).
-pub fn progress(len: u64, what: &str) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(len);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg:>12} [{elapsed_precise}] {wide_bar} {pos}/{len} ({eta} left) {prefix}",
-        )
-        .expect("valid template"),
-    );
-    bar.set_message(what.to_string());
-    bar
-}

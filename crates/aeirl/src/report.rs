@@ -101,13 +101,13 @@ pub fn collect(dir: &Path, x: XAxis) -> Result<Vec<RunResult>> {
                 .with_context(|| format!("{} has no `{k}`", meta.display()))
         };
         // A run that has just started has an empty eval.csv; one that has not finished is left out.
-        let by_env_steps = match crate::metrics::evaluations(&evals) {
+        let by_env_steps = match aeirl_train::metrics::evaluations(&evals) {
             Ok(c) if !c.is_empty() => c,
             _ => continue,
         };
         // Runs from before step accounting have no counted_steps column.
         let counted: Option<Vec<u64>> =
-            crate::metrics::read_columns(&evals, &[XAxis::CountedSteps.column()])
+            aeirl_train::metrics::read_columns(&evals, &[XAxis::CountedSteps.column()])
                 .ok()
                 .map(|rows| rows.into_iter().map(|r| r[0] as u64).collect());
         let curve = match (x, &counted) {

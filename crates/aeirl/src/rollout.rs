@@ -44,7 +44,7 @@ pub fn run(args: &RolloutArgs) -> Result<()> {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     tracing::info!(env = %spec.id, policy = %args.policy, episodes = args.episodes, seed = config.seed, "rollout");
-    let bar = crate::logging::progress(args.episodes as u64, "episodes");
+    let bar = aeirl_train::progress::bar(args.episodes as u64, "episodes");
     let data = collect(
         env.as_mut(),
         policy.as_mut(),

@@ -381,7 +381,7 @@ fn execute(
             let mut args = args.clone();
             let resume = dir
                 .join("checkpoint")
-                .join(crate::checkpoint::STATE_FILE)
+                .join(aeirl_train::checkpoint::STATE_FILE)
                 .is_file();
             if resume {
                 args.push("--resume".into());
@@ -444,7 +444,7 @@ fn execute(
 
 /// `, final return R` from a finished run's last evaluation, or nothing.
 fn final_return(dir: &Path) -> String {
-    crate::metrics::evaluations(&dir.join("eval.csv"))
+    aeirl_train::metrics::evaluations(&dir.join("eval.csv"))
         .ok()
         .and_then(|rows| rows.last().copied())
         .map(|(_, ret)| format!(", final return {ret:.1}"))

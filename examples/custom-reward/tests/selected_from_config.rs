@@ -2,7 +2,8 @@
 //! imitation loop, and checkpoints its own files.
 
 use aeirl::cli::ConfigArgs;
-use aeirl::train::{Objective, TrainArgs, train};
+use aeirl::train::{TrainArgs, train};
+use aeirl_train::Objective;
 use std::path::PathBuf;
 
 #[test]

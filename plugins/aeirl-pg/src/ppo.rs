@@ -3,7 +3,7 @@
 //! are separate networks with separate Adam optimisers.
 
 use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
-use aeirl_core::{EnvSpec, OptimizerConfig, PolicyOptimizer, Rollout, Stats};
+use aeirl_core::{EnvSpec, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats};
 use aeirl_nn::burn::grad_clipping::GradientClippingConfig;
 use aeirl_nn::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use aeirl_nn::{Tensor, matrix, vector};
@@ -91,10 +91,6 @@ impl OptimizerConfig for PpoConfig {
     fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
         Ok(Box::new(self.ppo(spec, seed)?))
     }
-
-    fn steps_per_update(&self) -> usize {
-        self.steps_per_update
-    }
 }
 
 aeirl_core::register_plugin!(
@@ -110,6 +106,12 @@ pub struct Ppo {
 }
 
 impl PolicyOptimizer for Ppo {
+    fn schedule(&self) -> Schedule {
+        Schedule::OnPolicy {
+            steps_per_update: self.config.steps_per_update,
+        }
+    }
+
     fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
         self.ac.act(observations, deterministic, actions);
     }

@@ -10,7 +10,7 @@
 
 use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
 use crate::cg::{conjugate_gradient, dot};
-use aeirl_core::{EnvSpec, OptimizerConfig, PolicyOptimizer, Rollout, Stats};
+use aeirl_core::{EnvSpec, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats};
 use aeirl_nn::gaussian::{log_prob, mean_kl};
 use aeirl_nn::params::{flat_grads, flat_params, norm, set_flat_params};
 use aeirl_nn::{Tensor, matrix, values, vector};
@@ -97,10 +97,6 @@ impl OptimizerConfig for TrpoConfig {
             config: self.clone(),
             ac,
         }))
-    }
-
-    fn steps_per_update(&self) -> usize {
-        self.steps_per_update
     }
 }
 
@@ -234,6 +230,12 @@ impl Trpo {
 }
 
 impl PolicyOptimizer for Trpo {
+    fn schedule(&self) -> Schedule {
+        Schedule::OnPolicy {
+            steps_per_update: self.config.steps_per_update,
+        }
+    }
+
     fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
         self.ac.act(observations, deterministic, actions);
     }

@@ -41,7 +41,7 @@ pub struct DensenessArgs {
 
 /// The snapshot folders of a run, in order of env steps.
 pub fn snapshots(run: &Path) -> Result<Vec<PathBuf>> {
-    let dir = run.join(crate::train::SNAPSHOTS_DIR);
+    let dir = run.join(aeirl_train::run_dir::SNAPSHOTS_DIR);
     let mut out: Vec<PathBuf> = std::fs::read_dir(&dir)
         .with_context(|| {
             format!(
@@ -50,7 +50,7 @@ pub fn snapshots(run: &Path) -> Result<Vec<PathBuf>> {
             )
         })?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.join(crate::checkpoint::STATE_FILE).is_file())
+        .filter(|p| p.join(aeirl_train::checkpoint::STATE_FILE).is_file())
         .collect();
     out.sort();
     Ok(out)
@@ -147,7 +147,7 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
         );
     }
     // The levels' task, from the first snapshot's config, before any rollout.
-    let task = crate::expert::load_checkpoint(&all[0])?
+    let task = aeirl_train::load_checkpoint(&all[0])?
         .0
         .env
         .build()?
@@ -172,7 +172,7 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
     }
 
     // The levels' trajectories.
-    let bar = crate::logging::progress(chosen.len() as u64, "policy levels");
+    let bar = aeirl_train::progress::bar(chosen.len() as u64, "policy levels");
     for r in &runs {
         ensure!(
             r.spec.id == task,
@@ -183,7 +183,7 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
     }
     let mut levels = Vec::new();
     for (k, &i) in chosen.iter().enumerate() {
-        let (config, mut optimizer) = crate::expert::load_checkpoint(&all[i])?;
+        let (config, mut optimizer) = aeirl_train::load_checkpoint(&all[i])?;
         let mut env = config.env.build()?;
         let spec = env.spec().clone();
         let data = collect(

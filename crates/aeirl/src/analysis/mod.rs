@@ -13,13 +13,13 @@ pub mod latent;
 pub mod stability;
 pub mod tsne;
 
-use crate::expert::Acting;
 use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::reward::{Batch, RewardModel};
 use aeirl_core::rollout::{Policy, collect};
 use aeirl_core::{EnvSpec, Environment, PolicyOptimizer};
-use anyhow::{Context, Result, bail};
+use aeirl_train::Acting;
+use anyhow::{Context, Result};
 use clap::Subcommand;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -83,45 +83,20 @@ pub fn label(dir: &Path) -> Result<String> {
     })
 }
 
-/// Loads a run's latest checkpoint with its reward model.
+/// Loads a run's latest checkpoint with its reward model (datasets resolved against the default
+/// config folder).
 pub fn load_run(dir: &Path) -> Result<TrainedRun> {
-    let (config, optimizer) = crate::expert::load_checkpoint(&dir.join("checkpoint"))
-        .with_context(|| format!("cannot load the run in {}", dir.display()))?;
-    let (found, _) = crate::checkpoint::find(&dir.join("checkpoint"))?;
-    let env = config.env.build()?;
-    let spec = env.spec().clone();
-    let sources = aeirl_core::config::ConfigSources::new();
-    let expert = config
-        .imitation
-        .demonstrations(&spec, &sources.config_dir, config.seed)?;
-    let Some(reward_config) = &config.reward else {
-        bail!(
-            "{} has no reward model (its config has no [reward] section)",
-            dir.display()
-        );
-    };
-    if config.imitation.mode != aeirl_core::imitation::Mode::Reward {
-        bail!(
-            "{} is behaviour cloning: it has no reward model",
-            dir.display()
-        );
-    }
-    let mut reward = reward_config.build(&aeirl_core::reward::RewardContext {
-        spec: &spec,
-        expert: &expert,
-        num_envs: config.vec_env.num_envs,
-        seed: config.seed,
-    })?;
-    reward.load(&found.join(crate::train::REWARD_DIR))?;
+    let config_dir = aeirl_core::config::ConfigSources::new().config_dir;
+    let run = aeirl_train::load_run(dir, &config_dir)?;
     Ok(TrainedRun {
         dir: dir.to_path_buf(),
         label: label(dir)?,
-        config,
-        spec,
-        env,
-        optimizer,
-        reward,
-        expert,
+        config: run.config,
+        spec: run.spec,
+        env: run.env,
+        optimizer: run.learner,
+        reward: run.reward,
+        expert: run.expert,
     })
 }
 

@@ -53,8 +53,10 @@ pub fn collect(dir: &Path) -> Result<Vec<RunSeries>> {
                 continue;
             }
         };
-        let cols =
-            crate::metrics::read_columns(&p.join("metrics.csv"), &["env_steps", WEIGHTS, VARIANCE]);
+        let cols = aeirl_train::metrics::read_columns(
+            &p.join("metrics.csv"),
+            &["env_steps", WEIGHTS, VARIANCE],
+        );
         let rows = match cols {
             Ok(rows) if !rows.is_empty() => rows,
             Ok(_) => {

@@ -1,0 +1,24 @@
+//! aeirl's training library: the loop every training program shares (imitation from demonstrations,
+//! or reinforcement learning on the environment's reward), behaviour cloning, checkpoints, metrics
+//! files and the run-folder layout. It knows no command line and no plugin: parts come built from a
+//! [`RunConfig`](aeirl_core::config::RunConfig)'s plugin sections ([`Trainer::from_config`]) or from
+//! the caller ([`Trainer::new`]).
+//!
+//! ```ignore
+//! let outcome = Trainer::from_config(config, TrainOptions::new("runs/hopper", Objective::Imitation))?.run()?;
+//! println!("final return {:?}", outcome.evaluations.last());
+//! ```
+
+pub mod acting;
+mod bc;
+pub mod checkpoint;
+mod guard;
+pub mod metrics;
+pub mod progress;
+pub mod run_dir;
+pub mod trainer;
+
+pub use acting::Acting;
+pub use checkpoint::TrainerState;
+pub use run_dir::{LoadedRun, RunDir, load_checkpoint, load_run};
+pub use trainer::{Objective, TrainOptions, TrainOutcome, Trainer, run_name};

@@ -1,0 +1,146 @@
+//! The layout of a run folder, in one place, and loading what a run left behind.
+//!
+//! ```text
+//! <run>/config.toml      the fully resolved config the run trained with
+//! <run>/metrics.csv      one row per iteration
+//! <run>/eval.csv         one row per evaluation
+//! <run>/bc.csv           behaviour cloning's losses
+//! <run>/checkpoint/      the latest resume state (learner, reward model in reward/, trainer.json)
+//! <run>/best/            the state of the best evaluation so far
+//! <run>/snapshots/<env steps, 9 digits>/   policy snapshots (train.snapshot_every)
+//! <run>/.last_good/      the state an iteration started from (promoted if it diverges)
+//! ```
+
+use crate::checkpoint;
+use aeirl_core::config::{ConfigSources, RunConfig};
+use aeirl_core::dataset::Dataset;
+use aeirl_core::imitation::Mode;
+use aeirl_core::reward::{RewardContext, RewardModel};
+use aeirl_core::{EnvSpec, Environment, PolicyOptimizer};
+use anyhow::{Context, Result, bail};
+use std::path::{Path, PathBuf};
+
+/// The folder of the reward model inside a checkpoint.
+pub const REWARD_DIR: &str = "reward";
+/// The folder of a run's policy snapshots.
+pub const SNAPSHOTS_DIR: &str = "snapshots";
+
+/// A run folder's paths.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RunDir(pub PathBuf);
+
+impl RunDir {
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        Self(path.into())
+    }
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+    pub fn config(&self) -> PathBuf {
+        self.0.join("config.toml")
+    }
+    pub fn metrics(&self) -> PathBuf {
+        self.0.join("metrics.csv")
+    }
+    pub fn evaluations(&self) -> PathBuf {
+        self.0.join("eval.csv")
+    }
+    pub fn bc_log(&self) -> PathBuf {
+        self.0.join("bc.csv")
+    }
+    pub fn checkpoint(&self) -> PathBuf {
+        self.0.join("checkpoint")
+    }
+    pub fn best(&self) -> PathBuf {
+        self.0.join("best")
+    }
+    pub fn last_good(&self) -> PathBuf {
+        self.0.join(".last_good")
+    }
+    pub fn snapshots(&self) -> PathBuf {
+        self.0.join(SNAPSHOTS_DIR)
+    }
+    /// The snapshot folder of the policy at `env_steps`.
+    pub fn snapshot(&self, env_steps: u64) -> PathBuf {
+        self.snapshots().join(format!("{env_steps:09}"))
+    }
+}
+
+/// Loads the learner of a checkpoint folder (a run's `checkpoint/` or `best/`, or a snapshot), with
+/// its run's config.
+pub fn load_checkpoint(ckpt: &Path) -> Result<(RunConfig, Box<dyn PolicyOptimizer>)> {
+    let (found, _) = checkpoint::find(ckpt)?;
+    // The run's config is beside a checkpoint, or one level up for a snapshot (`snapshots/<steps>`).
+    let Some(config_file) = found
+        .ancestors()
+        .skip(1)
+        .take(2)
+        .map(|d| d.join("config.toml"))
+        .find(|f| f.is_file())
+    else {
+        bail!("{} has no config.toml beside it", found.display());
+    };
+    let sources = ConfigSources {
+        files: vec![config_file],
+        ..ConfigSources::new()
+    };
+    let config: RunConfig = aeirl_core::config::load(&sources)?;
+    let Some(opt_config) = &config.optimizer else {
+        bail!("the run's config has no [optimizer] section");
+    };
+    let spec = config.env.build()?.spec().clone();
+    let mut learner = opt_config.build(&spec, config.seed)?;
+    learner.load(&found)?;
+    Ok((config, learner))
+}
+
+/// A trained imitation run: its config, task, learner, reward model and demonstrations.
+pub struct LoadedRun {
+    pub config: RunConfig,
+    pub spec: EnvSpec,
+    pub env: Box<dyn Environment>,
+    pub learner: Box<dyn PolicyOptimizer>,
+    pub reward: Box<dyn RewardModel>,
+    pub expert: Dataset,
+}
+
+/// Loads a run's latest checkpoint with its reward model; the demonstrations' relative paths are
+/// resolved against `config_dir`.
+pub fn load_run(dir: &Path, config_dir: &Path) -> Result<LoadedRun> {
+    let run = RunDir::new(dir);
+    let (config, learner) = load_checkpoint(&run.checkpoint())
+        .with_context(|| format!("cannot load the run in {}", dir.display()))?;
+    let (found, _) = checkpoint::find(&run.checkpoint())?;
+    let env = config.env.build()?;
+    let spec = env.spec().clone();
+    let Some(reward_config) = &config.reward else {
+        bail!(
+            "{} has no reward model (its config has no [reward] section)",
+            dir.display()
+        );
+    };
+    if config.imitation.mode != Mode::Reward {
+        bail!(
+            "{} is behaviour cloning: it has no reward model",
+            dir.display()
+        );
+    }
+    let expert = config
+        .imitation
+        .demonstrations(&spec, config_dir, config.seed)?;
+    let mut reward = reward_config.build(&RewardContext {
+        spec: &spec,
+        expert: &expert,
+        num_envs: config.vec_env.num_envs,
+        seed: config.seed,
+    })?;
+    reward.load(&found.join(REWARD_DIR))?;
+    Ok(LoadedRun {
+        config,
+        spec,
+        env,
+        learner,
+        reward,
+        expert,
+    })
+}

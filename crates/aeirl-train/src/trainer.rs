@@ -1,0 +1,675 @@
+//! The training loop every training program shares: reinforcement learning on the environment's
+//! reward (experts), and imitation (a reward model learned from demonstrations, the paper's
+//! Algorithm 1, or behaviour cloning).
+//!
+//! Each iteration takes `g_steps` policy updates, each on a fresh rollout relabelled by the reward
+//! model (collect, relabel, learn), then `d_steps` reward-model updates on equal-sized policy and
+//! expert batches; a guard stops the run on the first NaN or infinity. The environment's reward is
+//! recorded for evaluation only; the learner never sees it in imitation. Progress bar, evaluation
+//! (policy mode, ground truth), metrics CSV, atomic checkpoints and resuming.
+
+use crate::bc::Cloning;
+use crate::checkpoint::{self, TrainerState};
+use crate::guard::Guard;
+use crate::metrics::CsvLog;
+use crate::run_dir::{REWARD_DIR, RunDir};
+use aeirl_core::config::{RunConfig, StepUnit};
+use aeirl_core::dataset::{Dataset, mean_std};
+use aeirl_core::imitation::{self, Minibatches, Mode, RowSampler};
+use aeirl_core::optimizer::Rollout;
+use aeirl_core::reward::{Batch, RewardContext, RewardModel};
+use aeirl_core::sampler::{Sampler, evaluate};
+use aeirl_core::{Environment, PolicyOptimizer, Schedule, Stats, VecEnv};
+use anyhow::{Context, Result, bail};
+use rand::SeedableRng;
+use rand_distr::Distribution;
+use std::collections::{BTreeMap, VecDeque};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What the policy learns from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Objective {
+    /// The environment's reward (experts).
+    Environment,
+    /// Demonstrations, as `[imitation]` and `[reward]` say.
+    Imitation,
+}
+
+/// Where and how a training runs.
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    /// The run folder (created if missing).
+    pub run_dir: PathBuf,
+    /// Continue the run in the folder from its checkpoint (else the folder must hold none).
+    pub resume: bool,
+    pub objective: Objective,
+    /// Where `imitation.dataset`'s relative paths are resolved: the config folder, whose parent is
+    /// the project folder (see [`imitation::resolve`]).
+    pub config_dir: PathBuf,
+}
+
+impl TrainOptions {
+    /// A fresh run in `run_dir`, datasets resolved against the default config folder.
+    pub fn new(run_dir: impl Into<PathBuf>, objective: Objective) -> Self {
+        Self {
+            run_dir: run_dir.into(),
+            resume: false,
+            objective,
+            config_dir: aeirl_core::config::default_config_dir(),
+        }
+    }
+}
+
+/// The outcome of a training run.
+pub struct TrainOutcome {
+    pub run_dir: PathBuf,
+    pub state: TrainerState,
+    /// (env steps, mean evaluation return) of each evaluation, in order.
+    pub evaluations: Vec<(u64, f64)>,
+}
+
+/// A training, ready to run: a config and its built parts.
+pub struct Trainer {
+    config: RunConfig,
+    options: TrainOptions,
+    learner: Box<dyn PolicyOptimizer>,
+    reward: Option<Box<dyn RewardModel>>,
+    demonstrations: Option<Dataset>,
+}
+
+impl Trainer {
+    /// Builds every part from the config's plugin sections: the learner from `[optimizer]`, for
+    /// imitation the demonstrations from `[imitation]` and the reward model from `[reward]`.
+    pub fn from_config(config: RunConfig, options: TrainOptions) -> Result<Self> {
+        if options.objective == Objective::Imitation {
+            config.validate_imitation()?;
+        }
+        let Some(opt_config) = &config.optimizer else {
+            bail!("no [optimizer] section: set one, e.g. --set optimizer.kind=trpo");
+        };
+        let spec = config.env.build()?.spec().clone();
+        let learner = opt_config.build(&spec, config.seed)?;
+        let (demonstrations, reward) = match options.objective {
+            Objective::Environment => (None, None),
+            Objective::Imitation => {
+                let data =
+                    config
+                        .imitation
+                        .demonstrations(&spec, &options.config_dir, config.seed)?;
+                let reward = match (&config.imitation.mode, &config.reward) {
+                    (Mode::Reward, Some(r)) => Some(r.build(&RewardContext {
+                        spec: &spec,
+                        expert: &data,
+                        num_envs: config.vec_env.num_envs,
+                        seed: config.seed,
+                    })?),
+                    _ => None,
+                };
+                (Some(data), reward)
+            }
+        };
+        Ok(Self::new(config, options, learner, reward, demonstrations))
+    }
+
+    /// A training of parts built by the caller (a learner or reward model of its own, say). The
+    /// config gives the task (`env`), the schedule (`train`, `imitation`, `vec_env`) and the seed; its
+    /// plugin sections (`optimizer`, `reward`) are only recorded in the run's `config.toml`.
+    /// Imitation needs `demonstrations`; without a reward model it is behaviour cloning.
+    pub fn new(
+        config: RunConfig,
+        options: TrainOptions,
+        learner: Box<dyn PolicyOptimizer>,
+        reward: Option<Box<dyn RewardModel>>,
+        demonstrations: Option<Dataset>,
+    ) -> Self {
+        Self {
+            config,
+            options,
+            learner,
+            reward,
+            demonstrations,
+        }
+    }
+
+    /// Trains to `train.total_steps` (resuming if the options say so) and returns the outcome.
+    pub fn run(self) -> Result<TrainOutcome> {
+        let Trainer {
+            config,
+            options,
+            mut learner,
+            mut reward,
+            demonstrations,
+        } = self;
+        let Schedule::OnPolicy { steps_per_update } = learner.schedule();
+        if options.objective == Objective::Imitation && demonstrations.is_none() {
+            bail!("an imitation run needs demonstrations");
+        }
+        let mut env = config.env.build()?;
+        let spec = env.spec().clone();
+        let dir = RunDir::new(&options.run_dir);
+        std::fs::create_dir_all(dir.path())
+            .with_context(|| format!("cannot create {}", dir.path().display()))?;
+        if !options.resume && dir.checkpoint().exists() {
+            bail!(
+                "{} already holds a checkpoint: pass --resume to continue it, or choose another --run-dir",
+                dir.path().display()
+            );
+        }
+        let mut state = TrainerState::default();
+        if options.resume {
+            let (found, saved) = checkpoint::find(&dir.checkpoint())?;
+            learner.load(&found)?;
+            if let Some(r) = reward.as_mut() {
+                r.load(&found.join(REWARD_DIR))?;
+            }
+            state = saved;
+            tracing::info!(
+                iteration = state.iteration,
+                env_steps = state.env_steps,
+                "resuming from {}",
+                found.display()
+            );
+        }
+        std::fs::write(dir.config(), aeirl_core::config::to_toml(&config)?)?;
+        let eval_file = dir.evaluations();
+        let (evals, evaluations) = if options.resume {
+            let log = CsvLog::resume(&eval_file, "iteration", state.iteration as f64)?;
+            (log, crate::metrics::evaluations(&eval_file)?)
+        } else {
+            (CsvLog::open(&eval_file, false)?, Vec::new())
+        };
+        let guard = Guard {
+            last_good: dir.last_good(),
+            checkpoint: dir.checkpoint(),
+        };
+        let mut run = Run {
+            config,
+            dir,
+            guard,
+            learner,
+            reward,
+            state,
+            evals,
+            evaluations,
+            steps_per_update,
+        };
+        if let Some(data) = &demonstrations {
+            let bc = run.config.imitation.bc.clone();
+            if run.config.imitation.mode == Mode::Bc {
+                let how = Cloning::Algorithm {
+                    resumed: options.resume,
+                };
+                run.behaviour_cloning(data, env.as_mut(), bc.iterations, how)?;
+                return Ok(run.finish(&spec.id));
+            }
+            if !options.resume {
+                if bc.warm_start > 0 {
+                    run.behaviour_cloning(data, env.as_mut(), bc.warm_start, Cloning::WarmStart)?;
+                }
+                run.pretrain_reward(data)?;
+            }
+        }
+        run.train_policy(demonstrations.as_ref(), env.as_mut(), options.resume)?;
+        Ok(run.finish(&spec.id))
+    }
+}
+
+/// A run's name (its default folder is `<out_dir>/<name>-<task id>-s<seed>`): `algo` (the
+/// algorithm file it came from) if given, else what the config trains; noisy demonstrations add
+/// `-noise<sigma>`.
+pub fn run_name(
+    config: &RunConfig,
+    algo: Option<&str>,
+    objective: Objective,
+    task: &str,
+) -> String {
+    let kind = |t: Option<toml::Table>| {
+        t.and_then(|t| t.get("kind").and_then(|k| k.as_str()).map(str::to_owned))
+    };
+    let base = match objective {
+        Objective::Environment => {
+            let opt = config
+                .optimizer
+                .as_ref()
+                .and_then(|o| kind(aeirl_core::registry::config_table(o).ok()));
+            format!("expert-{}", opt.unwrap_or_else(|| "optimizer".into()))
+        }
+        Objective::Imitation => match (algo, config.imitation.mode) {
+            (Some(algo), _) => algo.to_string(),
+            (None, Mode::Bc) => "bc".into(),
+            (None, Mode::Reward) => config
+                .reward
+                .as_ref()
+                .and_then(|r| kind(aeirl_core::registry::config_table(r).ok()))
+                .unwrap_or_else(|| "reward".into()),
+        },
+    };
+    let sigma = config.imitation.noise.sigma_for(task);
+    if objective == Objective::Imitation && sigma > 0.0 {
+        format!("{base}-noise{sigma}")
+    } else {
+        base
+    }
+}
+
+/// A training in progress.
+pub(crate) struct Run {
+    pub(crate) config: RunConfig,
+    pub(crate) dir: RunDir,
+    guard: Guard,
+    pub(crate) learner: Box<dyn PolicyOptimizer>,
+    reward: Option<Box<dyn RewardModel>>,
+    pub(crate) state: TrainerState,
+    evals: CsvLog,
+    evaluations: Vec<(u64, f64)>,
+    /// The env steps of one policy update's rollout.
+    steps_per_update: usize,
+}
+
+/// What the main loop carries from one iteration to the next.
+struct LoopState {
+    sampler: Sampler,
+    metrics: CsvLog,
+    rng: rand_pcg::Pcg64,
+    /// Expert rows for the reward model's minibatches.
+    expert_rows: Option<RowSampler>,
+    /// The most recent rollouts, the reward model's policy samples.
+    recent_policy: VecDeque<Batch>,
+    /// The returns of the last 20 finished training episodes.
+    recent_returns: Vec<f64>,
+    /// The noise the demonstrations' actions already carry, if matching counts it.
+    demo_sigma: f64,
+    next_eval: u64,
+    next_checkpoint: u64,
+    next_snapshot: u64,
+    bar: indicatif::ProgressBar,
+    start: Instant,
+    wall_before: f64,
+}
+
+/// Seconds spent in each phase of one iteration (metrics columns `time/*`).
+#[derive(Default)]
+struct Timing {
+    /// Collecting rollouts, of which `env` inside the environment's step.
+    sampling: f64,
+    env: f64,
+    relabel: f64,
+    policy_update: f64,
+    reward_update: f64,
+    safety_save: f64,
+}
+
+impl Timing {
+    fn stats(&self) -> Stats {
+        Stats::from([
+            ("time/sampling".into(), self.sampling),
+            ("time/env".into(), self.env),
+            ("time/relabel".into(), self.relabel),
+            ("time/policy_update".into(), self.policy_update),
+            ("time/reward_update".into(), self.reward_update),
+            ("time/safety_save".into(), self.safety_save),
+        ])
+    }
+}
+
+impl Run {
+    /// Evaluates the policy's mode on the environment's reward and logs it; keeps the best policy so
+    /// far in `best/`.
+    pub(crate) fn evaluate(
+        &mut self,
+        env: &mut dyn Environment,
+        bar: &indicatif::ProgressBar,
+    ) -> Result<f64> {
+        let train = &self.config.train;
+        // Evaluation episodes never share seeds with training episodes.
+        let returns = evaluate(
+            env,
+            self.learner.as_mut(),
+            train.eval_episodes,
+            u64::MAX / 2,
+        );
+        let (mean, std) = mean_std(&returns);
+        self.evals.write(&BTreeMap::from([
+            ("env_steps".into(), self.state.env_steps as f64),
+            ("counted_steps".into(), self.state.counted_steps as f64),
+            ("iteration".into(), self.state.iteration as f64),
+            ("eval/return_mean".into(), mean),
+            ("eval/return_std".into(), std),
+        ]))?;
+        self.evaluations.push((self.state.env_steps, mean));
+        let (steps, it) = (self.state.env_steps, self.state.iteration);
+        bar.suspend(|| {
+            tracing::info!(
+                env_steps = steps,
+                iteration = it,
+                "evaluation: return {mean:.1} +- {std:.1} ({} episodes)",
+                returns.len()
+            )
+        });
+        if self.state.best_return.is_none_or(|b| mean > b) {
+            self.state.best_return = Some(mean);
+            self.save_to(&self.dir.best())?;
+        }
+        Ok(mean)
+    }
+
+    /// Saves the learner, the reward model and the trainer state into `dir`, atomically.
+    pub(crate) fn save_to(&self, dir: &Path) -> Result<()> {
+        checkpoint::save(dir, &self.state, |d| {
+            self.learner.save(d)?;
+            if let Some(r) = &self.reward {
+                let sub = d.join(REWARD_DIR);
+                std::fs::create_dir_all(&sub)?;
+                r.save(&sub)?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Saves the policy (no reward model) as a snapshot at the current env steps.
+    fn snapshot(&self) -> Result<()> {
+        let dir = self.dir.snapshot(self.state.env_steps);
+        std::fs::create_dir_all(dir.parent().expect("has a parent"))?;
+        checkpoint::save(&dir, &self.state, |d| self.learner.save(d))
+    }
+
+    /// The reward model's learning from the demonstrations alone, before the adversarial loop.
+    fn pretrain_reward(&mut self, data: &Dataset) -> Result<()> {
+        let Some(model) = self.reward.as_mut() else {
+            return Ok(());
+        };
+        let stats = model.pretrain(data).context("reward-model pretraining")?;
+        if let (Some(first), Some(last)) = (
+            stats.get("pretrain/error_first"),
+            stats.get("pretrain/error_last"),
+        ) {
+            tracing::info!(
+                "reward model pretrained on the demonstrations: error {first:.3} -> {last:.3}"
+            );
+        }
+        Ok(())
+    }
+
+    /// The main loop: on the environment's reward (`expert` None) or on the reward model's.
+    fn train_policy(
+        &mut self,
+        expert: Option<&Dataset>,
+        env: &mut dyn Environment,
+        resumed: bool,
+    ) -> Result<()> {
+        let config = &self.config;
+        let venv = VecEnv::from_fn(config.vec_env.num_envs, config.vec_env.threads, || {
+            config.env.build()
+        })?;
+        // A resumed run starts fresh episodes, seeded apart from the ones before.
+        let sample_seed = config
+            .seed
+            .wrapping_add(self.state.iteration.wrapping_mul(1_000_003));
+        let metrics_file = self.dir.metrics();
+        let metrics = if resumed {
+            CsvLog::resume(&metrics_file, "iteration", self.state.iteration as f64)?
+        } else {
+            CsvLog::open(&metrics_file, false)?
+        };
+        let train = &config.train;
+        let demo_sigma = if config.imitation.net_of_demonstration_noise {
+            config.imitation.noise.sigma_for(&env.spec().id)
+        } else {
+            0.0
+        };
+        let bar = crate::progress::bar(train.total_steps, unit_label(train.unit));
+        bar.set_position(self.state.at(train.unit).min(train.total_steps));
+        let now = self.state.at(train.cadence_unit);
+        let mut lp = LoopState {
+            sampler: Sampler::new(venv, sample_seed),
+            metrics,
+            rng: rand_pcg::Pcg64::seed_from_u64(
+                config.seed ^ 0xd15c ^ self.state.iteration.wrapping_mul(7919),
+            ),
+            expert_rows: expert.map(|d| RowSampler::new(d.len(), config.imitation.minibatches)),
+            recent_policy: VecDeque::with_capacity(config.imitation.policy_buffer + 1),
+            recent_returns: Vec::new(),
+            demo_sigma,
+            next_eval: next_multiple(now, train.eval_every),
+            next_checkpoint: next_multiple(now, train.checkpoint_every),
+            next_snapshot: next_multiple(now, train.snapshot_every),
+            bar,
+            start: Instant::now(),
+            wall_before: self.state.wall_seconds,
+        };
+        let imitating = expert.is_some() && self.reward.is_some();
+        if imitating && self.state.env_steps == 0 {
+            self.evaluate(env, &lp.bar)?;
+        }
+        lp.start = Instant::now();
+        if self.config.train.snapshot_every > 0 && self.state.env_steps == 0 {
+            self.snapshot()?;
+        }
+        let (unit, total) = (self.config.train.unit, self.config.train.total_steps);
+        while self.state.at(unit) < total {
+            self.iteration(&mut lp, expert, env)?;
+        }
+        lp.bar.finish_and_clear();
+        let _ = std::fs::remove_dir_all(&self.guard.last_good);
+        Ok(())
+    }
+
+    /// One iteration: `g_steps` x (collect, relabel, learn), then the reward model's updates, the
+    /// metrics row, and evaluation, checkpoint and snapshot when they are due.
+    fn iteration(
+        &mut self,
+        lp: &mut LoopState,
+        expert: Option<&Dataset>,
+        env: &mut dyn Environment,
+    ) -> Result<()> {
+        let imitating = expert.is_some() && self.reward.is_some();
+        let g_steps = if imitating {
+            self.config.imitation.g_steps
+        } else {
+            1
+        };
+        let mut timing = Timing::default();
+        let t = Instant::now();
+        // The state this iteration starts from, promoted to the checkpoint if it diverges.
+        self.save_to(&self.guard.last_good)?;
+        timing.safety_save += t.elapsed().as_secs_f64();
+        let mut row: BTreeMap<String, f64> = BTreeMap::new();
+        let mut rollout = None;
+        for _ in 0..g_steps {
+            let r = self.collect_and_learn(lp, &mut row, &mut timing)?;
+            if imitating {
+                lp.recent_policy.push_back(Batch::from_rollout_all(&r));
+                if lp.recent_policy.len() > self.config.imitation.policy_buffer {
+                    lp.recent_policy.pop_front();
+                }
+            }
+            rollout = Some(r);
+        }
+        // The authors' counter: the lengths of the episodes that ended in the last rollout.
+        if let Some(r) = &rollout {
+            self.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
+        }
+        if let Some(data) = expert {
+            let t = Instant::now();
+            self.update_reward(lp, data, &mut row)?;
+            timing.reward_update += t.elapsed().as_secs_f64();
+        }
+        self.state.iteration += 1;
+        row.extend(self.learner.weight_norms());
+        row.extend(timing.stats());
+        self.log_iteration(lp, row)?;
+
+        let train = &self.config.train;
+        let last = self.state.at(train.unit) >= train.total_steps;
+        let now = self.state.at(train.cadence_unit);
+        let (eval_every, ckpt_every, snap_every) = (
+            train.eval_every,
+            train.checkpoint_every,
+            train.snapshot_every,
+        );
+        if now >= lp.next_eval || last {
+            lp.next_eval = next_multiple(now, eval_every);
+            self.evaluate(env, &lp.bar)?;
+        }
+        if now >= lp.next_checkpoint || last {
+            lp.next_checkpoint = next_multiple(now, ckpt_every);
+            self.save_to(&self.dir.checkpoint())?;
+        }
+        if snap_every > 0 && (now >= lp.next_snapshot || last) {
+            lp.next_snapshot = next_multiple(now, snap_every);
+            self.snapshot()?;
+        }
+        Ok(())
+    }
+
+    /// One policy update: collects a rollout, relabels it with the reward model (if any), and
+    /// updates the learner on it.
+    fn collect_and_learn(
+        &mut self,
+        lp: &mut LoopState,
+        row: &mut BTreeMap<String, f64>,
+        timing: &mut Timing,
+    ) -> Result<Rollout> {
+        let it = self.state.iteration + 1;
+        let (t, env_before) = (Instant::now(), lp.sampler.env_seconds);
+        let mut r = lp
+            .sampler
+            .collect(self.learner.as_mut(), self.steps_per_update);
+        timing.sampling += t.elapsed().as_secs_f64();
+        timing.env += lp.sampler.env_seconds - env_before;
+        let t = Instant::now();
+        if let Some(model) = self.reward.as_mut() {
+            let learned = model
+                .relabel(&r)
+                .with_context(|| format!("iteration {it}: relabelling"))?;
+            let learned = self.guard.values(it, "the learned reward", learned)?;
+            row.insert("reward/learned_mean".into(), mean(&learned));
+            r.rewards = learned;
+        }
+        timing.relabel += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let stats = self.learner.update(&r);
+        timing.policy_update += t.elapsed().as_secs_f64();
+        let stats = self.guard.stats(it, "policy update", stats)?;
+        self.state.env_steps += r.len() as u64;
+        self.state.episodes += r.episodes.len() as u64;
+        lp.recent_returns.extend(r.episodes.iter().map(|e| e.ret));
+        row.extend(stats);
+        Ok(r)
+    }
+
+    /// The reward model's `d_steps` updates on minibatches of the recent rollouts against as many
+    /// expert rows (whose actions get the policy's exploration noise when matching is on).
+    fn update_reward(
+        &mut self,
+        lp: &mut LoopState,
+        data: &Dataset,
+        row: &mut BTreeMap<String, f64>,
+    ) -> Result<()> {
+        let it = self.state.iteration + 1;
+        let imitation = &self.config.imitation;
+        let (Some(model), Some(expert_rows)) = (self.reward.as_mut(), lp.expert_rows.as_mut())
+        else {
+            return Ok(());
+        };
+        if !model.is_learned() || lp.recent_policy.is_empty() {
+            return Ok(());
+        }
+        let mut pool = lp.recent_policy[0].clone();
+        for b in lp.recent_policy.iter().skip(1) {
+            pool.append(b);
+        }
+        let mut policy_rows = RowSampler::new(pool.len(), Minibatches::Epochs);
+        let exploration_std = if imitation.match_exploration_noise {
+            let policy_std = self.learner.exploration_std().context(
+                "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
+            )?;
+            let std = imitation::matched_action_noise(&policy_std, lp.demo_sigma);
+            row.insert(
+                "reward/expert_action_noise".into(),
+                std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
+            );
+            Some(std)
+        } else {
+            None
+        };
+        let rng = &mut lp.rng;
+        for _ in 0..imitation.d_steps {
+            let n = imitation.reward_batch.min(pool.len());
+            let order = match imitation.minibatches {
+                Minibatches::Independent => {
+                    let mut order = imitation::shuffled(pool.len(), rng);
+                    order.truncate(n);
+                    order
+                }
+                Minibatches::Epochs => policy_rows.draw(n, rng),
+            };
+            let policy = pool.select(order);
+            let mut expert = Batch::from_dataset(data, expert_rows.draw(n, rng));
+            if let Some(std) = &exploration_std {
+                for (i, a) in expert.actions.iter_mut().enumerate() {
+                    let z: f32 = rand_distr::StandardNormal.sample(rng);
+                    *a += std[i % std.len()] * z;
+                }
+            }
+            let stats = model.update(&expert, &policy);
+            row.extend(self.guard.stats(it, "reward-model update", stats)?);
+        }
+        Ok(())
+    }
+
+    /// Writes the iteration's metrics row and moves the progress bar.
+    fn log_iteration(&mut self, lp: &mut LoopState, mut row: BTreeMap<String, f64>) -> Result<()> {
+        self.state.wall_seconds = lp.wall_before + lp.start.elapsed().as_secs_f64();
+        let keep = lp.recent_returns.len().saturating_sub(20);
+        lp.recent_returns.drain(..keep);
+        row.insert("iteration".into(), self.state.iteration as f64);
+        row.insert("env_steps".into(), self.state.env_steps as f64);
+        row.insert("counted_steps".into(), self.state.counted_steps as f64);
+        row.insert("wall_seconds".into(), self.state.wall_seconds);
+        row.insert("episodes".into(), self.state.episodes as f64);
+        let (train_ret, _) = mean_std(&lp.recent_returns);
+        row.insert("charts/episodic_return".into(), train_ret);
+        lp.metrics.write(&row)?;
+        let train = &self.config.train;
+        lp.bar
+            .set_position(self.state.at(train.unit).min(train.total_steps));
+        lp.bar.set_prefix(format!("return {train_ret:.1}"));
+        Ok(())
+    }
+
+    fn finish(self, task: &str) -> TrainOutcome {
+        if let Some((steps, ret)) = self.evaluations.last() {
+            println!(
+                "{task}: {steps} env steps, {} iterations in {:.0} s, final evaluation return {ret:.1}; run folder {}",
+                self.state.iteration,
+                self.state.wall_seconds,
+                self.dir.path().display()
+            );
+        }
+        TrainOutcome {
+            run_dir: self.dir.0,
+            state: self.state,
+            evaluations: self.evaluations,
+        }
+    }
+}
+
+/// The progress bar's name of a unit.
+fn unit_label(unit: StepUnit) -> &'static str {
+    match unit {
+        StepUnit::EnvSteps => "env steps",
+        StepUnit::CountedSteps => "counted steps",
+        StepUnit::Iterations => "iterations",
+    }
+}
+
+fn next_multiple(now: u64, every: u64) -> u64 {
+    let every = every.max(1);
+    (now / every + 1) * every
+}
+
+fn mean(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64
+}
