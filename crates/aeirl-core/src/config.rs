@@ -311,10 +311,17 @@ impl Layers {
                 });
             }
             let source = key.as_deref().and_then(|k| self.source_of(k));
+            let mut message = one_line(&message);
+            // A plugin whose crate the program does not link is unknown too: say how to link it.
+            if let Some(kind) = backticked(&message, "unknown variant `") {
+                message.push_str(&format!(
+                    "; if `{kind}` is a plugin's, the program must link its crate: call the crate's `link()` at start-up (`aeirl::link_plugins()` links the built-in ones)"
+                ));
+            }
             ConfigError {
                 key,
                 source,
-                message: one_line(&message),
+                message,
             }
         })
     }
@@ -881,6 +888,7 @@ mod tests {
             e.message.contains("unknown variant `Wlak-v0`") && e.message.contains("`Walk-v0`"),
             "{e}"
         );
+        assert!(e.message.contains("call the crate's `link()`"), "{e}");
 
         let e = err("", &["vec_env.threads=-2"]);
         assert_eq!(e.source.as_deref(), Some("--set vec_env.threads=-2"));

@@ -35,7 +35,8 @@ pub struct Rollout {
     pub env_rewards: Vec<f32>,
     pub terminated: Vec<bool>,
     pub truncated: Vec<bool>,
-    /// For rows whose episode was truncated: the episode's last observation (to bootstrap from).
+    /// For rows whose episode ended (terminated or truncated): the episode's last observation (a
+    /// time-out's value is bootstrapped from it; a termination's is a transition's real s').
     pub final_observations: BTreeMap<usize, Vec<f32>>,
     /// The observation of each copy after the last step, (num_envs, obs_dim).
     pub last_observations: Vec<f32>,

@@ -108,16 +108,14 @@ impl Batch {
     }
 
     /// The given rows of a rollout. The next observation of a row is the following row of the same
-    /// copy, the episode's last observation at a time-out, and the observation itself at a termination
-    /// (where it is never used).
+    /// copy, or where the episode ended (a termination or a time-out) its last observation, as the
+    /// demonstrations record it.
     pub fn from_rollout(r: &Rollout, rows: impl IntoIterator<Item = usize>) -> Self {
         let mut b = Self::new(r.obs_dim, r.act_dim);
         let n = r.num_envs;
         for row in rows {
             let (t, e) = (row / n, row % n);
-            let next: &[f32] = if r.terminated[row] {
-                r.observation(row)
-            } else if let Some(last) = r.final_observations.get(&row) {
+            let next: &[f32] = if let Some(last) = r.final_observations.get(&row) {
                 last
             } else if t + 1 < r.steps {
                 r.observation(row + n)
@@ -227,12 +225,13 @@ mod tests {
             env_rewards: vec![0.0; 6],
             terminated: vec![false, true, false, false, false, false],
             truncated: vec![false, false, true, false, false, false],
-            final_observations: [(2, vec![42.0])].into_iter().collect(),
+            final_observations: [(1, vec![7.0]), (2, vec![42.0])].into_iter().collect(),
             last_observations: vec![10.0, 11.0],
             episodes: Vec::new(),
         };
         let b = Batch::from_rollout_all(&r);
-        assert_eq!(b.next_observations, vec![2.0, 1.0, 42.0, 5.0, 10.0, 11.0]);
+        // The termination's next observation is the real terminal one (7), as in datasets.
+        assert_eq!(b.next_observations, vec![2.0, 7.0, 42.0, 5.0, 10.0, 11.0]);
         assert_eq!(b.terminals, vec![false, true, false, false, false, false]);
         assert_eq!(b.action(3), &[-3.0]);
         assert_eq!(b.concatenated()[..4], [0.0, -0.0, 1.0, -1.0]);

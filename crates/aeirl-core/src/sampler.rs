@@ -83,10 +83,8 @@ impl Sampler {
                 self.ep_return[e] += reward;
                 self.ep_len[e] += 1;
                 if let Some(last) = &step.final_observations[e] {
-                    if !step.terminated[e] {
-                        r.final_observations
-                            .insert(first + e, last.iter().map(|&x| x as f32).collect());
-                    }
+                    r.final_observations
+                        .insert(first + e, last.iter().map(|&x| x as f32).collect());
                     r.episodes.push(EpisodeStat {
                         ret: self.ep_return[e],
                         len: self.ep_len[e],

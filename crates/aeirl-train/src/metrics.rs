@@ -1,5 +1,6 @@
-//! CSV metrics files: a header from the first row's keys, one line per row, appended to on resume
-//! (after cutting the rows a resumed run redoes); and reading columns back.
+//! CSV metrics files: a header from the rows' keys (growing when a later row brings a new one), one
+//! line per row, appended to on resume (after cutting the rows a resumed run redoes); and reading
+//! columns back.
 
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
@@ -60,13 +61,26 @@ impl CsvLog {
         Self::open(path, true)
     }
 
-    /// Writes one row; the first row fixes the columns (a later row's unknown keys are dropped,
-    /// missing ones left empty).
+    /// Writes one row. The first row sets the columns; a later row's new keys become new columns at
+    /// the end (the file is rewritten once, earlier rows left empty there); missing keys are left
+    /// empty.
     pub fn write(&mut self, row: &BTreeMap<String, f64>) -> Result<()> {
-        if self.columns.is_none() {
-            let columns: Vec<String> = row.keys().cloned().collect();
-            writeln!(self.file, "{}", columns.join(","))?;
-            self.columns = Some(columns);
+        match &self.columns {
+            None => {
+                let columns: Vec<String> = row.keys().cloned().collect();
+                writeln!(self.file, "{}", columns.join(","))?;
+                self.columns = Some(columns);
+            }
+            Some(columns) => {
+                let new: Vec<String> = row
+                    .keys()
+                    .filter(|k| !columns.contains(k))
+                    .cloned()
+                    .collect();
+                if !new.is_empty() {
+                    self.grow(new)?;
+                }
+            }
         }
         let line: Vec<String> = self
             .columns
@@ -78,6 +92,32 @@ impl CsvLog {
         writeln!(self.file, "{}", line.join(","))
             .with_context(|| format!("cannot write {}", self.path.display()))?;
         self.file.flush()?;
+        Ok(())
+    }
+
+    /// Adds columns at the end: rewrites the file (atomically) with the wider header and every
+    /// earlier row padded, then appends to it.
+    fn grow(&mut self, new: Vec<String>) -> Result<()> {
+        self.file.flush()?;
+        let text = std::fs::read_to_string(&self.path)
+            .with_context(|| format!("cannot read {}", self.path.display()))?;
+        let columns = self.columns.as_mut().expect("grown after the header");
+        columns.extend(new.iter().cloned());
+        let padding = ",".repeat(new.len());
+        let mut out = format!("{}\n", columns.join(","));
+        for line in text.lines().skip(1) {
+            out.push_str(line);
+            out.push_str(&padding);
+            out.push('\n');
+        }
+        let tmp = self.path.with_extension("csv.tmp");
+        std::fs::write(&tmp, out).with_context(|| format!("cannot write {}", tmp.display()))?;
+        std::fs::rename(&tmp, &self.path)
+            .with_context(|| format!("cannot write {}", self.path.display()))?;
+        self.file = OpenOptions::new()
+            .append(true)
+            .open(&self.path)
+            .with_context(|| format!("cannot write {}", self.path.display()))?;
         Ok(())
     }
 }
@@ -155,6 +195,26 @@ mod tests {
         );
         let err = read_columns(&file, &["d"]).unwrap_err().to_string();
         assert!(err.contains("no column d"), "{err}");
+    }
+
+    #[test]
+    fn a_column_that_first_appears_later_is_added_not_dropped() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("m.csv");
+        let mut log = CsvLog::open(&file, false).unwrap();
+        log.write(&BTreeMap::from([("a".into(), 1.0)])).unwrap();
+        log.write(&BTreeMap::from([("a".into(), 2.0), ("b".into(), 3.0)]))
+            .unwrap();
+        log.write(&BTreeMap::from([("b".into(), 4.0)])).unwrap();
+        drop(log);
+        assert_eq!(
+            std::fs::read_to_string(&file).unwrap(),
+            "a,b\n1,\n2,3\n,4\n"
+        );
+        assert_eq!(
+            read_columns(&file, &["b"]).unwrap(),
+            vec![vec![3.0], vec![4.0]]
+        );
     }
 
     #[test]
