@@ -26,7 +26,8 @@ fn train(config: &dyn OptimizerConfig, budget: u64, target: f64) -> (u64, Vec<f6
     let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
     let mut sampler = Sampler::new(venv, 0);
     while sampler.total_steps < budget {
-        let rollout = sampler.collect(opt.as_mut(), config.steps_per_update());
+        let aeirl_core::Schedule::OnPolicy { steps_per_update } = opt.schedule();
+        let rollout = sampler.collect(opt.as_mut(), steps_per_update);
         let stats = opt.update(&rollout).unwrap();
         assert!(stats.values().all(|v| v.is_finite()), "{stats:?}");
         let returns = evaluate(eval_env.as_mut(), opt.as_mut(), 10, 10_000);
