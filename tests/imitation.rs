@@ -282,9 +282,6 @@ mod recorder {
             UPDATES.lock().unwrap().push((policy.len(), rows));
             Ok(aeirl_core::Stats::new())
         }
-        fn latent(&mut self, _: &Batch) -> anyhow::Result<(Vec<f32>, usize)> {
-            anyhow::bail!("no latent")
-        }
         fn save(&self, _: &std::path::Path) -> anyhow::Result<()> {
             Ok(())
         }

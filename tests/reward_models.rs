@@ -255,7 +255,7 @@ fn checkpoints_round_trip_every_model() {
             b.update(&expert, &policy).unwrap(),
         );
         assert_eq!(sa, sb, "{algo}: same next update");
-        let (la, width) = a.latent(&policy).unwrap();
+        let (la, width) = a.inspect().expect("a latent").latent(&policy).unwrap();
         assert_eq!(la.len(), 128 * width, "{algo}: latent rows");
     }
 }

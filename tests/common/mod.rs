@@ -42,11 +42,11 @@ pub fn train_pendulum_seeded(
 ) -> anyhow::Result<aeirl_train::TrainOutcome> {
     aeirl::train::train(
         &aeirl::train::TrainArgs {
-            config: aeirl::cli::ConfigArgs {
+            config: aeirl::args::ConfigArgs {
                 env: Some("inverted_pendulum".into()),
                 algo: Some(algo.into()),
                 sets,
-                ..aeirl::cli::ConfigArgs::default()
+                ..aeirl::args::ConfigArgs::default()
             },
             run_dir: Some(dir.to_path_buf()),
             resume,

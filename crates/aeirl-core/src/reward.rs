@@ -168,15 +168,23 @@ pub trait RewardModel: Send {
         Ok(Stats::new())
     }
 
-    /// The representation the model scores from (a learned model's first hidden layer), row-major
-    /// (len, dim), and `dim`. For analyses (t-SNE).
-    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)>;
+    /// The model's analysis hooks, if it has them (t-SNE of its latent space).
+    fn inspect(&mut self) -> Option<&mut dyn Inspect> {
+        None
+    }
 
     /// Writes the model (and its optimiser state) into `dir`.
     fn save(&self, dir: &Path) -> Result<()>;
 
     /// Restores what [`save`](Self::save) wrote.
     fn load(&mut self, dir: &Path) -> Result<()>;
+}
+
+/// A reward model's optional analysis hooks (see [`RewardModel::inspect`]).
+pub trait Inspect {
+    /// The representation the model scores from (a learned model's first hidden layer), row-major
+    /// (len, dim), and `dim`. For analyses (t-SNE).
+    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)>;
 }
 
 /// What a reward model is built from.

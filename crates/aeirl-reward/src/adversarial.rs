@@ -7,7 +7,7 @@ use crate::score::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork};
 use aeirl_core::Stats;
 use aeirl_core::normalize::RunningMeanStd;
 use aeirl_core::registry::{self, PluginFamily, Registration, config_table};
-use aeirl_core::reward::{Batch, RewardConfig, RewardContext, RewardModel};
+use aeirl_core::reward::{Batch, Inspect, RewardConfig, RewardContext, RewardModel};
 use aeirl_nn::{Backend, Device, Tensor, matrix, values, vector};
 use anyhow::{Context, Result, bail, ensure};
 use rand::{Rng, SeedableRng};
@@ -411,11 +411,8 @@ impl RewardModel for Adversarial {
         Ok(stats)
     }
 
-    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)> {
-        let inf = self.device.clone().without_autodiff();
-        let h = self.score.latent(&self.input(batch, &inf));
-        let width = h.dims()[1];
-        Ok((values(h), width))
+    fn inspect(&mut self) -> Option<&mut dyn Inspect> {
+        Some(self)
     }
 
     fn save(&self, dir: &Path) -> Result<()> {
@@ -468,4 +465,13 @@ fn scalar(t: &Tensor<1>) -> f64 {
 
 fn mean(v: &[f32]) -> f64 {
     v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64
+}
+
+impl Inspect for Adversarial {
+    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)> {
+        let inf = self.device.clone().without_autodiff();
+        let h = self.score.latent(&self.input(batch, &inf));
+        let width = h.dims()[1];
+        Ok((values(h), width))
+    }
 }

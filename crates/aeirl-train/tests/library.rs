@@ -144,9 +144,6 @@ impl RewardModel for Target {
             self.updates as f64,
         )]))
     }
-    fn latent(&mut self, _batch: &Batch) -> Result<(Vec<f32>, usize)> {
-        Ok((Vec::new(), 0))
-    }
     fn save(&self, dir: &Path) -> Result<()> {
         Ok(std::fs::write(
             dir.join("updates"),

@@ -2,11 +2,14 @@
 //! environment (frame skip, observation, reward, resets included) and of the vectorised environment,
 //! each as a ratio to the bare rate divided by the frame skip.
 
+use crate::args::ConfigArgs;
 use aeirl_core::config::ConfigSources;
 use aeirl_core::rollout::{Policy, RandomPolicy};
 use aeirl_core::{EnvConfig, Environment, VecEnv};
+use aeirl_train::Objective;
 use anyhow::Result;
 use clap::Args;
+use std::path::Path;
 use std::time::Instant;
 
 const TASKS: [&str; 7] = [
@@ -149,63 +152,73 @@ pub fn env(args: &BenchEnvArgs) -> Result<()> {
 #[derive(Args, Debug)]
 pub struct BenchTrainArgs {
     #[command(flatten)]
-    pub config: crate::cli::ConfigArgs,
+    pub config: ConfigArgs,
     /// Env steps of training to time.
     #[arg(long, default_value_t = 51_200)]
     pub steps: u64,
 }
 
 /// `aeirl bench train`: the whole training loop (sampling, value predictions, policy and value
-/// updates) on the environment's reward, against the bare env-step rate of the same task in the
-/// same run.
+/// updates, per-iteration safety saves) on the environment's reward, against the bare env-step rate
+/// of the same task in the same run.
 pub fn train(args: &BenchTrainArgs) -> Result<()> {
-    let config = args.config.load()?;
-    let Some(opt_config) = &config.optimizer else {
-        anyhow::bail!("no [optimizer] section");
-    };
-    let mut env = config.env.build()?;
-    let spec = env.spec().clone();
-    let (bare, _) = single(env.as_mut(), 20_000);
-    let venv = VecEnv::from_fn(config.vec_env.num_envs, config.vec_env.threads, || {
-        config.env.build()
-    })?;
-    let mut sampler = aeirl_core::sampler::Sampler::new(venv, config.seed);
-    let mut optimizer = opt_config.build(&spec, config.seed)?;
-    let (mut sampling, mut updating) = (0.0f64, 0.0f64);
-    let mut returns = Vec::new();
-    let start = Instant::now();
-    while sampler.total_steps < args.steps {
-        let t0 = Instant::now();
-        let aeirl_core::Schedule::OnPolicy { steps_per_update } = optimizer.schedule();
-        let rollout = sampler.collect(optimizer.as_mut(), steps_per_update);
-        let t1 = Instant::now();
-        optimizer.update(&rollout)?;
-        updating += t1.elapsed().as_secs_f64();
-        sampling += (t1 - t0).as_secs_f64();
-        returns.extend(rollout.episodes.iter().map(|e| e.ret));
-    }
-    let total = start.elapsed().as_secs_f64();
-    let rate = sampler.total_steps as f64 / total;
-    let tail = &returns[returns.len().saturating_sub(10)..];
-    let (mean, _) = aeirl_core::dataset::mean_std(tail);
+    let dir = tempfile::tempdir()?;
+    let (outcome, task, bare) =
+        timed_training(&args.config, args.steps, Objective::Environment, dir.path())?;
+    let metrics = outcome.run_dir.join("metrics.csv");
+    let rate = outcome.state.env_steps as f64 / outcome.state.wall_seconds;
+    let returns = aeirl_train::metrics::read_columns(&metrics, &["charts/episodic_return"])?;
+    let last = returns.last().map_or(f64::NAN, |r| r[0]);
     println!(
-        "| task | env steps | bare env-step/s | training env-step/s | ratio | sampling s | updates s | last 10 episodes' return |"
+        "| task | env steps | bare env-step/s | training env-step/s | ratio | sampling s | updates s | last 20 episodes' return |"
     );
     println!("|---|---|---|---|---|---|---|---|");
     println!(
-        "| {} | {} | {bare:.0} | {rate:.0} | {:.2} | {sampling:.1} | {updating:.1} | {mean:.1} |",
-        spec.id,
-        sampler.total_steps,
-        rate / bare
+        "| {task} | {} | {bare:.0} | {rate:.0} | {:.2} | {:.1} | {:.1} | {last:.1} |",
+        outcome.state.env_steps,
+        rate / bare,
+        column_sum(&metrics, "time/sampling")?,
+        column_sum(&metrics, "time/policy_update")?,
     );
     Ok(())
+}
+
+/// Trains `steps` env steps of `config` (one evaluation episode at the end, no checkpoint on the
+/// way) into `dir`, after measuring the task's bare env-step rate with a random policy. Returns the
+/// outcome, the task id and the bare rate.
+fn timed_training(
+    config: &ConfigArgs,
+    steps: u64,
+    objective: Objective,
+    dir: &Path,
+) -> Result<(aeirl_train::TrainOutcome, String, f64)> {
+    let loaded = config.load()?;
+    let mut env = loaded.env.build()?;
+    let (bare, _) = single(env.as_mut(), 20_000);
+    let mut config = config.clone();
+    config.sets.extend([
+        format!("train.total_steps={steps}"),
+        format!("train.eval_every={}", u64::MAX / 4),
+        format!("train.checkpoint_every={}", u64::MAX / 4),
+        "train.eval_episodes=1".to_string(),
+    ]);
+    let outcome = crate::train::train(
+        &crate::train::TrainArgs {
+            config,
+            run_dir: Some(dir.join("run")),
+            resume: false,
+            seed: Some(loaded.seed),
+        },
+        objective,
+    )?;
+    Ok((outcome, env.spec().id.clone(), bare))
 }
 
 #[derive(Args, Debug)]
 pub struct BenchImitationArgs {
     /// The algorithm file (configs/algo) and the task.
     #[command(flatten)]
-    pub config: crate::cli::ConfigArgs,
+    pub config: ConfigArgs,
     /// Env steps of training to time.
     #[arg(long, default_value_t = 102_400)]
     pub steps: u64,
@@ -222,24 +235,9 @@ pub fn imitation(args: &BenchImitationArgs) -> Result<()> {
     if config.env.is_none() {
         config.env = Some("hopper".into());
     }
-    let loaded = config.load()?;
-    let mut env = loaded.env.build()?;
-    let (bare, _) = single(env.as_mut(), 20_000);
     let dir = tempfile::tempdir()?;
-    config.sets.extend([
-        format!("train.total_steps={}", args.steps),
-        format!("train.eval_every={}", u64::MAX / 4),
-        "train.eval_episodes=1".to_string(),
-    ]);
-    let outcome = crate::train::train(
-        &crate::train::TrainArgs {
-            config,
-            run_dir: Some(dir.path().join("run")),
-            resume: false,
-            seed: Some(loaded.seed),
-        },
-        aeirl_train::Objective::Imitation,
-    )?;
+    let (outcome, task, bare) =
+        timed_training(&config, args.steps, Objective::Imitation, dir.path())?;
     let rate = outcome.state.env_steps as f64 / outcome.state.wall_seconds;
     let peak = peak_memory_mb();
     // The share of the loop spent inside env.step: the learning machinery's overhead, measured on
@@ -250,9 +248,8 @@ pub fn imitation(args: &BenchImitationArgs) -> Result<()> {
     );
     println!("|---|---|---|---|---|---|---|---|");
     println!(
-        "| {} | {} | {} | {bare:.0} | {rate:.0} | {:.2} | {:.2} | {} |",
-        env.spec().id,
-        args.config.algo.as_deref().unwrap_or("aeirl"),
+        "| {task} | {} | {} | {bare:.0} | {rate:.0} | {:.2} | {:.2} | {} |",
+        config.algo.as_deref().unwrap_or("aeirl"),
         outcome.state.env_steps,
         rate / bare,
         env_seconds / outcome.state.wall_seconds,

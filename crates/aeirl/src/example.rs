@@ -2,7 +2,7 @@
 //! dataset with a short budget, printing evaluations as it goes, with the command line's
 //! `--env`/`--config`/`--set` layers on top (`--set env.kind=Walker2d-v5`, `--env walker2d`).
 
-use crate::cli::ConfigArgs;
+use crate::args::ConfigArgs;
 use crate::train::{TrainArgs, train};
 use aeirl_train::Objective;
 use anyhow::Result;

@@ -1,6 +1,7 @@
 //! The `aeirl` facade: links every plugin crate and implements the command line.
 
 pub mod analysis;
+pub mod args;
 pub mod bench;
 pub mod cli;
 pub mod example;

@@ -380,7 +380,7 @@ pub fn csv_rows(cells: &Cells, refs: &BTreeMap<String, Reference>, setting: &str
 /// Random-policy and demonstration returns of a task, from its config layers.
 pub fn reference(task: &str) -> Result<Reference> {
     use aeirl_core::rollout::{RandomPolicy, collect as rollout};
-    let args = crate::cli::ConfigArgs {
+    let args = crate::args::ConfigArgs {
         env: Some(task.to_string()),
         ..Default::default()
     };

@@ -1,7 +1,7 @@
 //! `aeirl rollout`: run a policy, write a dataset, print the return statistics.
 //! `aeirl dataset`: validate and summarise a dataset.
 
-use crate::cli::ConfigArgs;
+use crate::args::ConfigArgs;
 use aeirl_core::dataset::{Dataset, mean_std};
 use aeirl_core::rollout::{Policy, RandomPolicy, collect};
 use anyhow::{Context, Result, bail};

@@ -19,7 +19,7 @@
 //! `log.txt`. A run with a `done` marker is skipped; one with a checkpoint and no marker is resumed (its
 //! log appended to).
 
-use crate::cli::ConfigArgs;
+use crate::args::ConfigArgs;
 use anyhow::{Context, Result, bail, ensure};
 use clap::{Args, ValueEnum};
 use serde::Deserialize;

@@ -1,7 +1,7 @@
 //! `aeirl train` and `aeirl expert train`: the command line's side of a training (its arguments,
 //! the layered config, the default run folder); the loop itself is `aeirl_train`'s.
 
-use crate::cli::ConfigArgs;
+use crate::args::ConfigArgs;
 use aeirl_train::{Objective, TrainOptions, TrainOutcome, Trainer};
 use anyhow::Result;
 use clap::Args;

@@ -7,7 +7,7 @@
 
 use aeirl_core::Stats;
 use aeirl_core::normalize::RunningMeanStd;
-use aeirl_core::reward::{Batch, RewardConfig, RewardContext, RewardModel};
+use aeirl_core::reward::{Batch, Inspect, RewardConfig, RewardContext, RewardModel};
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::params::flat_params;
 use aeirl_nn::{Backend, Device, Mlp, MlpConfig, Tensor, matrix, values};
@@ -141,15 +141,8 @@ impl RewardModel for Red {
         Ok(Stats::from([("loss/reward_model".to_string(), value)]))
     }
 
-    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)> {
-        let inf = self.device.clone().without_autodiff();
-        let (_, hidden) = self
-            .predictor
-            .inference
-            .forward_hidden(self.input(batch, &inf));
-        let h = hidden.into_iter().next().expect("a hidden layer");
-        let width = h.dims()[1];
-        Ok((values(h), width))
+    fn inspect(&mut self) -> Option<&mut dyn Inspect> {
+        Some(self)
     }
 
     fn save(&self, dir: &Path) -> Result<()> {
@@ -164,5 +157,18 @@ impl RewardModel for Red {
         self.predictor.load(dir, "red_predictor")?;
         self.scale = serde_json::from_str(&std::fs::read_to_string(dir.join("red.json"))?)?;
         Ok(())
+    }
+}
+
+impl Inspect for Red {
+    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)> {
+        let inf = self.device.clone().without_autodiff();
+        let (_, hidden) = self
+            .predictor
+            .inference
+            .forward_hidden(self.input(batch, &inf));
+        let h = hidden.into_iter().next().expect("a hidden layer");
+        let width = h.dims()[1];
+        Ok((values(h), width))
     }
 }

@@ -1,7 +1,7 @@
 //! The third-party reward model is selected by a config file alone, trains through the framework's
 //! imitation loop, and checkpoints its own files.
 
-use aeirl::cli::ConfigArgs;
+use aeirl::args::ConfigArgs;
 use aeirl::train::{TrainArgs, train};
 use aeirl_train::Objective;
 use std::path::PathBuf;

@@ -9,7 +9,7 @@
 //! (an episode longer than T) the reward is 0.
 
 use aeirl_core::dataset::Dataset;
-use aeirl_core::reward::{Batch, RewardConfig, RewardContext, RewardModel};
+use aeirl_core::reward::{Batch, Inspect, RewardConfig, RewardContext, RewardModel};
 use aeirl_core::{Rollout, Stats};
 use anyhow::{Result, ensure};
 use rand::seq::SliceRandom;
@@ -295,18 +295,8 @@ impl RewardModel for Pwil {
         Ok(Stats::new())
     }
 
-    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)> {
-        let dim = self.scaler.mean.len();
-        let mut out = Vec::with_capacity(batch.len() * dim);
-        for i in 0..batch.len() {
-            out.extend(
-                self.scaler
-                    .apply(batch.observation(i), batch.action(i))
-                    .into_iter()
-                    .map(|x| x as f32),
-            );
-        }
-        Ok((out, dim))
+    fn inspect(&mut self) -> Option<&mut dyn Inspect> {
+        Some(self)
     }
 
     fn save(&self, dir: &Path) -> Result<()> {
@@ -321,6 +311,22 @@ impl RewardModel for Pwil {
             *s = self.fresh.clone();
         }
         Ok(())
+    }
+}
+
+impl Inspect for Pwil {
+    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)> {
+        let dim = self.scaler.mean.len();
+        let mut out = Vec::with_capacity(batch.len() * dim);
+        for i in 0..batch.len() {
+            out.extend(
+                self.scaler
+                    .apply(batch.observation(i), batch.action(i))
+                    .into_iter()
+                    .map(|x| x as f32),
+            );
+        }
+        Ok((out, dim))
     }
 }
 

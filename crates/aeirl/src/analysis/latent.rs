@@ -11,7 +11,7 @@ use super::tsne::{TsneConfig, embed, neighbour_agreement};
 use super::{TrainedRun, batch_of, episodes, load_run, sampling};
 use crate::plot::{Points, scatter};
 use aeirl_core::reward::Batch;
-use anyhow::{Result, ensure};
+use anyhow::{Result, bail, ensure};
 use clap::Args;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -84,8 +84,14 @@ pub fn embed_run(run: &mut TrainedRun, args: &TsneArgs) -> Result<RunEmbedding> 
         args.samples,
         &mut rng,
     );
-    let (hp, width) = run.reward.latent(&policy)?;
-    let (he, width_e) = run.reward.latent(&expert)?;
+    let Some(inspect) = run.reward.inspect() else {
+        bail!(
+            "the reward model of {} has no latent representation to embed",
+            run.dir.display()
+        );
+    };
+    let (hp, width) = inspect.latent(&policy)?;
+    let (he, width_e) = inspect.latent(&expert)?;
     ensure!(
         width == width_e && width > 0,
         "the reward model's latent widths differ"
