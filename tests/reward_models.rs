@@ -71,7 +71,6 @@ fn build(config: &RunConfig, expert: &Dataset) -> Box<dyn RewardModel> {
         .build(&RewardContext {
             spec: &spec(),
             expert,
-            num_envs: 1,
             seed: 3,
         })
         .expect("builds")

@@ -144,14 +144,16 @@ impl Batch {
 }
 
 pub trait RewardModel: Send {
-    /// The learner's reward of each row.
+    /// The learner's reward of each row. For a learned model a function of the transition alone
+    /// (Markov), so the trainer may ask again at any time (say, for rows of a replay buffer, after
+    /// the model's latest update). An [`episodic`](Self::episodic) model scores the batch as one
+    /// episode from its first row (analyses use that).
     fn reward(&mut self, batch: &Batch) -> Result<Vec<f32>>;
 
-    /// The rewards of a whole rollout, in its time-major row order. A model whose reward depends on
-    /// the episode so far (PWIL) overrides this and walks each copy's steps in order; the trainer calls
-    /// it once per rollout, in sampling order.
-    fn relabel(&mut self, rollout: &Rollout) -> Result<Vec<f32>> {
-        self.reward(&Batch::from_rollout_all(rollout))
+    /// A reward that depends on the episode so far (PWIL), scored at collection through
+    /// [`EpisodicReward`]; None (the default) for a Markov reward.
+    fn episodic(&mut self) -> Option<&mut dyn EpisodicReward> {
+        None
     }
 
     /// Whether [`update`](Self::update) learns anything (false for offline rewards).
@@ -180,6 +182,23 @@ pub trait RewardModel: Send {
     fn load(&mut self, dir: &Path) -> Result<()>;
 }
 
+/// A reward that depends on the episode so far (PWIL's coupling with the demonstrations): it cannot
+/// rescore a row out of its episode, so the trainer scores each rollout once, at collection, in
+/// sampling order, and keeps the rewards.
+pub trait EpisodicReward {
+    /// The rewards of a rollout, in its time-major row order, walking each copy's steps in order;
+    /// an episode that runs on from the previous rollout continues where it stopped.
+    fn relabel(&mut self, rollout: &Rollout) -> Result<Vec<f32>>;
+}
+
+/// The rewards of a fresh rollout: walked in order by an episodic model, else row by row.
+pub fn relabel(model: &mut dyn RewardModel, rollout: &Rollout) -> Result<Vec<f32>> {
+    if let Some(episodic) = model.episodic() {
+        return episodic.relabel(rollout);
+    }
+    model.reward(&Batch::from_rollout_all(rollout))
+}
+
 /// A reward model's optional analysis hooks (see [`RewardModel::inspect`]).
 pub trait Inspect {
     /// The representation the model scores from (a learned model's first hidden layer), row-major
@@ -192,8 +211,6 @@ pub struct RewardContext<'a> {
     pub spec: &'a EnvSpec,
     /// The (possibly noised) demonstrations.
     pub expert: &'a Dataset,
-    /// Copies the trainer samples from (a model with per-episode state keeps one per copy).
-    pub num_envs: usize,
     pub seed: u64,
 }
 

@@ -131,7 +131,6 @@ pub fn load_run(dir: &Path, config_dir: &Path) -> Result<LoadedRun> {
     let mut reward = reward_config.build(&RewardContext {
         spec: &spec,
         expert: &expert,
-        num_envs: config.vec_env.num_envs,
         seed: config.seed,
     })?;
     reward.load(&found.join(REWARD_DIR))?;

@@ -101,7 +101,6 @@ impl Trainer {
                     (Mode::Reward, Some(r)) => Some(r.build(&RewardContext {
                         spec: &spec,
                         expert: &data,
-                        num_envs: config.vec_env.num_envs,
                         seed: config.seed,
                     })?),
                     _ => None,
@@ -540,8 +539,7 @@ impl Run {
         timing.env += lp.sampler.env_seconds - env_before;
         let t = Instant::now();
         if let Some(model) = self.reward.as_mut() {
-            let learned = model
-                .relabel(&r)
+            let learned = aeirl_core::reward::relabel(model.as_mut(), &r)
                 .with_context(|| format!("iteration {it}: relabelling"))?;
             let learned = self.guard.values(it, "the learned reward", learned)?;
             row.insert("reward/learned_mean".into(), mean(&learned));

@@ -9,7 +9,9 @@
 //! (an episode longer than T) the reward is 0.
 
 use aeirl_core::dataset::Dataset;
-use aeirl_core::reward::{Batch, Inspect, RewardConfig, RewardContext, RewardModel};
+use aeirl_core::reward::{
+    Batch, EpisodicReward, Inspect, RewardConfig, RewardContext, RewardModel,
+};
 use aeirl_core::{Rollout, Stats};
 use anyhow::{Result, ensure};
 use rand::seq::SliceRandom;
@@ -105,7 +107,7 @@ impl RewardConfig for PwilConfig {
         let dim = scaler.mean.len();
         let coupling = Coupling::new(atoms, self.horizon);
         Ok(Box::new(Pwil {
-            states: vec![coupling.clone(); ctx.num_envs.max(1)],
+            states: vec![coupling.clone()],
             fresh: coupling,
             scaler,
             alpha: self.alpha,
@@ -254,8 +256,8 @@ impl Pwil {
 
 impl RewardModel for Pwil {
     /// The rows of `batch` as consecutive steps of episodes, from fresh atoms. A `Batch` marks only
-    /// terminations: pass one episode per call when episodes end at a time limit. (Training uses
-    /// `relabel`, which sees time-outs.)
+    /// terminations: pass one episode per call when episodes end at a time limit. (Training scores
+    /// rollouts through [`EpisodicReward::relabel`], which sees time-outs.)
     fn reward(&mut self, batch: &Batch) -> Result<Vec<f32>> {
         let mut coupling = self.fresh.clone();
         let mut out = Vec::with_capacity(batch.len());
@@ -268,23 +270,8 @@ impl RewardModel for Pwil {
         Ok(out)
     }
 
-    /// Walks each copy's steps in order, restoring the atoms when its episode ends.
-    fn relabel(&mut self, r: &Rollout) -> Result<Vec<f32>> {
-        if self.states.len() < r.num_envs {
-            self.states.resize(r.num_envs, self.fresh.clone());
-        }
-        let mut out = vec![0.0; r.len()];
-        for t in 0..r.steps {
-            for e in 0..r.num_envs {
-                let row = t * r.num_envs + e;
-                let mut state = std::mem::replace(&mut self.states[e], self.fresh.clone());
-                out[row] = self.reward_of(&mut state, r.observation(row), r.action(row));
-                if !(r.terminated[row] || r.truncated[row]) {
-                    self.states[e] = state;
-                }
-            }
-        }
-        Ok(out)
+    fn episodic(&mut self) -> Option<&mut dyn EpisodicReward> {
+        Some(self)
     }
 
     fn is_learned(&self) -> bool {
@@ -311,6 +298,27 @@ impl RewardModel for Pwil {
             *s = self.fresh.clone();
         }
         Ok(())
+    }
+}
+
+impl EpisodicReward for Pwil {
+    /// Walks each copy's steps in order, restoring the atoms when its episode ends.
+    fn relabel(&mut self, r: &Rollout) -> Result<Vec<f32>> {
+        if self.states.len() < r.num_envs {
+            self.states.resize(r.num_envs, self.fresh.clone());
+        }
+        let mut out = vec![0.0; r.len()];
+        for t in 0..r.steps {
+            for e in 0..r.num_envs {
+                let row = t * r.num_envs + e;
+                let mut state = std::mem::replace(&mut self.states[e], self.fresh.clone());
+                out[row] = self.reward_of(&mut state, r.observation(row), r.action(row));
+                if !(r.terminated[row] || r.truncated[row]) {
+                    self.states[e] = state;
+                }
+            }
+        }
+        Ok(out)
     }
 }
 
@@ -482,7 +490,6 @@ mod tests {
         .build(&RewardContext {
             spec: &spec,
             expert: data,
-            num_envs: 1,
             seed: 0,
         })
         .unwrap()
