@@ -5,9 +5,10 @@
 //! cargo run --release --example random_rollout -- --set env.kind=Walker2d-v5 --set seed=3
 //! ```
 
+use aeirl_core::RandomPolicy;
 use aeirl_core::config::{ConfigSources, RunConfig};
 use aeirl_core::dataset::mean_std;
-use aeirl_core::rollout::{RandomPolicy, collect};
+use aeirl_core::rollout::collect;
 
 fn main() -> anyhow::Result<()> {
     aeirl::link_plugins();
@@ -28,9 +29,17 @@ fn main() -> anyhow::Result<()> {
     let config: RunConfig = aeirl_core::config::load(&sources)?;
     let mut env = config.env.build()?;
     let mut policy = RandomPolicy::new(&env.spec().action_space, config.seed);
-    let data = collect(env.as_mut(), &mut policy, 5, config.seed, |i, ret| {
-        println!("episode {i}: return {ret:.2}");
-    });
+    let data = collect(
+        env.as_mut(),
+        &mut policy,
+        "random",
+        false,
+        5,
+        config.seed,
+        |i, ret| {
+            println!("episode {i}: return {ret:.2}");
+        },
+    );
     let (mean, std) = mean_std(&data.metadata.episode_returns);
     println!(
         "{}: {} transitions, return {mean:.2} +- {std:.2}",

@@ -8,6 +8,7 @@ pub mod imitation;
 pub mod normalize;
 pub mod npz;
 pub mod optimizer;
+pub mod policy;
 pub mod registry;
 pub mod reward;
 pub mod rollout;
@@ -16,6 +17,7 @@ pub mod vec_env;
 
 pub use env::{BoxSpace, EnvConfig, EnvSpec, Environment, SimState, Step, TimeLimit};
 pub use optimizer::{CloningTarget, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats};
+pub use policy::{Policy, RandomPolicy};
 pub use reward::{Batch, RewardConfig, RewardContext, RewardModel};
 pub use vec_env::{VecEnv, VecStep};
 

@@ -6,6 +6,7 @@
 //! for logging only.
 
 use crate::env::EnvSpec;
+use crate::policy::Policy;
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -72,13 +73,14 @@ pub enum Schedule {
     OnPolicy { steps_per_update: usize },
 }
 
+/// A learner: it owns its policy (and whatever else it learns: value functions, normalisers) and
+/// updates them from experience.
 pub trait PolicyOptimizer: Send {
     /// The experience each update needs.
     fn schedule(&self) -> Schedule;
 
-    /// Actions for a batch of observations, (n, obs_dim) -> (n, act_dim). Stochastic unless
-    /// `deterministic` (then the distribution's mode).
-    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]);
+    /// The policy it learns, to act with (sampling, evaluation, datasets).
+    fn policy(&mut self) -> &mut dyn Policy;
 
     /// One policy (and value function) update on `rollout`.
     fn update(&mut self, rollout: &Rollout) -> Result<Stats>;
@@ -92,12 +94,6 @@ pub trait PolicyOptimizer: Send {
     /// The L2 norm of each parameter group (for analyses), e.g. `policy`, `value`.
     fn weight_norms(&self) -> Stats {
         Stats::new()
-    }
-
-    /// The standard deviation of the policy's exploration noise per action dimension, for a policy
-    /// that acts as its mode plus state-independent Gaussian noise (None otherwise).
-    fn exploration_std(&self) -> Option<Vec<f32>> {
-        None
     }
 
     /// The policy as a target of behaviour cloning, if this optimiser's policy can be trained on

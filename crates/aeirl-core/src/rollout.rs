@@ -1,50 +1,18 @@
 //! Running a policy in an environment and recording what happened.
 
 use crate::dataset::{Dataset, Metadata};
-use crate::env::{BoxSpace, Environment};
-use rand::{Rng, SeedableRng};
+use crate::env::Environment;
+use crate::policy::Policy;
 
-/// Anything that maps an observation to an action.
-pub trait Policy {
-    /// A short name recorded in datasets (`random`, a checkpoint path, ...).
-    fn name(&self) -> String;
-    fn act(&mut self, observation: &[f64], action: &mut [f32]);
-}
-
-/// Uniform in the action bounds, like Gymnasium's `action_space.sample()`.
-pub struct RandomPolicy {
-    low: Vec<f32>,
-    high: Vec<f32>,
-    rng: rand_pcg::Pcg64Mcg,
-}
-
-impl RandomPolicy {
-    pub fn new(space: &BoxSpace, seed: u64) -> Self {
-        Self {
-            low: space.low.iter().map(|&x| x as f32).collect(),
-            high: space.high.iter().map(|&x| x as f32).collect(),
-            rng: rand_pcg::Pcg64Mcg::seed_from_u64(seed),
-        }
-    }
-}
-
-impl Policy for RandomPolicy {
-    fn name(&self) -> String {
-        "random".into()
-    }
-
-    fn act(&mut self, _observation: &[f64], action: &mut [f32]) {
-        for ((a, lo), hi) in action.iter_mut().zip(&self.low).zip(&self.high) {
-            *a = self.rng.random_range(*lo..=*hi);
-        }
-    }
-}
-
-/// Runs `episodes` whole episodes, episode `i` reset with seed `seed + i`, and records them.
-/// `on_episode` is called with each finished episode's index and return.
+/// Runs `episodes` whole episodes of `policy` (its mode when `deterministic`; actions clipped to the
+/// bounds, and recorded as the environment got them), episode `i` reset with seed `seed + i`, and
+/// records them; `name` is the dataset's `policy` metadata. `on_episode` is called with each
+/// finished episode's index and return.
 pub fn collect(
     env: &mut dyn Environment,
     policy: &mut dyn Policy,
+    name: &str,
+    deterministic: bool,
     episodes: usize,
     seed: u64,
     mut on_episode: impl FnMut(usize, f64),
@@ -52,12 +20,16 @@ pub fn collect(
     let spec = env.spec().clone();
     let mut data = Dataset::new(spec.observation_space.dim(), spec.action_space.dim());
     let mut action = vec![0.0f32; spec.action_space.dim()];
+    let mut obs32 = Vec::with_capacity(spec.observation_space.dim());
     let mut returns = Vec::with_capacity(episodes);
     for episode in 0..episodes {
         let mut obs = env.reset(Some(seed + episode as u64));
         let mut total = 0.0;
         loop {
-            policy.act(&obs, &mut action);
+            obs32.clear();
+            obs32.extend(obs.iter().map(|&x| x as f32));
+            policy.act(&obs32, deterministic, &mut action);
+            spec.action_space.clip(&mut action);
             let state = env.sim_state();
             let step = env.step(&action);
             total += step.reward;
@@ -82,7 +54,7 @@ pub fn collect(
     }
     data.metadata = Metadata {
         env_id: spec.id,
-        policy: policy.name(),
+        policy: name.to_string(),
         seed: seed as i64,
         num_episodes: episodes,
         episode_returns: returns,
@@ -95,13 +67,14 @@ mod tests {
     use super::*;
     use crate::env::TimeLimit;
     use crate::env::tests::Walk;
+    use crate::policy::RandomPolicy;
 
     #[test]
     fn collect_records_whole_episodes_reproducibly() {
         let run = || {
             let mut env = TimeLimit::new(Walk::new(), 50);
             let mut policy = RandomPolicy::new(&env.spec().action_space.clone(), 1);
-            collect(&mut env, &mut policy, 4, 0, |_, _| {})
+            collect(&mut env, &mut policy, "random", false, 4, 0, |_, _| {})
         };
         let d = run();
         assert_eq!(d.episodes().len(), 4);

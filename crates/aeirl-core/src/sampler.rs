@@ -1,7 +1,8 @@
 //! Collecting on-policy experience from a vectorised environment, and evaluating a policy.
 
 use crate::env::{BoxSpace, Environment};
-use crate::optimizer::{EpisodeStat, PolicyOptimizer, Rollout};
+use crate::optimizer::{EpisodeStat, Rollout};
+use crate::policy::Policy;
 use crate::vec_env::VecEnv;
 
 /// Steps a [`VecEnv`] with a policy, across updates: episodes run on from one rollout to the next.
@@ -41,7 +42,7 @@ impl Sampler {
     /// Collects at least `steps` rows (a whole number of steps of every copy). The policy's actions
     /// are clipped to the action bounds before they reach the environment; the rollout keeps them as
     /// sampled. `rewards` starts as a copy of the environment's reward.
-    pub fn collect(&mut self, policy: &mut dyn PolicyOptimizer, steps: usize) -> Rollout {
+    pub fn collect(&mut self, policy: &mut dyn Policy, steps: usize) -> Rollout {
         let n = self.venv.len();
         let spec = self.venv.spec();
         let (obs_dim, act_dim) = (spec.observation_space.dim(), spec.action_space.dim());
@@ -105,7 +106,7 @@ impl Sampler {
 /// their environment returns.
 pub fn evaluate(
     env: &mut dyn Environment,
-    policy: &mut dyn PolicyOptimizer,
+    policy: &mut dyn Policy,
     episodes: usize,
     seed: u64,
 ) -> Vec<f64> {

@@ -102,7 +102,7 @@ impl Run {
         if !as_algorithm {
             let returns = evaluate(
                 env,
-                self.learner.as_mut(),
+                self.learner.policy(),
                 self.config.train.eval_episodes,
                 u64::MAX / 2,
             );

@@ -9,7 +9,6 @@
 //! println!("final return {:?}", outcome.evaluations.last());
 //! ```
 
-pub mod acting;
 mod bc;
 pub mod checkpoint;
 mod guard;
@@ -18,7 +17,6 @@ pub mod progress;
 pub mod run_dir;
 pub mod trainer;
 
-pub use acting::Acting;
 pub use checkpoint::TrainerState;
 pub use run_dir::{LoadedRun, RunDir, load_checkpoint, load_run};
 pub use trainer::{Objective, TrainOptions, TrainOutcome, Trainer, run_name};

@@ -324,7 +324,7 @@ impl Run {
         // Evaluation episodes never share seeds with training episodes.
         let returns = evaluate(
             env,
-            self.learner.as_mut(),
+            self.learner.policy(),
             train.eval_episodes,
             u64::MAX / 2,
         );
@@ -534,7 +534,7 @@ impl Run {
         let (t, env_before) = (Instant::now(), lp.sampler.env_seconds);
         let mut r = lp
             .sampler
-            .collect(self.learner.as_mut(), self.steps_per_update);
+            .collect(self.learner.policy(), self.steps_per_update);
         timing.sampling += t.elapsed().as_secs_f64();
         timing.env += lp.sampler.env_seconds - env_before;
         let t = Instant::now();
@@ -580,7 +580,7 @@ impl Run {
         }
         let mut policy_rows = RowSampler::new(pool.len(), Minibatches::Epochs);
         let exploration_std = if imitation.match_exploration_noise {
-            let policy_std = self.learner.exploration_std().context(
+            let policy_std = self.learner.policy().exploration_std().context(
                 "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
             )?;
             let std = imitation::matched_action_noise(&policy_std, lp.demo_sigma);

@@ -12,7 +12,8 @@ use aeirl_core::dataset::Dataset;
 use aeirl_core::imitation::ImitationConfig;
 use aeirl_core::reward::{Batch, RewardModel};
 use aeirl_core::{
-    BoxSpace, EnvConfig, EnvSpec, Environment, PolicyOptimizer, Rollout, Schedule, Stats, Step,
+    BoxSpace, EnvConfig, EnvSpec, Environment, Policy, PolicyOptimizer, Rollout, Schedule, Stats,
+    Step,
 };
 use aeirl_train::{Objective, TrainOptions, Trainer};
 use anyhow::Result;
@@ -87,15 +88,8 @@ impl PolicyOptimizer for Linear {
             steps_per_update: 200,
         }
     }
-    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
-        for (o, a) in observations.iter().zip(actions.iter_mut()) {
-            let noise: f64 = if deterministic {
-                0.0
-            } else {
-                rand_distr::StandardNormal.sample(&mut self.rng)
-            };
-            *a = (self.w[0] * *o as f64 + self.w[1] + SIGMA * noise) as f32;
-        }
+    fn policy(&mut self) -> &mut dyn Policy {
+        self
     }
     fn update(&mut self, r: &Rollout) -> Result<Stats> {
         let n = r.len() as f64;
@@ -122,6 +116,19 @@ impl PolicyOptimizer for Linear {
     fn load(&mut self, dir: &Path) -> Result<()> {
         *self = serde_json::from_str(&std::fs::read_to_string(dir.join("linear.json"))?)?;
         Ok(())
+    }
+}
+
+impl Policy for Linear {
+    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
+        for (o, a) in observations.iter().zip(actions.iter_mut()) {
+            let noise: f64 = if deterministic {
+                0.0
+            } else {
+                rand_distr::StandardNormal.sample(&mut self.rng)
+            };
+            *a = (self.w[0] * *o as f64 + self.w[1] + SIGMA * noise) as f32;
+        }
     }
 }
 

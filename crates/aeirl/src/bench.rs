@@ -4,8 +4,8 @@
 
 use crate::args::ConfigArgs;
 use aeirl_core::config::ConfigSources;
-use aeirl_core::rollout::{Policy, RandomPolicy};
 use aeirl_core::{EnvConfig, Environment, VecEnv};
+use aeirl_core::{Policy, RandomPolicy};
 use aeirl_train::Objective;
 use anyhow::Result;
 use clap::Args;
@@ -54,22 +54,21 @@ fn default_config(id: &str) -> Result<Box<dyn EnvConfig>> {
 fn single(env: &mut dyn Environment, steps: usize) -> (f64, f64) {
     let mut policy = RandomPolicy::new(&env.spec().action_space, 0);
     let mut action = vec![0.0f32; env.spec().action_space.dim()];
-    let mut obs = env.reset(Some(0));
+    env.reset(Some(0));
     let (mut episodes, mut in_episode) = (0usize, 0usize);
     let mut lengths = 0usize;
     let start = Instant::now();
     for _ in 0..steps {
-        policy.act(&obs, &mut action);
+        // A random policy ignores the observation: none is converted, so the rate is the env's.
+        policy.act(&[], false, &mut action);
         let step = env.step(&action);
         in_episode += 1;
-        obs = if step.done() {
+        if step.done() {
             episodes += 1;
             lengths += in_episode;
             in_episode = 0;
-            env.reset(None)
-        } else {
-            step.observation
-        };
+            env.reset(None);
+        }
     }
     let rate = steps as f64 / start.elapsed().as_secs_f64();
     let mean_len = if episodes == 0 {
@@ -90,14 +89,12 @@ fn vectorised(
     let mut policy = RandomPolicy::new(&venv.spec().action_space, 0);
     let act_dim = venv.spec().action_space.dim();
     let mut actions = vec![0.0f32; act_dim * num_envs];
-    let mut obs = venv.reset(Some(0));
+    venv.reset(Some(0));
     let rounds = steps.div_ceil(num_envs);
     let start = Instant::now();
     for _ in 0..rounds {
-        for (i, o) in obs.iter().enumerate() {
-            policy.act(o, &mut actions[i * act_dim..(i + 1) * act_dim]);
-        }
-        obs = venv.step(&actions).observations;
+        policy.act(&[], false, &mut actions);
+        venv.step(&actions);
     }
     Ok((rounds * num_envs) as f64 / start.elapsed().as_secs_f64())
 }

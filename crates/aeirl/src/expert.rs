@@ -4,7 +4,7 @@
 
 use aeirl_core::dataset::mean_std;
 use aeirl_core::rollout::collect;
-use aeirl_train::{Acting, load_checkpoint};
+use aeirl_train::load_checkpoint;
 use anyhow::{Result, bail};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
@@ -50,16 +50,12 @@ fn collect_dataset(args: &CollectArgs) -> Result<()> {
     let (config, mut optimizer) = load_checkpoint(&args.policy)?;
     let mut env = config.env.build()?;
     let spec = env.spec().clone();
-    let mut policy = Acting::new(
-        optimizer.as_mut(),
-        spec.action_space.clone(),
-        args.policy.display().to_string(),
-        args.stochastic,
-    );
     let bar = aeirl_train::progress::bar(args.episodes as u64, "episodes");
     let data = collect(
         env.as_mut(),
-        &mut policy,
+        optimizer.policy(),
+        &args.policy.display().to_string(),
+        !args.stochastic,
         args.episodes,
         args.seed,
         |_, ret| {

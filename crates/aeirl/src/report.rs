@@ -379,7 +379,8 @@ pub fn csv_rows(cells: &Cells, refs: &BTreeMap<String, Reference>, setting: &str
 
 /// Random-policy and demonstration returns of a task, from its config layers.
 pub fn reference(task: &str) -> Result<Reference> {
-    use aeirl_core::rollout::{RandomPolicy, collect as rollout};
+    use aeirl_core::RandomPolicy;
+    use aeirl_core::rollout::collect as rollout;
     let args = crate::args::ConfigArgs {
         env: Some(task.to_string()),
         ..Default::default()
@@ -388,7 +389,7 @@ pub fn reference(task: &str) -> Result<Reference> {
     let mut env = config.env.build()?;
     let spec = env.spec().clone();
     let mut policy = RandomPolicy::new(&spec.action_space, 0);
-    let random = rollout(env.as_mut(), &mut policy, 10, 0, |_, _| {});
+    let random = rollout(env.as_mut(), &mut policy, "random", false, 10, 0, |_, _| {});
     let data = config
         .imitation
         .demonstrations(&spec, &args.sources().config_dir, config.seed)

@@ -3,7 +3,8 @@
 
 use crate::args::ConfigArgs;
 use aeirl_core::dataset::{Dataset, mean_std};
-use aeirl_core::rollout::{Policy, RandomPolicy, collect};
+use aeirl_core::rollout::collect;
+use aeirl_core::{Policy, RandomPolicy};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -48,6 +49,8 @@ pub fn run(args: &RolloutArgs) -> Result<()> {
     let data = collect(
         env.as_mut(),
         policy.as_mut(),
+        &args.policy,
+        false,
         args.episodes,
         config.seed,
         |_, ret| {

@@ -421,6 +421,24 @@ impl ActorCritic {
     }
 }
 
+impl aeirl_core::Policy for ActorCritic {
+    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
+        ActorCritic::act(self, observations, deterministic, actions);
+    }
+
+    fn log_prob(&mut self, observations: &[f32], actions: &[f32]) -> Option<Vec<f32>> {
+        let n = observations.len() / self.obs_dim;
+        let inf = self.inference_device();
+        let obs = matrix(self.normalized(observations), n, self.obs_dim, &inf);
+        let act = matrix(actions.to_vec(), n, self.act_dim, &inf);
+        Some(values(self.log_probs(obs, act)))
+    }
+
+    fn exploration_std(&self) -> Option<Vec<f32>> {
+        Some(self.policy_std.clone())
+    }
+}
+
 impl aeirl_core::CloningTarget for ActorCritic {
     fn fit_normalizer(&mut self, observations: &[f32]) {
         if self.config.normalize_observations {

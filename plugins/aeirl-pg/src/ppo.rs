@@ -3,7 +3,7 @@
 //! are separate networks with separate Adam optimisers.
 
 use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
-use aeirl_core::{EnvSpec, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats};
+use aeirl_core::{EnvSpec, OptimizerConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
 use aeirl_nn::burn::grad_clipping::GradientClippingConfig;
 use aeirl_nn::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use aeirl_nn::{Tensor, matrix, vector};
@@ -112,8 +112,8 @@ impl PolicyOptimizer for Ppo {
         }
     }
 
-    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
-        self.ac.act(observations, deterministic, actions);
+    fn policy(&mut self) -> &mut dyn Policy {
+        &mut self.ac
     }
 
     fn cloning(&mut self) -> Option<&mut dyn aeirl_core::CloningTarget> {
@@ -269,9 +269,5 @@ impl PolicyOptimizer for Ppo {
 
     fn weight_norms(&self) -> Stats {
         self.ac.weight_norms()
-    }
-
-    fn exploration_std(&self) -> Option<Vec<f32>> {
-        Some(self.ac.policy_std.clone())
     }
 }

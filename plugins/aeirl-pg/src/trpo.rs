@@ -10,7 +10,7 @@
 
 use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
 use crate::cg::{conjugate_gradient, dot};
-use aeirl_core::{EnvSpec, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats};
+use aeirl_core::{EnvSpec, OptimizerConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
 use aeirl_nn::gaussian::{log_prob, mean_kl};
 use aeirl_nn::params::{flat_grads, flat_params, norm, set_flat_params};
 use aeirl_nn::{Tensor, matrix, values, vector};
@@ -236,8 +236,8 @@ impl PolicyOptimizer for Trpo {
         }
     }
 
-    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
-        self.ac.act(observations, deterministic, actions);
+    fn policy(&mut self) -> &mut dyn Policy {
+        &mut self.ac
     }
 
     fn cloning(&mut self) -> Option<&mut dyn aeirl_core::CloningTarget> {
@@ -407,9 +407,5 @@ impl PolicyOptimizer for Trpo {
 
     fn weight_norms(&self) -> Stats {
         self.ac.weight_norms()
-    }
-
-    fn exploration_std(&self) -> Option<Vec<f32>> {
-        Some(self.ac.policy_std.clone())
     }
 }

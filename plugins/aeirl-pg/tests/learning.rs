@@ -21,16 +21,16 @@ fn train(config: &dyn OptimizerConfig, budget: u64, target: f64) -> (u64, Vec<f6
     let mut eval_env = env.build().unwrap();
     let spec = eval_env.spec().clone();
     let mut opt = config.build(&spec, 0).unwrap();
-    let before = evaluate(eval_env.as_mut(), opt.as_mut(), 10, 10_000);
+    let before = evaluate(eval_env.as_mut(), opt.policy(), 10, 10_000);
     let mut evals = vec![before.iter().sum::<f64>() / 10.0];
     let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
     let mut sampler = Sampler::new(venv, 0);
     while sampler.total_steps < budget {
         let aeirl_core::Schedule::OnPolicy { steps_per_update } = opt.schedule();
-        let rollout = sampler.collect(opt.as_mut(), steps_per_update);
+        let rollout = sampler.collect(opt.policy(), steps_per_update);
         let stats = opt.update(&rollout).unwrap();
         assert!(stats.values().all(|v| v.is_finite()), "{stats:?}");
-        let returns = evaluate(eval_env.as_mut(), opt.as_mut(), 10, 10_000);
+        let returns = evaluate(eval_env.as_mut(), opt.policy(), 10, 10_000);
         evals.push(returns.iter().sum::<f64>() / 10.0);
         if *evals.last().unwrap() >= target {
             break;
@@ -71,7 +71,7 @@ fn round_trip(kind: &str) {
     // Change every state a checkpoint holds: one update.
     let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
     let mut sampler = Sampler::new(venv, 0);
-    let rollout = sampler.collect(a.as_mut(), 256);
+    let rollout = sampler.collect(a.policy(), 256);
     a.update(&rollout).unwrap();
     let dir = tempfile::tempdir().unwrap();
     a.save(dir.path()).unwrap();
@@ -80,7 +80,7 @@ fn round_trip(kind: &str) {
     let obs: Vec<f32> = (0..4 * 5).map(|i| (i as f32 * 0.3).sin()).collect();
     let act = |p: &mut Box<dyn PolicyOptimizer>, det: bool| {
         let mut out = vec![0.0f32; 5];
-        p.act(&obs, det, &mut out);
+        p.policy().act(&obs, det, &mut out);
         out
     };
     assert_eq!(act(&mut a, true), act(&mut b, true), "{kind}: same mode");
@@ -93,8 +93,8 @@ fn round_trip(kind: &str) {
     // And the next update is the same too (optimiser state restored).
     let mut sa = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 5);
     let mut sb = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 5);
-    let ra = sa.collect(a.as_mut(), 256);
-    let rb = sb.collect(b.as_mut(), 256);
+    let ra = sa.collect(a.policy(), 256);
+    let rb = sb.collect(b.policy(), 256);
     assert_eq!(ra.actions, rb.actions);
     assert_eq!(
         a.update(&ra).unwrap(),

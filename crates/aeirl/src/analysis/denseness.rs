@@ -10,11 +10,12 @@
 //! `denseness-summary.csv` (per reward: random and expert scores, Spearman rank correlation of the
 //! scaled score with the return over levels) and `denseness.png`.
 
-use super::{TrainedRun, load_run, sampling};
+use super::{TrainedRun, load_run};
 use crate::plot::{Series, curves};
+use aeirl_core::RandomPolicy;
 use aeirl_core::dataset::{Dataset, mean_std};
 use aeirl_core::reward::Batch;
-use aeirl_core::rollout::{Policy, RandomPolicy, collect};
+use aeirl_core::rollout::collect;
 use anyhow::{Context, Result, bail, ensure};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -185,10 +186,11 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
     for (k, &i) in chosen.iter().enumerate() {
         let (config, mut optimizer) = aeirl_train::load_checkpoint(&all[i])?;
         let mut env = config.env.build()?;
-        let spec = env.spec().clone();
         let data = collect(
             env.as_mut(),
-            &mut sampling(optimizer.as_mut(), &spec),
+            optimizer.policy(),
+            "policy",
+            false,
             args.episodes,
             args.seed + 1000 * k as u64,
             |_, _| {},
@@ -213,7 +215,9 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
     let mut random_policy = RandomPolicy::new(&first.spec.action_space, args.seed);
     let random = collect(
         first.env.as_mut(),
-        &mut random_policy as &mut dyn Policy,
+        &mut random_policy,
+        "random",
+        false,
         args.episodes,
         args.seed + 999_999,
         |_, _| {},

@@ -8,7 +8,7 @@
 //! indistinguishable, 1 when they separate (the figure's claim, as a number).
 
 use super::tsne::{TsneConfig, embed, neighbour_agreement};
-use super::{TrainedRun, batch_of, episodes, load_run, sampling};
+use super::{TrainedRun, batch_of, episodes, load_run};
 use crate::plot::{Points, scatter};
 use aeirl_core::reward::Batch;
 use anyhow::{Result, bail, ensure};
@@ -71,10 +71,9 @@ pub fn embed_run(run: &mut TrainedRun, args: &TsneArgs) -> Result<RunEmbedding> 
         run.expert.len(),
         args.samples
     );
-    let spec = run.spec.clone();
     let policy_eps = episodes(
         run.env.as_mut(),
-        &mut sampling(run.optimizer.as_mut(), &spec),
+        run.optimizer.policy(),
         args.samples,
         args.seed,
     );

@@ -16,9 +16,8 @@ pub mod tsne;
 use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::reward::{Batch, RewardModel};
-use aeirl_core::rollout::{Policy, collect};
-use aeirl_core::{EnvSpec, Environment, PolicyOptimizer};
-use aeirl_train::Acting;
+use aeirl_core::rollout::collect;
+use aeirl_core::{EnvSpec, Environment, Policy, PolicyOptimizer};
 use anyhow::{Context, Result};
 use clap::Subcommand;
 use std::collections::BTreeMap;
@@ -100,8 +99,8 @@ pub fn load_run(dir: &Path) -> Result<TrainedRun> {
     })
 }
 
-/// Runs whole episodes of a policy, one dataset each, until at least `rows` transitions are recorded
-/// (episode `i` reset with `seed + i`).
+/// Runs whole episodes of a policy (sampling), one dataset each, until at least `rows` transitions
+/// are recorded (episode `i` reset with `seed + i`).
 pub fn episodes(
     env: &mut dyn Environment,
     policy: &mut dyn Policy,
@@ -110,7 +109,16 @@ pub fn episodes(
 ) -> Vec<Dataset> {
     let mut out: Vec<Dataset> = Vec::new();
     while out.is_empty() || out.iter().map(Dataset::len).sum::<usize>() < rows {
-        out.push(collect(env, policy, 1, seed + out.len() as u64, |_, _| {}));
+        let episode_seed = seed + out.len() as u64;
+        out.push(collect(
+            env,
+            policy,
+            "policy",
+            false,
+            1,
+            episode_seed,
+            |_, _| {},
+        ));
     }
     out
 }
@@ -122,9 +130,4 @@ pub fn batch_of(data: &[Dataset]) -> Batch {
         b.append(&Batch::from_dataset(d, 0..d.len()));
     }
     b
-}
-
-/// A trained optimiser's policy as a sampling [`Policy`].
-pub fn sampling<'a>(optimizer: &'a mut dyn PolicyOptimizer, spec: &EnvSpec) -> Acting<'a> {
-    Acting::new(optimizer, spec.action_space.clone(), "policy".into(), true)
 }

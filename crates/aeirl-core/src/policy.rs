@@ -1,0 +1,52 @@
+//! The `Policy` trait: acting, apart from learning. Sampling, evaluation and dataset collection need
+//! only a policy; a learner ([`PolicyOptimizer`](crate::PolicyOptimizer)) hands out its own.
+
+use crate::env::BoxSpace;
+use rand::{Rng, SeedableRng};
+
+pub trait Policy: Send {
+    /// Actions for a batch of observations, (n, obs_dim) -> (n, act_dim), row-major: samples, or
+    /// the distribution's mode when `deterministic`. Not clipped to the action bounds (whoever
+    /// steps the environment clips).
+    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]);
+
+    /// log pi(a | s) of each row, for a policy with a density (None otherwise).
+    fn log_prob(&mut self, _observations: &[f32], _actions: &[f32]) -> Option<Vec<f32>> {
+        None
+    }
+
+    /// The standard deviation of the exploration noise per action dimension, for a policy that
+    /// acts as its mode plus state-independent Gaussian noise (None otherwise).
+    fn exploration_std(&self) -> Option<Vec<f32>> {
+        None
+    }
+}
+
+/// Uniform in the action bounds, like Gymnasium's `action_space.sample()` (also when
+/// `deterministic`: it has no mode).
+pub struct RandomPolicy {
+    low: Vec<f32>,
+    high: Vec<f32>,
+    rng: rand_pcg::Pcg64Mcg,
+}
+
+impl RandomPolicy {
+    pub fn new(space: &BoxSpace, seed: u64) -> Self {
+        Self {
+            low: space.low.iter().map(|&x| x as f32).collect(),
+            high: space.high.iter().map(|&x| x as f32).collect(),
+            rng: rand_pcg::Pcg64Mcg::seed_from_u64(seed),
+        }
+    }
+}
+
+impl Policy for RandomPolicy {
+    fn act(&mut self, _observations: &[f32], _deterministic: bool, actions: &mut [f32]) {
+        let dim = self.low.len().max(1);
+        for row in actions.chunks_mut(dim) {
+            for ((a, lo), hi) in row.iter_mut().zip(&self.low).zip(&self.high) {
+                *a = self.rng.random_range(*lo..=*hi);
+            }
+        }
+    }
+}
