@@ -128,3 +128,30 @@ fn a_checkpoint_of_another_task_is_refused() {
     let err = format!("{:#}", b.load(dir.path()).unwrap_err());
     assert!(err.contains("policy.bpk"), "{err}");
 }
+
+#[test]
+fn the_policys_log_density_is_the_diagonal_gaussians() {
+    let spec = pendulum().build().unwrap().spec().clone();
+    for kind in ["trpo", "ppo"] {
+        let config = optimizer(serde_json::json!({"kind": kind}));
+        let mut opt = config.build(&spec, 4).unwrap();
+        let policy = opt.policy();
+        let obs: Vec<f32> = (0..3 * 4).map(|i| (i as f32 * 0.4).cos()).collect();
+        let mut mode = vec![0.0f32; 3];
+        policy.act(&obs, true, &mut mode);
+        let std = policy.exploration_std().expect("Gaussian exploration");
+        let z = [0.5f32, -1.0, 2.0];
+        let actions: Vec<f32> = mode.iter().zip(z).map(|(m, z)| m + std[0] * z).collect();
+        let got = policy.log_prob(&obs, &actions).expect("a density");
+        for (row, z) in z.iter().enumerate() {
+            let want = -0.5 * (z * z) as f64
+                - (std[0] as f64).ln()
+                - 0.5 * (2.0 * std::f64::consts::PI).ln();
+            assert!(
+                (got[row] as f64 - want).abs() < 1e-4,
+                "{kind} row {row}: {} vs {want}",
+                got[row]
+            );
+        }
+    }
+}
