@@ -16,7 +16,9 @@ pub mod sampler;
 pub mod vec_env;
 
 pub use env::{BoxSpace, EnvConfig, EnvSpec, Environment, SimState, Step, TimeLimit};
-pub use optimizer::{CloningTarget, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats};
+pub use optimizer::{
+    CloningTarget, OffPolicy, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats,
+};
 pub use policy::{Policy, RandomPolicy};
 pub use reward::{Batch, RewardConfig, RewardContext, RewardModel};
 pub use vec_env::{VecEnv, VecStep};

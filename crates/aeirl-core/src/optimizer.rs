@@ -1,4 +1,5 @@
-//! The `PolicyOptimizer` plugin family: an on-policy learner that owns its policy and value function.
+//! The `PolicyOptimizer` plugin family: a learner that owns its policy (and value functions), on-policy
+//! (fresh rollouts) or off-policy (minibatches of a replay buffer), as its [`Schedule`] says.
 //!
 //! The optimiser never sees the environment: the sampler ([`crate::sampler`]) asks it for actions, and
 //! hands it a [`Rollout`] whose `rewards` come from whoever trains it (the environment's reward for
@@ -69,8 +70,26 @@ pub type Stats = BTreeMap<String, f64>;
 /// How a learner wants its experience collected.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Schedule {
-    /// A fresh rollout of (at least) `steps_per_update` env steps before each update (TRPO, PPO).
+    /// A fresh rollout of (at least) `steps_per_update` env steps before each update (TRPO, PPO):
+    /// [`PolicyOptimizer::update`].
     OnPolicy { steps_per_update: usize },
+    /// Minibatches of a replay buffer ([`PolicyOptimizer::update_batch`]), see [`OffPolicy`].
+    OffPolicy(OffPolicy),
+}
+
+/// The schedule of an off-policy learner (SAC and the like).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OffPolicy {
+    /// Transitions the replay buffer keeps (the oldest go first).
+    pub buffer_capacity: usize,
+    /// Env steps taken with uniformly random actions before the first update.
+    pub warmup_steps: usize,
+    /// Env steps (all copies together) between two update phases.
+    pub update_every: usize,
+    /// Gradient steps per update phase, each on its own minibatch.
+    pub gradient_steps: usize,
+    /// Transitions per minibatch.
+    pub batch_size: usize,
 }
 
 /// A learner: it owns its policy (and whatever else it learns: value functions, normalisers) and
@@ -82,8 +101,19 @@ pub trait PolicyOptimizer: Send {
     /// The policy it learns, to act with (sampling, evaluation, datasets).
     fn policy(&mut self) -> &mut dyn Policy;
 
-    /// One policy (and value function) update on `rollout`.
-    fn update(&mut self, rollout: &Rollout) -> Result<Stats>;
+    /// An on-policy learner's update on a fresh `rollout` (whose `rewards` the trainer filled).
+    fn update(&mut self, _rollout: &Rollout) -> Result<Stats> {
+        anyhow::bail!(
+            "this learner is off-policy: it learns from replay minibatches (update_batch)"
+        )
+    }
+
+    /// An off-policy learner's gradient step on a replay minibatch: `batch` (with real next
+    /// observations, `terminals` the terminations only) and the reward of each row, which the
+    /// trainer computed just now (a learned reward relabels every minibatch with its latest state).
+    fn update_batch(&mut self, _batch: &crate::reward::Batch, _rewards: &[f32]) -> Result<Stats> {
+        anyhow::bail!("this learner is on-policy: it learns from fresh rollouts (update)")
+    }
 
     /// Writes the policy, value function, normaliser and optimiser state into `dir`.
     fn save(&self, dir: &Path) -> Result<()>;

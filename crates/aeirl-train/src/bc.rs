@@ -94,7 +94,7 @@ impl Run {
                 self.state.wall_seconds = wall_before + start.elapsed().as_secs_f64();
                 if it % bc.eval_every.max(1) == 0 || it == iterations {
                     self.evaluate(env, &bar)?;
-                    self.save_to(&self.dir.checkpoint())?;
+                    self.save_checkpoint()?;
                 }
             }
         }

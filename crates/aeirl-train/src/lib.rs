@@ -13,7 +13,9 @@ mod bc;
 pub mod checkpoint;
 mod guard;
 pub mod metrics;
+mod off_policy;
 pub mod progress;
+pub mod replay;
 pub mod run_dir;
 pub mod trainer;
 

@@ -22,6 +22,8 @@ use std::path::{Path, PathBuf};
 
 /// The folder of the reward model inside a checkpoint.
 pub const REWARD_DIR: &str = "reward";
+/// The folder of an off-policy learner's replay buffer inside the resume checkpoint.
+pub const REPLAY_DIR: &str = "replay";
 /// The folder of a run's policy snapshots.
 pub const SNAPSHOTS_DIR: &str = "snapshots";
 

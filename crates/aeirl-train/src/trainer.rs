@@ -12,7 +12,8 @@ use crate::bc::Cloning;
 use crate::checkpoint::{self, TrainerState};
 use crate::guard::Guard;
 use crate::metrics::CsvLog;
-use crate::run_dir::{REWARD_DIR, RunDir};
+use crate::replay::ReplayBuffer;
+use crate::run_dir::{REPLAY_DIR, REWARD_DIR, RunDir};
 use aeirl_core::config::{RunConfig, StepUnit};
 use aeirl_core::dataset::{Dataset, mean_std};
 use aeirl_core::imitation::{self, Minibatches, Mode, RowSampler};
@@ -140,7 +141,7 @@ impl Trainer {
             mut reward,
             demonstrations,
         } = self;
-        let Schedule::OnPolicy { steps_per_update } = learner.schedule();
+        let schedule = learner.schedule();
         if options.objective == Objective::Imitation && demonstrations.is_none() {
             bail!("an imitation run needs demonstrations");
         }
@@ -156,11 +157,15 @@ impl Trainer {
             );
         }
         let mut state = TrainerState::default();
+        let mut replay = None;
         if options.resume {
             let (found, saved) = checkpoint::find(&dir.checkpoint())?;
             learner.load(&found)?;
             if let Some(r) = reward.as_mut() {
                 r.load(&found.join(REWARD_DIR))?;
+            }
+            if found.join(REPLAY_DIR).is_dir() {
+                replay = Some(ReplayBuffer::load(&found.join(REPLAY_DIR))?);
             }
             state = saved;
             tracing::info!(
@@ -191,7 +196,8 @@ impl Trainer {
             state,
             evals,
             evaluations,
-            steps_per_update,
+            schedule,
+            replay,
         };
         if let Some(data) = &demonstrations {
             let bc = run.config.imitation.bc.clone();
@@ -256,35 +262,37 @@ pub fn run_name(
 pub(crate) struct Run {
     pub(crate) config: RunConfig,
     pub(crate) dir: RunDir,
-    guard: Guard,
+    pub(crate) guard: Guard,
     pub(crate) learner: Box<dyn PolicyOptimizer>,
-    reward: Option<Box<dyn RewardModel>>,
+    pub(crate) reward: Option<Box<dyn RewardModel>>,
     pub(crate) state: TrainerState,
     evals: CsvLog,
     evaluations: Vec<(u64, f64)>,
-    /// The env steps of one policy update's rollout.
-    steps_per_update: usize,
+    /// How the learner wants its experience.
+    schedule: Schedule,
+    /// An off-policy learner's replay buffer (saved with the checkpoint, not with `best/`).
+    pub(crate) replay: Option<ReplayBuffer>,
 }
 
 /// What the main loop carries from one iteration to the next.
-struct LoopState {
-    sampler: Sampler,
-    metrics: CsvLog,
-    rng: rand_pcg::Pcg64,
+pub(crate) struct LoopState {
+    pub(crate) sampler: Sampler,
+    pub(crate) metrics: CsvLog,
+    pub(crate) rng: rand_pcg::Pcg64,
     /// Expert rows for the reward model's minibatches.
-    expert_rows: Option<RowSampler>,
+    pub(crate) expert_rows: Option<RowSampler>,
     /// The most recent rollouts, the reward model's policy samples.
-    recent_policy: VecDeque<Batch>,
+    pub(crate) recent_policy: VecDeque<Batch>,
     /// The returns of the last 20 finished training episodes.
-    recent_returns: Vec<f64>,
+    pub(crate) recent_returns: Vec<f64>,
     /// The noise the demonstrations' actions already carry, if matching counts it.
-    demo_sigma: f64,
-    next_eval: u64,
-    next_checkpoint: u64,
-    next_snapshot: u64,
-    bar: indicatif::ProgressBar,
-    start: Instant,
-    wall_before: f64,
+    pub(crate) demo_sigma: f64,
+    pub(crate) next_eval: u64,
+    pub(crate) next_checkpoint: u64,
+    pub(crate) next_snapshot: u64,
+    pub(crate) bar: indicatif::ProgressBar,
+    pub(crate) start: Instant,
+    pub(crate) wall_before: f64,
 }
 
 /// Seconds spent in each phase of one iteration (metrics columns `time/*`).
@@ -355,12 +363,26 @@ impl Run {
 
     /// Saves the learner, the reward model and the trainer state into `dir`, atomically.
     pub(crate) fn save_to(&self, dir: &Path) -> Result<()> {
+        self.save(dir, false)
+    }
+
+    /// The resume checkpoint: what [`save_to`](Self::save_to) writes, and the replay buffer.
+    pub(crate) fn save_checkpoint(&self) -> Result<()> {
+        self.save(&self.dir.checkpoint(), true)
+    }
+
+    fn save(&self, dir: &Path, with_replay: bool) -> Result<()> {
         checkpoint::save(dir, &self.state, |d| {
             self.learner.save(d)?;
             if let Some(r) = &self.reward {
                 let sub = d.join(REWARD_DIR);
                 std::fs::create_dir_all(&sub)?;
                 r.save(&sub)?;
+            }
+            if let (true, Some(buffer)) = (with_replay, &self.replay) {
+                let sub = d.join(REPLAY_DIR);
+                std::fs::create_dir_all(&sub)?;
+                buffer.save(&sub)?;
             }
             Ok(())
         })
@@ -446,8 +468,27 @@ impl Run {
             self.snapshot()?;
         }
         let (unit, total) = (self.config.train.unit, self.config.train.total_steps);
-        while self.state.at(unit) < total {
-            self.iteration(&mut lp, expert, env)?;
+        match self.schedule {
+            Schedule::OnPolicy { steps_per_update } => {
+                while self.state.at(unit) < total {
+                    self.iteration(&mut lp, steps_per_update, expert, env)?;
+                }
+            }
+            Schedule::OffPolicy(schedule) => {
+                let spec = env.spec().clone();
+                let (o, a) = (spec.observation_space.dim(), spec.action_space.dim());
+                self.replay
+                    .get_or_insert_with(|| ReplayBuffer::new(schedule.buffer_capacity, o, a));
+                // Warm-up actions, seeded apart from a resumed run's earlier ones.
+                let mut random = aeirl_core::RandomPolicy::new(
+                    &spec.action_space,
+                    self.config.seed ^ 0x7a4d ^ self.state.iteration.wrapping_mul(7919),
+                );
+                while self.state.at(unit) < total {
+                    self.off_policy_iteration(&mut lp, schedule, &mut random, expert)?;
+                    self.after_iteration(&mut lp, env)?;
+                }
+            }
         }
         lp.bar.finish_and_clear();
         let _ = std::fs::remove_dir_all(&self.guard.last_good);
@@ -459,6 +500,7 @@ impl Run {
     fn iteration(
         &mut self,
         lp: &mut LoopState,
+        steps_per_update: usize,
         expert: Option<&Dataset>,
         env: &mut dyn Environment,
     ) -> Result<()> {
@@ -476,7 +518,7 @@ impl Run {
         let mut row: BTreeMap<String, f64> = BTreeMap::new();
         let mut rollout = None;
         for _ in 0..g_steps {
-            let r = self.collect_and_learn(lp, &mut row, &mut timing)?;
+            let r = self.collect_and_learn(lp, steps_per_update, &mut row, &mut timing)?;
             if imitating {
                 lp.recent_policy.push_back(Batch::from_rollout_all(&r));
                 if lp.recent_policy.len() > self.config.imitation.policy_buffer {
@@ -498,7 +540,15 @@ impl Run {
         row.extend(self.learner.weight_norms());
         row.extend(timing.stats());
         self.log_iteration(lp, row)?;
+        self.after_iteration(lp, env)
+    }
 
+    /// Evaluation, checkpoint and snapshot when they are due (and at the end).
+    pub(crate) fn after_iteration(
+        &mut self,
+        lp: &mut LoopState,
+        env: &mut dyn Environment,
+    ) -> Result<()> {
         let train = &self.config.train;
         let last = self.state.at(train.unit) >= train.total_steps;
         let now = self.state.at(train.cadence_unit);
@@ -513,7 +563,7 @@ impl Run {
         }
         if now >= lp.next_checkpoint || last {
             lp.next_checkpoint = next_multiple(now, ckpt_every);
-            self.save_to(&self.dir.checkpoint())?;
+            self.save_checkpoint()?;
         }
         if snap_every > 0 && (now >= lp.next_snapshot || last) {
             lp.next_snapshot = next_multiple(now, snap_every);
@@ -527,14 +577,13 @@ impl Run {
     fn collect_and_learn(
         &mut self,
         lp: &mut LoopState,
+        steps_per_update: usize,
         row: &mut BTreeMap<String, f64>,
         timing: &mut Timing,
     ) -> Result<Rollout> {
         let it = self.state.iteration + 1;
         let (t, env_before) = (Instant::now(), lp.sampler.env_seconds);
-        let mut r = lp
-            .sampler
-            .collect(self.learner.policy(), self.steps_per_update);
+        let mut r = lp.sampler.collect(self.learner.policy(), steps_per_update);
         timing.sampling += t.elapsed().as_secs_f64();
         timing.env += lp.sampler.env_seconds - env_before;
         let t = Instant::now();
@@ -618,7 +667,11 @@ impl Run {
     }
 
     /// Writes the iteration's metrics row and moves the progress bar.
-    fn log_iteration(&mut self, lp: &mut LoopState, mut row: BTreeMap<String, f64>) -> Result<()> {
+    pub(crate) fn log_iteration(
+        &mut self,
+        lp: &mut LoopState,
+        mut row: BTreeMap<String, f64>,
+    ) -> Result<()> {
         self.state.wall_seconds = lp.wall_before + lp.start.elapsed().as_secs_f64();
         let keep = lp.recent_returns.len().saturating_sub(20);
         lp.recent_returns.drain(..keep);

@@ -11,67 +11,16 @@ use aeirl_core::config::{RunConfig, TrainConfig, VecEnvConfig};
 use aeirl_core::dataset::Dataset;
 use aeirl_core::imitation::ImitationConfig;
 use aeirl_core::reward::{Batch, RewardModel};
-use aeirl_core::{
-    BoxSpace, EnvConfig, EnvSpec, Environment, Policy, PolicyOptimizer, Rollout, Schedule, Stats,
-    Step,
-};
+use aeirl_core::{EnvConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
 use aeirl_train::{Objective, TrainOptions, Trainer};
+use common::LineConfig;
+
+mod common;
 use anyhow::Result;
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_distr::Distribution;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-
-struct Line {
-    spec: EnvSpec,
-    x: f64,
-    t: usize,
-    rng: rand_pcg::Pcg64,
-}
-
-impl Environment for Line {
-    fn spec(&self) -> &EnvSpec {
-        &self.spec
-    }
-    fn reset(&mut self, seed: Option<u64>) -> Vec<f64> {
-        if let Some(s) = seed {
-            self.rng = rand_pcg::Pcg64::seed_from_u64(s);
-        }
-        self.x = self.rng.random_range(-0.1..0.1);
-        self.t = 0;
-        vec![self.x]
-    }
-    fn step(&mut self, action: &[f32]) -> Step {
-        self.x += 0.1 * action[0] as f64;
-        self.t += 1;
-        Step {
-            observation: vec![self.x],
-            reward: -(self.x - 1.0).powi(2),
-            terminated: false,
-            truncated: self.t >= 20,
-        }
-    }
-}
-
-#[derive(Debug, Default, Serialize, Deserialize)]
-struct LineConfig {}
-
-#[typetag::serde(name = "Line-v0")]
-impl EnvConfig for LineConfig {
-    fn build(&self) -> Result<Box<dyn Environment>> {
-        Ok(Box::new(Line {
-            spec: EnvSpec {
-                id: "Line-v0".into(),
-                observation_space: BoxSpace::unbounded(1),
-                action_space: BoxSpace::new(vec![-1.0], vec![1.0]),
-                max_episode_steps: Some(20),
-            },
-            x: 0.0,
-            t: 0,
-            rng: rand_pcg::Pcg64::seed_from_u64(0),
-        }))
-    }
-}
 
 /// a = w0 x + w1 + sigma eps, trained by the one-step policy gradient of the rewards it is given.
 #[derive(Serialize, Deserialize)]

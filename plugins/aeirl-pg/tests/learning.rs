@@ -26,7 +26,9 @@ fn train(config: &dyn OptimizerConfig, budget: u64, target: f64) -> (u64, Vec<f6
     let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
     let mut sampler = Sampler::new(venv, 0);
     while sampler.total_steps < budget {
-        let aeirl_core::Schedule::OnPolicy { steps_per_update } = opt.schedule();
+        let aeirl_core::Schedule::OnPolicy { steps_per_update } = opt.schedule() else {
+            panic!("TRPO and PPO are on-policy");
+        };
         let rollout = sampler.collect(opt.policy(), steps_per_update);
         let stats = opt.update(&rollout).unwrap();
         assert!(stats.values().all(|v| v.is_finite()), "{stats:?}");

@@ -1,0 +1,121 @@
+//! One iteration of off-policy learning: `update_every` env steps into the replay buffer (random
+//! actions during the warm-up), then `gradient_steps` learner updates on minibatches scored by the
+//! reward model as it is now (relabelled at sample time; stored rewards only for the environment's
+//! and an episodic model's), then `d_steps` reward-model updates on buffer samples against expert
+//! rows. No per-iteration safety save: a divergence falls back to the last periodic checkpoint,
+//! which holds the buffer.
+
+use crate::trainer::{LoopState, Run};
+use aeirl_core::dataset::Dataset;
+use aeirl_core::reward::Batch;
+use aeirl_core::{OffPolicy, RandomPolicy};
+use anyhow::{Context, Result};
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+impl Run {
+    pub(crate) fn off_policy_iteration(
+        &mut self,
+        lp: &mut LoopState,
+        schedule: OffPolicy,
+        random: &mut RandomPolicy,
+        expert: Option<&Dataset>,
+    ) -> Result<()> {
+        let it = self.state.iteration + 1;
+        let mut row: BTreeMap<String, f64> = BTreeMap::new();
+        let t = Instant::now();
+        let warming_up = self.state.env_steps < schedule.warmup_steps as u64;
+        let r = if warming_up {
+            lp.sampler.collect(random, schedule.update_every)
+        } else {
+            lp.sampler
+                .collect(self.learner.policy(), schedule.update_every)
+        };
+        row.insert("time/sampling".into(), t.elapsed().as_secs_f64());
+        // Rewards that cannot be recomputed later are stored with the rows.
+        let stored = match self.reward.as_mut() {
+            None => Some(r.env_rewards.clone()),
+            Some(model) => match model.episodic() {
+                Some(episodic) => {
+                    let rewards = episodic
+                        .relabel(&r)
+                        .with_context(|| format!("iteration {it}: scoring the episodes"))?;
+                    Some(self.guard.values(it, "the episodic reward", rewards)?)
+                }
+                None => None,
+            },
+        };
+        let replay = self.replay.as_mut().expect("created before the loop");
+        replay.push(&Batch::from_rollout_all(&r), stored.as_deref())?;
+        self.state.env_steps += r.len() as u64;
+        self.state.episodes += r.episodes.len() as u64;
+        self.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
+        lp.recent_returns.extend(r.episodes.iter().map(|e| e.ret));
+
+        if !warming_up {
+            let t = Instant::now();
+            let mut relabelled = Vec::new();
+            for _ in 0..schedule.gradient_steps {
+                let replay = self.replay.as_ref().expect("created before the loop");
+                let (batch, stored) = replay.sample(schedule.batch_size, &mut lp.rng);
+                let rewards = match stored {
+                    Some(rewards) => rewards,
+                    None => {
+                        let model = self.reward.as_mut().expect("a reward model stores none");
+                        let rewards = model
+                            .reward(&batch)
+                            .with_context(|| format!("iteration {it}: relabelling"))?;
+                        let rewards = self.guard.values(it, "the learned reward", rewards)?;
+                        relabelled.extend_from_slice(&rewards);
+                        rewards
+                    }
+                };
+                let stats = self.learner.update_batch(&batch, &rewards);
+                row.extend(self.guard.stats(it, "policy update", stats)?);
+            }
+            if !relabelled.is_empty() {
+                let mean =
+                    relabelled.iter().map(|&x| x as f64).sum::<f64>() / relabelled.len() as f64;
+                row.insert("reward/learned_mean".into(), mean);
+            }
+            row.insert("time/policy_update".into(), t.elapsed().as_secs_f64());
+            if let Some(data) = expert {
+                let t = Instant::now();
+                self.update_reward_from_replay(lp, data, &mut row)?;
+                row.insert("time/reward_update".into(), t.elapsed().as_secs_f64());
+            }
+        }
+        self.state.iteration += 1;
+        row.extend(self.learner.weight_norms());
+        self.log_iteration(lp, row)
+    }
+
+    /// `d_steps` reward-model updates, each on `reward_batch` buffer rows against as many expert rows.
+    fn update_reward_from_replay(
+        &mut self,
+        lp: &mut LoopState,
+        data: &Dataset,
+        row: &mut BTreeMap<String, f64>,
+    ) -> Result<()> {
+        let it = self.state.iteration + 1;
+        let imitation = &self.config.imitation;
+        let (Some(model), Some(expert_rows), Some(replay)) = (
+            self.reward.as_mut(),
+            lp.expert_rows.as_mut(),
+            self.replay.as_ref(),
+        ) else {
+            return Ok(());
+        };
+        if !model.is_learned() || replay.is_empty() {
+            return Ok(());
+        }
+        for _ in 0..imitation.d_steps {
+            let n = imitation.reward_batch;
+            let (policy, _) = replay.sample(n, &mut lp.rng);
+            let expert = Batch::from_dataset(data, expert_rows.draw(n, &mut lp.rng));
+            let stats = model.update(&expert, &policy);
+            row.extend(self.guard.stats(it, "reward-model update", stats)?);
+        }
+        Ok(())
+    }
+}

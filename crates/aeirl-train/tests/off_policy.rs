@@ -1,0 +1,246 @@
+//! The off-policy schedule, proven with a toy learner before SAC: tabular Q-learning (x in bins of
+//! 0.1, actions -1, 0, +1) on the line task, trained from replay minibatches.
+//! - On the environment's reward it learns to walk to x = 1 and stay there.
+//! - Imitating, every minibatch is relabelled by the reward model as it is at that moment (a reward
+//!   that is its own update count), although the buffer holds rows of many earlier versions; and
+//!   the replay buffer is saved with the checkpoint, so a resumed run logs every iteration once.
+
+use aeirl_core::config::{RunConfig, TrainConfig, VecEnvConfig};
+use aeirl_core::dataset::Dataset;
+use aeirl_core::imitation::ImitationConfig;
+use aeirl_core::reward::{Batch, RewardModel};
+use aeirl_core::{OffPolicy, Policy, PolicyOptimizer, Schedule, Stats};
+use aeirl_train::{Objective, TrainOptions, Trainer};
+use anyhow::Result;
+use common::LineConfig;
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+mod common;
+
+const BINS: usize = 30;
+const ACTIONS: [f32; 3] = [-1.0, 0.0, 1.0];
+
+fn bin(x: f32) -> usize {
+    ((x + 0.5) / 0.1).floor().clamp(0.0, (BINS - 1) as f32) as usize
+}
+
+#[derive(Serialize, Deserialize)]
+struct QTable {
+    q: Vec<[f64; 3]>,
+    rng: rand_pcg::Pcg64,
+    /// The rewards of every minibatch it was given (not saved: the test reads it).
+    #[serde(skip)]
+    seen: Option<Arc<Mutex<Vec<Vec<f32>>>>>,
+}
+
+impl QTable {
+    fn greedy(&self, x: f32) -> usize {
+        let q = &self.q[bin(x)];
+        (0..3).max_by(|&a, &b| q[a].total_cmp(&q[b])).unwrap()
+    }
+}
+
+impl Policy for QTable {
+    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
+        for (o, a) in observations.iter().zip(actions.iter_mut()) {
+            let i = if !deterministic && self.rng.random::<f64>() < 0.2 {
+                self.rng.random_range(0..3)
+            } else {
+                self.greedy(*o)
+            };
+            *a = ACTIONS[i];
+        }
+    }
+}
+
+impl PolicyOptimizer for QTable {
+    fn schedule(&self) -> Schedule {
+        Schedule::OffPolicy(OffPolicy {
+            buffer_capacity: 20_000,
+            warmup_steps: 1000,
+            update_every: 20,
+            gradient_steps: 5,
+            batch_size: 64,
+        })
+    }
+    fn policy(&mut self) -> &mut dyn Policy {
+        self
+    }
+    fn update_batch(&mut self, batch: &Batch, rewards: &[f32]) -> Result<Stats> {
+        if let Some(seen) = &self.seen {
+            seen.lock().unwrap().push(rewards.to_vec());
+        }
+        let mut td = 0.0;
+        for (i, &r) in rewards.iter().enumerate() {
+            let (s, a) = (bin(batch.observation(i)[0]), batch.action(i)[0]);
+            // The nearest of the three (warm-up actions are uniform in [-1, 1]).
+            let a = (a.round().clamp(-1.0, 1.0) + 1.0) as usize;
+            let next = self.q[bin(batch.next_observation(i)[0])];
+            let bootstrap = if batch.terminals[i] {
+                0.0
+            } else {
+                next.iter().copied().fold(f64::MIN, f64::max)
+            };
+            let err = r as f64 + 0.9 * bootstrap - self.q[s][a];
+            self.q[s][a] += 0.2 * err;
+            td += err.abs() / rewards.len() as f64;
+        }
+        Ok(Stats::from([("q/td_error".into(), td)]))
+    }
+    fn save(&self, dir: &Path) -> Result<()> {
+        Ok(std::fs::write(
+            dir.join("q.json"),
+            serde_json::to_string(self)?,
+        )?)
+    }
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        let seen = self.seen.take();
+        *self = serde_json::from_str(&std::fs::read_to_string(dir.join("q.json"))?)?;
+        self.seen = seen;
+        Ok(())
+    }
+}
+
+fn learner(seen: Option<Arc<Mutex<Vec<Vec<f32>>>>>) -> Box<QTable> {
+    Box::new(QTable {
+        // Untrained, it prefers walking left.
+        q: vec![[1e-3, 0.0, 0.0]; BINS],
+        rng: rand_pcg::Pcg64::seed_from_u64(2),
+        seen,
+    })
+}
+
+/// A reward that is the number of updates it has had, for every row.
+struct Versioned {
+    version: usize,
+}
+
+impl RewardModel for Versioned {
+    fn reward(&mut self, batch: &Batch) -> Result<Vec<f32>> {
+        Ok(vec![self.version as f32; batch.len()])
+    }
+    fn update(&mut self, _expert: &Batch, _policy: &Batch) -> Result<Stats> {
+        self.version += 1;
+        Ok(Stats::new())
+    }
+    fn save(&self, dir: &Path) -> Result<()> {
+        Ok(std::fs::write(
+            dir.join("version"),
+            self.version.to_string(),
+        )?)
+    }
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        self.version = std::fs::read_to_string(dir.join("version"))?.parse()?;
+        Ok(())
+    }
+}
+
+fn config(total_steps: u64) -> RunConfig {
+    RunConfig {
+        seed: 5,
+        out_dir: "runs".into(),
+        vec_env: VecEnvConfig::default(),
+        env: Box::new(LineConfig {}),
+        optimizer: None,
+        train: TrainConfig {
+            total_steps,
+            eval_every: 2000,
+            eval_episodes: 2,
+            checkpoint_every: 2000,
+            ..TrainConfig::default()
+        },
+        reward: None,
+        imitation: ImitationConfig {
+            d_steps: 1,
+            reward_batch: 32,
+            ..ImitationConfig::default()
+        },
+    }
+}
+
+fn column(file: &Path, name: &str) -> Vec<f64> {
+    aeirl_train::metrics::read_columns(file, &[name])
+        .unwrap()
+        .into_iter()
+        .map(|r| r[0])
+        .collect()
+}
+
+#[test]
+fn an_off_policy_learner_learns_the_environment_reward_from_replay() {
+    let dir = tempfile::tempdir().unwrap();
+    let options = TrainOptions::new(dir.path().join("run"), Objective::Environment);
+    let outcome = Trainer::new(config(10_000), options, learner(None), None, None)
+        .run()
+        .unwrap();
+    let returns: Vec<f64> = outcome.evaluations.iter().map(|e| e.1).collect();
+    println!("evaluations {returns:?}");
+    // The untrained table walks left at full speed: about -91.
+    let mut env = aeirl_core::EnvConfig::build(&LineConfig {}).unwrap();
+    let untrained = aeirl_core::sampler::evaluate(env.as_mut(), learner(None).as_mut(), 2, 0);
+    assert!(untrained.iter().all(|&r| r < -30.0), "{untrained:?}");
+    // Walking to x = 1 and staying there scores about -3.9.
+    assert!(*returns.last().unwrap() > -5.0, "{returns:?}");
+    let ckpt = outcome.run_dir.join("checkpoint");
+    assert!(
+        ckpt.join("replay/replay.json").is_file(),
+        "the buffer is in the checkpoint"
+    );
+    assert!(
+        !outcome.run_dir.join("best/replay").exists(),
+        "and not in best/"
+    );
+}
+
+#[test]
+fn every_minibatch_is_relabelled_by_the_reward_model_as_it_is_now() {
+    let mut demos = Dataset::new(1, 1);
+    for i in 0..40 {
+        let x = i as f64 * 0.05;
+        demos.push(&[x], &[1.0], 0.0, &[x + 0.1], false, i % 20 == 19, None);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let run_dir = dir.path().join("run");
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let train = |total: u64, resume: bool| {
+        let options = TrainOptions {
+            resume,
+            ..TrainOptions::new(&run_dir, Objective::Imitation)
+        };
+        let reward: Box<dyn RewardModel> = Box::new(Versioned { version: 0 });
+        let learner = learner(Some(seen.clone()));
+        Trainer::new(
+            config(total),
+            options,
+            learner,
+            Some(reward),
+            Some(demos.clone()),
+        )
+        .run()
+        .unwrap()
+    };
+    train(4000, false);
+    let outcome = train(8000, true);
+    // (8000 - 1000 warm-up) / 20 = 350 update phases of 5 minibatches, one reward update each.
+    let batches = seen.lock().unwrap().clone();
+    assert_eq!(batches.len(), 350 * 5);
+    for (k, rewards) in batches.iter().enumerate() {
+        // Phase p (from 0) is relabelled after p reward updates, whatever version scored a row
+        // when it was collected: the buffer stores no learned reward.
+        let phase = (k / 5) as f32;
+        assert!(
+            rewards.iter().all(|&r| r == phase),
+            "minibatch {k}: {rewards:?}"
+        );
+    }
+    let metrics = outcome.run_dir.join("metrics.csv");
+    assert_eq!(
+        column(&metrics, "iteration"),
+        (1..=400).map(f64::from).collect::<Vec<_>>(),
+        "each iteration logged once across the resume"
+    );
+    assert_eq!(outcome.state.env_steps, 8000);
+}
