@@ -94,7 +94,7 @@ impl Run {
                 self.state.wall_seconds = wall_before + start.elapsed().as_secs_f64();
                 if it % bc.eval_every.max(1) == 0 || it == iterations {
                     self.evaluate(env, &bar)?;
-                    self.save_to(&self.dir.checkpoint())?;
+                    self.save_checkpoint()?;
                 }
             }
         }
@@ -102,7 +102,7 @@ impl Run {
         if !as_algorithm {
             let returns = evaluate(
                 env,
-                self.learner.as_mut(),
+                self.learner.policy(),
                 self.config.train.eval_episodes,
                 u64::MAX / 2,
             );

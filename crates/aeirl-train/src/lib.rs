@@ -9,16 +9,16 @@
 //! println!("final return {:?}", outcome.evaluations.last());
 //! ```
 
-pub mod acting;
 mod bc;
 pub mod checkpoint;
 mod guard;
 pub mod metrics;
+mod off_policy;
 pub mod progress;
+pub mod replay;
 pub mod run_dir;
 pub mod trainer;
 
-pub use acting::Acting;
 pub use checkpoint::TrainerState;
 pub use run_dir::{LoadedRun, RunDir, load_checkpoint, load_run};
 pub use trainer::{Objective, TrainOptions, TrainOutcome, Trainer, run_name};

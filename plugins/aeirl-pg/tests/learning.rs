@@ -21,16 +21,18 @@ fn train(config: &dyn OptimizerConfig, budget: u64, target: f64) -> (u64, Vec<f6
     let mut eval_env = env.build().unwrap();
     let spec = eval_env.spec().clone();
     let mut opt = config.build(&spec, 0).unwrap();
-    let before = evaluate(eval_env.as_mut(), opt.as_mut(), 10, 10_000);
+    let before = evaluate(eval_env.as_mut(), opt.policy(), 10, 10_000);
     let mut evals = vec![before.iter().sum::<f64>() / 10.0];
     let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
     let mut sampler = Sampler::new(venv, 0);
     while sampler.total_steps < budget {
-        let aeirl_core::Schedule::OnPolicy { steps_per_update } = opt.schedule();
-        let rollout = sampler.collect(opt.as_mut(), steps_per_update);
+        let aeirl_core::Schedule::OnPolicy { steps_per_update } = opt.schedule() else {
+            panic!("TRPO and PPO are on-policy");
+        };
+        let rollout = sampler.collect(opt.policy(), steps_per_update);
         let stats = opt.update(&rollout).unwrap();
         assert!(stats.values().all(|v| v.is_finite()), "{stats:?}");
-        let returns = evaluate(eval_env.as_mut(), opt.as_mut(), 10, 10_000);
+        let returns = evaluate(eval_env.as_mut(), opt.policy(), 10, 10_000);
         evals.push(returns.iter().sum::<f64>() / 10.0);
         if *evals.last().unwrap() >= target {
             break;
@@ -71,7 +73,7 @@ fn round_trip(kind: &str) {
     // Change every state a checkpoint holds: one update.
     let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
     let mut sampler = Sampler::new(venv, 0);
-    let rollout = sampler.collect(a.as_mut(), 256);
+    let rollout = sampler.collect(a.policy(), 256);
     a.update(&rollout).unwrap();
     let dir = tempfile::tempdir().unwrap();
     a.save(dir.path()).unwrap();
@@ -80,7 +82,7 @@ fn round_trip(kind: &str) {
     let obs: Vec<f32> = (0..4 * 5).map(|i| (i as f32 * 0.3).sin()).collect();
     let act = |p: &mut Box<dyn PolicyOptimizer>, det: bool| {
         let mut out = vec![0.0f32; 5];
-        p.act(&obs, det, &mut out);
+        p.policy().act(&obs, det, &mut out);
         out
     };
     assert_eq!(act(&mut a, true), act(&mut b, true), "{kind}: same mode");
@@ -93,8 +95,8 @@ fn round_trip(kind: &str) {
     // And the next update is the same too (optimiser state restored).
     let mut sa = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 5);
     let mut sb = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 5);
-    let ra = sa.collect(a.as_mut(), 256);
-    let rb = sb.collect(b.as_mut(), 256);
+    let ra = sa.collect(a.policy(), 256);
+    let rb = sb.collect(b.policy(), 256);
     assert_eq!(ra.actions, rb.actions);
     assert_eq!(
         a.update(&ra).unwrap(),
@@ -127,4 +129,31 @@ fn a_checkpoint_of_another_task_is_refused() {
     let mut b = config.build(hopper.build().unwrap().spec(), 1).unwrap();
     let err = format!("{:#}", b.load(dir.path()).unwrap_err());
     assert!(err.contains("policy.bpk"), "{err}");
+}
+
+#[test]
+fn the_policys_log_density_is_the_diagonal_gaussians() {
+    let spec = pendulum().build().unwrap().spec().clone();
+    for kind in ["trpo", "ppo"] {
+        let config = optimizer(serde_json::json!({"kind": kind}));
+        let mut opt = config.build(&spec, 4).unwrap();
+        let policy = opt.policy();
+        let obs: Vec<f32> = (0..3 * 4).map(|i| (i as f32 * 0.4).cos()).collect();
+        let mut mode = vec![0.0f32; 3];
+        policy.act(&obs, true, &mut mode);
+        let std = policy.exploration_std().expect("Gaussian exploration");
+        let z = [0.5f32, -1.0, 2.0];
+        let actions: Vec<f32> = mode.iter().zip(z).map(|(m, z)| m + std[0] * z).collect();
+        let got = policy.log_prob(&obs, &actions).expect("a density");
+        for (row, z) in z.iter().enumerate() {
+            let want = -0.5 * (z * z) as f64
+                - (std[0] as f64).ln()
+                - 0.5 * (2.0 * std::f64::consts::PI).ln();
+            assert!(
+                (got[row] as f64 - want).abs() < 1e-4,
+                "{kind} row {row}: {} vs {want}",
+                got[row]
+            );
+        }
+    }
 }
