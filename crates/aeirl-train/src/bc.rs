@@ -2,7 +2,7 @@
 //! evaluations and checkpoints, resumable) or as a warm start before the first rollout.
 
 use crate::metrics::CsvLog;
-use crate::trainer::Run;
+use crate::run::Run;
 use aeirl_core::Environment;
 use aeirl_core::dataset::{Dataset, mean_std};
 use aeirl_core::imitation::RowSampler;

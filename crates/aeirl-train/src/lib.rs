@@ -16,6 +16,7 @@ pub mod metrics;
 mod off_policy;
 pub mod progress;
 pub mod replay;
+mod run;
 pub mod run_dir;
 pub mod trainer;
 

@@ -5,7 +5,7 @@
 //! rows. No per-iteration safety save: a divergence falls back to the last periodic checkpoint,
 //! which holds the buffer.
 
-use crate::trainer::{LoopState, Run};
+use crate::run::{LoopState, Run};
 use aeirl_core::dataset::Dataset;
 use aeirl_core::reward::Batch;
 use aeirl_core::{OffPolicy, RandomPolicy};

@@ -1,0 +1,491 @@
+//! A training in progress: the loop behind [`Trainer::run`](crate::Trainer::run). Each on-policy
+//! iteration takes `g_steps` x (collect, relabel, learn), then the reward model's `d_steps` updates,
+//! the metrics row, and evaluation, checkpoint and snapshot when due; an off-policy iteration is in
+//! `off_policy.rs`. The guard (`guard.rs`) stops the run on the first NaN or infinity.
+
+use crate::checkpoint::{self, TrainerState};
+use crate::guard::Guard;
+use crate::metrics::CsvLog;
+use crate::replay::ReplayBuffer;
+use crate::run_dir::{REPLAY_DIR, REWARD_DIR, RunDir};
+use crate::trainer::TrainOutcome;
+use aeirl_core::config::{RunConfig, StepUnit};
+use aeirl_core::dataset::{Dataset, mean_std};
+use aeirl_core::imitation::{self, Minibatches, RowSampler};
+use aeirl_core::optimizer::Rollout;
+use aeirl_core::reward::{Batch, RewardModel};
+use aeirl_core::sampler::{Sampler, evaluate};
+use aeirl_core::{Environment, PolicyOptimizer, Schedule, Stats, VecEnv};
+use anyhow::{Context, Result};
+use rand::SeedableRng;
+use rand_distr::Distribution;
+use std::collections::{BTreeMap, VecDeque};
+use std::path::Path;
+use std::time::Instant;
+
+/// A training in progress.
+pub(crate) struct Run {
+    pub(crate) config: RunConfig,
+    pub(crate) dir: RunDir,
+    pub(crate) guard: Guard,
+    pub(crate) learner: Box<dyn PolicyOptimizer>,
+    pub(crate) reward: Option<Box<dyn RewardModel>>,
+    pub(crate) state: TrainerState,
+    pub(crate) evals: CsvLog,
+    pub(crate) evaluations: Vec<(u64, f64)>,
+    /// How the learner wants its experience.
+    pub(crate) schedule: Schedule,
+    /// An off-policy learner's replay buffer (saved with the checkpoint, not with `best/`).
+    pub(crate) replay: Option<ReplayBuffer>,
+}
+
+/// What the main loop carries from one iteration to the next.
+pub(crate) struct LoopState {
+    pub(crate) sampler: Sampler,
+    pub(crate) metrics: CsvLog,
+    pub(crate) rng: rand_pcg::Pcg64,
+    /// Expert rows for the reward model's minibatches.
+    pub(crate) expert_rows: Option<RowSampler>,
+    /// The most recent rollouts, the reward model's policy samples.
+    pub(crate) recent_policy: VecDeque<Batch>,
+    /// The returns of the last 20 finished training episodes.
+    pub(crate) recent_returns: Vec<f64>,
+    /// The noise the demonstrations' actions already carry, if matching counts it.
+    pub(crate) demo_sigma: f64,
+    pub(crate) next_eval: u64,
+    pub(crate) next_checkpoint: u64,
+    pub(crate) next_snapshot: u64,
+    pub(crate) bar: indicatif::ProgressBar,
+    pub(crate) start: Instant,
+    pub(crate) wall_before: f64,
+}
+
+/// Seconds spent in each phase of one iteration (metrics columns `time/*`).
+#[derive(Default)]
+struct Timing {
+    /// Collecting rollouts, of which `env` inside the environment's step.
+    sampling: f64,
+    env: f64,
+    relabel: f64,
+    policy_update: f64,
+    reward_update: f64,
+    safety_save: f64,
+}
+
+impl Timing {
+    fn stats(&self) -> Stats {
+        Stats::from([
+            ("time/sampling".into(), self.sampling),
+            ("time/env".into(), self.env),
+            ("time/relabel".into(), self.relabel),
+            ("time/policy_update".into(), self.policy_update),
+            ("time/reward_update".into(), self.reward_update),
+            ("time/safety_save".into(), self.safety_save),
+        ])
+    }
+}
+
+impl Run {
+    /// Evaluates the policy's mode on the environment's reward and logs it; keeps the best policy so
+    /// far in `best/`.
+    pub(crate) fn evaluate(
+        &mut self,
+        env: &mut dyn Environment,
+        bar: &indicatif::ProgressBar,
+    ) -> Result<f64> {
+        let train = &self.config.train;
+        // Evaluation episodes never share seeds with training episodes.
+        let returns = evaluate(
+            env,
+            self.learner.policy(),
+            train.eval_episodes,
+            u64::MAX / 2,
+        );
+        let (mean, std) = mean_std(&returns);
+        self.evals.write(&BTreeMap::from([
+            ("env_steps".into(), self.state.env_steps as f64),
+            ("counted_steps".into(), self.state.counted_steps as f64),
+            ("iteration".into(), self.state.iteration as f64),
+            ("eval/return_mean".into(), mean),
+            ("eval/return_std".into(), std),
+        ]))?;
+        self.evaluations.push((self.state.env_steps, mean));
+        let (steps, it) = (self.state.env_steps, self.state.iteration);
+        bar.suspend(|| {
+            tracing::info!(
+                env_steps = steps,
+                iteration = it,
+                "evaluation: return {mean:.1} +- {std:.1} ({} episodes)",
+                returns.len()
+            )
+        });
+        if self.state.best_return.is_none_or(|b| mean > b) {
+            self.state.best_return = Some(mean);
+            self.save_to(&self.dir.best())?;
+        }
+        Ok(mean)
+    }
+
+    /// Saves the learner, the reward model and the trainer state into `dir`, atomically.
+    pub(crate) fn save_to(&self, dir: &Path) -> Result<()> {
+        self.save(dir, false)
+    }
+
+    /// The resume checkpoint: what [`save_to`](Self::save_to) writes, and the replay buffer.
+    pub(crate) fn save_checkpoint(&self) -> Result<()> {
+        self.save(&self.dir.checkpoint(), true)
+    }
+
+    fn save(&self, dir: &Path, with_replay: bool) -> Result<()> {
+        checkpoint::save(dir, &self.state, |d| {
+            self.learner.save(d)?;
+            if let Some(r) = &self.reward {
+                let sub = d.join(REWARD_DIR);
+                std::fs::create_dir_all(&sub)?;
+                r.save(&sub)?;
+            }
+            if let (true, Some(buffer)) = (with_replay, &self.replay) {
+                let sub = d.join(REPLAY_DIR);
+                std::fs::create_dir_all(&sub)?;
+                buffer.save(&sub)?;
+            }
+            Ok(())
+        })
+    }
+
+    /// Saves the policy (no reward model) as a snapshot at the current env steps.
+    fn snapshot(&self) -> Result<()> {
+        let dir = self.dir.snapshot(self.state.env_steps);
+        std::fs::create_dir_all(dir.parent().expect("has a parent"))?;
+        checkpoint::save(&dir, &self.state, |d| self.learner.save(d))
+    }
+
+    /// The reward model's learning from the demonstrations alone, before the adversarial loop.
+    pub(crate) fn pretrain_reward(&mut self, data: &Dataset) -> Result<()> {
+        let Some(model) = self.reward.as_mut() else {
+            return Ok(());
+        };
+        let stats = model.pretrain(data).context("reward-model pretraining")?;
+        if let (Some(first), Some(last)) = (
+            stats.get("pretrain/error_first"),
+            stats.get("pretrain/error_last"),
+        ) {
+            tracing::info!(
+                "reward model pretrained on the demonstrations: error {first:.3} -> {last:.3}"
+            );
+        }
+        Ok(())
+    }
+
+    /// The main loop: on the environment's reward (`expert` None) or on the reward model's.
+    pub(crate) fn train_policy(
+        &mut self,
+        expert: Option<&Dataset>,
+        env: &mut dyn Environment,
+        resumed: bool,
+    ) -> Result<()> {
+        let config = &self.config;
+        let venv = VecEnv::from_fn(config.vec_env.num_envs, config.vec_env.threads, || {
+            config.env.build()
+        })?;
+        // A resumed run starts fresh episodes, seeded apart from the ones before.
+        let sample_seed = config
+            .seed
+            .wrapping_add(self.state.iteration.wrapping_mul(1_000_003));
+        let metrics_file = self.dir.metrics();
+        let metrics = if resumed {
+            CsvLog::resume(&metrics_file, "iteration", self.state.iteration as f64)?
+        } else {
+            CsvLog::open(&metrics_file, false)?
+        };
+        let train = &config.train;
+        let demo_sigma = if config.imitation.net_of_demonstration_noise {
+            config.imitation.noise.sigma_for(&env.spec().id)
+        } else {
+            0.0
+        };
+        let bar = crate::progress::bar(train.total_steps, unit_label(train.unit));
+        bar.set_position(self.state.at(train.unit).min(train.total_steps));
+        let now = self.state.at(train.cadence_unit);
+        let mut lp = LoopState {
+            sampler: Sampler::new(venv, sample_seed),
+            metrics,
+            rng: rand_pcg::Pcg64::seed_from_u64(
+                config.seed ^ 0xd15c ^ self.state.iteration.wrapping_mul(7919),
+            ),
+            expert_rows: expert.map(|d| RowSampler::new(d.len(), config.imitation.minibatches)),
+            recent_policy: VecDeque::with_capacity(config.imitation.policy_buffer + 1),
+            recent_returns: Vec::new(),
+            demo_sigma,
+            next_eval: next_multiple(now, train.eval_every),
+            next_checkpoint: next_multiple(now, train.checkpoint_every),
+            next_snapshot: next_multiple(now, train.snapshot_every),
+            bar,
+            start: Instant::now(),
+            wall_before: self.state.wall_seconds,
+        };
+        let imitating = expert.is_some() && self.reward.is_some();
+        if imitating && self.state.env_steps == 0 {
+            self.evaluate(env, &lp.bar)?;
+        }
+        lp.start = Instant::now();
+        if self.config.train.snapshot_every > 0 && self.state.env_steps == 0 {
+            self.snapshot()?;
+        }
+        let (unit, total) = (self.config.train.unit, self.config.train.total_steps);
+        match self.schedule {
+            Schedule::OnPolicy { steps_per_update } => {
+                while self.state.at(unit) < total {
+                    self.iteration(&mut lp, steps_per_update, expert, env)?;
+                }
+            }
+            Schedule::OffPolicy(schedule) => {
+                let spec = env.spec().clone();
+                let (o, a) = (spec.observation_space.dim(), spec.action_space.dim());
+                self.replay
+                    .get_or_insert_with(|| ReplayBuffer::new(schedule.buffer_capacity, o, a));
+                // Warm-up actions, seeded apart from a resumed run's earlier ones.
+                let mut random = aeirl_core::RandomPolicy::new(
+                    &spec.action_space,
+                    self.config.seed ^ 0x7a4d ^ self.state.iteration.wrapping_mul(7919),
+                );
+                while self.state.at(unit) < total {
+                    self.off_policy_iteration(&mut lp, schedule, &mut random, expert)?;
+                    self.after_iteration(&mut lp, env)?;
+                }
+            }
+        }
+        lp.bar.finish_and_clear();
+        let _ = std::fs::remove_dir_all(&self.guard.last_good);
+        Ok(())
+    }
+
+    /// One iteration: `g_steps` x (collect, relabel, learn), then the reward model's updates, the
+    /// metrics row, and evaluation, checkpoint and snapshot when they are due.
+    fn iteration(
+        &mut self,
+        lp: &mut LoopState,
+        steps_per_update: usize,
+        expert: Option<&Dataset>,
+        env: &mut dyn Environment,
+    ) -> Result<()> {
+        let imitating = expert.is_some() && self.reward.is_some();
+        let g_steps = if imitating {
+            self.config.imitation.g_steps
+        } else {
+            1
+        };
+        let mut timing = Timing::default();
+        let t = Instant::now();
+        // The state this iteration starts from, promoted to the checkpoint if it diverges.
+        self.save_to(&self.guard.last_good)?;
+        timing.safety_save += t.elapsed().as_secs_f64();
+        let mut row: BTreeMap<String, f64> = BTreeMap::new();
+        let mut rollout = None;
+        for _ in 0..g_steps {
+            let r = self.collect_and_learn(lp, steps_per_update, &mut row, &mut timing)?;
+            if imitating {
+                lp.recent_policy.push_back(Batch::from_rollout_all(&r));
+                if lp.recent_policy.len() > self.config.imitation.policy_buffer {
+                    lp.recent_policy.pop_front();
+                }
+            }
+            rollout = Some(r);
+        }
+        // The authors' counter: the lengths of the episodes that ended in the last rollout.
+        if let Some(r) = &rollout {
+            self.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
+        }
+        if let Some(data) = expert {
+            let t = Instant::now();
+            self.update_reward(lp, data, &mut row)?;
+            timing.reward_update += t.elapsed().as_secs_f64();
+        }
+        self.state.iteration += 1;
+        row.extend(self.learner.weight_norms());
+        row.extend(timing.stats());
+        self.log_iteration(lp, row)?;
+        self.after_iteration(lp, env)
+    }
+
+    /// Evaluation, checkpoint and snapshot when they are due (and at the end).
+    pub(crate) fn after_iteration(
+        &mut self,
+        lp: &mut LoopState,
+        env: &mut dyn Environment,
+    ) -> Result<()> {
+        let train = &self.config.train;
+        let last = self.state.at(train.unit) >= train.total_steps;
+        let now = self.state.at(train.cadence_unit);
+        let (eval_every, ckpt_every, snap_every) = (
+            train.eval_every,
+            train.checkpoint_every,
+            train.snapshot_every,
+        );
+        if now >= lp.next_eval || last {
+            lp.next_eval = next_multiple(now, eval_every);
+            self.evaluate(env, &lp.bar)?;
+        }
+        if now >= lp.next_checkpoint || last {
+            lp.next_checkpoint = next_multiple(now, ckpt_every);
+            self.save_checkpoint()?;
+        }
+        if snap_every > 0 && (now >= lp.next_snapshot || last) {
+            lp.next_snapshot = next_multiple(now, snap_every);
+            self.snapshot()?;
+        }
+        Ok(())
+    }
+
+    /// One policy update: collects a rollout, relabels it with the reward model (if any), and
+    /// updates the learner on it.
+    fn collect_and_learn(
+        &mut self,
+        lp: &mut LoopState,
+        steps_per_update: usize,
+        row: &mut BTreeMap<String, f64>,
+        timing: &mut Timing,
+    ) -> Result<Rollout> {
+        let it = self.state.iteration + 1;
+        let (t, env_before) = (Instant::now(), lp.sampler.env_seconds);
+        let mut r = lp.sampler.collect(self.learner.policy(), steps_per_update);
+        timing.sampling += t.elapsed().as_secs_f64();
+        timing.env += lp.sampler.env_seconds - env_before;
+        let t = Instant::now();
+        if let Some(model) = self.reward.as_mut() {
+            let learned = aeirl_core::reward::relabel(model.as_mut(), &r)
+                .with_context(|| format!("iteration {it}: relabelling"))?;
+            let learned = self.guard.values(it, "the learned reward", learned)?;
+            row.insert("reward/learned_mean".into(), mean(&learned));
+            r.rewards = learned;
+        }
+        timing.relabel += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let stats = self.learner.update(&r);
+        timing.policy_update += t.elapsed().as_secs_f64();
+        let stats = self.guard.stats(it, "policy update", stats)?;
+        self.state.env_steps += r.len() as u64;
+        self.state.episodes += r.episodes.len() as u64;
+        lp.recent_returns.extend(r.episodes.iter().map(|e| e.ret));
+        row.extend(stats);
+        Ok(r)
+    }
+
+    /// The reward model's `d_steps` updates on minibatches of the recent rollouts against as many
+    /// expert rows (whose actions get the policy's exploration noise when matching is on).
+    fn update_reward(
+        &mut self,
+        lp: &mut LoopState,
+        data: &Dataset,
+        row: &mut BTreeMap<String, f64>,
+    ) -> Result<()> {
+        let it = self.state.iteration + 1;
+        let imitation = &self.config.imitation;
+        let (Some(model), Some(expert_rows)) = (self.reward.as_mut(), lp.expert_rows.as_mut())
+        else {
+            return Ok(());
+        };
+        if !model.is_learned() || lp.recent_policy.is_empty() {
+            return Ok(());
+        }
+        let mut pool = lp.recent_policy[0].clone();
+        for b in lp.recent_policy.iter().skip(1) {
+            pool.append(b);
+        }
+        let mut policy_rows = RowSampler::new(pool.len(), Minibatches::Epochs);
+        let exploration_std = if imitation.match_exploration_noise {
+            let policy_std = self.learner.policy().exploration_std().context(
+                "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
+            )?;
+            let std = imitation::matched_action_noise(&policy_std, lp.demo_sigma);
+            row.insert(
+                "reward/expert_action_noise".into(),
+                std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
+            );
+            Some(std)
+        } else {
+            None
+        };
+        let rng = &mut lp.rng;
+        for _ in 0..imitation.d_steps {
+            let n = imitation.reward_batch.min(pool.len());
+            let order = match imitation.minibatches {
+                Minibatches::Independent => {
+                    let mut order = imitation::shuffled(pool.len(), rng);
+                    order.truncate(n);
+                    order
+                }
+                Minibatches::Epochs => policy_rows.draw(n, rng),
+            };
+            let policy = pool.select(order);
+            let mut expert = Batch::from_dataset(data, expert_rows.draw(n, rng));
+            if let Some(std) = &exploration_std {
+                for (i, a) in expert.actions.iter_mut().enumerate() {
+                    let z: f32 = rand_distr::StandardNormal.sample(rng);
+                    *a += std[i % std.len()] * z;
+                }
+            }
+            let stats = model.update(&expert, &policy);
+            row.extend(self.guard.stats(it, "reward-model update", stats)?);
+        }
+        Ok(())
+    }
+
+    /// Writes the iteration's metrics row and moves the progress bar.
+    pub(crate) fn log_iteration(
+        &mut self,
+        lp: &mut LoopState,
+        mut row: BTreeMap<String, f64>,
+    ) -> Result<()> {
+        self.state.wall_seconds = lp.wall_before + lp.start.elapsed().as_secs_f64();
+        let keep = lp.recent_returns.len().saturating_sub(20);
+        lp.recent_returns.drain(..keep);
+        row.insert("iteration".into(), self.state.iteration as f64);
+        row.insert("env_steps".into(), self.state.env_steps as f64);
+        row.insert("counted_steps".into(), self.state.counted_steps as f64);
+        row.insert("wall_seconds".into(), self.state.wall_seconds);
+        row.insert("episodes".into(), self.state.episodes as f64);
+        let (train_ret, _) = mean_std(&lp.recent_returns);
+        row.insert("charts/episodic_return".into(), train_ret);
+        lp.metrics.write(&row)?;
+        let train = &self.config.train;
+        lp.bar
+            .set_position(self.state.at(train.unit).min(train.total_steps));
+        lp.bar.set_prefix(format!("return {train_ret:.1}"));
+        Ok(())
+    }
+
+    pub(crate) fn finish(self, task: &str) -> TrainOutcome {
+        if let Some((steps, ret)) = self.evaluations.last() {
+            println!(
+                "{task}: {steps} env steps, {} iterations in {:.0} s, final evaluation return {ret:.1}; run folder {}",
+                self.state.iteration,
+                self.state.wall_seconds,
+                self.dir.path().display()
+            );
+        }
+        TrainOutcome {
+            run_dir: self.dir.0,
+            state: self.state,
+            evaluations: self.evaluations,
+        }
+    }
+}
+
+/// The progress bar's name of a unit.
+fn unit_label(unit: StepUnit) -> &'static str {
+    match unit {
+        StepUnit::EnvSteps => "env steps",
+        StepUnit::CountedSteps => "counted steps",
+        StepUnit::Iterations => "iterations",
+    }
+}
+
+fn next_multiple(now: u64, every: u64) -> u64 {
+    let every = every.max(1);
+    (now / every + 1) * every
+}
+
+fn mean(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64
+}
