@@ -107,6 +107,9 @@ struct SavedState {
     reward_scale: Option<RewardScale>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     cloned_log_std: Option<Vec<f32>>,
+    /// 0: written before `cloned_log_std` existed (its absence then says nothing about cloning).
+    #[serde(default)]
+    format: u32,
 }
 
 /// The running statistics of `normalize_rewards`: each copy's discounted return so far, and the
@@ -332,6 +335,7 @@ impl ActorCritic {
             rng: self.rng.clone(),
             reward_scale: self.reward_scale.clone(),
             cloned_log_std: self.cloned_log_std.clone(),
+            format: 1,
         };
         std::fs::write(
             dir.join("actor_critic.json"),
@@ -367,6 +371,11 @@ impl ActorCritic {
             self.reward_scale = state.reward_scale.or(self.reward_scale.take());
         }
         self.cloned_log_std = state.cloned_log_std;
+        if state.format == 0 && self.cloned_log_std.is_none() {
+            // A checkpoint from before the floor knew about cloning: its log-std is where training
+            // left it, so a floor must not raise it (a frozen log-std below `min_log_std` would jump).
+            self.cloned_log_std = Some(values(self.policy.log_std.val()));
+        }
         self.sync();
         Ok(())
     }

@@ -223,4 +223,25 @@ fn a_floored_log_std_stops_at_its_floor_but_never_above_a_cloned_one() {
     resumed.load(dir.path()).unwrap();
     assert_eq!(resumed.log_std_floor(), Some(vec![cloned]));
     assert_eq!(set_log_std(&mut resumed, cloned - 1.0), cloned);
+
+    // A checkpoint written before the floor knew about cloning (no `cloned_log_std`, no `format`)
+    // keeps its log-std where it was, below the floor: resuming must not raise it.
+    let file = dir.path().join("actor_critic.json");
+    // (Edited as text: the generator's 128-bit state does not survive serde_json::Value.)
+    let text = std::fs::read_to_string(&file).unwrap();
+    let start = text.find(",\"cloned_log_std\":[").expect("the key");
+    let end = start + text[start..].find(']').unwrap() + 1;
+    let legacy_text = format!("{}{}", &text[..start], &text[end..]).replace(",\"format\":1", "");
+    assert!(!legacy_text.contains("cloned_log_std") && !legacy_text.contains("format"));
+    std::fs::write(&file, legacy_text).unwrap();
+    let mut legacy = ActorCritic::new(4, 1, &config, 3);
+    legacy.load(dir.path()).unwrap();
+    assert_eq!(values(legacy.policy_inf.log_std.val())[0], cloned);
+    assert_eq!(legacy.log_std_floor(), Some(vec![cloned]));
+    // A current checkpoint of a run without cloning keeps the plain floor.
+    let fresh_dir = tempfile::tempdir().unwrap();
+    fresh.save(fresh_dir.path()).unwrap();
+    let mut fresh_resumed = ActorCritic::new(4, 1, &config, 3);
+    fresh_resumed.load(fresh_dir.path()).unwrap();
+    assert_eq!(fresh_resumed.log_std_floor(), Some(vec![-0.5]));
 }
