@@ -7,13 +7,13 @@
 //! learned reward of -(a - 0.5)^2 it learns to act 0.5 instead: the trainer hands the learner the
 //! reward model's reward, never the environment's.
 
-use aeirl_core::config::{RunConfig, TrainConfig, VecEnvConfig};
+use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::imitation::ImitationConfig;
 use aeirl_core::reward::{Batch, RewardModel};
 use aeirl_core::{EnvConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
 use aeirl_train::{Objective, TrainOptions, Trainer};
-use common::LineConfig;
+use common::{LineConfig, column, line_run};
 
 mod common;
 use anyhow::Result;
@@ -113,27 +113,13 @@ impl RewardModel for Target {
 }
 
 fn config(total_steps: u64) -> RunConfig {
-    RunConfig {
-        seed: 3,
-        out_dir: "runs".into(),
-        vec_env: VecEnvConfig::default(),
-        env: Box::new(LineConfig {}),
-        optimizer: None,
-        train: TrainConfig {
-            total_steps,
-            eval_every: 2000,
-            eval_episodes: 3,
-            checkpoint_every: 2000,
-            ..TrainConfig::default()
-        },
-        reward: None,
-        imitation: ImitationConfig {
-            g_steps: 2,
-            d_steps: 3,
-            reward_batch: 64,
-            ..ImitationConfig::default()
-        },
-    }
+    let imitation = ImitationConfig {
+        g_steps: 2,
+        d_steps: 3,
+        reward_batch: 64,
+        ..ImitationConfig::default()
+    };
+    line_run(3, total_steps, 3, imitation)
 }
 
 fn learner() -> Box<Linear> {
@@ -153,14 +139,6 @@ fn weights(run_dir: &Path) -> [f64; 2] {
         .collect::<Vec<_>>()
         .try_into()
         .unwrap()
-}
-
-fn column(file: &Path, name: &str) -> Vec<f64> {
-    aeirl_train::metrics::read_columns(file, &[name])
-        .unwrap()
-        .into_iter()
-        .map(|r| r[0])
-        .collect()
 }
 
 #[test]

@@ -5,14 +5,14 @@
 //!   that is its own update count), although the buffer holds rows of many earlier versions; and
 //!   the replay buffer is saved with the checkpoint, so a resumed run logs every iteration once.
 
-use aeirl_core::config::{RunConfig, TrainConfig, VecEnvConfig};
+use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::imitation::ImitationConfig;
 use aeirl_core::reward::{Batch, RewardModel};
 use aeirl_core::{OffPolicy, Policy, PolicyOptimizer, Schedule, Stats};
 use aeirl_train::{Objective, TrainOptions, Trainer};
 use anyhow::Result;
-use common::LineConfig;
+use common::{LineConfig, column, line_run};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -139,34 +139,12 @@ impl RewardModel for Versioned {
 }
 
 fn config(total_steps: u64) -> RunConfig {
-    RunConfig {
-        seed: 5,
-        out_dir: "runs".into(),
-        vec_env: VecEnvConfig::default(),
-        env: Box::new(LineConfig {}),
-        optimizer: None,
-        train: TrainConfig {
-            total_steps,
-            eval_every: 2000,
-            eval_episodes: 2,
-            checkpoint_every: 2000,
-            ..TrainConfig::default()
-        },
-        reward: None,
-        imitation: ImitationConfig {
-            d_steps: 1,
-            reward_batch: 32,
-            ..ImitationConfig::default()
-        },
-    }
-}
-
-fn column(file: &Path, name: &str) -> Vec<f64> {
-    aeirl_train::metrics::read_columns(file, &[name])
-        .unwrap()
-        .into_iter()
-        .map(|r| r[0])
-        .collect()
+    let imitation = ImitationConfig {
+        d_steps: 1,
+        reward_batch: 32,
+        ..ImitationConfig::default()
+    };
+    line_run(5, total_steps, 2, imitation)
 }
 
 #[test]

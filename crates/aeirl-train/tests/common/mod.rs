@@ -1,10 +1,13 @@
 //! The task of the library's tests: a point on a line, x' = x + 0.1 a (a in [-1, 1]), reward
 //! -(x' - 1)^2, 20-step episodes from x in [-0.1, 0.1).
 
+use aeirl_core::config::{RunConfig, TrainConfig, VecEnvConfig};
+use aeirl_core::imitation::ImitationConfig;
 use aeirl_core::{BoxSpace, EnvConfig, EnvSpec, Environment, Step};
 use anyhow::Result;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 pub struct Line {
     spec: EnvSpec,
@@ -55,4 +58,39 @@ impl EnvConfig for LineConfig {
             rng: rand_pcg::Pcg64::seed_from_u64(0),
         }))
     }
+}
+
+/// A run of the line task: `total_steps` env steps, an evaluation of `eval_episodes` episodes and a
+/// checkpoint every 2000 steps, with the given seed and imitation schedule; no plugin sections.
+pub fn line_run(
+    seed: u64,
+    total_steps: u64,
+    eval_episodes: usize,
+    imitation: ImitationConfig,
+) -> RunConfig {
+    RunConfig {
+        seed,
+        out_dir: "runs".into(),
+        vec_env: VecEnvConfig::default(),
+        env: Box::new(LineConfig {}),
+        optimizer: None,
+        train: TrainConfig {
+            total_steps,
+            eval_every: 2000,
+            eval_episodes,
+            checkpoint_every: 2000,
+            ..TrainConfig::default()
+        },
+        reward: None,
+        imitation,
+    }
+}
+
+/// One column of a run's CSV file.
+pub fn column(file: &Path, name: &str) -> Vec<f64> {
+    aeirl_train::metrics::read_columns(file, &[name])
+        .unwrap()
+        .into_iter()
+        .map(|r| r[0])
+        .collect()
 }
