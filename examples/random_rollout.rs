@@ -6,13 +6,13 @@
 //! ```
 
 use aeirl_core::RandomPolicy;
-use aeirl_core::config::{ConfigSources, RunConfig};
+use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::mean_std;
 use aeirl_core::rollout::collect;
 
 fn main() -> anyhow::Result<()> {
     aeirl::link_plugins();
-    let mut sources = ConfigSources::new();
+    let mut sources = aeirl::args::default_sources();
     let mut args = std::env::args().skip(1);
     while let Some(flag) = args.next() {
         let value = args

@@ -60,6 +60,16 @@ fn analyses_of_a_trained_run() {
         5,
         "steps 0, 3072, ..., 12288: {snapshots:?}"
     );
+    // A snapshot holds the policy alone, and acts as the trained learner does.
+    let last = snapshots.last().unwrap();
+    assert!(last.join("policy.bpk").is_file() && !last.join("value.bpk").exists());
+    let (config, mut snapshot) = aeirl_train::load_policy(last).unwrap();
+    let (_, mut trained) = aeirl_train::load_checkpoint(&run_dir.join("checkpoint")).unwrap();
+    let mut env = config.env.build().unwrap();
+    let mut returns = |policy: &mut dyn aeirl_core::Policy| {
+        aeirl_core::sampler::evaluate(env.as_mut(), policy, 2, 7)
+    };
+    assert_eq!(returns(snapshot.policy()), returns(trained.policy()));
     let metrics = csv(&run_dir.join("metrics.csv"));
     let variance = column(&metrics, "grad/relative_variance");
     assert!(

@@ -1,4 +1,4 @@
-//! Imitation that learns, from the shipped 25-episode InvertedPendulum-v5 dataset: AEIRL and GAIL
+//! Imitation that learns, from the shipped 25-episode InvertedPendulum-v5 dataset: AEIRL, GAIL and AIRL
 //! reach >= 900 ground-truth return in each of three seeds and end there in at least two (a random
 //! policy scores about 5), BC reaches >= 500; a run resumes
 //! where it stopped, and a diverging run stops with the quantity named and the last good checkpoint
@@ -69,6 +69,12 @@ fn aeirl_learns_inverted_pendulum_from_demonstrations() {
 #[test]
 fn gail_learns_inverted_pendulum_from_demonstrations() {
     learns_the_pendulum("gail");
+}
+
+/// AIRL as AIRL: its reward f - log pi(a|s) reads the learner's policy density at every relabelling.
+#[test]
+fn airl_learns_inverted_pendulum_from_demonstrations() {
+    learns_the_pendulum("airl");
 }
 
 #[test]
@@ -250,7 +256,8 @@ fn a_budget_in_counted_timesteps_stops_where_the_authors_counter_says() {
 /// A reward model that records the policy rows of every update (as bit patterns of their
 /// observations), to see what the trainer hands it.
 mod recorder {
-    use aeirl_core::reward::{Batch, RewardConfig, RewardContext, RewardModel};
+    use aeirl_core::Transitions;
+    use aeirl_core::reward::{RewardConfig, RewardContext, RewardModel};
     use serde::{Deserialize, Serialize};
     use std::collections::BTreeSet;
     use std::sync::Mutex;
@@ -272,10 +279,14 @@ mod recorder {
     struct Recorder;
 
     impl RewardModel for Recorder {
-        fn reward(&mut self, batch: &Batch) -> anyhow::Result<Vec<f32>> {
+        fn reward(&mut self, batch: &Transitions) -> anyhow::Result<Vec<f32>> {
             Ok(vec![1.0; batch.len()])
         }
-        fn update(&mut self, _: &Batch, policy: &Batch) -> anyhow::Result<aeirl_core::Stats> {
+        fn update(
+            &mut self,
+            _: &Transitions,
+            policy: &Transitions,
+        ) -> anyhow::Result<aeirl_core::Stats> {
             let rows = (0..policy.len())
                 .map(|i| policy.observation(i).iter().map(|x| x.to_bits()).collect())
                 .collect();

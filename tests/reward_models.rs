@@ -2,9 +2,10 @@
 //! reward rises over updates on fixed batches (the loss has the right sign), its checkpoint round-trips,
 //! and invalid combinations are refused at config time with a message naming the keys.
 
+use aeirl_core::Transitions;
 use aeirl_core::config::{ConfigSources, RunConfig};
 use aeirl_core::dataset::Dataset;
-use aeirl_core::reward::{Batch, RewardContext, RewardModel};
+use aeirl_core::reward::{RewardContext, RewardModel};
 use aeirl_core::{BoxSpace, EnvSpec};
 
 const ALGOS: [&str; 9] = [
@@ -24,8 +25,7 @@ fn config(algo: &str, sets: &[&str]) -> Result<RunConfig, String> {
     let sources = ConfigSources {
         algo: Some(algo.into()),
         sets: sets.iter().map(|s| s.to_string()).collect(),
-        use_env: false,
-        ..ConfigSources::new()
+        ..ConfigSources::in_dir(aeirl::args::default_config_dir())
     };
     let config: RunConfig = aeirl_core::config::load(&sources).map_err(|e| e.to_string())?;
     config.validate_imitation().map_err(|e| e.to_string())?;
@@ -72,8 +72,88 @@ fn build(config: &RunConfig, expert: &Dataset) -> Box<dyn RewardModel> {
             spec: &spec(),
             expert,
             seed: 3,
+            discount: Some(0.99),
         })
         .expect("builds")
+}
+
+/// The rows with log pi(a|s) = -1 if the model reads it.
+fn with_log_probs(model: &dyn RewardModel, rows: &Transitions) -> Transitions {
+    let mut rows = rows.clone();
+    if model.needs_log_probs() {
+        rows.log_probs = vec![-1.0; rows.len()];
+    }
+    rows
+}
+
+fn softplus(x: f64) -> f64 {
+    x.max(0.0) + (-x.abs()).exp().ln_1p()
+}
+
+#[test]
+fn airl_scores_f_net_of_the_policy_log_density_and_trains_the_logistic_loss_on_it() {
+    // D = exp(f) / (exp(f) + pi) = sigmoid(f - log pi): the reward log D - log(1 - D) and the logit
+    // the logistic loss reads are both f - log pi. No observation normaliser, so an update's scores
+    // are the ones computed before it.
+    let config = config("airl", &["reward.normalize_observations=false"]).unwrap();
+    let expert_data = cloud(1.0, 64, 0.0);
+    let mut model = build(&config, &expert_data);
+    assert!(model.needs_log_probs());
+    let expert = Transitions::from_dataset(&expert_data, 0..64);
+    let policy = Transitions::from_dataset(&cloud(-1.0, 64, 0.5), 0..64);
+    let missing = model.reward(&expert).unwrap_err().to_string();
+    assert!(missing.contains("log pi"), "{missing}");
+    let with = |rows: &Transitions, lp: fn(usize) -> f32| {
+        let mut rows = rows.clone();
+        rows.log_probs = (0..rows.len()).map(lp).collect();
+        rows
+    };
+    let (lp_e, lp_p): (fn(usize) -> f32, fn(usize) -> f32) =
+        (|i| -0.1 * i as f32, |i| 0.5 - 0.05 * i as f32);
+    let f_e = model.reward(&with(&expert, |_| 0.0)).unwrap();
+    let f_p = model.reward(&with(&policy, |_| 0.0)).unwrap();
+    let r_e = model.reward(&with(&expert, lp_e)).unwrap();
+    for i in 0..64 {
+        let by_hand = f_e[i] - lp_e(i);
+        assert!(
+            (r_e[i] - by_hand).abs() < 1e-5,
+            "row {i}: {} vs {by_hand}",
+            r_e[i]
+        );
+    }
+    // The loss by hand: mean softplus(-(f_e - lp_e)) + mean softplus(f_p - lp_p).
+    let by_hand = (0..64)
+        .map(|i| softplus(-(f_e[i] - lp_e(i)) as f64) + softplus((f_p[i] - lp_p(i)) as f64))
+        .sum::<f64>()
+        / 64.0;
+    let stats = model
+        .update(&with(&expert, lp_e), &with(&policy, lp_p))
+        .unwrap();
+    let loss = stats["loss/reward_model"];
+    assert!((loss - by_hand).abs() < 1e-4, "{loss} vs {by_hand}");
+}
+
+#[test]
+fn airl_shaping_takes_the_learners_discount_unless_one_is_set() {
+    aeirl::link_plugins();
+    let expert = cloud(1.0, 16, 0.0);
+    let build_with = |sets: &[&str], discount: Option<f32>| {
+        config("airl", sets)
+            .unwrap()
+            .reward
+            .unwrap()
+            .build(&RewardContext {
+                spec: &spec(),
+                expert: &expert,
+                seed: 0,
+                discount,
+            })
+            .map(|_| ())
+    };
+    assert!(build_with(&[], Some(0.99)).is_ok());
+    let err = build_with(&[], None).unwrap_err().to_string();
+    assert!(err.contains("reward.score.shaping.gamma"), "{err}");
+    assert!(build_with(&["reward.score.shaping.gamma=0.9"], None).is_ok());
 }
 
 fn mean(v: &[f32]) -> f64 {
@@ -84,14 +164,21 @@ fn mean(v: &[f32]) -> f64 {
 fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
     let expert_data = cloud(1.0, 256, 0.0);
     let policy_data = cloud(-1.0, 256, 0.5);
-    let expert = Batch::from_dataset(&expert_data, 0..256);
-    let policy = Batch::from_dataset(&policy_data, 0..256);
+    let expert = Transitions::from_dataset(&expert_data, 0..256);
+    let policy = Transitions::from_dataset(&policy_data, 0..256);
     let variants = ALGOS.iter().map(|a| (*a, vec![])).chain([
         ("aeirl", vec!["reward.score.target=input"]),
         ("aeirl", vec!["reward.score.target=expert-std"]),
         ("aeirl", vec!["reward.score.reduction=mean"]),
         ("aeirl-vae", vec!["reward.score.target=input"]),
-        ("aeirl-vae", vec!["reward.regularizer_sides=expert"]),
+        // The paper's Eq. 9 form (the default keeps the expert side only, weight 0.01).
+        (
+            "aeirl-vae",
+            vec![
+                "reward.regularizer_sides=both",
+                "reward.regularizer_weight=1",
+            ],
+        ),
         (
             "wgail",
             vec!["reward.gradient_penalty=0", "reward.weight_clip=0.05"],
@@ -103,6 +190,11 @@ fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
         if !model.is_learned() {
             continue;
         }
+        // AIRL reads log pi(a|s): a constant here, so its logit moves with f alone.
+        let (expert, policy) = (
+            with_log_probs(model.as_ref(), &expert),
+            with_log_probs(model.as_ref(), &policy),
+        );
         // Fit the normaliser once, so "before" is scored on the same input scale as "after".
         model.update(&expert, &policy).unwrap();
         let before = model.reward(&expert).unwrap();
@@ -141,10 +233,12 @@ fn every_learned_model_raises_the_expert_reward_on_fixed_batches() {
 fn the_vae_policy_kl_grows_without_bound_under_eq_9_and_stays_put_when_only_the_expert_side_counts()
 {
     let expert_data = cloud(1.0, 256, 0.0);
-    let expert = Batch::from_dataset(&expert_data, 0..256);
-    let policy = Batch::from_dataset(&cloud(-1.0, 256, 0.5), 0..256);
+    let expert = Transitions::from_dataset(&expert_data, 0..256);
+    let policy = Transitions::from_dataset(&cloud(-1.0, 256, 0.5), 0..256);
+    // Both at the paper's weight 1, so only the sides differ.
     let run = |sides: &str| {
-        let config = config("aeirl-vae", &[&format!("reward.regularizer_sides={sides}")]).unwrap();
+        let sides = format!("reward.regularizer_sides={sides}");
+        let config = config("aeirl-vae", &[&sides, "reward.regularizer_weight=1"]).unwrap();
         let mut model = build(&config, &expert_data);
         let mut kl = Vec::new();
         for _ in 0..300 {
@@ -164,8 +258,8 @@ fn the_vae_policy_kl_grows_without_bound_under_eq_9_and_stays_put_when_only_the_
 #[test]
 fn the_reconstruction_target_and_reduction_options_take_effect() {
     let data = cloud(3.0, 64, 0.0);
-    let batch = Batch::from_dataset(&data, 0..64);
-    let other = Batch::from_dataset(&cloud(-2.0, 64, 0.3), 0..64);
+    let batch = Transitions::from_dataset(&data, 0..64);
+    let other = Transitions::from_dataset(&cloud(-2.0, 64, 0.3), 0..64);
     let rewards = |algo: &str, sets: &[&str]| {
         let config = config(algo, sets).unwrap();
         let mut model = build(&config, &data);
@@ -202,13 +296,13 @@ fn the_reconstruction_target_and_reduction_options_take_effect() {
         .next_observations
         .iter_mut()
         .for_each(|x| *x *= 100.0);
-    let scaled_batch = Batch::from_dataset(&scaled, 0..64);
+    let scaled_batch = Transitions::from_dataset(&scaled, 0..64);
     let mut scaled_other = other.clone();
     scaled_other
         .observations
         .iter_mut()
         .for_each(|x| *x *= 100.0);
-    let reward_of = |d: &Dataset, b: &Batch, o: &Batch, sets: &[&str]| {
+    let reward_of = |d: &Dataset, b: &Transitions, o: &Transitions, sets: &[&str]| {
         let mut model = build(&config("aeirl", sets).unwrap(), d);
         model.update(b, o).unwrap();
         mean(&model.reward(b).unwrap())
@@ -231,11 +325,15 @@ fn the_reconstruction_target_and_reduction_options_take_effect() {
 fn checkpoints_round_trip_every_model() {
     let expert_data = cloud(1.0, 128, 0.0);
     let policy_data = cloud(-1.0, 128, 0.5);
-    let expert = Batch::from_dataset(&expert_data, 0..128);
-    let policy = Batch::from_dataset(&policy_data, 0..128);
+    let expert = Transitions::from_dataset(&expert_data, 0..128);
+    let policy = Transitions::from_dataset(&policy_data, 0..128);
     for algo in ALGOS {
         let config = config(algo, &[]).unwrap();
         let mut a = build(&config, &expert_data);
+        let (expert, policy) = (
+            with_log_probs(a.as_ref(), &expert),
+            with_log_probs(a.as_ref(), &policy),
+        );
         for _ in 0..3 {
             a.update(&expert, &policy).unwrap();
         }
@@ -305,8 +403,8 @@ fn invalid_combinations_are_refused_with_the_keys_named() {
 #[test]
 fn pretraining_on_the_demonstrations_alone_rewards_them_before_any_policy_sample() {
     let expert_data = cloud(1.0, 256, 0.0);
-    let far = Batch::from_dataset(&cloud(-1.0, 256, 0.5), 0..256);
-    let expert = Batch::from_dataset(&expert_data, 0..256);
+    let far = Transitions::from_dataset(&cloud(-1.0, 256, 0.5), 0..256);
+    let expert = Transitions::from_dataset(&expert_data, 0..256);
     for algo in ["aeirl", "aeirl-vae", "aeirl-sigmoid"] {
         // On the raw target, where 300 steps halve the error for every form (the VAE's KL term slows
         // it in the expert's units: 5.3 -> 3.1).

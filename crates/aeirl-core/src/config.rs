@@ -1,8 +1,9 @@
 //! Layered configuration with figment.
 //!
 //! Layers, lowest first: `configs/base.toml` < a task file (`configs/env/<task>.toml`) < an algorithm file
-//! (`configs/algo/<name>.toml`) < user files (`--config`, in order) < environment variables (`AEIRL_`
-//! prefix, `__` for nesting: `AEIRL_ENV__RESET_NOISE_SCALE=0.1`) < `--set a.b=value`.
+//! (`configs/algo/<name>.toml`) < user files (`--config`, in order) < environment variables (a prefix
+//! the caller names, `AEIRL_` for the CLI; `__` for nesting: `AEIRL_ENV__RESET_NOISE_SCALE=0.1`) <
+//! `--set a.b=value`. The config folder is the caller's too ([`ConfigSources`]).
 //!
 //! Errors name the key path and the file the offending value came from, and fit on one line.
 
@@ -17,16 +18,6 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt;
 use std::path::{Path, PathBuf};
-
-/// `AEIRL_*` variables that are not config keys (build, logging and tool settings).
-const NON_CONFIG_ENV: [&str; 6] = [
-    "LOG",
-    "CONFIG_DIR",
-    "MUJOCO_WHEEL",
-    "GYMNASIUM_WHEEL",
-    "PYTHON",
-    "PKG_CONFIG_DIR",
-];
 
 /// The settings every run shares. Later issues add sections (reward model, optimiser, ...).
 #[derive(Debug, Serialize, Deserialize)]
@@ -182,8 +173,9 @@ impl ConfigError {
 /// Where the layers come from.
 #[derive(Clone, Debug, Default)]
 pub struct ConfigSources {
-    /// The folder with `base.toml`, `env/` and `algo/`.
-    pub config_dir: PathBuf,
+    /// The folder with `base.toml`, `env/` and `algo/`; without one, only `files` and `sets` are
+    /// layered (over the schema's defaults).
+    pub config_dir: Option<PathBuf>,
     /// A task: a file stem in `env/` (`hopper`), or a task id (`Hopper-v5`, matched against the files'
     /// `env.kind`, else set as `env.kind` directly).
     pub task: Option<String>,
@@ -193,43 +185,50 @@ pub struct ConfigSources {
     pub files: Vec<PathBuf>,
     /// `a.b=value` overrides, in order.
     pub sets: Vec<String>,
-    /// Read `AEIRL_*` environment variables.
-    pub use_env: bool,
+    /// Environment variables as a layer between the files and `sets`, if any.
+    pub env: Option<EnvVars>,
+}
+
+/// Environment variables read as config keys: `<prefix>VEC_ENV__NUM_ENVS=8` sets `vec_env.num_envs`.
+#[derive(Clone, Debug, Default)]
+pub struct EnvVars {
+    /// `AEIRL_`, say.
+    pub prefix: String,
+    /// Variables under the prefix that are not config keys (the program's own settings), without
+    /// the prefix.
+    pub ignore: Vec<String>,
 }
 
 impl ConfigSources {
-    /// Sources rooted at the default config folder: `$AEIRL_CONFIG_DIR`, else `./configs`, else the
-    /// repository's `configs/`.
-    pub fn new() -> Self {
+    /// Sources rooted at a config folder, no environment variables.
+    pub fn in_dir(dir: impl Into<PathBuf>) -> Self {
         Self {
-            config_dir: default_config_dir(),
-            use_env: true,
+            config_dir: Some(dir.into()),
             ..Self::default()
         }
     }
 }
 
-pub fn default_config_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("AEIRL_CONFIG_DIR") {
-        return dir.into();
-    }
-    let local = PathBuf::from("configs");
-    if local.join("base.toml").is_file() {
-        return local;
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
-}
-
 /// The merged layers, not yet checked against a schema.
 pub struct Layers {
     figment: Figment,
+    /// The environment variables' prefix, to name a variable in an error.
+    env_prefix: String,
 }
 
 impl Layers {
     pub fn load(sources: &ConfigSources) -> Result<Self, ConfigError> {
-        let mut layers = file_layers(&sources.config_dir.join("base.toml"))?;
+        let dir = sources.config_dir.as_deref();
+        let mut layers = match dir {
+            Some(dir) => file_layers(&dir.join("base.toml"))?,
+            None => Vec::new(),
+        };
         if let Some(task) = &sources.task {
-            layers.extend(match find_task_file(&sources.config_dir, task)? {
+            let file = match dir {
+                Some(dir) => find_task_file(dir, task)?,
+                None => None,
+            };
+            layers.extend(match file {
                 Some(file) => file_layers(&file)?,
                 None => vec![Layer::Task(Serialized::default(
                     "env",
@@ -241,12 +240,17 @@ impl Layers {
             });
         }
         if let Some(algo) = &sources.algo {
-            let file = sources.config_dir.join("algo").join(format!("{algo}.toml"));
+            let Some(dir) = dir else {
+                return Err(ConfigError::plain(format!(
+                    "the algorithm `{algo}` names a file in a config folder's algo/, and no config folder is set"
+                )));
+            };
+            let file = dir.join("algo").join(format!("{algo}.toml"));
             if !file.is_file() {
                 return Err(ConfigError::plain(format!(
                     "no algorithm file {} (known: {})",
                     file.display(),
-                    stems(&sources.config_dir.join("algo")).join(", ")
+                    stems(&dir.join("algo")).join(", ")
                 )));
             }
             layers.extend(file_layers(&file)?);
@@ -254,10 +258,11 @@ impl Layers {
         for file in &sources.files {
             layers.extend(file_layers(file)?);
         }
-        if sources.use_env {
+        if let Some(vars) = &sources.env {
+            let ignore: Vec<&str> = vars.ignore.iter().map(String::as_str).collect();
             layers.push(Layer::Env(
-                Env::prefixed("AEIRL_")
-                    .ignore(&NON_CONFIG_ENV)
+                Env::prefixed(&vars.prefix)
+                    .ignore(&ignore)
                     .split("__")
                     .lowercase(true),
             ));
@@ -290,7 +295,15 @@ impl Layers {
         } else {
             merge(&layers, &kinds)
         };
-        Ok(Self { figment })
+        let env_prefix = sources
+            .env
+            .as_ref()
+            .map(|v| v.prefix.clone())
+            .unwrap_or_default();
+        Ok(Self {
+            figment,
+            env_prefix,
+        })
     }
 
     /// Checks the merged config against `T`, naming the key and the file of any problem.
@@ -334,7 +347,8 @@ impl Layers {
                     Some(figment::Source::File(p)) => p.display().to_string(),
                     // Environment variables: name the variable.
                     None if meta.name.contains("environment") => format!(
-                        "environment variable AEIRL_{}",
+                        "environment variable {}{}",
+                        self.env_prefix,
                         key.replace('.', "__").to_uppercase()
                     ),
                     _ => meta.name.to_string(),
@@ -702,10 +716,7 @@ mod tests {
     }
 
     fn sources(dir: &Path) -> ConfigSources {
-        ConfigSources {
-            config_dir: dir.to_path_buf(),
-            ..ConfigSources::default()
-        }
+        ConfigSources::in_dir(dir)
     }
 
     /// The resolved test-task config.
@@ -840,23 +851,69 @@ mod tests {
     }
 
     #[test]
+    fn without_a_config_folder_only_files_and_sets_are_layered() {
+        let dir = folder();
+        // A base.toml that would set num_envs, in the working directory's way.
+        fs::write(
+            dir.path().join("base.toml"),
+            "seed = 1\nout_dir = \"runs\"\n[vec_env]\nnum_envs = 9\n",
+        )
+        .unwrap();
+        let user = dir.path().join("user.toml");
+        fs::write(
+            &user,
+            "seed = 7\nout_dir = \"r\"\n[vec_env]\nthreads = 2\n[env]\nkind = \"Walk-v0\"\n",
+        )
+        .unwrap();
+        let s = ConfigSources {
+            files: vec![user],
+            sets: vec!["vec_env.threads=3".into()],
+            ..ConfigSources::default()
+        };
+        let c: RunConfig = load(&s).unwrap();
+        assert_eq!((c.seed, c.vec_env.threads), (7, 3));
+        assert_eq!(
+            c.vec_env.num_envs,
+            VecEnvConfig::default().num_envs,
+            "no base.toml"
+        );
+        let err = load::<RunConfig>(&ConfigSources {
+            algo: Some("fast".into()),
+            ..s
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("no config folder"), "{err}");
+    }
+
+    #[test]
     fn environment_variables_sit_between_files_and_set() {
         let dir = folder();
-        // Only this test uses these variable names.
-        unsafe {
-            std::env::set_var("AEIRL_VEC_ENV__THREADS", "3");
-            std::env::set_var("AEIRL_VEC_ENV__NUM_ENVS", "6");
+        // Only this test uses this prefix; `LOG` under it is a program setting, ignored.
+        let vars = [
+            ("CFGTEST_VEC_ENV__THREADS", "3"),
+            ("CFGTEST_VEC_ENV__NUM_ENVS", "6"),
+            ("CFGTEST_LOG", "debug"),
+        ];
+        for (k, v) in vars {
+            unsafe { std::env::set_var(k, v) };
         }
         let mut s = sources(dir.path());
-        s.use_env = true;
+        s.env = Some(EnvVars {
+            prefix: "CFGTEST_".into(),
+            ignore: vec!["LOG".into()],
+        });
         s.algo = Some("fast".into());
         s.sets = vec!["vec_env.num_envs=8".into()];
-        let c: RunConfig = load(&s).unwrap();
-        unsafe {
-            std::env::remove_var("AEIRL_VEC_ENV__THREADS");
-            std::env::remove_var("AEIRL_VEC_ENV__NUM_ENVS");
+        let c = load::<RunConfig>(&s);
+        s.env.as_mut().unwrap().ignore.clear();
+        let unignored = load::<RunConfig>(&s).unwrap_err().to_string();
+        for (k, _) in vars {
+            unsafe { std::env::remove_var(k) };
         }
+        let c = c.unwrap();
         assert_eq!((c.vec_env.threads, c.vec_env.num_envs), (3, 8));
+        assert!(unignored.contains("CFGTEST_LOG"), "{unignored}");
     }
 
     #[test]

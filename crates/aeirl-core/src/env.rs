@@ -214,6 +214,51 @@ pub(crate) mod tests {
         }
     }
 
+    /// Counts its steps (the observation) and terminates at `end`, for tests of row bookkeeping.
+    pub struct Counter {
+        spec: EnvSpec,
+        count: f64,
+        end: f64,
+    }
+
+    pub fn counter_spec() -> EnvSpec {
+        EnvSpec {
+            id: "Counter-v0".into(),
+            observation_space: BoxSpace::unbounded(1),
+            action_space: BoxSpace::new(vec![-1.0], vec![1.0]),
+            max_episode_steps: None,
+        }
+    }
+
+    impl Counter {
+        pub fn new(end: usize) -> Self {
+            Self {
+                spec: counter_spec(),
+                count: 0.0,
+                end: end as f64,
+            }
+        }
+    }
+
+    impl Environment for Counter {
+        fn spec(&self) -> &EnvSpec {
+            &self.spec
+        }
+        fn reset(&mut self, _seed: Option<u64>) -> Vec<f64> {
+            self.count = 0.0;
+            vec![0.0]
+        }
+        fn step(&mut self, _action: &[f32]) -> Step {
+            self.count += 1.0;
+            Step {
+                observation: vec![self.count],
+                reward: 1.0,
+                terminated: self.count >= self.end,
+                truncated: false,
+            }
+        }
+    }
+
     /// The config of the test task, registered like any plugin.
     #[derive(Debug, Serialize, Deserialize)]
     #[serde(deny_unknown_fields, default)]

@@ -13,6 +13,7 @@ pub mod registry;
 pub mod reward;
 pub mod rollout;
 pub mod sampler;
+pub mod transition;
 pub mod vec_env;
 
 pub use env::{BoxSpace, EnvConfig, EnvSpec, Environment, SimState, Step, TimeLimit};
@@ -20,7 +21,8 @@ pub use optimizer::{
     CloningTarget, OffPolicy, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats,
 };
 pub use policy::{Policy, RandomPolicy};
-pub use reward::{Batch, RewardConfig, RewardContext, RewardModel};
+pub use reward::{RewardConfig, RewardContext, RewardModel};
+pub use transition::{Transition, Transitions};
 pub use vec_env::{VecEnv, VecStep};
 
 // Re-exported for the registration macro and for plugin crates.

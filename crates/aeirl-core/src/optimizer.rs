@@ -8,6 +8,7 @@
 
 use crate::env::EnvSpec;
 use crate::policy::Policy;
+use crate::transition::Transitions;
 use anyhow::Result;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -25,42 +26,47 @@ pub struct EpisodeStat {
 pub struct Rollout {
     pub num_envs: usize,
     pub steps: usize,
-    pub obs_dim: usize,
-    pub act_dim: usize,
-    /// The observations acted on, (steps * num_envs, obs_dim).
-    pub observations: Vec<f32>,
-    /// The actions as the policy sampled them (before clipping to the bounds), (rows, act_dim).
-    pub actions: Vec<f32>,
-    /// The learner's reward of each row.
-    pub rewards: Vec<f32>,
+    /// The rows. Actions as the policy sampled them (before clipping to the bounds); each row's
+    /// next observation is the following step's, or where the episode ended its last one (a
+    /// time-out's value is bootstrapped from it; a termination's is the real terminal s').
+    /// `rewards` is empty as collected; whoever trains the learner fills it (the environment's
+    /// reward for experts, a learned reward model's for imitation).
+    pub transitions: Transitions,
     /// The environment's reward of each row (evaluation only; never a learning signal).
     pub env_rewards: Vec<f32>,
-    pub terminated: Vec<bool>,
-    pub truncated: Vec<bool>,
-    /// For rows whose episode ended (terminated or truncated): the episode's last observation (a
-    /// time-out's value is bootstrapped from it; a termination's is a transition's real s').
-    pub final_observations: BTreeMap<usize, Vec<f32>>,
-    /// The observation of each copy after the last step, (num_envs, obs_dim).
-    pub last_observations: Vec<f32>,
     /// Episodes that finished during this rollout.
     pub episodes: Vec<EpisodeStat>,
 }
 
 impl Rollout {
     pub fn len(&self) -> usize {
-        self.rewards.len()
+        self.transitions.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.rewards.is_empty()
+        self.transitions.is_empty()
     }
 
-    pub fn observation(&self, row: usize) -> &[f32] {
-        &self.observations[row * self.obs_dim..(row + 1) * self.obs_dim]
+    /// The learner's rewards (filled by the trainer before an update).
+    pub fn rewards(&self) -> &[f32] {
+        &self.transitions.rewards
     }
 
-    pub fn action(&self, row: usize) -> &[f32] {
-        &self.actions[row * self.act_dim..(row + 1) * self.act_dim]
+    /// The rollout scored by the environment's reward (reinforcement learning).
+    pub fn with_env_rewards(mut self) -> Self {
+        self.transitions.rewards = self.env_rewards.clone();
+        self
+    }
+
+    /// An error unless every row is scored (for a learner to call before it learns).
+    pub fn check_scored(&self) -> Result<()> {
+        anyhow::ensure!(
+            self.transitions.rewards.len() == self.len(),
+            "the rollout is unscored ({} rewards for {} rows): fill rollout.transitions.rewards (with_env_rewards for the environment's)",
+            self.transitions.rewards.len(),
+            self.len()
+        );
+        Ok(())
     }
 }
 
@@ -98,6 +104,11 @@ pub trait PolicyOptimizer: Send {
     /// The experience each update needs.
     fn schedule(&self) -> Schedule;
 
+    /// The discount factor of the return it maximises, if it has one.
+    fn discount(&self) -> Option<f32> {
+        None
+    }
+
     /// The policy it learns, to act with (sampling, evaluation, datasets).
     fn policy(&mut self) -> &mut dyn Policy;
 
@@ -108,10 +119,10 @@ pub trait PolicyOptimizer: Send {
         )
     }
 
-    /// An off-policy learner's gradient step on a replay minibatch: `batch` (with real next
-    /// observations, `terminals` the terminations only) and the reward of each row, which the
-    /// trainer computed just now (a learned reward relabels every minibatch with its latest state).
-    fn update_batch(&mut self, _batch: &crate::reward::Batch, _rewards: &[f32]) -> Result<Stats> {
+    /// An off-policy learner's gradient step on a replay minibatch, scored: each row's `rewards`
+    /// entry was computed just now (a learned reward relabels every minibatch with its latest
+    /// state); `terminated` rows have no next value, `truncated` ones do.
+    fn update_batch(&mut self, _batch: &Transitions) -> Result<Stats> {
         anyhow::bail!("this learner is on-policy: it learns from fresh rollouts (update)")
     }
 
@@ -120,6 +131,18 @@ pub trait PolicyOptimizer: Send {
 
     /// Restores what [`save`](Self::save) wrote.
     fn load(&mut self, dir: &Path) -> Result<()>;
+
+    /// Writes what acting needs (the policy and its observation normaliser) into `dir`: a policy
+    /// snapshot, without the resume state (value function, optimisers). Default: everything.
+    fn save_policy(&self, dir: &Path) -> Result<()> {
+        self.save(dir)
+    }
+
+    /// Restores a policy from [`save_policy`](Self::save_policy)'s files (or [`save`](Self::save)'s,
+    /// which include them): enough to act, not to resume learning.
+    fn load_policy(&mut self, dir: &Path) -> Result<()> {
+        self.load(dir)
+    }
 
     /// The L2 norm of each parameter group (for analyses), e.g. `policy`, `value`.
     fn weight_norms(&self) -> Stats {

@@ -3,6 +3,7 @@
 use crate::env::{BoxSpace, Environment};
 use crate::optimizer::{EpisodeStat, Rollout};
 use crate::policy::Policy;
+use crate::transition::Transitions;
 use crate::vec_env::VecEnv;
 
 /// Steps a [`VecEnv`] with a policy, across updates: episodes run on from one rollout to the next.
@@ -39,37 +40,28 @@ impl Sampler {
         self.venv.len()
     }
 
-    /// Collects at least `steps` rows (a whole number of steps of every copy). The policy's actions
-    /// are clipped to the action bounds before they reach the environment; the rollout keeps them as
-    /// sampled. `rewards` starts as a copy of the environment's reward.
+    /// Collects at least `steps` rows (a whole number of steps of every copy), unscored. The
+    /// policy's actions are clipped to the action bounds before they reach the environment; the
+    /// rollout keeps them as sampled.
     pub fn collect(&mut self, policy: &mut dyn Policy, steps: usize) -> Rollout {
         let n = self.venv.len();
         let spec = self.venv.spec();
         let (obs_dim, act_dim) = (spec.observation_space.dim(), spec.action_space.dim());
         let rounds = steps.div_ceil(n).max(1);
         let rows = rounds * n;
-        let mut r = Rollout {
-            num_envs: n,
-            steps: rounds,
-            obs_dim,
-            act_dim,
-            observations: Vec::with_capacity(rows * obs_dim),
-            actions: vec![0.0; rows * act_dim],
-            rewards: Vec::with_capacity(rows),
-            env_rewards: Vec::with_capacity(rows),
-            terminated: Vec::with_capacity(rows),
-            truncated: Vec::with_capacity(rows),
-            ..Rollout::default()
-        };
+        let mut t = Transitions::with_capacity(obs_dim, act_dim, rows);
+        t.actions.resize(rows * act_dim, 0.0);
+        let mut env_rewards = Vec::with_capacity(rows);
+        let mut episodes = Vec::new();
         let mut clipped = vec![0.0f32; n * act_dim];
-        for t in 0..rounds {
-            let first = t * n;
-            let obs_start = r.observations.len();
+        for step_index in 0..rounds {
+            let first = step_index * n;
+            let obs_start = t.observations.len();
             for o in &self.obs {
-                r.observations.extend(o.iter().map(|&x| x as f32));
+                t.observations.extend(o.iter().map(|&x| x as f32));
             }
-            let acts = &mut r.actions[first * act_dim..(first + n) * act_dim];
-            policy.act(&r.observations[obs_start..], false, acts);
+            let acts = &mut t.actions[first * act_dim..(first + n) * act_dim];
+            policy.act(&t.observations[obs_start..], false, acts);
             clipped.copy_from_slice(acts);
             self.space.clip(&mut clipped);
             let t0 = std::time::Instant::now();
@@ -77,16 +69,18 @@ impl Sampler {
             self.env_seconds += t0.elapsed().as_secs_f64();
             for e in 0..n {
                 let reward = step.rewards[e];
-                r.env_rewards.push(reward as f32);
-                r.rewards.push(reward as f32);
-                r.terminated.push(step.terminated[e]);
-                r.truncated.push(step.truncated[e] && !step.terminated[e]);
+                env_rewards.push(reward as f32);
+                t.terminated.push(step.terminated[e]);
+                t.truncated.push(step.truncated[e] && !step.terminated[e]);
                 self.ep_return[e] += reward;
                 self.ep_len[e] += 1;
-                if let Some(last) = &step.final_observations[e] {
-                    r.final_observations
-                        .insert(first + e, last.iter().map(|&x| x as f32).collect());
-                    r.episodes.push(EpisodeStat {
+                // An ended episode's next observation is its last one (the copy has been reset).
+                let next = step.final_observations[e]
+                    .as_ref()
+                    .unwrap_or(&step.observations[e]);
+                t.next_observations.extend(next.iter().map(|&x| x as f32));
+                if step.final_observations[e].is_some() {
+                    episodes.push(EpisodeStat {
                         ret: self.ep_return[e],
                         len: self.ep_len[e],
                     });
@@ -96,9 +90,14 @@ impl Sampler {
             }
             self.obs = step.observations;
         }
-        r.last_observations = self.obs.iter().flatten().map(|&x| x as f32).collect();
         self.total_steps += rows as u64;
-        r
+        Rollout {
+            num_envs: n,
+            steps: rounds,
+            transitions: t,
+            env_rewards,
+            episodes,
+        }
     }
 }
 

@@ -5,9 +5,10 @@
 use crate::divergence::Divergence;
 use crate::score::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork};
 use aeirl_core::Stats;
+use aeirl_core::Transitions;
 use aeirl_core::normalize::RunningMeanStd;
 use aeirl_core::registry::{self, PluginFamily, Registration, config_table};
-use aeirl_core::reward::{Batch, Inspect, RewardConfig, RewardContext, RewardModel};
+use aeirl_core::reward::{Inspect, RewardConfig, RewardContext, RewardModel};
 use aeirl_nn::{Backend, Device, Tensor, matrix, values, vector};
 use anyhow::{Context, Result, bail, ensure};
 use rand::{Rng, SeedableRng};
@@ -208,7 +209,11 @@ impl RewardConfig for AdversarialConfig {
             ctx.spec.action_space.dim(),
         );
         let device = self.backend.device().autodiff();
-        let dims = ScoreDims { obs_dim, act_dim };
+        let dims = ScoreDims {
+            obs_dim,
+            act_dim,
+            discount: ctx.discount,
+        };
         let score = self.score.build(dims, &device, ctx.seed ^ 0x5c0e)?;
         Ok(Box::new(Adversarial {
             score,
@@ -256,7 +261,7 @@ pub struct Adversarial {
 
 impl Adversarial {
     /// A batch as the score network's input, on `device`.
-    pub fn input(&self, b: &Batch, device: &Device) -> ScoreInput {
+    pub fn input(&self, b: &Transitions, device: &Device) -> ScoreInput {
         let n = b.len();
         let (o, a) = (self.dims.obs_dim, self.dims.act_dim);
         let norm = |x: &[f32]| {
@@ -289,10 +294,27 @@ impl Adversarial {
             obs: matrix(obs, n, o, device),
             next_obs: matrix(next, n, o, device),
             terminal: vector(
-                b.terminals.iter().map(|&t| t as u8 as f32).collect(),
+                b.terminated.iter().map(|&t| t as u8 as f32).collect(),
                 device,
             ),
         }
+    }
+
+    /// The score as the divergence reads it: f, or f - log pi(a|s) if it uses the log-density.
+    fn net_of_log_prob(
+        &self,
+        score: Tensor<1>,
+        b: &Transitions,
+        device: &Device,
+    ) -> Result<Tensor<1>> {
+        if !self.divergence.uses_log_prob() {
+            return Ok(score);
+        }
+        ensure!(
+            b.log_probs.len() == b.len(),
+            "the divergence reads log pi(a|s), and the rows carry none (fill them with aeirl_core::reward::fill_log_probs)"
+        );
+        Ok(score - vector(b.log_probs.clone(), device))
     }
 
     /// The penalty (||grad|| - 1)^2 at random interpolates of the two batches' inputs.
@@ -319,18 +341,21 @@ impl Adversarial {
 }
 
 impl RewardModel for Adversarial {
-    fn reward(&mut self, batch: &Batch) -> Result<Vec<f32>> {
+    fn reward(&mut self, batch: &Transitions) -> Result<Vec<f32>> {
         if batch.is_empty() {
             return Ok(Vec::new());
         }
         let inf = self.device.clone().without_autodiff();
         let x = self.input(batch, &inf);
-        Ok(values(
-            self.divergence.reward(self.score.score_inference(&x)),
-        ))
+        let h = self.net_of_log_prob(self.score.score_inference(&x), batch, &inf)?;
+        Ok(values(self.divergence.reward(h)))
     }
 
-    fn update(&mut self, expert: &Batch, policy: &Batch) -> Result<Stats> {
+    fn needs_log_probs(&self) -> bool {
+        self.divergence.uses_log_prob()
+    }
+
+    fn update(&mut self, expert: &Transitions, policy: &Transitions) -> Result<Stats> {
         ensure!(
             !expert.is_empty() && !policy.is_empty(),
             "a reward update needs expert and policy samples"
@@ -341,8 +366,10 @@ impl RewardModel for Adversarial {
         }
         let dev = self.device.clone();
         let (xe, xp) = (self.input(expert, &dev), self.input(policy, &dev));
-        let se = self.score.score(&xe, &mut self.rng);
-        let sp = self.score.score(&xp, &mut self.rng);
+        let mut se = self.score.score(&xe, &mut self.rng);
+        let mut sp = self.score.score(&xp, &mut self.rng);
+        se.score = self.net_of_log_prob(se.score, expert, &dev)?;
+        sp.score = self.net_of_log_prob(sp.score, policy, &dev)?;
         let re = values(self.divergence.reward(se.score.clone().detach()));
         let rp = values(self.divergence.reward(sp.score.clone().detach()));
         let mut loss = self.divergence.loss(se.score, sp.score);
@@ -391,7 +418,7 @@ impl RewardModel for Adversarial {
             let rows: Vec<usize> = (0..batch)
                 .map(|_| self.rng.random_range(0..expert.len()))
                 .collect();
-            let x = self.input(&Batch::from_dataset(expert, rows), &dev);
+            let x = self.input(&Transitions::from_dataset(expert, rows), &dev);
             let scored = self.score.score(&x, &mut self.rng);
             let mut loss = scored.score.mean();
             let error = scalar(&loss);
@@ -453,7 +480,7 @@ impl RewardModel for Adversarial {
 fn expert_scale(data: &aeirl_core::dataset::Dataset) -> (Vec<f64>, Vec<f64>) {
     let width = data.obs_dim + data.act_dim;
     let mut rms = RunningMeanStd::new(width);
-    let rows = Batch::from_dataset(data, 0..data.len()).concatenated();
+    let rows = Transitions::from_dataset(data, 0..data.len()).concatenated();
     rms.update(&rows);
     let std = rms.var.iter().map(|v| v.sqrt().max(1e-3)).collect();
     (rms.mean, std)
@@ -468,7 +495,7 @@ fn mean(v: &[f32]) -> f64 {
 }
 
 impl Inspect for Adversarial {
-    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)> {
+    fn latent(&mut self, batch: &Transitions) -> Result<(Vec<f32>, usize)> {
         let inf = self.device.clone().without_autodiff();
         let h = self.score.latent(&self.input(batch, &inf));
         let width = h.dims()[1];

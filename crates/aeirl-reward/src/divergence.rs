@@ -20,6 +20,12 @@ pub trait Divergence: Send + Sync + std::fmt::Debug {
         0.0
     }
 
+    /// Whether the divergence reads the score net of the policy's log-density, h = f(s, a, s') -
+    /// log pi(a|s) (AIRL's D = exp(f) / (exp(f) + pi)): its loss and reward then see h, not f.
+    fn uses_log_prob(&self) -> bool {
+        false
+    }
+
     /// Whether the loss is unbounded without a Lipschitz constraint (a Wasserstein critic).
     fn needs_lipschitz(&self) -> bool {
         false

@@ -47,11 +47,12 @@ pub struct Scored {
     pub regularizer: Option<Tensor<1>>,
 }
 
-/// Sizes a score network is built for.
+/// What a score network is built for: the sizes, and the learner's discount (for potential shaping).
 #[derive(Clone, Copy, Debug)]
 pub struct ScoreDims {
     pub obs_dim: usize,
     pub act_dim: usize,
+    pub discount: Option<f32>,
 }
 
 pub trait ScoreNetwork: Send {

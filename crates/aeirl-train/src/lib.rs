@@ -16,10 +16,11 @@ pub mod metrics;
 mod off_policy;
 pub mod progress;
 pub mod replay;
+mod reward_update;
 mod run;
 pub mod run_dir;
 pub mod trainer;
 
 pub use checkpoint::TrainerState;
-pub use run_dir::{LoadedRun, RunDir, load_checkpoint, load_run};
+pub use run_dir::{LoadedRun, RunDir, load_checkpoint, load_policy, load_run};
 pub use trainer::{Objective, TrainOptions, TrainOutcome, Trainer, run_name};

@@ -5,9 +5,9 @@
 //! rows. No per-iteration safety save: a divergence falls back to the last periodic checkpoint,
 //! which holds the buffer.
 
+use crate::reward_update::PolicySamples;
 use crate::run::{LoopState, Run};
 use aeirl_core::dataset::Dataset;
-use aeirl_core::reward::Batch;
 use aeirl_core::{OffPolicy, RandomPolicy};
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
@@ -45,8 +45,10 @@ impl Run {
                 None => None,
             },
         };
+        let mut rows = r.transitions.clone();
+        rows.rewards = stored.unwrap_or_default();
         let replay = self.replay.as_mut().expect("created before the loop");
-        replay.push(&Batch::from_rollout_all(&r), stored.as_deref())?;
+        replay.push(&rows)?;
         self.state.env_steps += r.len() as u64;
         self.state.episodes += r.episodes.len() as u64;
         self.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
@@ -57,20 +59,13 @@ impl Run {
             let mut relabelled = Vec::new();
             for _ in 0..schedule.gradient_steps {
                 let replay = self.replay.as_ref().expect("created before the loop");
-                let (batch, stored) = replay.sample(schedule.batch_size, &mut lp.rng);
-                let rewards = match stored {
-                    Some(rewards) => rewards,
-                    None => {
-                        let model = self.reward.as_mut().expect("a reward model stores none");
-                        let rewards = model
-                            .reward(&batch)
-                            .with_context(|| format!("iteration {it}: relabelling"))?;
-                        let rewards = self.guard.values(it, "the learned reward", rewards)?;
-                        relabelled.extend_from_slice(&rewards);
-                        rewards
-                    }
-                };
-                let stats = self.learner.update_batch(&batch, &rewards);
+                let mut batch = replay.sample(schedule.batch_size, &mut lp.rng);
+                if !batch.has_rewards() {
+                    let rewards = self.score_rows(&batch, "relabelling")?;
+                    relabelled.extend_from_slice(&rewards);
+                    batch.rewards = rewards;
+                }
+                let stats = self.learner.update_batch(&batch);
                 row.extend(self.guard.stats(it, "policy update", stats)?);
             }
             if !relabelled.is_empty() {
@@ -81,41 +76,16 @@ impl Run {
             row.insert("time/policy_update".into(), t.elapsed().as_secs_f64());
             if let Some(data) = expert {
                 let t = Instant::now();
-                self.update_reward_from_replay(lp, data, &mut row)?;
+                let replay = self.replay.take().expect("created before the loop");
+                let updated =
+                    self.update_reward(lp, data, PolicySamples::Replay(&replay), &mut row);
+                self.replay = Some(replay);
+                updated?;
                 row.insert("time/reward_update".into(), t.elapsed().as_secs_f64());
             }
         }
         self.state.iteration += 1;
         row.extend(self.learner.weight_norms());
         self.log_iteration(lp, row)
-    }
-
-    /// `d_steps` reward-model updates, each on `reward_batch` buffer rows against as many expert rows.
-    fn update_reward_from_replay(
-        &mut self,
-        lp: &mut LoopState,
-        data: &Dataset,
-        row: &mut BTreeMap<String, f64>,
-    ) -> Result<()> {
-        let it = self.state.iteration + 1;
-        let imitation = &self.config.imitation;
-        let (Some(model), Some(expert_rows), Some(replay)) = (
-            self.reward.as_mut(),
-            lp.expert_rows.as_mut(),
-            self.replay.as_ref(),
-        ) else {
-            return Ok(());
-        };
-        if !model.is_learned() || replay.is_empty() {
-            return Ok(());
-        }
-        for _ in 0..imitation.d_steps {
-            let n = imitation.reward_batch;
-            let (policy, _) = replay.sample(n, &mut lp.rng);
-            let expert = Batch::from_dataset(data, expert_rows.draw(n, &mut lp.rng));
-            let stats = model.update(&expert, &policy);
-            row.extend(self.guard.stats(it, "reward-model update", stats)?);
-        }
-        Ok(())
     }
 }

@@ -1,9 +1,9 @@
-//! The replay buffer of off-policy learning: a ring of transitions (s, a, s', terminated) that keeps
-//! no learned reward, so every minibatch is scored by the reward model as it is now. Only rewards
-//! that cannot be recomputed are stored: the environment's (reinforcement learning) and an episodic
-//! model's (scored once, at collection).
+//! The replay buffer of off-policy learning: a ring of transitions that keeps no learned reward, so
+//! every minibatch is scored by the reward model as it is now. Only rewards that cannot be
+//! recomputed are stored: the environment's (reinforcement learning) and an episodic model's (scored
+//! once, at collection).
 
-use aeirl_core::reward::Batch;
+use aeirl_core::Transitions;
 use anyhow::{Context, Result, ensure};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -11,14 +11,7 @@ use std::path::Path;
 
 pub struct ReplayBuffer {
     capacity: usize,
-    obs_dim: usize,
-    act_dim: usize,
-    observations: Vec<f32>,
-    actions: Vec<f32>,
-    next_observations: Vec<f32>,
-    terminals: Vec<bool>,
-    /// Stored rewards (empty when the reward is relabelled at sample time).
-    rewards: Vec<f32>,
+    rows: Transitions,
     /// Where the next row goes once the ring is full.
     next: usize,
 }
@@ -34,106 +27,95 @@ struct Meta {
     stored_rewards: bool,
 }
 
+/// The float columns of a saved buffer, in order: observations, actions, next observations, rewards.
+const FLOATS: [&str; 4] = [
+    "replay_observations.f32",
+    "replay_actions.f32",
+    "replay_next_observations.f32",
+    "replay_rewards.f32",
+];
+
 impl ReplayBuffer {
     pub fn new(capacity: usize, obs_dim: usize, act_dim: usize) -> Self {
         Self {
             capacity: capacity.max(1),
-            obs_dim,
-            act_dim,
-            observations: Vec::new(),
-            actions: Vec::new(),
-            next_observations: Vec::new(),
-            terminals: Vec::new(),
-            rewards: Vec::new(),
+            rows: Transitions::new(obs_dim, act_dim),
             next: 0,
         }
     }
 
     pub fn len(&self) -> usize {
-        self.terminals.len()
+        self.rows.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.terminals.is_empty()
+        self.rows.is_empty()
     }
 
-    /// Adds `rows` (with their `rewards` if this buffer stores them; every push must agree),
-    /// overwriting the oldest rows once full.
-    pub fn push(&mut self, rows: &Batch, rewards: Option<&[f32]>) -> Result<()> {
+    /// Adds `rows` (scored if this buffer stores rewards; every push must agree), overwriting the
+    /// oldest rows once full. Log-probs and absorbing flags are not kept.
+    pub fn push(&mut self, rows: &Transitions) -> Result<()> {
         ensure!(
-            (rows.obs_dim, rows.act_dim) == (self.obs_dim, self.act_dim),
+            (rows.obs_dim, rows.act_dim) == (self.rows.obs_dim, self.rows.act_dim),
             "replay rows of other dimensions"
         );
         ensure!(
-            self.is_empty() || rewards.is_some() != self.rewards.is_empty(),
+            self.is_empty() || rows.has_rewards() == self.rows.has_rewards(),
             "a replay buffer stores rewards for every row or for none"
         );
-        let (o, a) = (self.obs_dim, self.act_dim);
         for i in 0..rows.len() {
-            let reward = rewards.map(|r| r[i]);
+            let row = aeirl_core::Transition {
+                log_prob: None,
+                absorbing: None,
+                ..rows.row(i)
+            };
             if self.len() < self.capacity {
-                self.observations.extend_from_slice(rows.observation(i));
-                self.actions.extend_from_slice(rows.action(i));
-                self.next_observations
-                    .extend_from_slice(rows.next_observation(i));
-                self.terminals.push(rows.terminals[i]);
-                self.rewards.extend(reward);
+                self.rows.push(row);
             } else {
-                let j = self.next;
-                self.observations[j * o..(j + 1) * o].copy_from_slice(rows.observation(i));
-                self.actions[j * a..(j + 1) * a].copy_from_slice(rows.action(i));
-                self.next_observations[j * o..(j + 1) * o]
-                    .copy_from_slice(rows.next_observation(i));
-                self.terminals[j] = rows.terminals[i];
-                if let Some(r) = reward {
-                    self.rewards[j] = r;
-                }
-                self.next = (j + 1) % self.capacity;
+                self.rows.set(self.next, row);
+                self.next = (self.next + 1) % self.capacity;
             }
         }
         Ok(())
     }
 
     /// `n` rows drawn uniformly (with replacement), with their stored rewards if any.
-    pub fn sample(&self, n: usize, rng: &mut impl Rng) -> (Batch, Option<Vec<f32>>) {
+    pub fn sample(&self, n: usize, rng: &mut impl Rng) -> Transitions {
         let rows: Vec<usize> = (0..n).map(|_| rng.random_range(0..self.len())).collect();
-        let mut b = Batch::new(self.obs_dim, self.act_dim);
-        let (o, a) = (self.obs_dim, self.act_dim);
-        for &i in &rows {
-            b.push(
-                &self.observations[i * o..(i + 1) * o],
-                &self.actions[i * a..(i + 1) * a],
-                &self.next_observations[i * o..(i + 1) * o],
-                self.terminals[i],
-            );
-        }
-        let rewards =
-            (!self.rewards.is_empty()).then(|| rows.iter().map(|&i| self.rewards[i]).collect());
-        (b, rewards)
+        self.rows.select(rows)
     }
 
     /// Writes the buffer into `dir` (little-endian arrays and `replay.json`).
     pub fn save(&self, dir: &Path) -> Result<()> {
+        let r = &self.rows;
         let meta = Meta {
             capacity: self.capacity,
-            obs_dim: self.obs_dim,
-            act_dim: self.act_dim,
+            obs_dim: r.obs_dim,
+            act_dim: r.act_dim,
             len: self.len(),
             next: self.next,
-            stored_rewards: !self.rewards.is_empty(),
+            stored_rewards: r.has_rewards(),
         };
         std::fs::write(dir.join("replay.json"), serde_json::to_string(&meta)?)?;
-        for (name, v) in [
-            ("replay_observations.f32", &self.observations),
-            ("replay_actions.f32", &self.actions),
-            ("replay_next_observations.f32", &self.next_observations),
-            ("replay_rewards.f32", &self.rewards),
-        ] {
+        let columns = [
+            &r.observations,
+            &r.actions,
+            &r.next_observations,
+            &r.rewards,
+        ];
+        for (name, v) in FLOATS.iter().zip(columns) {
             let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
             std::fs::write(dir.join(name), bytes)?;
         }
-        let terminals: Vec<u8> = self.terminals.iter().map(|&t| t as u8).collect();
-        std::fs::write(dir.join("replay_terminals.u8"), terminals)?;
+        for (name, v) in [
+            ("replay_terminals.u8", &r.terminated),
+            ("replay_truncated.u8", &r.truncated),
+        ] {
+            std::fs::write(
+                dir.join(name),
+                v.iter().map(|&t| t as u8).collect::<Vec<_>>(),
+            )?;
+        }
         Ok(())
     }
 
@@ -145,8 +127,10 @@ impl ReplayBuffer {
                 .with_context(|| format!("cannot read {}", file.display()))?,
         )
         .with_context(|| format!("{} is not a replay buffer's", file.display()))?;
+        let (n, o, a) = (meta.len, meta.obs_dim, meta.act_dim);
         let floats = |name: &str, len: usize| -> Result<Vec<f32>> {
-            let bytes = std::fs::read(dir.join(name))?;
+            let bytes = std::fs::read(dir.join(name))
+                .with_context(|| format!("cannot read {name} in {}", dir.display()))?;
             ensure!(
                 bytes.len() == 4 * len,
                 "{name}: {} bytes, not {}",
@@ -158,28 +142,30 @@ impl ReplayBuffer {
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
                 .collect())
         };
-        let (n, o, a) = (meta.len, meta.obs_dim, meta.act_dim);
-        let terminals: Vec<bool> = std::fs::read(dir.join("replay_terminals.u8"))?
-            .into_iter()
-            .map(|b| b != 0)
-            .collect();
-        ensure!(
-            terminals.len() == n,
-            "replay_terminals.u8: {} rows, not {n}",
-            terminals.len()
-        );
-        Ok(Self {
-            capacity: meta.capacity,
+        let flags = |name: &str| -> Result<Vec<bool>> {
+            let flags: Vec<bool> = std::fs::read(dir.join(name))
+                .with_context(|| format!("cannot read {name} in {}", dir.display()))?
+                .into_iter()
+                .map(|b| b != 0)
+                .collect();
+            ensure!(flags.len() == n, "{name}: {} rows, not {n}", flags.len());
+            Ok(flags)
+        };
+        let rewards = if meta.stored_rewards { n } else { 0 };
+        let rows = Transitions {
             obs_dim: o,
             act_dim: a,
-            observations: floats("replay_observations.f32", n * o)?,
-            actions: floats("replay_actions.f32", n * a)?,
-            next_observations: floats("replay_next_observations.f32", n * o)?,
-            terminals,
-            rewards: floats(
-                "replay_rewards.f32",
-                if meta.stored_rewards { n } else { 0 },
-            )?,
+            observations: floats(FLOATS[0], n * o)?,
+            actions: floats(FLOATS[1], n * a)?,
+            next_observations: floats(FLOATS[2], n * o)?,
+            rewards: floats(FLOATS[3], rewards)?,
+            terminated: flags("replay_terminals.u8")?,
+            truncated: flags("replay_truncated.u8")?,
+            ..Transitions::default()
+        };
+        Ok(Self {
+            capacity: meta.capacity,
+            rows,
             next: meta.next,
         })
     }
@@ -190,11 +176,20 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
 
-    fn rows(from: usize, n: usize) -> Batch {
-        let mut b = Batch::new(1, 1);
+    fn rows(from: usize, n: usize, scored: bool) -> Transitions {
+        let mut b = Transitions::new(1, 1);
         for i in from..from + n {
             let x = i as f32;
-            b.push(&[x], &[-x], &[x + 0.5], i % 4 == 3);
+            b.push(aeirl_core::Transition {
+                observation: &[x],
+                action: &[-x],
+                next_observation: &[x + 0.5],
+                reward: scored.then_some(x),
+                terminated: i % 4 == 3,
+                truncated: i % 4 == 1,
+                log_prob: Some(-1.0),
+                absorbing: None,
+            });
         }
         b
     }
@@ -202,26 +197,27 @@ mod tests {
     #[test]
     fn the_ring_keeps_the_newest_rows_and_round_trips() {
         let mut buf = ReplayBuffer::new(5, 1, 1);
-        buf.push(&rows(0, 3), Some(&[0.0, 1.0, 2.0])).unwrap();
-        buf.push(&rows(3, 4), Some(&[3.0, 4.0, 5.0, 6.0])).unwrap();
+        buf.push(&rows(0, 3, true)).unwrap();
+        buf.push(&rows(3, 4, true)).unwrap();
         assert_eq!(buf.len(), 5);
         // Rows 0 and 1 were overwritten by 5 and 6.
-        let mut kept: Vec<f32> = buf.observations.clone();
+        let mut kept: Vec<f32> = buf.rows.observations.clone();
         kept.sort_by(f32::total_cmp);
         assert_eq!(kept, vec![2.0, 3.0, 4.0, 5.0, 6.0]);
         let mut rng = rand_pcg::Pcg64::seed_from_u64(0);
-        let (b, r) = buf.sample(50, &mut rng);
-        let r = r.unwrap();
-        for (i, &reward) in r.iter().enumerate() {
+        let b = buf.sample(50, &mut rng);
+        assert!(!b.has_log_probs(), "log-probs are not kept");
+        for i in 0..b.len() {
             let x = b.observation(i)[0];
             assert_eq!(
-                (b.action(i)[0], b.next_observation(i)[0], reward),
+                (b.action(i)[0], b.next_observation(i)[0], b.rewards[i]),
                 (-x, x + 0.5, x)
             );
-            assert_eq!(b.terminals[i], x as usize % 4 == 3);
+            assert_eq!(b.terminated[i], x as usize % 4 == 3);
+            assert_eq!(b.truncated[i], x as usize % 4 == 1);
         }
         assert!(
-            buf.push(&rows(7, 1), None).is_err(),
+            buf.push(&rows(7, 1, false)).is_err(),
             "rewards for every row or none"
         );
         let dir = tempfile::tempdir().unwrap();

@@ -7,18 +7,19 @@ use crate::checkpoint::{self, TrainerState};
 use crate::guard::Guard;
 use crate::metrics::CsvLog;
 use crate::replay::ReplayBuffer;
+use crate::reward_update::PolicySamples;
 use crate::run_dir::{REPLAY_DIR, REWARD_DIR, RunDir};
 use crate::trainer::TrainOutcome;
+use aeirl_core::Transitions;
 use aeirl_core::config::{RunConfig, StepUnit};
 use aeirl_core::dataset::{Dataset, mean_std};
-use aeirl_core::imitation::{self, Minibatches, RowSampler};
+use aeirl_core::imitation::RowSampler;
 use aeirl_core::optimizer::Rollout;
-use aeirl_core::reward::{Batch, RewardModel};
+use aeirl_core::reward::RewardModel;
 use aeirl_core::sampler::{Sampler, evaluate};
 use aeirl_core::{Environment, PolicyOptimizer, Schedule, Stats, VecEnv};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
-use rand_distr::Distribution;
 use std::collections::{BTreeMap, VecDeque};
 use std::path::Path;
 use std::time::Instant;
@@ -47,7 +48,7 @@ pub(crate) struct LoopState {
     /// Expert rows for the reward model's minibatches.
     pub(crate) expert_rows: Option<RowSampler>,
     /// The most recent rollouts, the reward model's policy samples.
-    pub(crate) recent_policy: VecDeque<Batch>,
+    pub(crate) recent_policy: VecDeque<Transitions>,
     /// The returns of the last 20 finished training episodes.
     pub(crate) recent_returns: Vec<f64>,
     /// The noise the demonstrations' actions already carry, if matching counts it.
@@ -153,11 +154,12 @@ impl Run {
         })
     }
 
-    /// Saves the policy (no reward model) as a snapshot at the current env steps.
+    /// Saves the policy alone (no value function, optimiser state or reward model) as a snapshot
+    /// at the current env steps.
     fn snapshot(&self) -> Result<()> {
         let dir = self.dir.snapshot(self.state.env_steps);
         std::fs::create_dir_all(dir.parent().expect("has a parent"))?;
-        checkpoint::save(&dir, &self.state, |d| self.learner.save(d))
+        checkpoint::save(&dir, &self.state, |d| self.learner.save_policy(d))
     }
 
     /// The reward model's learning from the demonstrations alone, before the adversarial loop.
@@ -285,7 +287,7 @@ impl Run {
         for _ in 0..g_steps {
             let r = self.collect_and_learn(lp, steps_per_update, &mut row, &mut timing)?;
             if imitating {
-                lp.recent_policy.push_back(Batch::from_rollout_all(&r));
+                lp.recent_policy.push_back(r.transitions.clone().unscored());
                 if lp.recent_policy.len() > self.config.imitation.policy_buffer {
                     lp.recent_policy.pop_front();
                 }
@@ -298,7 +300,8 @@ impl Run {
         }
         if let Some(data) = expert {
             let t = Instant::now();
-            self.update_reward(lp, data, &mut row)?;
+            let samples = PolicySamples::recent(&lp.recent_policy);
+            self.update_reward(lp, data, samples, &mut row)?;
             timing.reward_update += t.elapsed().as_secs_f64();
         }
         self.state.iteration += 1;
@@ -352,12 +355,16 @@ impl Run {
         timing.sampling += t.elapsed().as_secs_f64();
         timing.env += lp.sampler.env_seconds - env_before;
         let t = Instant::now();
-        if let Some(model) = self.reward.as_mut() {
-            let learned = aeirl_core::reward::relabel(model.as_mut(), &r)
-                .with_context(|| format!("iteration {it}: relabelling"))?;
-            let learned = self.guard.values(it, "the learned reward", learned)?;
-            row.insert("reward/learned_mean".into(), mean(&learned));
-            r.rewards = learned;
+        match self.reward.as_mut() {
+            Some(model) => {
+                let learned =
+                    aeirl_core::reward::relabel(model.as_mut(), &r, self.learner.policy())
+                        .with_context(|| format!("iteration {it}: relabelling"))?;
+                let learned = self.guard.values(it, "the learned reward", learned)?;
+                row.insert("reward/learned_mean".into(), mean(&learned));
+                r.transitions.rewards = learned;
+            }
+            None => r = r.with_env_rewards(),
         }
         timing.relabel += t.elapsed().as_secs_f64();
         let t = Instant::now();
@@ -369,66 +376,6 @@ impl Run {
         lp.recent_returns.extend(r.episodes.iter().map(|e| e.ret));
         row.extend(stats);
         Ok(r)
-    }
-
-    /// The reward model's `d_steps` updates on minibatches of the recent rollouts against as many
-    /// expert rows (whose actions get the policy's exploration noise when matching is on).
-    fn update_reward(
-        &mut self,
-        lp: &mut LoopState,
-        data: &Dataset,
-        row: &mut BTreeMap<String, f64>,
-    ) -> Result<()> {
-        let it = self.state.iteration + 1;
-        let imitation = &self.config.imitation;
-        let (Some(model), Some(expert_rows)) = (self.reward.as_mut(), lp.expert_rows.as_mut())
-        else {
-            return Ok(());
-        };
-        if !model.is_learned() || lp.recent_policy.is_empty() {
-            return Ok(());
-        }
-        let mut pool = lp.recent_policy[0].clone();
-        for b in lp.recent_policy.iter().skip(1) {
-            pool.append(b);
-        }
-        let mut policy_rows = RowSampler::new(pool.len(), Minibatches::Epochs);
-        let exploration_std = if imitation.match_exploration_noise {
-            let policy_std = self.learner.policy().exploration_std().context(
-                "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
-            )?;
-            let std = imitation::matched_action_noise(&policy_std, lp.demo_sigma);
-            row.insert(
-                "reward/expert_action_noise".into(),
-                std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
-            );
-            Some(std)
-        } else {
-            None
-        };
-        let rng = &mut lp.rng;
-        for _ in 0..imitation.d_steps {
-            let n = imitation.reward_batch.min(pool.len());
-            let order = match imitation.minibatches {
-                Minibatches::Independent => {
-                    let mut order = imitation::shuffled(pool.len(), rng);
-                    order.truncate(n);
-                    order
-                }
-                Minibatches::Epochs => policy_rows.draw(n, rng),
-            };
-            let policy = pool.select(order);
-            let mut expert = Batch::from_dataset(data, expert_rows.draw(n, rng));
-            if let Some(std) = &exploration_std {
-                for (i, a) in expert.actions.iter_mut().enumerate() {
-                    let z: f32 = rand_distr::StandardNormal.sample(rng);
-                    *a += std[i % std.len()] * z;
-                }
-            }
-            let stats = model.update(&expert, &policy);
-            row.extend(self.guard.stats(it, "reward-model update", stats)?);
-        }
-        Ok(())
     }
 
     /// Writes the iteration's metrics row and moves the progress bar.

@@ -68,9 +68,19 @@ impl RunDir {
     }
 }
 
-/// Loads the learner of a checkpoint folder (a run's `checkpoint/` or `best/`, or a snapshot), with
-/// its run's config.
+/// Loads the learner of a checkpoint folder (a run's `checkpoint/` or `best/`), with its run's
+/// config: everything, as a resume needs it.
 pub fn load_checkpoint(ckpt: &Path) -> Result<(RunConfig, Box<dyn PolicyOptimizer>)> {
+    load_learner(ckpt, false)
+}
+
+/// Loads the policy of a checkpoint folder or a policy snapshot (`snapshots/<steps>`), with its
+/// run's config: enough to act (evaluate, collect), not to resume.
+pub fn load_policy(ckpt: &Path) -> Result<(RunConfig, Box<dyn PolicyOptimizer>)> {
+    load_learner(ckpt, true)
+}
+
+fn load_learner(ckpt: &Path, policy_only: bool) -> Result<(RunConfig, Box<dyn PolicyOptimizer>)> {
     let (found, _) = checkpoint::find(ckpt)?;
     // The run's config is beside a checkpoint, or one level up for a snapshot (`snapshots/<steps>`).
     let Some(config_file) = found
@@ -82,9 +92,10 @@ pub fn load_checkpoint(ckpt: &Path) -> Result<(RunConfig, Box<dyn PolicyOptimize
     else {
         bail!("{} has no config.toml beside it", found.display());
     };
+    // The run's config.toml is fully resolved: no base layer under it, no environment variables.
     let sources = ConfigSources {
         files: vec![config_file],
-        ..ConfigSources::new()
+        ..ConfigSources::default()
     };
     let config: RunConfig = aeirl_core::config::load(&sources)?;
     let Some(opt_config) = &config.optimizer else {
@@ -92,7 +103,11 @@ pub fn load_checkpoint(ckpt: &Path) -> Result<(RunConfig, Box<dyn PolicyOptimize
     };
     let spec = config.env.build()?.spec().clone();
     let mut learner = opt_config.build(&spec, config.seed)?;
-    learner.load(&found)?;
+    if policy_only {
+        learner.load_policy(&found)?;
+    } else {
+        learner.load(&found)?;
+    }
     Ok((config, learner))
 }
 
@@ -134,6 +149,7 @@ pub fn load_run(dir: &Path, config_dir: &Path) -> Result<LoadedRun> {
         spec: &spec,
         expert: &expert,
         seed: config.seed,
+        discount: learner.discount(),
     })?;
     reward.load(&found.join(REWARD_DIR))?;
     Ok(LoadedRun {

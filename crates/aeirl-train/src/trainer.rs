@@ -46,13 +46,14 @@ pub struct TrainOptions {
 }
 
 impl TrainOptions {
-    /// A fresh run in `run_dir`, datasets resolved against the default config folder.
+    /// A fresh run in `run_dir`, relative dataset paths resolved against `./configs` (the project
+    /// folder is the working directory; set `config_dir` otherwise).
     pub fn new(run_dir: impl Into<PathBuf>, objective: Objective) -> Self {
         Self {
             run_dir: run_dir.into(),
             resume: false,
             objective,
-            config_dir: aeirl_core::config::default_config_dir(),
+            config_dir: PathBuf::from("configs"),
         }
     }
 }
@@ -98,6 +99,7 @@ impl Trainer {
                         spec: &spec,
                         expert: &data,
                         seed: config.seed,
+                        discount: learner.discount(),
                     })?),
                     _ => None,
                 };

@@ -7,10 +7,11 @@
 //! learned reward of -(a - 0.5)^2 it learns to act 0.5 instead: the trainer hands the learner the
 //! reward model's reward, never the environment's.
 
+use aeirl_core::Transitions;
 use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::imitation::ImitationConfig;
-use aeirl_core::reward::{Batch, RewardModel};
+use aeirl_core::reward::RewardModel;
 use aeirl_core::{EnvConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
 use aeirl_train::{Objective, TrainOptions, Trainer};
 use common::{LineConfig, column, line_run};
@@ -42,12 +43,15 @@ impl PolicyOptimizer for Linear {
     }
     fn update(&mut self, r: &Rollout) -> Result<Stats> {
         let n = r.len() as f64;
-        let baseline = r.rewards.iter().map(|&x| x as f64).sum::<f64>() / n;
+        let baseline = r.rewards().iter().map(|&x| x as f64).sum::<f64>() / n;
         let mut grad = [0.0; 2];
         for i in 0..r.len() {
-            let (x, a) = (r.observation(i)[0] as f64, r.action(i)[0] as f64);
+            let (x, a) = (
+                r.transitions.observation(i)[0] as f64,
+                r.transitions.action(i)[0] as f64,
+            );
             let score = (a - (self.w[0] * x + self.w[1])) / (SIGMA * SIGMA);
-            let adv = r.rewards[i] as f64 - baseline;
+            let adv = r.rewards()[i] as f64 - baseline;
             grad[0] += adv * score * x / n;
             grad[1] += adv * score / n;
         }
@@ -87,12 +91,12 @@ struct Target {
 }
 
 impl RewardModel for Target {
-    fn reward(&mut self, batch: &Batch) -> Result<Vec<f32>> {
+    fn reward(&mut self, batch: &Transitions) -> Result<Vec<f32>> {
         Ok((0..batch.len())
             .map(|i| -(batch.action(i)[0] - 0.5).powi(2))
             .collect())
     }
-    fn update(&mut self, expert: &Batch, policy: &Batch) -> Result<Stats> {
+    fn update(&mut self, expert: &Transitions, policy: &Transitions) -> Result<Stats> {
         assert_eq!(expert.len(), policy.len(), "equal-sized batches");
         self.updates += 1;
         Ok(Stats::from([(

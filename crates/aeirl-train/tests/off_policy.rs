@@ -5,10 +5,11 @@
 //!   that is its own update count), although the buffer holds rows of many earlier versions; and
 //!   the replay buffer is saved with the checkpoint, so a resumed run logs every iteration once.
 
+use aeirl_core::Transitions;
 use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::imitation::ImitationConfig;
-use aeirl_core::reward::{Batch, RewardModel};
+use aeirl_core::reward::RewardModel;
 use aeirl_core::{OffPolicy, Policy, PolicyOptimizer, Schedule, Stats};
 use aeirl_train::{Objective, TrainOptions, Trainer};
 use anyhow::Result;
@@ -69,7 +70,8 @@ impl PolicyOptimizer for QTable {
     fn policy(&mut self) -> &mut dyn Policy {
         self
     }
-    fn update_batch(&mut self, batch: &Batch, rewards: &[f32]) -> Result<Stats> {
+    fn update_batch(&mut self, batch: &Transitions) -> Result<Stats> {
+        let rewards = &batch.rewards;
         if let Some(seen) = &self.seen {
             seen.lock().unwrap().push(rewards.to_vec());
         }
@@ -79,7 +81,7 @@ impl PolicyOptimizer for QTable {
             // The nearest of the three (warm-up actions are uniform in [-1, 1]).
             let a = (a.round().clamp(-1.0, 1.0) + 1.0) as usize;
             let next = self.q[bin(batch.next_observation(i)[0])];
-            let bootstrap = if batch.terminals[i] {
+            let bootstrap = if batch.terminated[i] {
                 0.0
             } else {
                 next.iter().copied().fold(f64::MIN, f64::max)
@@ -119,10 +121,10 @@ struct Versioned {
 }
 
 impl RewardModel for Versioned {
-    fn reward(&mut self, batch: &Batch) -> Result<Vec<f32>> {
+    fn reward(&mut self, batch: &Transitions) -> Result<Vec<f32>> {
         Ok(vec![self.version as f32; batch.len()])
     }
-    fn update(&mut self, _expert: &Batch, _policy: &Batch) -> Result<Stats> {
+    fn update(&mut self, _expert: &Transitions, _policy: &Transitions) -> Result<Stats> {
         self.version += 1;
         Ok(Stats::new())
     }

@@ -1,10 +1,45 @@
 //! The config layers every command reads from the command line (`--env`, `--algo`, `--config`,
 //! `--set`, `--config-dir`), and loading them.
 
-use aeirl_core::config::{ConfigSources, RunConfig};
+use aeirl_core::config::{ConfigSources, EnvVars, RunConfig};
 use anyhow::Result;
 use clap::Args;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+
+/// `AEIRL_*` variables that are the program's own settings, not config keys (logging, the config
+/// folder, and the MuJoCo build's).
+const NON_CONFIG_ENV: [&str; 6] = [
+    "LOG",
+    "CONFIG_DIR",
+    "MUJOCO_WHEEL",
+    "GYMNASIUM_WHEEL",
+    "PYTHON",
+    "PKG_CONFIG_DIR",
+];
+
+/// The config folder when `--config-dir` is not given: `$AEIRL_CONFIG_DIR`, else `./configs`, else
+/// this repository's `configs/` (for a binary run from elsewhere).
+pub fn default_config_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("AEIRL_CONFIG_DIR") {
+        return dir.into();
+    }
+    let local = PathBuf::from("configs");
+    if local.join("base.toml").is_file() {
+        return local;
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
+}
+
+/// The command line's config sources: the default config folder and `AEIRL_*` variables.
+pub fn default_sources() -> ConfigSources {
+    ConfigSources {
+        env: Some(EnvVars {
+            prefix: "AEIRL_".into(),
+            ignore: NON_CONFIG_ENV.iter().map(|s| s.to_string()).collect(),
+        }),
+        ..ConfigSources::in_dir(default_config_dir())
+    }
+}
 
 /// The config layers a command reads (see `aeirl_core::config`).
 #[derive(Args, Clone, Debug, Default)]
@@ -28,15 +63,20 @@ pub struct ConfigArgs {
 
 impl ConfigArgs {
     pub fn sources(&self) -> ConfigSources {
-        let mut sources = ConfigSources::new();
+        let mut sources = default_sources();
         if let Some(dir) = &self.config_dir {
-            sources.config_dir = dir.clone();
+            sources.config_dir = Some(dir.clone());
         }
         sources.task = self.env.clone();
         sources.algo = self.algo.clone();
         sources.files = self.configs.clone();
         sources.sets = self.sets.clone();
         sources
+    }
+
+    /// The config folder: `--config-dir`, else the default.
+    pub fn config_dir(&self) -> PathBuf {
+        self.config_dir.clone().unwrap_or_else(default_config_dir)
     }
 
     pub fn load(&self) -> Result<RunConfig> {

@@ -44,8 +44,7 @@ fn default_config(id: &str) -> Result<Box<dyn EnvConfig>> {
     // The task's defaults only: no user environment variables.
     let sources = ConfigSources {
         task: Some(id.to_string()),
-        use_env: false,
-        ..ConfigSources::new()
+        ..ConfigSources::in_dir(crate::args::default_config_dir())
     };
     Ok(aeirl_core::config::load::<aeirl_core::config::RunConfig>(&sources)?.env)
 }

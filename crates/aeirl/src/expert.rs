@@ -4,7 +4,7 @@
 
 use aeirl_core::dataset::mean_std;
 use aeirl_core::rollout::collect;
-use aeirl_train::load_checkpoint;
+use aeirl_train::load_policy;
 use anyhow::{Result, bail};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
@@ -47,7 +47,7 @@ fn collect_dataset(args: &CollectArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let (config, mut optimizer) = load_checkpoint(&args.policy)?;
+    let (config, mut optimizer) = load_policy(&args.policy)?;
     let mut env = config.env.build()?;
     let spec = env.spec().clone();
     let bar = aeirl_train::progress::bar(args.episodes as u64, "episodes");

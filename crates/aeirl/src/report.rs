@@ -392,7 +392,7 @@ pub fn reference(task: &str) -> Result<Reference> {
     let random = rollout(env.as_mut(), &mut policy, "random", false, 10, 0, |_, _| {});
     let data = config
         .imitation
-        .demonstrations(&spec, &args.sources().config_dir, config.seed)
+        .demonstrations(&spec, &args.config_dir(), config.seed)
         .with_context(|| format!("the expert reference of {task}"))?;
     Ok(Reference {
         random: mean_std(&random.metadata.episode_returns).0,

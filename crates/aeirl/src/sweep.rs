@@ -234,7 +234,7 @@ pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
         .unwrap_or_else(|| PathBuf::from("runs/sweeps").join(stem.as_ref()));
     let dir = config_dir
         .map(Path::to_path_buf)
-        .unwrap_or_else(aeirl_core::config::default_config_dir);
+        .unwrap_or_else(crate::args::default_config_dir);
     for run in &mut runs {
         run.layers.config_dir = Some(dir.clone());
         // The sweep's own files, the noise and profile files live in the config folder.

@@ -43,7 +43,7 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
         run_dir,
         resume: args.resume,
         objective,
-        config_dir: config_args.sources().config_dir,
+        config_dir: config_args.config_dir(),
     };
     Trainer::from_config(config, options)?.run()
 }

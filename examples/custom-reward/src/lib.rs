@@ -6,8 +6,9 @@
 //! is r = exp(-sigma ||P(x) - T(x)||^2). Select it with `[reward] kind = "red"` (see `red.toml`).
 
 use aeirl_core::Stats;
+use aeirl_core::Transitions;
 use aeirl_core::normalize::RunningMeanStd;
-use aeirl_core::reward::{Batch, Inspect, RewardConfig, RewardContext, RewardModel};
+use aeirl_core::reward::{Inspect, RewardConfig, RewardContext, RewardModel};
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::params::flat_params;
 use aeirl_nn::{Backend, Device, Mlp, MlpConfig, Tensor, matrix, values};
@@ -79,7 +80,7 @@ impl RewardConfig for RedConfig {
         };
         // Inputs standardised by the expert's statistics, fixed at the start.
         let mut scale = RunningMeanStd::new(width);
-        scale.update(&Batch::from_dataset(ctx.expert, 0..ctx.expert.len()).concatenated());
+        scale.update(&Transitions::from_dataset(ctx.expert, 0..ctx.expert.len()).concatenated());
         Ok(Box::new(Red {
             target: make(ctx.seed ^ 0x7a26).valid(),
             predictor: Trained::new(make(ctx.seed ^ 0x93ed)),
@@ -101,14 +102,14 @@ pub struct Red {
 }
 
 impl Red {
-    fn input(&self, b: &Batch, device: &Device) -> Tensor<2> {
+    fn input(&self, b: &Transitions, device: &Device) -> Tensor<2> {
         let mut x = b.concatenated();
         self.scale.normalize(&mut x, 10.0);
         matrix(x, b.len(), self.scale.dim(), device)
     }
 
     /// ||P(x) - T(x)||^2 per row, on the inference device.
-    fn errors(&self, b: &Batch) -> Vec<f32> {
+    fn errors(&self, b: &Transitions) -> Vec<f32> {
         let inf = self.device.clone().without_autodiff();
         let x = self.input(b, &inf);
         let diff = self.predictor.inference.forward(x.clone()) - self.target.forward(x);
@@ -117,7 +118,7 @@ impl Red {
 }
 
 impl RewardModel for Red {
-    fn reward(&mut self, batch: &Batch) -> Result<Vec<f32>> {
+    fn reward(&mut self, batch: &Transitions) -> Result<Vec<f32>> {
         Ok(self
             .errors(batch)
             .into_iter()
@@ -126,7 +127,7 @@ impl RewardModel for Red {
     }
 
     /// Distils the target on the expert batch; the policy batch is not used.
-    fn update(&mut self, expert: &Batch, _policy: &Batch) -> Result<Stats> {
+    fn update(&mut self, expert: &Transitions, _policy: &Transitions) -> Result<Stats> {
         let x = self.input(expert, &self.device);
         let target = self
             .target
@@ -161,7 +162,7 @@ impl RewardModel for Red {
 }
 
 impl Inspect for Red {
-    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)> {
+    fn latent(&mut self, batch: &Transitions) -> Result<(Vec<f32>, usize)> {
         let inf = self.device.clone().without_autodiff();
         let (_, hidden) = self
             .predictor

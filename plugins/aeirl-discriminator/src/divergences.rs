@@ -111,12 +111,19 @@ impl Divergence for ForwardKl {
     }
 }
 
-/// AIRL: the logistic loss; r = h (with the score network's potential shaping, if configured).
+/// AIRL (Fu et al., 2018): D = exp(f) / (exp(f) + pi(a|s)) = sigmoid(f - log pi), trained by the
+/// logistic loss; r = log D - log(1 - D) = f - log pi(a|s). f is the score network's output (with
+/// its potential shaping g(s, a) + gamma phi(s') - phi(s), if configured); log pi comes from the
+/// learner's current policy.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Airl {}
 
-aeirl_core::register_plugin!(dyn Divergence, Airl, "AIRL: binary cross-entropy, r = h");
+aeirl_core::register_plugin!(
+    dyn Divergence,
+    Airl,
+    "AIRL: D = exp(f) / (exp(f) + pi), binary cross-entropy, r = f - log pi"
+);
 
 #[typetag::serde(name = "airl")]
 impl Divergence for Airl {
@@ -130,5 +137,9 @@ impl Divergence for Airl {
 
     fn reward(&self, score: Tensor<1>) -> Tensor<1> {
         score
+    }
+
+    fn uses_log_prob(&self) -> bool {
+        true
     }
 }

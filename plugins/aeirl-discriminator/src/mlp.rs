@@ -5,7 +5,7 @@ use aeirl_nn::burn::module::Module;
 use aeirl_nn::params::flat_params;
 use aeirl_nn::{Device, Init, Mlp, MlpConfig, Tensor};
 use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
-use anyhow::{Result, ensure};
+use anyhow::{Context, Result, ensure};
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -23,8 +23,8 @@ pub struct MlpDiscriminatorConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ShapingConfig {
-    /// The discount of the shaping term (the policy optimiser's gamma).
-    pub gamma: f32,
+    /// The discount of the shaping term; unset (the default), the learner's own (`optimizer.gamma`).
+    pub gamma: Option<f32>,
     /// Hidden widths of the potential network phi(s).
     pub hidden: Vec<usize>,
 }
@@ -32,7 +32,7 @@ pub struct ShapingConfig {
 impl Default for ShapingConfig {
     fn default() -> Self {
         Self {
-            gamma: 0.995,
+            gamma: None,
             hidden: vec![100, 100],
         }
     }
@@ -65,10 +65,10 @@ impl ScoreConfig for MlpDiscriminatorConfig {
     }
 
     fn validate(&self) -> Result<()> {
-        if let Some(s) = &self.shaping {
+        if let Some(gamma) = self.shaping.as_ref().and_then(|s| s.gamma) {
             ensure!(
-                (0.0..=1.0).contains(&s.gamma),
-                "reward.score.shaping.gamma must lie in [0, 1]"
+                (0.0..=1.0).contains(&gamma),
+                "reward.score.shaping.gamma must lie in [0, 1], not {gamma}"
             );
         }
         Ok(())
@@ -76,6 +76,12 @@ impl ScoreConfig for MlpDiscriminatorConfig {
 
     fn build(&self, dims: ScoreDims, device: &Device, seed: u64) -> Result<Box<dyn ScoreNetwork>> {
         let width = dims.obs_dim + dims.act_dim;
+        let gamma = match &self.shaping {
+            None => 0.0,
+            Some(s) => s.gamma.or(dims.discount).context(
+                "reward.score.shaping needs a discount: the learner has none, so set reward.score.shaping.gamma",
+            )?,
+        };
         let net = aeirl_nn::seeded(device, seed, || {
             let net = DiscriminatorNet {
                 g: MlpConfig::new(width, &self.hidden, 1).init_with(device, self.init, 1.0),
@@ -88,7 +94,7 @@ impl ScoreConfig for MlpDiscriminatorConfig {
         });
         Ok(Box::new(MlpDiscriminator {
             net: Trained::new(net),
-            gamma: self.shaping.as_ref().map_or(0.0, |s| s.gamma),
+            gamma,
         }))
     }
 }

@@ -99,6 +99,12 @@ impl NetworkConfig {
     }
 }
 
+/// What acting needs beside the policy network (`policy.json`; also read from `actor_critic.json`).
+#[derive(Serialize, Deserialize)]
+struct PolicyState {
+    obs_rms: RunningMeanStd,
+}
+
 #[derive(Serialize, Deserialize)]
 struct SavedState {
     obs_rms: RunningMeanStd,
@@ -127,18 +133,19 @@ impl RewardScale {
         if self.returns.len() != n {
             self.returns = vec![0.0; n];
         }
+        let t = &r.transitions;
         let mut seen = Vec::with_capacity(r.len());
         for row in 0..r.len() {
             let e = row % n;
-            self.returns[e] = self.returns[e] * gamma as f64 + r.rewards[row] as f64;
+            self.returns[e] = self.returns[e] * gamma as f64 + t.rewards[row] as f64;
             seen.push(self.returns[e] as f32);
-            if r.terminated[row] || r.truncated[row] {
+            if t.ended(row) {
                 self.returns[e] = 0.0;
             }
         }
         self.rms.update(&seen);
         let std = (self.rms.var[0] + 1e-8).sqrt();
-        r.rewards
+        t.rewards
             .iter()
             .map(|&x| ((x as f64 / std) as f32).clamp(-10.0, 10.0))
             .collect()
@@ -344,6 +351,46 @@ impl ActorCritic {
         Ok(())
     }
 
+    /// Writes the policy and its observation normaliser only (a snapshot to act with).
+    pub fn save_policy(&self, dir: &Path) -> Result<()> {
+        aeirl_nn::record::save(&self.policy, &dir.join("policy.bpk"))?;
+        let state = PolicyState {
+            obs_rms: self.obs_rms.clone(),
+        };
+        std::fs::write(dir.join("policy.json"), serde_json::to_string(&state)?)?;
+        Ok(())
+    }
+
+    /// Restores what [`save_policy`](Self::save_policy) wrote, or the policy part of what
+    /// [`save`](Self::save) wrote.
+    pub fn load_policy(&mut self, dir: &Path) -> Result<()> {
+        self.policy = aeirl_nn::record::load(self.policy.clone(), &dir.join("policy.bpk"))?;
+        let file = ["policy.json", "actor_critic.json"]
+            .map(|f| dir.join(f))
+            .into_iter()
+            .find(|f| f.is_file())
+            .with_context(|| format!("{} has no policy.json", dir.display()))?;
+        let text = std::fs::read_to_string(&file)
+            .with_context(|| format!("cannot read {}", file.display()))?;
+        let state: PolicyState = serde_json::from_str(&text)
+            .with_context(|| format!("{} is malformed", file.display()))?;
+        self.set_normalizer(state.obs_rms, &file)?;
+        self.sync();
+        Ok(())
+    }
+
+    fn set_normalizer(&mut self, obs_rms: RunningMeanStd, file: &Path) -> Result<()> {
+        anyhow::ensure!(
+            obs_rms.dim() == self.obs_dim,
+            "{} normalises {} observation dimensions, the task has {}",
+            file.display(),
+            obs_rms.dim(),
+            self.obs_dim
+        );
+        self.obs_rms = obs_rms;
+        Ok(())
+    }
+
     pub fn load(&mut self, dir: &Path) -> Result<()> {
         self.policy = aeirl_nn::record::load(self.policy.clone(), &dir.join("policy.bpk"))?;
         self.value = aeirl_nn::record::load(self.value.clone(), &dir.join("value.bpk"))?;
@@ -358,14 +405,7 @@ impl ActorCritic {
             .with_context(|| format!("cannot read {}", file.display()))?;
         let state: SavedState = serde_json::from_str(&text)
             .with_context(|| format!("{} is malformed", file.display()))?;
-        anyhow::ensure!(
-            state.obs_rms.dim() == self.obs_dim,
-            "{} normalises {} observation dimensions, the task has {}",
-            file.display(),
-            state.obs_rms.dim(),
-            self.obs_dim
-        );
-        self.obs_rms = state.obs_rms;
+        self.set_normalizer(state.obs_rms, &file)?;
         self.rng = state.rng;
         if self.reward_scale.is_some() {
             self.reward_scale = state.reward_scale.or(self.reward_scale.take());
@@ -393,16 +433,15 @@ impl ActorCritic {
         let scaled;
         let r = match self.reward_scale.as_mut() {
             Some(scale) => {
-                scaled = aeirl_core::Rollout {
-                    rewards: scale.scale(r, gamma),
-                    ..r.clone()
-                };
+                let mut copy = r.clone();
+                copy.transitions.rewards = scale.scale(r, gamma);
+                scaled = copy;
                 &scaled
             }
             None => r,
         };
         let p = crate::gae::plan(r, bootstrap_timeouts);
-        let values = self.values_of(self.normalized(&r.observations));
+        let values = self.values_of(self.normalized(&r.transitions.observations));
         let extra = self.values_of(self.normalized(&p.extra_observations));
         let (mut adv, returns) = crate::gae::gae(r, &values, &extra, &p, gamma, lambda);
         if standardize {
@@ -523,20 +562,25 @@ mod tests {
 
     fn rollout(scale: f32) -> aeirl_core::Rollout {
         let rows = 2000;
-        aeirl_core::Rollout {
-            num_envs: 1,
-            steps: rows,
+        let transitions = aeirl_core::Transitions {
             obs_dim: 1,
             act_dim: 1,
             observations: vec![0.0; rows],
             actions: vec![0.0; rows],
+            next_observations: vec![0.0; rows],
             rewards: (0..rows)
                 .map(|i| scale * (1.0 + (i as f32 * 0.37).sin()))
                 .collect(),
-            env_rewards: vec![0.0; rows],
             terminated: (0..rows).map(|i| i % 100 == 99).collect(),
             truncated: vec![false; rows],
-            ..aeirl_core::Rollout::default()
+            ..aeirl_core::Transitions::default()
+        };
+        aeirl_core::Rollout {
+            num_envs: 1,
+            steps: rows,
+            transitions,
+            env_rewards: vec![0.0; rows],
+            episodes: Vec::new(),
         }
     }
 

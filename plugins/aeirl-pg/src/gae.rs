@@ -16,21 +16,23 @@ pub struct BootstrapPlan {
 /// Decides, per row, where the next state's value comes from. With `bootstrap_timeouts`, a time-out is
 /// not terminal: its value is V(final observation); without, it counts as terminal (the authors' code).
 pub fn plan(r: &Rollout, bootstrap_timeouts: bool) -> BootstrapPlan {
+    let t = &r.transitions;
     let rows = r.len();
     let n = r.num_envs;
     let mut continues = vec![false; rows];
     let mut extra_index = vec![None; rows];
-    let mut extra = r.last_observations.clone();
+    // First each copy's observation after the last step, then the time-outs' last observations.
+    let last_step = (r.steps.max(1) - 1) * n;
+    let mut extra: Vec<f32> = (last_step..last_step + n)
+        .flat_map(|row| t.next_observation(row).iter().copied())
+        .collect();
     for row in 0..rows {
-        let t = row / n;
-        let e = row % n;
-        let ended = r.terminated[row] || r.truncated[row];
-        if r.truncated[row] && bootstrap_timeouts {
-            let k = extra.len() / r.obs_dim;
-            extra.extend_from_slice(&r.final_observations[&row]);
-            extra_index[row] = Some(k);
-        } else if !ended {
-            if t + 1 < r.steps {
+        let (step, e) = (row / n, row % n);
+        if t.truncated[row] && bootstrap_timeouts {
+            extra_index[row] = Some(extra.len() / t.obs_dim);
+            extra.extend_from_slice(t.next_observation(row));
+        } else if !t.ended(row) {
+            if step + 1 < r.steps {
                 continues[row] = true;
             } else {
                 extra_index[row] = Some(e);
@@ -62,7 +64,7 @@ pub fn gae(
         } else {
             plan.extra_index[row].map_or(0.0, |k| extra_values[k])
         };
-        let delta = r.rewards[row] + gamma * next_value - values[row];
+        let delta = r.transitions.rewards[row] + gamma * next_value - values[row];
         let carry = if plan.continues[row] {
             adv[row + n]
         } else {
@@ -87,25 +89,29 @@ pub fn standardize(x: &mut [f32]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use aeirl_core::Transitions;
 
     /// One copy, 4 steps: reward 1 each; step 1 terminates, step 3 is cut by the time limit.
     fn rollout() -> Rollout {
-        let mut r = Rollout {
-            num_envs: 1,
-            steps: 4,
+        let transitions = Transitions {
             obs_dim: 1,
             act_dim: 1,
             observations: vec![0.0, 1.0, 2.0, 3.0],
             actions: vec![0.0; 4],
+            // Step 1's terminal observation is 1.5, step 3's cut-off one 4.
+            next_observations: vec![1.0, 1.5, 3.0, 4.0],
             rewards: vec![1.0; 4],
-            env_rewards: vec![1.0; 4],
             terminated: vec![false, true, false, false],
             truncated: vec![false, false, false, true],
-            last_observations: vec![10.0],
-            ..Rollout::default()
+            ..Transitions::default()
         };
-        r.final_observations.insert(3, vec![4.0]);
-        r
+        Rollout {
+            num_envs: 1,
+            steps: 4,
+            transitions,
+            env_rewards: vec![1.0; 4],
+            episodes: Vec::new(),
+        }
     }
 
     #[test]
@@ -114,8 +120,9 @@ mod tests {
         let values = [0.5, 0.25, 0.75, 0.125];
         let (g, l) = (0.9f32, 0.5f32);
         let p = plan(&r, true);
-        // Extra observations: the last observation (index 0), then the truncated row's final one.
-        assert_eq!(p.extra_observations, vec![10.0, 4.0]);
+        // Extra observations: the copy's observation after the last step (index 0), then the
+        // truncated row's final one (the same row here).
+        assert_eq!(p.extra_observations, vec![4.0, 4.0]);
         let extra = [7.0, 2.0];
         let (adv, ret) = gae(&r, &values, &extra, &p, g, l);
         let d3 = 1.0 + g * 2.0 - 0.125; // bootstrap from V(final obs) = 2
@@ -141,8 +148,7 @@ mod tests {
     #[test]
     fn the_last_step_bootstraps_from_the_next_observation() {
         let mut r = rollout();
-        r.truncated[3] = false;
-        r.final_observations.clear();
+        r.transitions.truncated[3] = false;
         let p = plan(&r, true);
         assert_eq!(p.extra_index[3], Some(0));
         let (adv, _) = gae(&r, &[0.0; 4], &[3.0], &p, 0.5, 1.0);

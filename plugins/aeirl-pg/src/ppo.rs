@@ -112,6 +112,10 @@ impl PolicyOptimizer for Ppo {
         }
     }
 
+    fn discount(&self) -> Option<f32> {
+        Some(self.config.gamma)
+    }
+
     fn policy(&mut self) -> &mut dyn Policy {
         &mut self.ac
     }
@@ -121,21 +125,22 @@ impl PolicyOptimizer for Ppo {
     }
 
     fn update(&mut self, r: &Rollout) -> Result<Stats> {
+        r.check_scored()?;
         let cfg = self.config.clone();
         let (adv, returns, values_old) =
             self.ac
                 .advantages(r, cfg.gamma, cfg.lambda, cfg.bootstrap_timeouts, false);
         if cfg.network.normalize_observations {
-            self.ac.obs_rms.update(&r.observations);
+            self.ac.obs_rms.update(&r.transitions.observations);
         }
         let rows = r.len();
         let (obs_dim, act_dim) = (self.ac.obs_dim, self.ac.act_dim);
-        let obs_norm = self.ac.normalized(&r.observations);
+        let obs_norm = self.ac.normalized(&r.transitions.observations);
         let inf = self.ac.inference_device();
         let dev = self.ac.device.clone();
         let logp_old = aeirl_nn::values(self.ac.log_probs(
             matrix(obs_norm.clone(), rows, obs_dim, &inf),
-            matrix(r.actions.clone(), rows, act_dim, &inf),
+            matrix(r.transitions.actions.clone(), rows, act_dim, &inf),
         ));
 
         let mut order: Vec<usize> = (0..rows).collect();
@@ -159,7 +164,7 @@ impl PolicyOptimizer for Ppo {
                     crate::gae::standardize(&mut mb_adv);
                 }
                 let obs = matrix(gather(&obs_norm, obs_dim), m, obs_dim, &dev);
-                let actions = matrix(gather(&r.actions, act_dim), m, act_dim, &dev);
+                let actions = matrix(gather(&r.transitions.actions, act_dim), m, act_dim, &dev);
                 let old = vector(gather(&logp_old, 1), &dev);
                 let advt = vector(mb_adv, &dev);
 
@@ -254,6 +259,14 @@ impl PolicyOptimizer for Ppo {
             .save(dir.join("policy_adam.bpk"))
             .map_err(|e| anyhow::anyhow!("{e:?}"))
             .context("cannot save the policy optimiser")
+    }
+
+    fn save_policy(&self, dir: &Path) -> Result<()> {
+        self.ac.save_policy(dir)
+    }
+
+    fn load_policy(&mut self, dir: &Path) -> Result<()> {
+        self.ac.load_policy(dir)
     }
 
     fn load(&mut self, dir: &Path) -> Result<()> {

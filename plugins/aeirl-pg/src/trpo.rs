@@ -155,7 +155,12 @@ impl Trpo {
                 .collect()
         };
         let obs = matrix(pick(obs_norm, obs_dim), rows.len(), obs_dim, dev);
-        let actions = matrix(pick(&r.actions, act_dim), rows.len(), act_dim, dev);
+        let actions = matrix(
+            pick(&r.transitions.actions, act_dim),
+            rows.len(),
+            act_dim,
+            dev,
+        );
         let logp = self.ac.policy.log_prob(obs, actions);
         let ratio = (logp - vector(pick(logp_old, 1), dev)).exp();
         let surr = (ratio * vector(pick(adv, 1), dev)).mean();
@@ -236,6 +241,10 @@ impl PolicyOptimizer for Trpo {
         }
     }
 
+    fn discount(&self) -> Option<f32> {
+        Some(self.config.gamma)
+    }
+
     fn policy(&mut self) -> &mut dyn Policy {
         &mut self.ac
     }
@@ -245,6 +254,7 @@ impl PolicyOptimizer for Trpo {
     }
 
     fn update(&mut self, r: &Rollout) -> Result<Stats> {
+        r.check_scored()?;
         let cfg = self.config.clone();
         let (adv, returns, values_before) = self.ac.advantages(
             r,
@@ -254,17 +264,17 @@ impl PolicyOptimizer for Trpo {
             cfg.normalize_advantages,
         );
         if cfg.network.normalize_observations {
-            self.ac.obs_rms.update(&r.observations);
+            self.ac.obs_rms.update(&r.transitions.observations);
         }
         let rows = r.len();
         let (obs_dim, act_dim) = (self.ac.obs_dim, self.ac.act_dim);
-        let obs_norm = self.ac.normalized(&r.observations);
+        let obs_norm = self.ac.normalized(&r.transitions.observations);
         let inf = self.ac.inference_device();
         let dev = self.ac.device.clone();
 
         // The old policy's outputs, constants of the step.
         let obs_inf = matrix(obs_norm.clone(), rows, obs_dim, &inf);
-        let actions_inf = matrix(r.actions.clone(), rows, act_dim, &inf);
+        let actions_inf = matrix(r.transitions.actions.clone(), rows, act_dim, &inf);
         let mu_old = self.ac.policy_inf.mean.forward(obs_inf.clone());
         let log_std_old = self.ac.policy_inf.log_std.val();
         let logp_old = log_prob(mu_old.clone(), log_std_old.clone(), actions_inf.clone());
@@ -280,7 +290,7 @@ impl PolicyOptimizer for Trpo {
 
         // The policy gradient.
         let obs_ad = matrix(obs_norm.clone(), rows, obs_dim, &dev);
-        let actions_ad = matrix(r.actions.clone(), rows, act_dim, &dev);
+        let actions_ad = matrix(r.transitions.actions.clone(), rows, act_dim, &dev);
         let logp = self.ac.policy.log_prob(obs_ad, actions_ad);
         let ratio = (logp - Tensor::from_inner(logp_old.clone())).exp();
         let mut surr = (ratio * vector(adv.clone(), &dev)).mean();
@@ -383,7 +393,7 @@ impl PolicyOptimizer for Trpo {
 
         // The value function, on the lambda-returns.
         let vf_loss = self.ac.fit_value(
-            &r.observations,
+            &r.transitions.observations,
             &returns,
             cfg.vf_epochs,
             cfg.vf_minibatch,
@@ -399,6 +409,14 @@ impl PolicyOptimizer for Trpo {
 
     fn save(&self, dir: &Path) -> Result<()> {
         self.ac.save(dir)
+    }
+
+    fn save_policy(&self, dir: &Path) -> Result<()> {
+        self.ac.save_policy(dir)
+    }
+
+    fn load_policy(&mut self, dir: &Path) -> Result<()> {
+        self.ac.load_policy(dir)
     }
 
     fn load(&mut self, dir: &Path) -> Result<()> {

@@ -37,7 +37,7 @@ fn train(opt: &mut dyn PolicyOptimizer, updates: usize) {
     let env = pendulum();
     let mut sampler = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 3);
     for _ in 0..updates {
-        let r = sampler.collect(opt.policy(), 512);
+        let r = sampler.collect(opt.policy(), 512).with_env_rewards();
         opt.update(&r).unwrap();
     }
 }

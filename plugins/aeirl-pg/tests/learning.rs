@@ -29,7 +29,9 @@ fn train(config: &dyn OptimizerConfig, budget: u64, target: f64) -> (u64, Vec<f6
         let aeirl_core::Schedule::OnPolicy { steps_per_update } = opt.schedule() else {
             panic!("TRPO and PPO are on-policy");
         };
-        let rollout = sampler.collect(opt.policy(), steps_per_update);
+        let rollout = sampler
+            .collect(opt.policy(), steps_per_update)
+            .with_env_rewards();
         let stats = opt.update(&rollout).unwrap();
         assert!(stats.values().all(|v| v.is_finite()), "{stats:?}");
         let returns = evaluate(eval_env.as_mut(), opt.policy(), 10, 10_000);
@@ -73,7 +75,7 @@ fn round_trip(kind: &str) {
     // Change every state a checkpoint holds: one update.
     let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
     let mut sampler = Sampler::new(venv, 0);
-    let rollout = sampler.collect(a.policy(), 256);
+    let rollout = sampler.collect(a.policy(), 256).with_env_rewards();
     a.update(&rollout).unwrap();
     let dir = tempfile::tempdir().unwrap();
     a.save(dir.path()).unwrap();
@@ -95,9 +97,9 @@ fn round_trip(kind: &str) {
     // And the next update is the same too (optimiser state restored).
     let mut sa = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 5);
     let mut sb = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 5);
-    let ra = sa.collect(a.policy(), 256);
-    let rb = sb.collect(b.policy(), 256);
-    assert_eq!(ra.actions, rb.actions);
+    let ra = sa.collect(a.policy(), 256).with_env_rewards();
+    let rb = sb.collect(b.policy(), 256).with_env_rewards();
+    assert_eq!(ra.transitions, rb.transitions);
     assert_eq!(
         a.update(&ra).unwrap(),
         b.update(&rb).unwrap(),

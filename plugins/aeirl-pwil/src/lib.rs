@@ -9,10 +9,8 @@
 //! (an episode longer than T) the reward is 0.
 
 use aeirl_core::dataset::Dataset;
-use aeirl_core::reward::{
-    Batch, EpisodicReward, Inspect, RewardConfig, RewardContext, RewardModel,
-};
-use aeirl_core::{Rollout, Stats};
+use aeirl_core::reward::{EpisodicReward, Inspect, RewardConfig, RewardContext, RewardModel};
+use aeirl_core::{Rollout, Stats, Transitions};
 use anyhow::{Result, ensure};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -255,15 +253,14 @@ impl Pwil {
 }
 
 impl RewardModel for Pwil {
-    /// The rows of `batch` as consecutive steps of episodes, from fresh atoms. A `Batch` marks only
-    /// terminations: pass one episode per call when episodes end at a time limit. (Training scores
-    /// rollouts through [`EpisodicReward::relabel`], which sees time-outs.)
-    fn reward(&mut self, batch: &Batch) -> Result<Vec<f32>> {
+    /// The rows of `batch` as consecutive steps of episodes (each ends at a termination or a
+    /// time-out), from fresh atoms. Training scores rollouts through [`EpisodicReward::relabel`].
+    fn reward(&mut self, batch: &Transitions) -> Result<Vec<f32>> {
         let mut coupling = self.fresh.clone();
         let mut out = Vec::with_capacity(batch.len());
         for i in 0..batch.len() {
             out.push(self.reward_of(&mut coupling, batch.observation(i), batch.action(i)));
-            if batch.terminals[i] {
+            if batch.ended(i) {
                 coupling = self.fresh.clone();
             }
         }
@@ -278,7 +275,7 @@ impl RewardModel for Pwil {
         false
     }
 
-    fn update(&mut self, _expert: &Batch, _policy: &Batch) -> Result<Stats> {
+    fn update(&mut self, _expert: &Transitions, _policy: &Transitions) -> Result<Stats> {
         Ok(Stats::new())
     }
 
@@ -312,8 +309,9 @@ impl EpisodicReward for Pwil {
             for e in 0..r.num_envs {
                 let row = t * r.num_envs + e;
                 let mut state = std::mem::replace(&mut self.states[e], self.fresh.clone());
-                out[row] = self.reward_of(&mut state, r.observation(row), r.action(row));
-                if !(r.terminated[row] || r.truncated[row]) {
+                let rows = &r.transitions;
+                out[row] = self.reward_of(&mut state, rows.observation(row), rows.action(row));
+                if !rows.ended(row) {
                     self.states[e] = state;
                 }
             }
@@ -323,7 +321,7 @@ impl EpisodicReward for Pwil {
 }
 
 impl Inspect for Pwil {
-    fn latent(&mut self, batch: &Batch) -> Result<(Vec<f32>, usize)> {
+    fn latent(&mut self, batch: &Transitions) -> Result<(Vec<f32>, usize)> {
         let dim = self.scaler.mean.len();
         let mut out = Vec::with_capacity(batch.len() * dim);
         for i in 0..batch.len() {
@@ -491,6 +489,7 @@ mod tests {
             spec: &spec,
             expert: data,
             seed: 0,
+            discount: None,
         })
         .unwrap()
     }
@@ -499,7 +498,7 @@ mod tests {
     fn reward_lies_in_zero_alpha_and_prefers_expert_like_steps() {
         let data = dataset(3, 100);
         let mut model = pwil(&data);
-        let expert = Batch::from_dataset(&data, 0..100);
+        let expert = Transitions::from_dataset(&data, 0..100);
         let r = model.reward(&expert).unwrap();
         assert!(r.iter().all(|&x| x > 0.0 && x <= 5.0), "{r:?}");
         let mut far = expert.clone();
@@ -511,9 +510,10 @@ mod tests {
         assert!(m > 2.0 * mf, "expert-like steps earn more: {m} vs {mf}");
         assert!(r_far.iter().all(|&x| x > 0.0 && x <= 5.0));
         // Past the horizon the atoms are spent.
-        let long = Batch::from_dataset(&data, 0..300);
+        let long = Transitions::from_dataset(&data, 0..300);
         let mut long = long;
-        long.terminals = vec![false; 300];
+        long.terminated = vec![false; 300];
+        long.truncated = vec![false; 300];
         let r = model.reward(&long).unwrap();
         assert!(r[..100].iter().all(|&x| x > 0.0) && r[100..].iter().all(|&x| x == 0.0));
     }

@@ -13,8 +13,8 @@
 use super::{TrainedRun, load_run};
 use crate::plot::{Series, curves};
 use aeirl_core::RandomPolicy;
+use aeirl_core::Transitions;
 use aeirl_core::dataset::{Dataset, mean_std};
-use aeirl_core::reward::Batch;
 use aeirl_core::rollout::collect;
 use anyhow::{Context, Result, bail, ensure};
 use clap::Args;
@@ -77,9 +77,13 @@ pub fn per_step_score(run: &mut TrainedRun, data: &Dataset) -> Result<f64> {
     ensure!(!data.is_empty(), "no trajectories to score");
     let mut scores = Vec::new();
     for span in data.episodes() {
-        let r = run
-            .reward
-            .reward(&Batch::from_dataset(data, span.start..span.end))?;
+        let rows = Transitions::from_dataset(data, span.start..span.end);
+        // (log pi(a|s) under the run's policy, for a model that reads it: AIRL.)
+        let r = aeirl_core::reward::score(
+            run.loaded.reward.as_mut(),
+            &rows,
+            run.loaded.learner.policy(),
+        )?;
         scores.push(r.iter().map(|&x| x as f64).sum::<f64>() / r.len().max(1) as f64);
     }
     let (m, _) = mean_std(&scores);
@@ -148,7 +152,7 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
         );
     }
     // The levels' task, from the first snapshot's config, before any rollout.
-    let task = aeirl_train::load_checkpoint(&all[0])?
+    let task = aeirl_train::load_policy(&all[0])?
         .0
         .env
         .build()?
@@ -176,15 +180,15 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
     let bar = aeirl_train::progress::bar(chosen.len() as u64, "policy levels");
     for r in &runs {
         ensure!(
-            r.spec.id == task,
+            r.loaded.spec.id == task,
             "{} is a {} run, but the levels are {task}",
             r.dir.display(),
-            r.spec.id
+            r.loaded.spec.id
         );
     }
     let mut levels = Vec::new();
     for (k, &i) in chosen.iter().enumerate() {
-        let (config, mut optimizer) = aeirl_train::load_checkpoint(&all[i])?;
+        let (config, mut optimizer) = aeirl_train::load_policy(&all[i])?;
         let mut env = config.env.build()?;
         let data = collect(
             env.as_mut(),
@@ -212,9 +216,9 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
 
     // References: the uniform random policy and the clean demonstrations.
     let first = &mut runs[0];
-    let mut random_policy = RandomPolicy::new(&first.spec.action_space, args.seed);
+    let mut random_policy = RandomPolicy::new(&first.loaded.spec.action_space, args.seed);
     let random = collect(
-        first.env.as_mut(),
+        first.loaded.env.as_mut(),
         &mut random_policy,
         "random",
         false,
@@ -222,12 +226,12 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
         args.seed + 999_999,
         |_, _| {},
     );
-    let mut clean = first.config.imitation.clone();
+    let mut clean = first.loaded.config.imitation.clone();
     clean.noise = Default::default();
     let expert = clean.demonstrations(
-        &first.spec,
-        &aeirl_core::config::ConfigSources::new().config_dir,
-        first.config.seed,
+        &first.loaded.spec,
+        &crate::args::default_config_dir(),
+        first.loaded.config.seed,
     )?;
     let (ret_random, ret_expert) = (
         mean_std(&random.metadata.episode_returns).0,

@@ -10,7 +10,7 @@
 use super::tsne::{TsneConfig, embed, neighbour_agreement};
 use super::{TrainedRun, batch_of, episodes, load_run};
 use crate::plot::{Points, scatter};
-use aeirl_core::reward::Batch;
+use aeirl_core::Transitions;
 use anyhow::{Result, bail, ensure};
 use clap::Args;
 use rand::SeedableRng;
@@ -54,7 +54,7 @@ pub struct RunEmbedding {
 }
 
 /// `n` rows of a batch, chosen at random.
-fn rows_of(b: &Batch, n: usize, rng: &mut rand_pcg::Pcg64) -> Batch {
+fn rows_of(b: &Transitions, n: usize, rng: &mut rand_pcg::Pcg64) -> Transitions {
     let mut order: Vec<usize> = (0..b.len()).collect();
     order.shuffle(rng);
     order.truncate(n);
@@ -65,25 +65,25 @@ fn rows_of(b: &Batch, n: usize, rng: &mut rand_pcg::Pcg64) -> Batch {
 pub fn embed_run(run: &mut TrainedRun, args: &TsneArgs) -> Result<RunEmbedding> {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(args.seed);
     ensure!(
-        run.expert.len() >= args.samples,
+        run.loaded.expert.len() >= args.samples,
         "{}: the demonstrations hold {} transitions, fewer than --samples {}",
         run.dir.display(),
-        run.expert.len(),
+        run.loaded.expert.len(),
         args.samples
     );
     let policy_eps = episodes(
-        run.env.as_mut(),
-        run.optimizer.policy(),
+        run.loaded.env.as_mut(),
+        run.loaded.learner.policy(),
         args.samples,
         args.seed,
     );
     let policy = rows_of(&batch_of(&policy_eps), args.samples, &mut rng);
     let expert = rows_of(
-        &Batch::from_dataset(&run.expert, 0..run.expert.len()),
+        &Transitions::from_dataset(&run.loaded.expert, 0..run.loaded.expert.len()),
         args.samples,
         &mut rng,
     );
-    let Some(inspect) = run.reward.inspect() else {
+    let Some(inspect) = run.loaded.reward.inspect() else {
         bail!(
             "the reward model of {} has no latent representation to embed",
             run.dir.display()
@@ -171,7 +171,7 @@ pub fn run(args: &TsneArgs) -> Result<()> {
                 .collect(),
         };
         panels.push((
-            format!("{} {}", e.label, run.spec.id),
+            format!("{} {}", e.label, run.loaded.spec.id),
             vec![group(false, "policy"), group(true, "expert")],
         ));
     }

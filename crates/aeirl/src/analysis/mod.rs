@@ -13,11 +13,10 @@ pub mod latent;
 pub mod stability;
 pub mod tsne;
 
-use aeirl_core::config::RunConfig;
+use aeirl_core::Transitions;
 use aeirl_core::dataset::Dataset;
-use aeirl_core::reward::{Batch, RewardModel};
 use aeirl_core::rollout::collect;
-use aeirl_core::{EnvSpec, Environment, Policy, PolicyOptimizer};
+use aeirl_core::{Environment, Policy};
 use anyhow::{Context, Result};
 use clap::Subcommand;
 use std::collections::BTreeMap;
@@ -42,18 +41,13 @@ pub fn run(command: &AnalyzeCommand) -> Result<()> {
     }
 }
 
-/// A trained imitation run: its config, policy, reward model and demonstrations.
+/// A trained imitation run, as loaded for an analysis: its checkpoint's config, learner, reward
+/// model and demonstrations (noisy if its config adds noise), and its label.
 pub struct TrainedRun {
     pub dir: PathBuf,
     /// `algo` (with ` noisy` for noisy demonstrations) from `run.json`, else the folder's name.
     pub label: String,
-    pub config: RunConfig,
-    pub spec: EnvSpec,
-    pub env: Box<dyn Environment>,
-    pub optimizer: Box<dyn PolicyOptimizer>,
-    pub reward: Box<dyn RewardModel>,
-    /// The demonstrations as the run saw them (noisy if its config adds noise).
-    pub expert: Dataset,
+    pub loaded: aeirl_train::LoadedRun,
 }
 
 /// Reads a run folder's axis values (`run.json`), empty when it has none.
@@ -85,17 +79,11 @@ pub fn label(dir: &Path) -> Result<String> {
 /// Loads a run's latest checkpoint with its reward model (datasets resolved against the default
 /// config folder).
 pub fn load_run(dir: &Path) -> Result<TrainedRun> {
-    let config_dir = aeirl_core::config::ConfigSources::new().config_dir;
-    let run = aeirl_train::load_run(dir, &config_dir)?;
+    let config_dir = crate::args::default_config_dir();
     Ok(TrainedRun {
         dir: dir.to_path_buf(),
         label: label(dir)?,
-        config: run.config,
-        spec: run.spec,
-        env: run.env,
-        optimizer: run.learner,
-        reward: run.reward,
-        expert: run.expert,
+        loaded: aeirl_train::load_run(dir, &config_dir)?,
     })
 }
 
@@ -124,10 +112,10 @@ pub fn episodes(
 }
 
 /// Every transition of some datasets as one reward-model batch.
-pub fn batch_of(data: &[Dataset]) -> Batch {
-    let mut b = Batch::new(data[0].obs_dim, data[0].act_dim);
+pub fn batch_of(data: &[Dataset]) -> Transitions {
+    let mut b = Transitions::new(data[0].obs_dim, data[0].act_dim);
     for d in data {
-        b.append(&Batch::from_dataset(d, 0..d.len()));
+        b.append(&Transitions::from_dataset(d, 0..d.len()));
     }
     b
 }
