@@ -1,4 +1,4 @@
-//! AIRL: a logistic discriminator with potential shaping; the logit is the reward.
+//! AIRL: D = exp(f) / (exp(f) + pi(a|s)) with a potentially shaped f; the reward is f - log pi(a|s).
 //!
 //! Trains `configs/algo/airl.toml` on Hopper-v5 from the shipped 25-episode dataset for 153,600 env
 //! steps (50 iterations), printing the ground-truth evaluations as it goes. Any layer can be added:
