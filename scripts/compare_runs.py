@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Compare two run folders' metrics.csv and eval.csv value by value (timing columns excepted), e.g. the
-same short training by two builds of aeirl, to show a refactor left the numbers bit-identical:
+same short training by two builds of aeirl, to show a refactor left the numbers bit-identical (and
+bc.csv where a run has one):
 
   aeirl-old train --algo aeirl --env hopper --set train.total_steps=15360 --seed 1 --run-dir /tmp/a
   aeirl-new train --algo aeirl --env hopper --set train.total_steps=15360 --seed 1 --run-dir /tmp/b
@@ -9,6 +10,7 @@ same short training by two builds of aeirl, to show a refactor left the numbers 
 Exits 1 if any compared value differs.
 """
 import csv
+import os
 import sys
 
 
@@ -19,7 +21,14 @@ def rows(path):
 
 def main(a, b):
     differ = False
-    for name in ["eval.csv", "metrics.csv"]:
+    # Every per-iteration log either folder has (BC runs write bc.csv, not metrics.csv).
+    names = [n for n in ["eval.csv", "metrics.csv", "bc.csv"]
+             if os.path.isfile(f"{a}/{n}") or os.path.isfile(f"{b}/{n}")]
+    for name in names:
+        if not (os.path.isfile(f"{a}/{name}") and os.path.isfile(f"{b}/{name}")):
+            print(f"{name}: in one folder only")
+            differ = True
+            continue
         ra, rb = rows(f"{a}/{name}"), rows(f"{b}/{name}")
         if len(ra) != len(rb):
             print(f"{name}: {len(ra)} rows vs {len(rb)}")
