@@ -108,8 +108,12 @@ fn airl_scores_f_net_of_the_policy_log_density_and_trains_the_logistic_loss_on_i
         rows.log_probs = (0..rows.len()).map(lp).collect();
         rows
     };
-    let (lp_e, lp_p): (fn(usize) -> f32, fn(usize) -> f32) =
-        (|i| -0.1 * i as f32, |i| 0.5 - 0.05 * i as f32);
+    fn lp_e(i: usize) -> f32 {
+        -0.1 * i as f32
+    }
+    fn lp_p(i: usize) -> f32 {
+        0.5 - 0.05 * i as f32
+    }
     let f_e = model.reward(&with(&expert, |_| 0.0)).unwrap();
     let f_p = model.reward(&with(&policy, |_| 0.0)).unwrap();
     let r_e = model.reward(&with(&expert, lp_e)).unwrap();

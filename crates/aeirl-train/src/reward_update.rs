@@ -16,7 +16,7 @@ use std::collections::BTreeMap;
 pub(crate) enum PolicySamples<'a> {
     /// The recent rollouts pooled: minibatches without replacement (`imitation.minibatches`).
     Recent {
-        pool: Transitions,
+        pool: Box<Transitions>,
         epochs: RowSampler,
     },
     /// Uniform draws from a replay buffer.
@@ -32,7 +32,10 @@ impl<'a> PolicySamples<'a> {
             pool.append(r);
         }
         let epochs = RowSampler::new(pool.len(), Minibatches::Epochs);
-        Self::Recent { pool, epochs }
+        Self::Recent {
+            pool: Box::new(pool),
+            epochs,
+        }
     }
 
     fn is_empty(&self) -> bool {
