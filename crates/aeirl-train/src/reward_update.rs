@@ -4,10 +4,10 @@
 
 use crate::replay::ReplayBuffer;
 use crate::run::{LoopState, Run};
-use aeirl_core::Transitions;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::imitation::{self, Minibatches, RowSampler};
 use aeirl_core::reward::fill_log_probs;
+use aeirl_core::{Rollout, Transitions};
 use anyhow::{Context, Result};
 use rand_distr::Distribution;
 use std::collections::BTreeMap;
@@ -74,10 +74,27 @@ impl Run {
     /// The learned reward of `rows` (log pi(a|s) under the current policy filled in if the model
     /// reads it), checked for NaN and infinity.
     pub(crate) fn score_rows(&mut self, rows: &Transitions, what: &str) -> Result<Vec<f32>> {
-        let it = self.state.iteration + 1;
         let model = self.reward.as_mut().expect("scoring needs a reward model");
-        let rewards = aeirl_core::reward::score(model.as_mut(), rows, self.learner.policy())
-            .with_context(|| format!("iteration {it}: {what}"))?;
+        let rewards = aeirl_core::reward::score(model.as_mut(), rows, self.learner.policy());
+        self.checked_reward(rewards, what)
+    }
+
+    /// The learned reward of a fresh rollout (walked in order by an episodic model, else scored row
+    /// by row as in [`score_rows`](Self::score_rows)), checked for NaN and infinity.
+    pub(crate) fn relabel_rollout(&mut self, rollout: &Rollout) -> Result<Vec<f32>> {
+        let model = self
+            .reward
+            .as_mut()
+            .expect("relabelling needs a reward model");
+        let rewards = aeirl_core::reward::relabel(model.as_mut(), rollout, self.learner.policy());
+        self.checked_reward(rewards, "relabelling")
+    }
+
+    /// `rewards`, or the error of `what` at this iteration: the scoring's own, or the divergence
+    /// guard's at the first value that is not finite.
+    fn checked_reward(&self, rewards: Result<Vec<f32>>, what: &str) -> Result<Vec<f32>> {
+        let it = self.state.iteration + 1;
+        let rewards = rewards.with_context(|| format!("iteration {it}: {what}"))?;
         self.guard.values(it, "the learned reward", rewards)
     }
 

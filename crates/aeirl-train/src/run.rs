@@ -355,16 +355,12 @@ impl Run {
         timing.sampling += t.elapsed().as_secs_f64();
         timing.env += lp.sampler.env_seconds - env_before;
         let t = Instant::now();
-        match self.reward.as_mut() {
-            Some(model) => {
-                let learned =
-                    aeirl_core::reward::relabel(model.as_mut(), &r, self.learner.policy())
-                        .with_context(|| format!("iteration {it}: relabelling"))?;
-                let learned = self.guard.values(it, "the learned reward", learned)?;
-                row.insert("reward/learned_mean".into(), mean(&learned));
-                r.transitions.rewards = learned;
-            }
-            None => r = r.with_env_rewards(),
+        if self.reward.is_some() {
+            let learned = self.relabel_rollout(&r)?;
+            row.insert("reward/learned_mean".into(), mean(&learned));
+            r.transitions.rewards = learned;
+        } else {
+            r = r.with_env_rewards();
         }
         timing.relabel += t.elapsed().as_secs_f64();
         let t = Instant::now();

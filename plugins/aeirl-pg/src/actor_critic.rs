@@ -8,10 +8,11 @@ use aeirl_nn::params::flat_params;
 use aeirl_nn::{Backend, Device, GaussianPolicy, Init, Mlp, MlpConfig, Tensor, matrix, values};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
-use rand::seq::SliceRandom;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+
+use crate::value_fit::ValueFit;
 
 /// Network and normaliser settings (shared by the optimiser configs).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -288,45 +289,27 @@ impl ActorCritic {
         values(self.value.valid().forward(x))
     }
 
-    /// Regresses the value network on `targets` with Adam, `epochs` passes of shuffled minibatches of
-    /// the raw observations `obs` (normalised per minibatch, after updating the normaliser on it if
-    /// `normalizer_in_value_fit`); returns the mean squared error of the last epoch.
-    pub fn fit_value(
-        &mut self,
-        obs: &[f32],
-        targets: &[f32],
-        epochs: usize,
-        minibatch: usize,
-        lr: f64,
-    ) -> f64 {
-        let n = targets.len();
-        let mut order: Vec<usize> = (0..n).collect();
-        let mut last = 0.0;
-        let update_rms = self.config.normalize_observations && self.config.normalizer_in_value_fit;
-        for _ in 0..epochs {
-            order.shuffle(&mut self.rng);
-            let (mut sum, mut batches) = (0.0, 0);
-            for chunk in order.chunks(minibatch.max(1)) {
-                let mut x = Vec::with_capacity(chunk.len() * self.obs_dim);
-                let mut y = Vec::with_capacity(chunk.len());
-                for &i in chunk {
-                    x.extend_from_slice(&obs[i * self.obs_dim..(i + 1) * self.obs_dim]);
-                    y.push(targets[i]);
-                }
-                if update_rms {
-                    self.obs_rms.update(&x);
-                }
-                let x = matrix(self.normalized(&x), chunk.len(), self.obs_dim, &self.device);
-                let y = matrix(y, chunk.len(), 1, &self.device);
-                let loss = (self.value.forward(x) - y).square().mean();
-                sum += loss.clone().into_scalar::<f32>() as f64;
-                batches += 1;
-                let grads = GradientsParams::from_grads(loss.backward(), &self.value);
-                self.value = self.value_opt.step(lr, self.value.clone(), grads);
-            }
-            last = sum / batches.max(1) as f64;
+    /// What fitting the value function reads and changes, moved out so that the fit can run on
+    /// another thread while the policy step runs (the two touch disjoint state); hand it back with
+    /// [`restore_value_fit`](Self::restore_value_fit).
+    pub fn take_value_fit(&mut self) -> ValueFit {
+        ValueFit {
+            value: self.value.clone(),
+            opt: std::mem::replace(&mut self.value_opt, AdamConfig::new().init()),
+            rng: self.rng.clone(),
+            obs_rms: self.obs_rms.clone(),
+            config: self.config.clone(),
+            device: self.device.clone(),
+            obs_dim: self.obs_dim,
         }
-        last
+    }
+
+    /// Takes back what [`take_value_fit`](Self::take_value_fit) moved out, as the fit left it.
+    pub fn restore_value_fit(&mut self, fit: ValueFit) {
+        self.value = fit.value;
+        self.value_opt = fit.opt;
+        self.rng = fit.rng;
+        self.obs_rms = fit.obs_rms;
     }
 
     /// Writes the networks, the value optimiser, the normaliser and the generator into `dir`.

@@ -7,6 +7,7 @@ pub mod cg;
 pub mod gae;
 pub mod ppo;
 pub mod trpo;
+pub mod value_fit;
 
 pub use ppo::PpoConfig;
 pub use trpo::TrpoConfig;

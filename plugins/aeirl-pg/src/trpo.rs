@@ -232,48 +232,17 @@ impl Trpo {
         }
         fv
     }
-}
-
-impl PolicyOptimizer for Trpo {
-    fn schedule(&self) -> Schedule {
-        Schedule::OnPolicy {
-            steps_per_update: self.config.steps_per_update,
-        }
-    }
-
-    fn discount(&self) -> Option<f32> {
-        Some(self.config.gamma)
-    }
-
-    fn policy(&mut self) -> &mut dyn Policy {
-        &mut self.ac
-    }
-
-    fn cloning(&mut self) -> Option<&mut dyn aeirl_core::CloningTarget> {
-        Some(&mut self.ac)
-    }
-
-    fn update(&mut self, r: &Rollout) -> Result<Stats> {
-        r.check_scored()?;
+    /// The natural-gradient step of the policy on the batch `r` (observations normalised in
+    /// `obs_norm`, advantages `adv`), with its statistics.
+    fn policy_step(&mut self, r: &Rollout, obs_norm: &[f32], adv: &[f32]) -> Result<Stats> {
         let cfg = self.config.clone();
-        let (adv, returns, values_before) = self.ac.advantages(
-            r,
-            cfg.gamma,
-            cfg.lambda,
-            cfg.bootstrap_timeouts,
-            cfg.normalize_advantages,
-        );
-        if cfg.network.normalize_observations {
-            self.ac.obs_rms.update(&r.transitions.observations);
-        }
         let rows = r.len();
         let (obs_dim, act_dim) = (self.ac.obs_dim, self.ac.act_dim);
-        let obs_norm = self.ac.normalized(&r.transitions.observations);
         let inf = self.ac.inference_device();
         let dev = self.ac.device.clone();
 
         // The old policy's outputs, constants of the step.
-        let obs_inf = matrix(obs_norm.clone(), rows, obs_dim, &inf);
+        let obs_inf = matrix(obs_norm.to_vec(), rows, obs_dim, &inf);
         let actions_inf = matrix(r.transitions.actions.clone(), rows, act_dim, &inf);
         let mu_old = self.ac.policy_inf.mean.forward(obs_inf.clone());
         let log_std_old = self.ac.policy_inf.log_std.val();
@@ -281,7 +250,7 @@ impl PolicyOptimizer for Trpo {
         let batch = Batch {
             obs: obs_inf.clone(),
             actions: actions_inf,
-            adv: vector(adv.clone(), &inf),
+            adv: vector(adv.to_vec(), &inf),
             logp_old: logp_old.clone(),
             mu_old: mu_old.clone(),
             log_std_old: log_std_old.clone(),
@@ -289,11 +258,11 @@ impl PolicyOptimizer for Trpo {
         let (surr_before, _) = self.surrogate_and_kl(&self.ac.policy_inf, &batch);
 
         // The policy gradient.
-        let obs_ad = matrix(obs_norm.clone(), rows, obs_dim, &dev);
+        let obs_ad = matrix(obs_norm.to_vec(), rows, obs_dim, &dev);
         let actions_ad = matrix(r.transitions.actions.clone(), rows, act_dim, &dev);
         let logp = self.ac.policy.log_prob(obs_ad, actions_ad);
         let ratio = (logp - Tensor::from_inner(logp_old.clone())).exp();
-        let mut surr = (ratio * vector(adv.clone(), &dev)).mean();
+        let mut surr = (ratio * vector(adv.to_vec(), &dev)).mean();
         if cfg.entropy_coef != 0.0 {
             surr = surr + self.ac.policy.entropy().mul_scalar(cfg.entropy_coef as f32);
         }
@@ -312,7 +281,7 @@ impl PolicyOptimizer for Trpo {
         let k = cfg.gradient_variance_batches;
         if k >= 2 && rows >= 2 * k {
             let logp_old = values(logp_old.clone());
-            let (var, relative) = self.gradient_variance(&obs_norm, r, &adv, &logp_old, k);
+            let (var, relative) = self.gradient_variance(obs_norm, r, adv, &logp_old, k);
             stats.insert("grad/variance".into(), var);
             stats.insert("grad/relative_variance".into(), relative);
         }
@@ -391,14 +360,62 @@ impl PolicyOptimizer for Trpo {
             self.ac.policy_inf.entropy().into_scalar::<f32>() as f64,
         );
 
-        // The value function, on the lambda-returns.
-        let vf_loss = self.ac.fit_value(
-            &r.transitions.observations,
-            &returns,
-            cfg.vf_epochs,
-            cfg.vf_minibatch,
-            cfg.vf_lr,
+        Ok(stats)
+    }
+}
+
+impl PolicyOptimizer for Trpo {
+    fn schedule(&self) -> Schedule {
+        Schedule::OnPolicy {
+            steps_per_update: self.config.steps_per_update,
+        }
+    }
+
+    fn discount(&self) -> Option<f32> {
+        Some(self.config.gamma)
+    }
+
+    fn policy(&mut self) -> &mut dyn Policy {
+        &mut self.ac
+    }
+
+    fn cloning(&mut self) -> Option<&mut dyn aeirl_core::CloningTarget> {
+        Some(&mut self.ac)
+    }
+
+    fn update(&mut self, r: &Rollout) -> Result<Stats> {
+        r.check_scored()?;
+        let cfg = self.config.clone();
+        let (adv, returns, values_before) = self.ac.advantages(
+            r,
+            cfg.gamma,
+            cfg.lambda,
+            cfg.bootstrap_timeouts,
+            cfg.normalize_advantages,
         );
+        if cfg.network.normalize_observations {
+            self.ac.obs_rms.update(&r.transitions.observations);
+        }
+        let obs_norm = self.ac.normalized(&r.transitions.observations);
+        // The value function, fitted on the lambda-returns on a second thread while the policy
+        // step runs: the two share no state, so the result is the same as one after the other.
+        let mut fit = self.ac.take_value_fit();
+        let (step, vf_loss) = std::thread::scope(|s| {
+            let fitting = s.spawn(|| {
+                fit.run(
+                    &r.transitions.observations,
+                    &returns,
+                    cfg.vf_epochs,
+                    cfg.vf_minibatch,
+                    cfg.vf_lr,
+                )
+            });
+            let step = self.policy_step(r, &obs_norm, &adv);
+            (step, fitting.join())
+        });
+        self.ac.restore_value_fit(fit);
+        let vf_loss = vf_loss.unwrap_or_else(|panic| std::panic::resume_unwind(panic));
+        let mut stats = step?;
         stats.insert("losses/value_loss".into(), vf_loss);
         stats.insert(
             "losses/explained_variance".into(),

@@ -1,0 +1,164 @@
+//! `aeirl report RUNS_DIR...`: the paper's tables from run folders (or their committed summaries): the
+//! final ground-truth return of each run (its last evaluation: policy mode, 10 episodes), mean ± std over
+//! seeds per algorithm and task, clean and noisy, with Random and Expert reference rows and the scaled
+//! score (R - R_random) / (R_expert - R_random) averaged over tasks.
+//!
+//! A run folder is read from its `run.json` (the sweep's axis values: `algo`, `env`, `noise`, `seed`;
+//! any other axis, such as an ablation's `optimizer.gamma`, is added to the row's name) and its
+//! `eval.csv`. References: the random policy's return over 10 episodes (seeds 0..9) and the
+//! mean episode return of the task's demonstrations (`imitation.dataset`).
+//!
+//! Besides `tables.md`, `tables.csv`, `curves.csv` and `curves-{clean,noisy}.png`, it writes
+//! `README.md`: the scaled scores next to the paper's over the same tasks (`--paper`, the paper's
+//! Tables 1 and 2 as CSV), the tables, the curves, every figure and summary table under
+//! `<out>/analysis/` (from `aeirl analyze`), and `<out>/discussion.md`, the hand-written part.
+
+mod readme;
+mod runs;
+mod tables;
+
+use readme::analyses;
+
+pub use runs::{RunResult, XAxis, budget, collect, curve_panels, curve_rows};
+pub use tables::{
+    Cells, PaperTable, Reference, average_scaled, cells, comparison, csv_rows, markdown, mean_std,
+    paper_scaled, read_paper, reference, scaled, start_cells,
+};
+
+use anyhow::{Result, bail};
+use clap::Args;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// Folders of run folders (sweeps' `out_dir`s or their `summaries`).
+    #[arg(required = true)]
+    pub runs: Vec<PathBuf>,
+    /// Where the tables go (default: the first RUNS_DIR/report).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// The paper's results as CSV (setting,algorithm,task,mean,std; algorithms `Random` and `Expert`
+    /// give its reference rows), for the scaled-score comparison.
+    #[arg(long)]
+    pub paper: Option<PathBuf>,
+    /// The x-axis of the training curves: real env steps, or the authors' counted timesteps (the
+    /// lengths of the episodes that end in each iteration's last rollout, about a third).
+    #[arg(long, value_enum, default_value = "env-steps")]
+    pub x: XAxis,
+}
+/// The command line that made the report, for its README.
+fn command_line() -> String {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    format!("aeirl {}", args.join(" "))
+}
+
+pub fn run(args: &ReportArgs) -> Result<()> {
+    crate::link_plugins();
+    let mut runs = Vec::new();
+    for dir in &args.runs {
+        runs.extend(collect(dir, args.x)?);
+    }
+    if runs.is_empty() {
+        bail!(
+            "no finished runs (run.json + eval.csv) in {}",
+            args.runs
+                .iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    let paper = args.paper.as_deref().map(read_paper).transpose()?;
+    let mut refs = BTreeMap::new();
+    for task in runs.iter().map(|r| r.task.clone()) {
+        if !refs.contains_key(&task) {
+            refs.insert(task.clone(), reference(&task)?);
+        }
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.runs[0].join("report"));
+    std::fs::create_dir_all(&out)?;
+    let (clean, noisy) = (cells(&runs, false), cells(&runs, true));
+    let mut md = String::from(
+        "Final ground-truth return (policy mode, 10 episodes), mean ± std over seeds (number of seeds); best per task in bold; scaled score = (R - R_random) / (R_expert - R_random), averaged over tasks.\n\n",
+    );
+    let mut csv = vec!["setting,algorithm,task,seeds,mean,std,scaled".to_string()];
+    for (c, name) in [(&clean, "clean"), (&noisy, "noisy")] {
+        if !c.is_empty() {
+            md.push_str(&markdown(c, &refs, &format!("{name} demonstrations")));
+            md.push('\n');
+            csv.extend(csv_rows(c, &refs, name));
+        }
+    }
+    std::fs::write(out.join("tables.md"), &md)?;
+    std::fs::write(out.join("tables.csv"), csv.join("\n") + "\n")?;
+    let mut curves = vec![format!(
+        "setting,algorithm,task,{},mean,std,seeds",
+        args.x.column()
+    )];
+    curves.extend(curve_rows(&runs));
+    std::fs::write(out.join("curves.csv"), curves.join("\n") + "\n")?;
+    let mut figures = String::new();
+    for (noisy, name) in [(false, "clean"), (true, "noisy")] {
+        let panels = curve_panels(&runs, noisy);
+        if !panels.is_empty() {
+            let file = format!("curves-{name}.png");
+            crate::plot::curves(&panels, args.x.label(), "ground-truth return")
+                .save(&out.join(&file))?;
+            figures.push_str(&format!(
+                "![training curves, {name} demonstrations]({file})\n\n"
+            ));
+        }
+    }
+
+    let discussion = out.join("discussion.md");
+    let mut readme = format!(
+        "# Results\n\nGenerated by `{}` from the run folders in {} (each run's resolved config, evaluation and metrics CSVs, and log); do not edit by hand: the discussion is `discussion.md`, included at the end.\n\n## Scaled scores\n\n",
+        command_line(),
+        args.runs
+            .iter()
+            .map(|d| format!("`{}`", d.display()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    readme.push_str(&comparison(
+        &[("clean", &clean), ("noisy", &noisy)],
+        &refs,
+        paper.as_ref(),
+    ));
+    readme.push_str("\n## Tables\n\n");
+    readme.push_str(&budget(&runs));
+    readme.push_str(&md);
+    readme.push_str("## Where the runs start\n\nThe first evaluation of each run, at env step 0: after any behaviour-cloning warm start (Ant, HalfCheetah and Humanoid by default), before any policy update; the part of each final score a warm start already explains.\n\n");
+    for (noisy, name) in [(false, "clean"), (true, "noisy")] {
+        let start = start_cells(&runs, noisy);
+        if !start.is_empty() {
+            readme.push_str(&markdown(
+                &start,
+                &refs,
+                &format!("{name} demonstrations, env step 0"),
+            ));
+            readme.push('\n');
+        }
+    }
+    readme.push_str(&format!("## Training curves\n\nGround-truth return of the policy's mode (10 episodes) against {}; mean ± std over seeds. Data: `curves.csv`.\n\n", args.x.label()));
+    readme.push_str(&figures);
+    let analysis = analyses(&out)?;
+    if !analysis.is_empty() {
+        readme.push_str("## Analyses (`aeirl analyze`)\n\n");
+        readme.push_str(&analysis);
+    }
+    if discussion.is_file() {
+        readme.push_str(&std::fs::read_to_string(&discussion)?);
+    }
+    std::fs::write(out.join("README.md"), readme)?;
+    print!("{md}");
+    println!(
+        "wrote {}, tables.md, tables.csv and curves.csv",
+        out.join("README.md").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,338 @@
+//! Reading run folders: each finished run's final return, its curve, the budget they share.
+
+use super::tables::mean_std;
+use anyhow::{Context, Result, bail};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// What the training curves are drawn against.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum XAxis {
+    #[default]
+    EnvSteps,
+    CountedSteps,
+}
+
+impl XAxis {
+    /// The `eval.csv` column.
+    pub fn column(self) -> &'static str {
+        match self {
+            XAxis::EnvSteps => "env_steps",
+            XAxis::CountedSteps => "counted_steps",
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            XAxis::EnvSteps => "env steps",
+            XAxis::CountedSteps => "counted timesteps (the authors' counter)",
+        }
+    }
+}
+
+/// One finished run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunResult {
+    pub algo: String,
+    /// The task's file stem (`hopper`).
+    pub task: String,
+    pub noisy: bool,
+    pub seed: u64,
+    pub final_return: f64,
+    /// The first evaluation's return: at env step 0, after any BC warm start, before any policy
+    /// update (how much of a score the warm start explains).
+    pub initial_return: f64,
+    /// (x, mean evaluation return) of every evaluation, x as the report's [`XAxis`] says.
+    pub curve: Vec<(u64, f64)>,
+    /// The env steps and (for runs that recorded them) the authors' counted timesteps of the last
+    /// evaluation.
+    pub env_steps: u64,
+    pub counted_steps: Option<u64>,
+}
+
+/// Reads every run folder under `dir` that has a `run.json` and an `eval.csv`, its curve against `x`.
+pub fn collect(dir: &Path, x: XAxis) -> Result<Vec<RunResult>> {
+    let mut out = Vec::new();
+    let entries =
+        std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+    let mut paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    paths.sort();
+    for run in paths {
+        let (meta, evals) = (run.join("run.json"), run.join("eval.csv"));
+        if !meta.is_file() || !evals.is_file() {
+            continue;
+        }
+        let axes: BTreeMap<String, String> = serde_json::from_str(&std::fs::read_to_string(&meta)?)
+            .with_context(|| format!("{} is malformed", meta.display()))?;
+        let get = |k: &str| {
+            axes.get(k)
+                .cloned()
+                .with_context(|| format!("{} has no `{k}`", meta.display()))
+        };
+        // A run that has just started has an empty eval.csv; one that has not finished is left out.
+        let by_env_steps = match aeirl_train::metrics::evaluations(&evals) {
+            Ok(c) if !c.is_empty() => c,
+            _ => continue,
+        };
+        // Runs from before step accounting have no counted_steps column.
+        let counted: Option<Vec<u64>> =
+            aeirl_train::metrics::read_columns(&evals, &[XAxis::CountedSteps.column()])
+                .ok()
+                .map(|rows| rows.into_iter().map(|r| r[0] as u64).collect());
+        let curve = match (x, &counted) {
+            (XAxis::EnvSteps, _) => by_env_steps.clone(),
+            (XAxis::CountedSteps, Some(c)) if c.len() == by_env_steps.len() => c
+                .iter()
+                .zip(&by_env_steps)
+                .map(|(&c, &(_, ret))| (c, ret))
+                .collect(),
+            (XAxis::CountedSteps, _) => bail!(
+                "{} has no counted_steps column (a run from before step accounting): draw its curves with --x env-steps",
+                evals.display()
+            ),
+        };
+        if !run.join("done").is_file() && run.join("checkpoint").exists() {
+            tracing::warn!(
+                "{}: not finished (no `done` marker); left out",
+                run.display()
+            );
+            continue;
+        }
+        let final_return = curve.last().expect("not empty").1;
+        let initial_return = curve[0].1;
+        let env_steps = by_env_steps.last().expect("not empty").0;
+        let counted_steps = counted.and_then(|c| c.last().copied());
+        let seed = get("seed")?;
+        // Axes other than the algorithm, task, noise and seed (an ablation's `optimizer.gamma`, say)
+        // make rows of their own.
+        let mut algo = get("algo")?;
+        for (k, v) in &axes {
+            if !["algo", "env", "noise", "seed"].contains(&k.as_str()) {
+                algo.push_str(&format!(" {k}={v}"));
+            }
+        }
+        out.push(RunResult {
+            algo,
+            task: get("env")?,
+            noisy: axes.get("noise").is_some_and(|n| n != "clean"),
+            seed: seed
+                .parse()
+                .with_context(|| format!("{}: seed `{seed}` is not an integer", meta.display()))?,
+            final_return,
+            initial_return,
+            curve,
+            env_steps,
+            counted_steps,
+        });
+    }
+    Ok(out)
+}
+
+/// Training curves: per (setting, algo, task) and env step, mean and std over the seeds that
+/// evaluated at that step, as CSV rows.
+pub fn curve_rows(runs: &[RunResult]) -> Vec<String> {
+    let mut at: BTreeMap<(bool, String, String, u64), Vec<f64>> = BTreeMap::new();
+    for r in runs {
+        for &(steps, ret) in &r.curve {
+            at.entry((r.noisy, r.algo.clone(), r.task.clone(), steps))
+                .or_default()
+                .push(ret);
+        }
+    }
+    at.into_iter()
+        .map(|((noisy, a, t, steps), v)| {
+            let (m, sd) = mean_std(&v);
+            let setting = if noisy { "noisy" } else { "clean" };
+            format!("{setting},{a},{t},{steps},{m},{sd},{}", v.len())
+        })
+        .collect()
+}
+
+/// One panel per task, one series per algorithm: mean and std over seeds at each evaluation step.
+pub fn curve_panels(runs: &[RunResult], noisy: bool) -> Vec<(String, Vec<crate::plot::Series>)> {
+    let mut at: BTreeMap<String, BTreeMap<String, BTreeMap<u64, Vec<f64>>>> = BTreeMap::new();
+    for r in runs.iter().filter(|r| r.noisy == noisy) {
+        let per = at
+            .entry(r.task.clone())
+            .or_default()
+            .entry(r.algo.clone())
+            .or_default();
+        for &(steps, ret) in &r.curve {
+            per.entry(steps).or_default().push(ret);
+        }
+    }
+    at.into_iter()
+        .map(|(task, algos)| {
+            let series = algos
+                .into_iter()
+                .map(|(label, steps)| crate::plot::Series {
+                    label,
+                    points: steps
+                        .into_iter()
+                        .map(|(s, v)| {
+                            let (m, sd) = mean_std(&v);
+                            (s as f64, m, sd)
+                        })
+                        .collect(),
+                })
+                .collect();
+            (task, series)
+        })
+        .collect()
+}
+
+/// The budget the runs ended at, in both units: env steps and the authors' counted timesteps. Runs
+/// that step no environment (BC) are left out.
+pub fn budget(runs: &[RunResult]) -> String {
+    let stepped: Vec<&RunResult> = runs.iter().filter(|r| r.env_steps > 0).collect();
+    if stepped.is_empty() {
+        return String::new();
+    }
+    let (lo, hi) = stepped.iter().fold((u64::MAX, 0), |(lo, hi), r| {
+        (lo.min(r.env_steps), hi.max(r.env_steps))
+    });
+    let steps = if lo == hi {
+        format!("{lo}")
+    } else {
+        format!("{lo} to {hi}")
+    };
+    let counted: Vec<f64> = stepped
+        .iter()
+        .filter_map(|r| r.counted_steps.map(|c| c as f64))
+        .collect();
+    let counted = if counted.is_empty() {
+        String::new()
+    } else {
+        let (m, _) = mean_std(&counted);
+        format!(
+            "; the authors' counter (the lengths of the episodes that end in each iteration's last rollout) gives {m:.0} timesteps on average over the {} runs that record it",
+            counted.len()
+        )
+    };
+    format!("Budget: the runs end at {steps} env steps{counted}.\n\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_are_read_from_their_folders() {
+        let dir = tempfile::tempdir().unwrap();
+        let write = |name: &str, json: &str, evals: &str| {
+            let d = dir.path().join(name);
+            std::fs::create_dir_all(&d).unwrap();
+            std::fs::write(d.join("run.json"), json).unwrap();
+            std::fs::write(d.join("eval.csv"), evals).unwrap();
+        };
+        let header = "env_steps,eval/return_mean,eval/return_std,iteration\n";
+        write(
+            "a",
+            r#"{"algo": "gail", "env": "hopper", "noise": "paper", "seed": "3"}"#,
+            &format!("{header}0,10,1,0\n1000,250.5,2,3\n"),
+        );
+        write(
+            "b",
+            r#"{"algo": "bc", "env": "hopper", "seed": "0"}"#,
+            &format!("{header}0,7,1,0\n"),
+        );
+        write(
+            "empty",
+            r#"{"algo": "bc", "env": "hopper", "seed": "1"}"#,
+            header,
+        );
+        std::fs::create_dir_all(dir.path().join("not-a-run")).unwrap();
+        write(
+            "c",
+            r#"{"algo": "gail", "env": "hopper", "noise": "clean", "optimizer.gamma": "0.9999", "seed": "0"}"#,
+            &format!("{header}0,5,1,0\n"),
+        );
+        let mut runs = collect(dir.path(), XAxis::EnvSteps).unwrap();
+        // An ablation axis names its own row.
+        let ablation = runs.pop().unwrap();
+        assert_eq!(ablation.algo, "gail optimizer.gamma=0.9999");
+        assert!(!ablation.noisy);
+        assert_eq!(
+            runs,
+            vec![
+                RunResult {
+                    algo: "gail".into(),
+                    task: "hopper".into(),
+                    noisy: true,
+                    seed: 3,
+                    final_return: 250.5,
+                    initial_return: 10.0,
+                    curve: vec![(0, 10.0), (1000, 250.5)],
+                    env_steps: 1000,
+                    counted_steps: None,
+                },
+                RunResult {
+                    algo: "bc".into(),
+                    task: "hopper".into(),
+                    noisy: false,
+                    seed: 0,
+                    final_return: 7.0,
+                    initial_return: 7.0,
+                    curve: vec![(0, 7.0)],
+                    env_steps: 0,
+                    counted_steps: None,
+                },
+            ]
+        );
+        let mut two = runs.clone();
+        two[1] = RunResult {
+            algo: "gail".into(),
+            noisy: true,
+            seed: 4,
+            curve: vec![(0, 20.0)],
+            ..two[1].clone()
+        };
+        assert_eq!(
+            curve_rows(&two),
+            vec![
+                "noisy,gail,hopper,0,15,5,2",
+                "noisy,gail,hopper,1000,250.5,0,1"
+            ]
+        );
+        // These runs predate step accounting: no counted-steps curves, said plainly.
+        let err = collect(dir.path(), XAxis::CountedSteps).unwrap_err();
+        assert!(err.to_string().contains("--x env-steps"), "{err}");
+    }
+    #[test]
+    fn curves_follow_either_step_count() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path().join("r");
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(
+            d.join("run.json"),
+            r#"{"algo": "aeirl", "env": "hopper", "seed": "0"}"#,
+        )
+        .unwrap();
+        std::fs::write(
+            d.join("eval.csv"),
+            "counted_steps,env_steps,eval/return_mean,eval/return_std,iteration\n0,0,5,1,0\n1000,3072,50,2,1\n",
+        )
+        .unwrap();
+        let by_env = collect(dir.path(), XAxis::EnvSteps).unwrap();
+        let by_counted = collect(dir.path(), XAxis::CountedSteps).unwrap();
+        assert_eq!(by_env[0].curve, vec![(0, 5.0), (3072, 50.0)]);
+        assert_eq!(by_counted[0].curve, vec![(0, 5.0), (1000, 50.0)]);
+        assert_eq!(
+            (by_env[0].env_steps, by_env[0].counted_steps),
+            (3072, Some(1000))
+        );
+        let line = budget(&by_env);
+        assert!(
+            line.contains("3072 env steps") && line.contains("1000 timesteps"),
+            "{line}"
+        );
+        // A BC run steps no environment: it does not widen the budget to "0 to ...".
+        let mut with_bc = by_env.clone();
+        with_bc.push(RunResult {
+            env_steps: 0,
+            counted_steps: None,
+            ..by_env[0].clone()
+        });
+        assert_eq!(budget(&with_bc), line);
+    }
+}

@@ -1,0 +1,210 @@
+//! `aeirl sweep --config configs/sweeps/NAME.toml`: a grid of runs (any config key can be an axis),
+//! executed as separate `aeirl train` processes, at most `--jobs` at a time, resumable; or, with
+//! `--emit slurm`, a Slurm job-array script with one array task per run.
+//!
+//! ```toml
+//! [grid]
+//! algo = ["aeirl", "gail"]          # configs/algo/<name>.toml
+//! env = ["hopper", "swimmer"]       # configs/env/<name>.toml
+//! noise = ["clean", "paper"]        # "clean", or configs/noise/<name>.toml
+//! profile = ["none", "authors"]     # "none", or configs/profile/<name>.toml
+//! seed = [0, 1, 2, 3, 4]
+//! train.total_steps = [1_000_000]   # any other key is a config key (nested tables work too)
+//! [set]                             # overrides every run shares
+//! train.eval_every = 20_480
+//! ```
+//!
+//! Each run gets `<out_dir>/<name>/` with `requested.toml` (its fully resolved config, which is all the
+//! worker command reads), the run's own `config.toml`, `metrics.csv`, `eval.csv`, checkpoints and
+//! `log.txt`. A run with a `done` marker is skipped; one with a checkpoint and no marker is resumed (its
+//! log appended to).
+
+mod grid;
+mod runner;
+mod slurm;
+
+pub use grid::{RunSpec, expand};
+pub use runner::summarize;
+
+use runner::{execute, prepare};
+use slurm::emit_slurm;
+
+use anyhow::{Context, Result, ensure};
+use clap::{Args, ValueEnum};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// The sweep file.
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Runs at once (worker processes).
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Write a cluster script instead of running locally.
+    #[arg(long)]
+    pub emit: Option<Emit>,
+    /// The folder holding base.toml, env/, algo/ and noise/.
+    #[arg(long, value_name = "DIR")]
+    pub config_dir: Option<PathBuf>,
+    /// List the runs and stop.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Emit {
+    Slurm,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SweepFile {
+    /// Where the run folders go (default: `runs/sweeps/<file stem>`).
+    out_dir: Option<PathBuf>,
+    /// Where each finished run's summary (resolved config, evaluation and metrics CSVs, log; no
+    /// checkpoints) is copied, e.g. a committed `docs/results/runs/<sweep>`. A run with a summary there
+    /// counts as finished, so a fresh clone does not run it again.
+    summaries: Option<PathBuf>,
+    /// Also copy each finished run's final `checkpoint/` (policy and reward model, a few hundred KB)
+    /// into its summary, so analyses that need the trained models (`aeirl analyze tsne`, `denseness`)
+    /// run from a fresh clone.
+    #[serde(default)]
+    summary_checkpoint: bool,
+    /// Config files (paths in the config folder, e.g. `profile/authors.toml`) layered over every
+    /// run, after its algorithm file and before its noise and profile axes.
+    #[serde(default)]
+    configs: Vec<PathBuf>,
+    grid: toml::Table,
+    #[serde(default)]
+    set: toml::Table,
+}
+
+/// A sweep, read: where its runs go, where their summaries go, and the runs.
+pub struct Sweep {
+    pub out_dir: PathBuf,
+    pub summaries: Option<Summaries>,
+    pub runs: Vec<RunSpec>,
+}
+
+/// Where finished runs' summaries go, and whether they keep the final checkpoint.
+#[derive(Clone, Debug)]
+pub struct Summaries {
+    pub dir: PathBuf,
+    pub checkpoint: bool,
+}
+
+/// The files of a finished run that its summary keeps.
+pub const SUMMARY_FILES: [&str; 7] = [
+    "run.json",
+    "config.toml",
+    "requested.toml",
+    "eval.csv",
+    "metrics.csv",
+    "bc.csv",
+    "log.txt",
+];
+
+/// Reads a sweep file into its output folder and runs.
+pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
+    let text = std::fs::read_to_string(file)
+        .with_context(|| format!("cannot read sweep file {}", file.display()))?;
+    let sweep: SweepFile =
+        toml::from_str(&text).with_context(|| format!("{} is not a sweep file", file.display()))?;
+    let mut runs = expand(&sweep.grid, &sweep.set)
+        .with_context(|| format!("sweep file {}", file.display()))?;
+    let stem = file.file_stem().unwrap_or_default().to_string_lossy();
+    let out = sweep
+        .out_dir
+        .unwrap_or_else(|| PathBuf::from("runs/sweeps").join(stem.as_ref()));
+    let dir = config_dir
+        .map(Path::to_path_buf)
+        .unwrap_or_else(crate::args::default_config_dir);
+    for run in &mut runs {
+        run.layers.config_dir = Some(dir.clone());
+        // The sweep's own files, the noise and profile files live in the config folder.
+        let axis_files = std::mem::take(&mut run.layers.configs);
+        run.layers.configs = sweep
+            .configs
+            .iter()
+            .chain(&axis_files)
+            .map(|c| dir.join(c))
+            .collect();
+    }
+    Ok(Sweep {
+        out_dir: out,
+        summaries: sweep.summaries.map(|dir| Summaries {
+            dir,
+            checkpoint: sweep.summary_checkpoint,
+        }),
+        runs,
+    })
+}
+
+pub fn run(args: &SweepArgs) -> Result<()> {
+    crate::link_plugins();
+    ensure!(args.jobs >= 1, "--jobs must be at least 1");
+    let Sweep {
+        out_dir: out,
+        summaries,
+        runs,
+    } = load(&args.config, args.config_dir.as_deref())?;
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
+    if args.dry_run {
+        for r in &runs {
+            println!("{}", r.name);
+        }
+        println!("{} runs into {}", runs.len(), out.display());
+        return Ok(());
+    }
+    let mut prepared = Vec::with_capacity(runs.len());
+    for r in &runs {
+        let dir = out.join(&r.name);
+        prepared.push((r.name.clone(), dir.clone(), prepare(r, &dir)?));
+    }
+    match args.emit {
+        Some(Emit::Slurm) => emit_slurm(&out, &args.config, &prepared, summaries.as_ref()),
+        None => execute(&prepared, args.jobs, summaries.as_ref()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn profiles_and_sweep_configs_layer_from_the_config_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("s.toml");
+        std::fs::write(
+            &file,
+            concat!(
+                "configs = [\"profile/budget.toml\"]\n",
+                "[grid]\nalgo = [\"gail\"]\nnoise = [\"paper\"]\n",
+                "profile = [\"none\", \"authors\"]\nseed = [0]\n",
+            ),
+        )
+        .unwrap();
+        let configs = Path::new("/cfg");
+        let sweep = load(&file, Some(configs)).unwrap();
+        let names: Vec<&str> = sweep.runs.iter().map(|r| r.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "gail-paper-profile=none-s0",
+                "gail-paper-profile=authors-s0"
+            ]
+        );
+        assert_eq!(
+            sweep.runs[1].layers.configs,
+            ["budget", "noise/paper", "profile/authors"]
+                .map(|f| configs.join(format!("{}.toml", f.replace("budget", "profile/budget"))))
+        );
+        assert_eq!(
+            sweep.runs[0].layers.configs.len(),
+            2,
+            "`none` adds no layer"
+        );
+    }
+}

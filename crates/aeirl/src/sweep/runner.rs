@@ -1,0 +1,195 @@
+//! Running a sweep on this machine: each run's folder prepared, its worker process started, at most
+//! `--jobs` at once, finished runs summarised.
+
+use super::{RunSpec, SUMMARY_FILES, Summaries};
+use anyhow::{Context, Result, bail};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+/// Writes the run's resolved config into its folder; returns the worker's `aeirl` arguments.
+pub(super) fn prepare(run: &RunSpec, dir: &Path) -> Result<Vec<String>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let config = run
+        .layers
+        .load()
+        .with_context(|| format!("run {}", run.name))?;
+    config
+        .validate_imitation()
+        .with_context(|| format!("run {}", run.name))?;
+    let requested = dir.join("requested.toml");
+    std::fs::write(&requested, aeirl_core::config::to_toml(&config)?)?;
+    let axes: serde_json::Map<String, serde_json::Value> = run
+        .axes
+        .iter()
+        .map(|(k, v)| (k.clone(), serde_json::Value::String(v.clone())))
+        .collect();
+    std::fs::write(dir.join("run.json"), serde_json::to_string_pretty(&axes)?)?;
+    let mut args = vec![
+        "train".to_string(),
+        "--config".to_string(),
+        requested.display().to_string(),
+        "--run-dir".to_string(),
+        dir.display().to_string(),
+    ];
+    if let Some(d) = &run.layers.config_dir {
+        args.extend(["--config-dir".to_string(), d.display().to_string()]);
+    }
+    Ok(args)
+}
+
+fn is_done(dir: &Path) -> bool {
+    dir.join("done").is_file()
+}
+
+/// Copies a finished run's summary files (and its `done` marker, and with `checkpoint` its final
+/// checkpoint folder) into `to`.
+pub fn summarize(run: &Path, to: &Path, checkpoint: bool) -> Result<()> {
+    std::fs::create_dir_all(to).with_context(|| format!("cannot create {}", to.display()))?;
+    for f in SUMMARY_FILES.iter().chain(&["done"]) {
+        if run.join(f).is_file() {
+            std::fs::copy(run.join(f), to.join(f))
+                .with_context(|| format!("cannot copy {} into {}", f, to.display()))?;
+        }
+    }
+    if checkpoint {
+        copy_tree(&run.join("checkpoint"), &to.join("checkpoint"))?;
+    }
+    Ok(())
+}
+
+/// Copies a folder and everything in it.
+fn copy_tree(from: &Path, to: &Path) -> Result<()> {
+    std::fs::create_dir_all(to).with_context(|| format!("cannot create {}", to.display()))?;
+    for entry in
+        std::fs::read_dir(from).with_context(|| format!("cannot read {}", from.display()))?
+    {
+        let path = entry?.path();
+        let target = to.join(path.file_name().unwrap_or_default());
+        if path.is_dir() {
+            copy_tree(&path, &target)?;
+        } else {
+            std::fs::copy(&path, &target)
+                .with_context(|| format!("cannot copy {}", path.display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// Runs every unfinished run as a worker process, at most `jobs` at once.
+pub(super) fn execute(
+    runs: &[(String, PathBuf, Vec<String>)],
+    jobs: usize,
+    summaries: Option<&Summaries>,
+) -> Result<()> {
+    let exe = std::env::current_exe()?;
+    let (mut finished, mut failed) = (0usize, Vec::new());
+    let summarized = |name: &str| summaries.is_some_and(|s| is_done(&s.dir.join(name)));
+    let pending: Vec<_> = runs
+        .iter()
+        .filter(|(name, dir, _)| !(is_done(dir) || summarized(name)))
+        .collect();
+    let (todo, skipped) = (pending.len(), runs.len() - pending.len());
+    tracing::info!(
+        "{} runs: {todo} to run, {skipped} already done, {jobs} at a time",
+        runs.len()
+    );
+    let start = std::time::Instant::now();
+    let mut running: Vec<(String, PathBuf, Child)> = Vec::new();
+    let mut queue = pending.into_iter();
+    loop {
+        while running.len() < jobs {
+            let Some((name, dir, args)) = queue.next() else {
+                break;
+            };
+            let mut args = args.clone();
+            let resume = dir
+                .join("checkpoint")
+                .join(aeirl_train::checkpoint::STATE_FILE)
+                .is_file();
+            if resume {
+                args.push("--resume".into());
+            }
+            // A resumed run keeps the log of its earlier part.
+            let log = std::fs::OpenOptions::new()
+                .create(true)
+                .write(true)
+                .append(resume)
+                .truncate(!resume)
+                .open(dir.join("log.txt"))?;
+            let child = Command::new(&exe)
+                .args(&args)
+                .stdout(log.try_clone()?)
+                .stderr(log)
+                .stdin(Stdio::null())
+                .spawn()
+                .with_context(|| format!("cannot start run {name}"))?;
+            tracing::info!("started {name}");
+            running.push((name.clone(), dir.clone(), child));
+        }
+        if running.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+        let mut i = 0;
+        while i < running.len() {
+            if let Some(status) = running[i].2.try_wait()? {
+                let (name, dir, _) = running.swap_remove(i);
+                if status.success() {
+                    std::fs::write(dir.join("done"), "")?;
+                    if let Some(s) = summaries {
+                        summarize(&dir, &s.dir.join(&name), s.checkpoint)?;
+                    }
+                    finished += 1;
+                    tracing::info!(
+                        "finished {name} ({finished}/{todo}){}; {}",
+                        final_return(&dir),
+                        time_left(start.elapsed(), finished, todo)
+                    );
+                } else {
+                    tracing::error!("{name} failed; see {}", dir.join("log.txt").display());
+                    failed.push(name);
+                }
+            } else {
+                i += 1;
+            }
+        }
+    }
+    println!(
+        "{} runs: {finished} finished now, {skipped} already done, {} failed",
+        runs.len(),
+        failed.len()
+    );
+    if !failed.is_empty() {
+        bail!("runs failed: {}", failed.join(", "));
+    }
+    Ok(())
+}
+
+/// `, final return R` from a finished run's last evaluation, or nothing.
+fn final_return(dir: &Path) -> String {
+    aeirl_train::metrics::evaluations(&dir.join("eval.csv"))
+        .ok()
+        .and_then(|rows| rows.last().copied())
+        .map(|(_, ret)| format!(", final return {ret:.1}"))
+        .unwrap_or_default()
+}
+
+/// The remaining time at the rate so far (runs finished per wall-clock second, all workers together).
+fn time_left(elapsed: std::time::Duration, finished: usize, todo: usize) -> String {
+    let left = elapsed.as_secs_f64() / finished.max(1) as f64 * (todo - finished) as f64;
+    let minutes = (left / 60.0).round() as u64;
+    format!("about {}h{:02}m left", minutes / 60, minutes % 60)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_left_is_the_rate_so_far_times_the_runs_left() {
+        let ten_minutes = std::time::Duration::from_secs(600);
+        assert_eq!(time_left(ten_minutes, 2, 6), "about 0h20m left");
+        assert_eq!(time_left(ten_minutes, 1, 10), "about 1h30m left");
+        assert_eq!(time_left(ten_minutes, 6, 6), "about 0h00m left");
+    }
+}
