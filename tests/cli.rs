@@ -351,15 +351,15 @@ fn train_refuses_bad_imitation_configs_in_one_line() {
         ),
         (
             &["--algo", "gail", "--set", "optimizer.network.hidden=[0]"],
-            "optimizer.network.hidden must list",
+            "`optimizer.network.hidden` (from --set optimizer.network.hidden=[0]): must list widths",
         ),
         (
             &["--algo", "gail", "--set", "optimizer.network.obs_clip=-1"],
-            "optimizer.network.obs_clip must be > 0",
+            "`optimizer.network.obs_clip` (from --set optimizer.network.obs_clip=-1): must be a finite number > 0",
         ),
         (
             &["--algo", "aeirl", "--set", "imitation.bc.train_fraction=0"],
-            "imitation.bc.train_fraction must lie in (0, 1]",
+            "`imitation.bc.train_fraction` (from --set imitation.bc.train_fraction=0): must lie in (0, 1]",
         ),
         (
             &["--algo", "gail", "--set", "reward.pretrain_steps=5"],

@@ -133,13 +133,11 @@ fn imitation_resumes_where_it_stopped() {
 fn a_diverging_run_names_the_quantity_and_keeps_the_last_good_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let err = run(
-        "wgail",
+        "gail",
         dir.path(),
         &[
             "train.total_steps=61440",
-            "reward.lr=1e20",
-            "reward.gradient_penalty=0",
-            "reward.weight_clip=1e30",
+            "reward={kind = \"test-diverging\", after = 3}",
         ],
     )
     .err()
@@ -152,8 +150,8 @@ fn a_diverging_run_names_the_quantity_and_keeps_the_last_good_checkpoint() {
         "{msg}"
     );
     assert!(
-        msg.contains("inf") || msg.contains("NaN"),
-        "names the non-finite value: {msg}"
+        msg.contains("iteration 3") && msg.contains("`loss/reward_model` is inf"),
+        "names the iteration, the quantity and its value: {msg}"
     );
     assert!(dir.path().join("checkpoint/trainer.json").is_file());
     assert!(!dir.path().join(".last_good").exists());
@@ -275,6 +273,63 @@ mod recorder {
     }
 
     aeirl_core::register_plugin!(dyn RewardConfig, RecorderConfig, "records its updates");
+
+    /// A reward model whose update `after` reports an infinite loss (and whose rewards are NaN
+    /// from then on): a divergence on demand.
+    #[derive(Debug, Default, Serialize, Deserialize)]
+    pub struct DivergingConfig {
+        pub after: usize,
+    }
+
+    #[typetag::serde(name = "test-diverging")]
+    impl RewardConfig for DivergingConfig {
+        fn build(&self, _: &RewardContext) -> anyhow::Result<Box<dyn RewardModel>> {
+            Ok(Box::new(Diverging {
+                updates: 0,
+                after: self.after,
+            }))
+        }
+    }
+
+    aeirl_core::register_plugin!(dyn RewardConfig, DivergingConfig, "diverges on demand");
+
+    struct Diverging {
+        updates: usize,
+        after: usize,
+    }
+
+    impl RewardModel for Diverging {
+        fn reward(&mut self, batch: &Transitions) -> anyhow::Result<Vec<f32>> {
+            let r = if self.updates >= self.after {
+                f32::NAN
+            } else {
+                1.0
+            };
+            Ok(vec![r; batch.len()])
+        }
+        fn update(
+            &mut self,
+            _: &Transitions,
+            _: &Transitions,
+        ) -> anyhow::Result<aeirl_core::Stats> {
+            self.updates += 1;
+            let loss = if self.updates >= self.after {
+                f64::INFINITY
+            } else {
+                0.5
+            };
+            Ok(aeirl_core::Stats::from([(
+                "loss/reward_model".to_string(),
+                loss,
+            )]))
+        }
+        fn save(&self, _: &std::path::Path) -> anyhow::Result<()> {
+            Ok(())
+        }
+        fn load(&mut self, _: &std::path::Path) -> anyhow::Result<()> {
+            Ok(())
+        }
+    }
 
     struct Recorder;
 

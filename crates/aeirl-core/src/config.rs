@@ -7,6 +7,7 @@
 //!
 //! Errors name the key path and the file the offending value came from, and fit on one line.
 
+use crate::check;
 use crate::env::EnvConfig;
 use crate::imitation::ImitationConfig;
 use crate::optimizer::OptimizerConfig;
@@ -47,16 +48,31 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
-    /// Checks what the schema cannot: values and combinations, before a run starts.
+    /// Checks what the schema cannot: every value's range, in every section present. A failure is
+    /// an [`InvalidValue`](crate::check::InvalidValue) naming the key (see [`Layers::invalid`]).
+    pub fn validate(&self) -> anyhow::Result<()> {
+        check::count("vec_env.num_envs", self.vec_env.num_envs as u64)?;
+        check::count("vec_env.threads", self.vec_env.threads as u64)?;
+        self.env.validate()?;
+        if let Some(optimizer) = &self.optimizer {
+            optimizer.validate()?;
+        }
+        self.train.validate()?;
+        if let Some(reward) = &self.reward {
+            reward.validate()?;
+        }
+        self.imitation.validate()?;
+        Ok(())
+    }
+
+    /// [`validate`](Self::validate), and the combinations an imitation run needs.
     pub fn validate_imitation(&self) -> anyhow::Result<()> {
         use crate::imitation::Mode;
-        self.imitation.validate()?;
-        match (&self.imitation.mode, &self.reward) {
-            (Mode::Reward, None) => anyhow::bail!(
+        self.validate()?;
+        if let (Mode::Reward, None) = (&self.imitation.mode, &self.reward) {
+            anyhow::bail!(
                 "no [reward] section: choose a reward model (e.g. --algo aeirl, or --set reward.kind=pwil), or set imitation.mode = \"bc\""
-            ),
-            (Mode::Reward, Some(reward)) => reward.validate()?,
-            (Mode::Bc, _) => {}
+            );
         }
         if self.imitation.mode == Mode::Reward && self.optimizer.is_none() {
             anyhow::bail!("no [optimizer] section: set one, e.g. --set optimizer.kind=trpo");
@@ -101,6 +117,16 @@ pub enum StepUnit {
     CountedSteps,
     /// Loop iterations (policy updates plus reward-model updates; for BC, its steps).
     Iterations,
+}
+
+impl TrainConfig {
+    /// Every count at least 1 (`snapshot_every` 0 means no snapshots).
+    pub fn validate(&self) -> check::Check {
+        check::count("train.total_steps", self.total_steps)?;
+        check::count("train.eval_every", self.eval_every)?;
+        check::count("train.eval_episodes", self.eval_episodes as u64)?;
+        check::count("train.checkpoint_every", self.checkpoint_every)
+    }
 }
 
 impl Default for TrainConfig {
@@ -339,7 +365,32 @@ impl Layers {
         })
     }
 
-    fn source_of(&self, key: &str) -> Option<String> {
+    /// `error` as a one-line [`ConfigError`] naming the key and where its value came from, if it is
+    /// (or wraps) an [`InvalidValue`](check::InvalidValue); else `error` as it is.
+    pub fn invalid(&self, error: anyhow::Error) -> anyhow::Error {
+        match error
+            .chain()
+            .find_map(|e| e.downcast_ref::<check::InvalidValue>())
+        {
+            Some(invalid) => ConfigError {
+                source: self.source_of(&invalid.key),
+                key: Some(invalid.key.clone()),
+                message: invalid.message.clone(),
+            }
+            .into(),
+            None => error,
+        }
+    }
+
+    /// Extracts a [`RunConfig`] and validates every value (errors as [`invalid`](Self::invalid)).
+    pub fn run_config(&self) -> anyhow::Result<RunConfig> {
+        let config: RunConfig = self.extract()?;
+        config.validate().map_err(|e| self.invalid(e))?;
+        Ok(config)
+    }
+
+    /// The file (or variable, or `--set`) that gave `key` (or its closest parent) its value.
+    pub fn source_of(&self, key: &str) -> Option<String> {
         let mut key = key.to_string();
         loop {
             if let Some(meta) = self.figment.find_metadata(&key) {
@@ -646,6 +697,21 @@ pub fn parse_set(set: &str) -> Result<(String, toml::Value), ConfigError> {
         )));
     }
     let raw = raw.trim();
+    let digits = raw.strip_prefix(['+', '-']).unwrap_or(raw).replace('_', "");
+    if !digits.is_empty()
+        && digits.bytes().all(|b| b.is_ascii_digit())
+        && raw.parse::<i64>().is_err()
+    {
+        return Err(ConfigError {
+            key: Some(key.to_string()),
+            source: Some(format!("--set {set}")),
+            message: format!(
+                "{raw} is beyond the range of config integers ({} to {})",
+                i64::MIN,
+                i64::MAX
+            ),
+        });
+    }
     let value = format!("v = {raw}")
         .parse::<toml::Table>()
         .ok()

@@ -215,6 +215,11 @@ impl Dataset {
             obs.shape
         );
         let (n, obs_dim) = (obs.shape[0], obs.shape[1]);
+        ensure!(
+            n >= 1,
+            "it holds no transitions (`observations` has 0 rows)"
+        );
+        ensure!(obs_dim >= 1, "`observations` has 0 columns");
         let matrix = |key: &str, cols: Option<usize>| -> Result<(usize, Vec<f64>)> {
             let arr = get(key)?;
             ensure!(

@@ -101,6 +101,11 @@ pub trait Environment: Send {
 /// The config of an environment plugin, selected in config files by `kind = "<task id>"`.
 #[typetag::serde(tag = "kind")]
 pub trait EnvConfig: Send + Sync + std::fmt::Debug {
+    /// Checks the values' ranges (keys named under `env`), before anything is built.
+    fn validate(&self) -> Result<()> {
+        Ok(())
+    }
+
     /// Builds one environment, time limit included.
     fn build(&self) -> Result<Box<dyn Environment>>;
 }

@@ -1,6 +1,7 @@
 //! The `[imitation]` settings: which demonstrations, how much noise on them, the schedule of the
 //! adversarial loop (the paper's Algorithm 1) and behaviour cloning.
 
+use crate::check;
 use crate::dataset::Dataset;
 use crate::env::EnvSpec;
 use anyhow::{Context, Result, bail, ensure};
@@ -204,43 +205,31 @@ impl Default for BcConfig {
 }
 
 impl ImitationConfig {
-    /// Checks the schedule; messages name the key.
+    /// Checks every value's range; failures name the key.
     pub fn validate(&self) -> Result<()> {
-        ensure!(self.g_steps >= 1, "imitation.g_steps must be at least 1");
-        ensure!(
-            self.policy_buffer >= 1,
-            "imitation.policy_buffer must be at least 1 (rollouts)"
-        );
-        ensure!(
-            self.reward_batch >= 1,
-            "imitation.reward_batch must be at least 1"
-        );
-        ensure!(
-            self.noise.sigma.is_finite() && self.noise.sigma >= 0.0,
-            "imitation.noise.sigma must be a finite number >= 0, not {}",
-            self.noise.sigma
-        );
-        for (task, sigma) in &self.noise.by_task {
-            ensure!(
-                sigma.is_finite() && *sigma >= 0.0,
-                "imitation.noise.by_task.\"{task}\" must be a finite number >= 0, not {sigma}"
-            );
+        check::count("imitation.g_steps", self.g_steps as u64)?;
+        check::count("imitation.d_steps", self.d_steps as u64)?;
+        check::count("imitation.policy_buffer", self.policy_buffer as u64)?;
+        check::count("imitation.reward_batch", self.reward_batch as u64)?;
+        if let Some(episodes) = self.episodes {
+            check::count("imitation.episodes", episodes as u64)?;
         }
-        ensure!(
-            self.bc.batch_size >= 1,
-            "imitation.bc.batch_size must be at least 1"
-        );
-        ensure!(
-            self.bc.lr.is_finite() && self.bc.lr > 0.0,
-            "imitation.bc.lr must be > 0"
-        );
-        ensure!(
-            self.bc.train_fraction > 0.0 && self.bc.train_fraction <= 1.0,
-            "imitation.bc.train_fraction must lie in (0, 1], not {}",
-            self.bc.train_fraction
-        );
-        if self.episodes == Some(0) {
-            bail!("imitation.episodes must be at least 1");
+        check::non_negative("imitation.noise.sigma", self.noise.sigma)?;
+        for (task, sigma) in &self.noise.by_task {
+            check::non_negative(&format!("imitation.noise.by_task.{task}"), *sigma)?;
+        }
+        let bc = &self.bc;
+        if self.mode == Mode::Bc {
+            check::count("imitation.bc.iterations", bc.iterations as u64)?;
+        }
+        check::count("imitation.bc.batch_size", bc.batch_size as u64)?;
+        check::learning_rate("imitation.bc.lr", bc.lr)?;
+        check::count("imitation.bc.eval_every", bc.eval_every as u64)?;
+        if !(bc.train_fraction > 0.0 && bc.train_fraction <= 1.0) {
+            check::fail(
+                "imitation.bc.train_fraction",
+                format!("must lie in (0, 1], not {}", bc.train_fraction),
+            )?;
         }
         Ok(())
     }

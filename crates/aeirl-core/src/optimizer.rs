@@ -174,6 +174,11 @@ pub trait CloningTarget {
 /// The config of a policy optimiser, selected by `kind` in the `[optimizer]` section.
 #[typetag::serde(tag = "kind")]
 pub trait OptimizerConfig: Send + Sync + std::fmt::Debug {
+    /// Checks the values' ranges (keys named under `optimizer`), before anything is built.
+    fn validate(&self) -> Result<()> {
+        Ok(())
+    }
+
     /// Builds the optimiser (fresh networks) for a task.
     fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>>;
 }

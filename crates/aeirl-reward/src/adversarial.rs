@@ -6,6 +6,7 @@ use crate::divergence::Divergence;
 use crate::score::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork};
 use aeirl_core::Stats;
 use aeirl_core::Transitions;
+use aeirl_core::check;
 use aeirl_core::normalize::RunningMeanStd;
 use aeirl_core::registry::{self, PluginFamily, Registration, config_table};
 use aeirl_core::reward::{Inspect, RewardConfig, RewardContext, RewardModel};
@@ -152,25 +153,11 @@ impl RewardConfig for AdversarialConfig {
                 divergences_for(output).join(", ")
             );
         }
-        ensure!(
-            self.lr.is_finite() && self.lr > 0.0,
-            "reward.lr must be > 0, not {}",
-            self.lr
-        );
-        ensure!(
-            self.normalizer_min_std.is_finite() && self.normalizer_min_std >= 0.0,
-            "reward.normalizer_min_std must be >= 0, not {}",
-            self.normalizer_min_std
-        );
-        ensure!(
-            self.regularizer_weight.is_finite(),
-            "reward.regularizer_weight must be finite"
-        );
+        check::learning_rate("reward.lr", self.lr)?;
+        check::non_negative("reward.normalizer_min_std", self.normalizer_min_std)?;
+        check::finite("reward.regularizer_weight", self.regularizer_weight)?;
         let gp = self.gradient_penalty();
-        ensure!(
-            gp.is_finite() && gp >= 0.0,
-            "reward.gradient_penalty must be >= 0, not {gp}"
-        );
+        check::non_negative("reward.gradient_penalty", gp)?;
         if gp > 0.0 && !self.score.has_input_gradient() {
             bail!(
                 "reward.gradient_penalty = {gp} needs the score network's input gradient, which reward.score.kind = \"{score}\" does not provide; set reward.gradient_penalty = 0"
@@ -183,22 +170,17 @@ impl RewardConfig for AdversarialConfig {
                 self.pretrain_steps,
                 output.describe()
             );
-            ensure!(
-                self.pretrain_batch >= 1,
-                "reward.pretrain_batch must be at least 1"
-            );
+            check::count("reward.pretrain_batch", self.pretrain_batch as u64)?;
         }
         if let Some(c) = self.weight_clip {
-            ensure!(
-                c.is_finite() && c > 0.0,
-                "reward.weight_clip must be > 0, not {c}"
-            );
+            check::positive("reward.weight_clip", c)?;
         }
         if self.divergence.needs_lipschitz() && gp == 0.0 && self.weight_clip.is_none() {
             bail!(
                 "reward.divergence.kind = \"{divergence}\" is unbounded without a Lipschitz constraint: set reward.gradient_penalty (e.g. 10) or reward.weight_clip (e.g. 0.01)"
             );
         }
+        self.divergence.validate()?;
         self.score.validate()
     }
 

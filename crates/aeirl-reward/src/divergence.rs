@@ -6,6 +6,11 @@ use aeirl_nn::{Tensor, softplus};
 /// A divergence, selected by `kind` in `[reward.divergence]`. Stateless: the config is the divergence.
 #[typetag::serde(tag = "kind")]
 pub trait Divergence: Send + Sync + std::fmt::Debug {
+    /// Checks its settings' ranges (keys named under `reward.divergence`).
+    fn validate(&self) -> anyhow::Result<()> {
+        Ok(())
+    }
+
     /// The kind of score it reads.
     fn accepts(&self) -> crate::ScoreKind;
 

@@ -57,16 +57,38 @@ pub fn save(
 
 /// Reads the trainer state of a checkpoint folder (falling back to a `.old` one a crash left behind).
 pub fn find(dir: &Path) -> Result<(PathBuf, TrainerState)> {
+    saved(dir)?.with_context(|| format!("no checkpoint in {}", dir.display()))
+}
+
+/// The trainer state in `dir` (or in the `.old` folder a crash left behind), if there is one.
+fn saved(dir: &Path) -> Result<Option<(PathBuf, TrainerState)>> {
     for candidate in [dir.to_path_buf(), with_suffix(dir, "old")] {
         let file = candidate.join(STATE_FILE);
         if file.is_file() {
-            let text = std::fs::read_to_string(&file)?;
+            let text = std::fs::read_to_string(&file)
+                .with_context(|| format!("cannot read {}", file.display()))?;
             let state = serde_json::from_str(&text)
                 .with_context(|| format!("{} is not a trainer state", file.display()))?;
-            return Ok((candidate, state));
+            return Ok(Some((candidate, state)));
         }
     }
-    anyhow::bail!("no checkpoint in {}", dir.display())
+    Ok(None)
+}
+
+/// The newest saved state among `dirs` (each also with the `.old` folder a crash may leave): the one
+/// with the highest iteration. `None` if none of them holds a state.
+pub fn newest(dirs: &[PathBuf]) -> Result<Option<(PathBuf, TrainerState)>> {
+    let mut best: Option<(PathBuf, TrainerState)> = None;
+    for dir in dirs {
+        if let Some(found) = saved(dir)?
+            && best
+                .as_ref()
+                .is_none_or(|(_, b)| found.1.iteration > b.iteration)
+        {
+            best = Some(found);
+        }
+    }
+    Ok(best)
 }
 
 fn with_suffix(dir: &Path, suffix: &str) -> PathBuf {

@@ -142,12 +142,14 @@ impl Run {
             self.learner.save(d)?;
             if let Some(r) = &self.reward {
                 let sub = d.join(REWARD_DIR);
-                std::fs::create_dir_all(&sub)?;
+                std::fs::create_dir_all(&sub)
+                    .with_context(|| format!("cannot create {}", sub.display()))?;
                 r.save(&sub)?;
             }
             if let (true, Some(buffer)) = (with_replay, &self.replay) {
                 let sub = d.join(REPLAY_DIR);
-                std::fs::create_dir_all(&sub)?;
+                std::fs::create_dir_all(&sub)
+                    .with_context(|| format!("cannot create {}", sub.display()))?;
                 buffer.save(&sub)?;
             }
             Ok(())
@@ -227,7 +229,10 @@ impl Run {
             wall_before: self.state.wall_seconds,
         };
         let imitating = expert.is_some() && self.reward.is_some();
-        if imitating && self.state.env_steps == 0 {
+        // The evaluation before any update, unless a resumed run (from a state saved before its
+        // first update) has logged it already.
+        let evaluated_at_start = self.evaluations.iter().any(|&(steps, _)| steps == 0);
+        if imitating && self.state.env_steps == 0 && !evaluated_at_start {
             self.evaluate(env, &lp.bar)?;
         }
         lp.start = Instant::now();

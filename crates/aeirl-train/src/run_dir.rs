@@ -27,6 +27,10 @@ pub const REPLAY_DIR: &str = "replay";
 /// The folder of a run's policy snapshots.
 pub const SNAPSHOTS_DIR: &str = "snapshots";
 
+/// A run folder's lock, held while this lives (see [`RunDir::lock`]).
+#[derive(Debug)]
+pub struct RunLock(#[allow(dead_code)] std::fs::File);
+
 /// A run folder's paths.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RunDir(pub PathBuf);
@@ -62,6 +66,52 @@ impl RunDir {
     pub fn snapshots(&self) -> PathBuf {
         self.0.join(SNAPSHOTS_DIR)
     }
+    /// Where a resume may start from: the checkpoint, and the state the last iteration started
+    /// from (newer when a run is killed between checkpoints).
+    pub fn saved_states(&self) -> Vec<PathBuf> {
+        vec![self.checkpoint(), self.last_good()]
+    }
+
+    /// Whether the run left a state to resume from.
+    pub fn has_saved_state(&self) -> Result<bool> {
+        Ok(checkpoint::newest(&self.saved_states())?.is_some())
+    }
+
+    /// Takes the run folder's lock (`<run>/.lock`, an OS file lock the process holds until the
+    /// returned file is dropped or the process dies, so a stale lock cannot block): a second
+    /// writer of one folder is refused, naming the holder's process id.
+    pub fn lock(&self) -> Result<RunLock> {
+        use std::io::{Read, Seek, Write};
+        let path = self.0.join(".lock");
+        let mut file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                let _ = file.read_to_string(&mut holder);
+                bail!(
+                    "{} is in use by another aeirl process (pid {}): wait for it to finish, or choose another --run-dir",
+                    self.0.display(),
+                    holder.trim()
+                );
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(e).with_context(|| format!("cannot lock {}", path.display()));
+            }
+        }
+        file.set_len(0)?;
+        file.rewind()?;
+        write!(file, "{}", std::process::id())?;
+        file.flush()?;
+        Ok(RunLock(file))
+    }
+
     /// The snapshot folder of the policy at `env_steps`.
     pub fn snapshot(&self, env_steps: u64) -> PathBuf {
         self.snapshots().join(format!("{env_steps:09}"))

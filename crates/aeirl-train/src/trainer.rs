@@ -79,8 +79,9 @@ impl Trainer {
     /// Builds every part from the config's plugin sections: the learner from `[optimizer]`, for
     /// imitation the demonstrations from `[imitation]` and the reward model from `[reward]`.
     pub fn from_config(config: RunConfig, options: TrainOptions) -> Result<Self> {
-        if options.objective == Objective::Imitation {
-            config.validate_imitation()?;
+        match options.objective {
+            Objective::Imitation => config.validate_imitation()?,
+            Objective::Environment => config.validate()?,
         }
         let Some(opt_config) = &config.optimizer else {
             bail!("no [optimizer] section: set one, e.g. --set optimizer.kind=trpo");
@@ -147,16 +148,25 @@ impl Trainer {
         let dir = RunDir::new(&options.run_dir);
         std::fs::create_dir_all(dir.path())
             .with_context(|| format!("cannot create {}", dir.path().display()))?;
-        if !options.resume && dir.checkpoint().exists() {
+        let _lock = dir.lock()?;
+        let found = checkpoint::newest(&dir.saved_states())?;
+        if !options.resume && found.is_some() {
             bail!(
                 "{} already holds a checkpoint: pass --resume to continue it, or choose another --run-dir",
                 dir.path().display()
             );
         }
+        let resume = options.resume && found.is_some();
+        if options.resume && !resume {
+            tracing::warn!(
+                "{} holds no saved state yet: starting the run afresh",
+                dir.path().display()
+            );
+        }
         let mut state = TrainerState::default();
         let mut replay = None;
-        if options.resume {
-            let (found, saved) = checkpoint::find(&dir.checkpoint())?;
+        if let Some((found, saved)) = found.filter(|_| resume) {
+            check_resumed_config(&dir, &config)?;
             learner.load(&found)?;
             if let Some(r) = reward.as_mut() {
                 r.load(&found.join(REWARD_DIR))?;
@@ -165,6 +175,12 @@ impl Trainer {
                 replay = Some(ReplayBuffer::load(&found.join(REPLAY_DIR))?);
             }
             state = saved;
+            // An evaluation after the state was saved may have replaced `best/`: keep its return.
+            if let Ok((_, best)) = checkpoint::find(&dir.best())
+                && best.best_return > state.best_return
+            {
+                state.best_return = best.best_return;
+            }
             tracing::info!(
                 iteration = state.iteration,
                 env_steps = state.env_steps,
@@ -172,9 +188,10 @@ impl Trainer {
                 found.display()
             );
         }
-        std::fs::write(dir.config(), aeirl_core::config::to_toml(&config)?)?;
+        std::fs::write(dir.config(), aeirl_core::config::to_toml(&config)?)
+            .with_context(|| format!("cannot write {}", dir.config().display()))?;
         let eval_file = dir.evaluations();
-        let (evals, evaluations) = if options.resume {
+        let (evals, evaluations) = if resume {
             let log = CsvLog::resume(&eval_file, "iteration", state.iteration as f64)?;
             (log, crate::metrics::evaluations(&eval_file)?)
         } else {
@@ -199,21 +216,72 @@ impl Trainer {
         if let Some(data) = &demonstrations {
             let bc = run.config.imitation.bc.clone();
             if run.config.imitation.mode == Mode::Bc {
-                let how = Cloning::Algorithm {
-                    resumed: options.resume,
-                };
+                let how = Cloning::Algorithm { resumed: resume };
                 run.behaviour_cloning(data, env.as_mut(), bc.iterations, how)?;
                 return Ok(run.finish(&spec.id));
             }
-            if !options.resume {
+            if !resume {
                 if bc.warm_start > 0 {
                     run.behaviour_cloning(data, env.as_mut(), bc.warm_start, Cloning::WarmStart)?;
                 }
                 run.pretrain_reward(data)?;
             }
         }
-        run.train_policy(demonstrations.as_ref(), env.as_mut(), options.resume)?;
+        run.train_policy(demonstrations.as_ref(), env.as_mut(), resume)?;
         Ok(run.finish(&spec.id))
+    }
+}
+
+/// Refuses to resume a run with a config other than the one it trained with (its `config.toml`):
+/// only how long it trains (`train.total_steps`, `imitation.bc.iterations`) and `out_dir` may change. Keys only one side has (a
+/// config written by an older or newer version) are not compared.
+fn check_resumed_config(dir: &RunDir, config: &RunConfig) -> Result<()> {
+    let file = dir.config();
+    let Ok(text) = std::fs::read_to_string(&file) else {
+        return Ok(());
+    };
+    let before: toml::Table = toml::from_str(&text)
+        .with_context(|| format!("{} is not a config file", file.display()))?;
+    let now: toml::Table = toml::from_str(&aeirl_core::config::to_toml(config)?)?;
+    let mut differ = Vec::new();
+    differences("", &before, &now, &mut differ);
+    // How long to train (behaviour cloning's is its iteration count) may change.
+    let extendable = ["train.total_steps", "imitation.bc.iterations", "out_dir"];
+    differ.retain(|(k, _, _)| !extendable.contains(&k.as_str()));
+    if let Some((key, was, is)) = differ.first() {
+        bail!(
+            "--resume: `{key}` was {was} in {} and is {is} now{}; resume with the run's own settings (only train.total_steps and imitation.bc.iterations may change), e.g. --config {}",
+            file.display(),
+            if differ.len() > 1 {
+                format!(" ({} more keys differ)", differ.len() - 1)
+            } else {
+                String::new()
+            },
+            file.display()
+        );
+    }
+    Ok(())
+}
+
+/// The dotted keys whose values differ between two tables (both present), with both values.
+fn differences(
+    prefix: &str,
+    a: &toml::Table,
+    b: &toml::Table,
+    out: &mut Vec<(String, String, String)>,
+) {
+    for (k, va) in a {
+        let Some(vb) = b.get(k) else { continue };
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
+        match (va, vb) {
+            (toml::Value::Table(ta), toml::Value::Table(tb)) => differences(&key, ta, tb, out),
+            _ if va != vb => out.push((key, va.to_string(), vb.to_string())),
+            _ => {}
+        }
     }
 }
 

@@ -81,6 +81,6 @@ impl ConfigArgs {
 
     pub fn load(&self) -> Result<RunConfig> {
         crate::link_plugins();
-        Ok(aeirl_core::config::load(&self.sources())?)
+        aeirl_core::config::Layers::load(&self.sources())?.run_config()
     }
 }

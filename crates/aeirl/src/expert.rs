@@ -5,7 +5,7 @@
 use aeirl_core::dataset::mean_std;
 use aeirl_core::rollout::collect;
 use aeirl_train::load_policy;
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
@@ -65,7 +65,7 @@ fn collect_dataset(args: &CollectArgs) -> Result<()> {
     );
     bar.finish_and_clear();
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir)?;
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     }
     data.save(&args.out)?;
     let (mean, std) = mean_std(&data.metadata.episode_returns);

@@ -23,11 +23,26 @@ pub struct TrainArgs {
 
 /// Loads the layered config of `args` and trains it.
 pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
+    crate::link_plugins();
     let mut config_args = args.config.clone();
     if let Some(seed) = args.seed {
         config_args.sets.push(format!("seed={seed}"));
     }
-    let config = config_args.load()?;
+    let layers = &config_args;
+    let alone = layers.env.is_none()
+        && layers.algo.is_none()
+        && layers.configs.is_empty()
+        && layers.sets.is_empty();
+    let own_config = args.run_dir.as_ref().map(|d| d.join("config.toml"));
+    let config = match own_config.filter(|f| args.resume && alone && f.is_file()) {
+        // `--resume --run-dir D` alone continues D with the config it trained with.
+        Some(file) => aeirl_core::config::Layers::load(&aeirl_core::config::ConfigSources {
+            files: vec![file],
+            ..Default::default()
+        })?
+        .run_config()?,
+        None => config_args.load()?,
+    };
     let run_dir = match &args.run_dir {
         Some(dir) => dir.clone(),
         None => {

@@ -1,10 +1,11 @@
 //! `[reward.score] kind = "autoencoder"`: the paper's auto-encoder.
 
 use crate::{Reduction, Target, reconstruction_error};
+use aeirl_core::check;
 use aeirl_nn::params::flat_params;
 use aeirl_nn::{Device, Init, Mlp, MlpConfig, Tensor};
 use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
-use anyhow::{Result, ensure};
+use anyhow::Result;
 use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -49,10 +50,7 @@ impl ScoreConfig for AutoEncoderConfig {
     }
 
     fn validate(&self) -> Result<()> {
-        ensure!(
-            !self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0),
-            "reward.score.hidden must list at least one positive width"
-        );
+        check::widths("reward.score.hidden", &self.hidden)?;
         Ok(())
     }
 

@@ -72,6 +72,16 @@ impl AeExponential {
 
 #[typetag::serde(name = "ae-exponential")]
 impl Divergence for AeExponential {
+    fn validate(&self) -> anyhow::Result<()> {
+        if !(self.floor > 0.0 && self.floor < 1.0) {
+            aeirl_core::check::fail(
+                "reward.divergence.floor",
+                format!("must lie in (0, 1), not {}", self.floor),
+            )?;
+        }
+        Ok(())
+    }
+
     fn accepts(&self) -> ScoreKind {
         ScoreKind::ReconstructionError
     }

@@ -4,12 +4,13 @@
 //! subtracted on the policy side.
 
 use crate::{Reduction, Target, reconstruction_error};
+use aeirl_core::check;
 use aeirl_nn::burn;
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::params::flat_params;
 use aeirl_nn::{Device, Init, Mlp, MlpConfig, Tensor, matrix};
 use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
-use anyhow::{Result, ensure};
+use anyhow::Result;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
@@ -63,19 +64,12 @@ impl ScoreConfig for VaeConfig {
     }
 
     fn validate(&self) -> Result<()> {
-        ensure!(self.latent > 0, "reward.score.latent must be at least 1");
-        ensure!(
-            !self.encoder_hidden.is_empty() && self.encoder_hidden.iter().all(|&h| h > 0),
-            "reward.score.encoder_hidden must list at least one positive width"
-        );
-        ensure!(
-            self.decoder_hidden.iter().all(|&h| h > 0),
-            "reward.score.decoder_hidden widths must be positive"
-        );
-        ensure!(
-            self.log_var_clamp.is_finite() && self.log_var_clamp > 0.0,
-            "reward.score.log_var_clamp must be > 0"
-        );
+        check::count("reward.score.latent", self.latent as u64)?;
+        check::widths("reward.score.encoder_hidden", &self.encoder_hidden)?;
+        if !self.decoder_hidden.is_empty() {
+            check::widths("reward.score.decoder_hidden", &self.decoder_hidden)?;
+        }
+        check::positive("reward.score.log_var_clamp", self.log_var_clamp)?;
         Ok(())
     }
 

@@ -27,6 +27,13 @@ aeirl_core::register_plugin!(
 
 #[typetag::serde(name = "logistic")]
 impl Divergence for Logistic {
+    fn validate(&self) -> anyhow::Result<()> {
+        Ok(aeirl_core::check::non_negative(
+            "reward.divergence.entropy_coef",
+            self.entropy_coef,
+        )?)
+    }
+
     fn accepts(&self) -> ScoreKind {
         ScoreKind::Logit
     }

@@ -65,6 +65,7 @@ impl ScoreConfig for MlpDiscriminatorConfig {
     }
 
     fn validate(&self) -> Result<()> {
+        aeirl_core::check::widths("reward.score.hidden", &self.hidden)?;
         if let Some(gamma) = self.shaping.as_ref().and_then(|s| s.gamma) {
             ensure!(
                 (0.0..=1.0).contains(&gamma),

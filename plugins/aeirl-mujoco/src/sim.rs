@@ -32,6 +32,10 @@ pub trait Task: Send + 'static {
     fn reset_noise_scale(&self) -> f64;
     /// A user's model file instead of the bundled one.
     fn xml_file(&self) -> Option<&PathBuf>;
+    /// The same options on the bundled model (no `xml_file`).
+    fn bundled(&self) -> Self
+    where
+        Self: Sized;
     /// The (x, y) position whose change gives the velocity terms of the reward.
     fn position(&self, data: &Data) -> [f64; 2];
     /// Appends the observation to `out`.
@@ -120,6 +124,22 @@ impl<T: Task> MujocoEnv<T> {
         };
         let dim = env.observe().len();
         env.spec.observation_space = BoxSpace::unbounded(dim);
+        if let Some(path) = env.task.xml_file() {
+            // A user's model must be a model of this task: runs, datasets and checkpoints carry
+            // the task's id, and the task's observation and action sizes with it.
+            let reference = MujocoEnv::new(env.task.bundled())?;
+            let (obs, act) = (
+                reference.spec.observation_space.dim(),
+                reference.spec.action_space.dim(),
+            );
+            let act_here = env.spec.action_space.dim();
+            ensure!(
+                dim == obs && act_here == act,
+                "env.xml_file: {} gives {dim}-d observations and {act_here}-d actions, but {} has {obs} and {act}: a model of this task must keep its joints and actuators",
+                path.display(),
+                T::ID
+            );
+        }
         Ok(env)
     }
 

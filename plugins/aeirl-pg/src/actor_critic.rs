@@ -1,6 +1,7 @@
 //! What TRPO and PPO share: the Gaussian policy, the value function, the observation normaliser, the
 //! sampling generator, and their records on disk.
 
+use aeirl_core::check;
 use aeirl_core::normalize::RunningMeanStd;
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::burn::optim::{AdamConfig, GradientsParams};
@@ -70,32 +71,15 @@ impl Default for NetworkConfig {
 }
 
 impl NetworkConfig {
-    /// Checks the values; messages name the key under `optimizer.network`.
+    /// Checks the values; failures name the key under `optimizer.network`.
     pub fn validate(&self) -> Result<()> {
-        anyhow::ensure!(
-            !self.hidden.is_empty() && self.hidden.iter().all(|&h| h > 0),
-            "optimizer.network.hidden must list at least one positive width"
-        );
-        anyhow::ensure!(
-            self.init_log_std.is_finite(),
-            "optimizer.network.init_log_std must be finite"
-        );
+        check::widths("optimizer.network.hidden", &self.hidden)?;
+        check::finite("optimizer.network.init_log_std", self.init_log_std)?;
         if let Some(min) = self.min_log_std {
-            anyhow::ensure!(
-                min.is_finite(),
-                "optimizer.network.min_log_std must be finite, not {min}"
-            );
+            check::finite("optimizer.network.min_log_std", min)?;
         }
-        anyhow::ensure!(
-            self.obs_clip > 0.0,
-            "optimizer.network.obs_clip must be > 0, not {}",
-            self.obs_clip
-        );
-        anyhow::ensure!(
-            self.obs_min_std.is_finite() && self.obs_min_std >= 0.0,
-            "optimizer.network.obs_min_std must be >= 0, not {}",
-            self.obs_min_std
-        );
+        check::positive("optimizer.network.obs_clip", self.obs_clip)?;
+        check::non_negative("optimizer.network.obs_min_std", self.obs_min_std)?;
         Ok(())
     }
 }

@@ -3,11 +3,12 @@
 //! are separate networks with separate Adam optimisers.
 
 use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
+use aeirl_core::check;
 use aeirl_core::{EnvSpec, OptimizerConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
 use aeirl_nn::burn::grad_clipping::GradientClippingConfig;
 use aeirl_nn::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use aeirl_nn::{Tensor, matrix, vector};
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -67,10 +68,7 @@ impl PpoConfig {
 
     /// The optimiser with fresh networks for a task.
     pub fn ppo(&self, spec: &EnvSpec, seed: u64) -> Result<Ppo> {
-        if self.steps_per_update == 0 || self.epochs == 0 || self.minibatch == 0 {
-            bail!("ppo: steps_per_update, epochs and minibatch must be positive");
-        }
-        self.network.validate()?;
+        OptimizerConfig::validate(self)?;
         let mut ac = ActorCritic::new(
             spec.observation_space.dim(),
             spec.action_space.dim(),
@@ -88,6 +86,27 @@ impl PpoConfig {
 
 #[typetag::serde(name = "ppo")]
 impl OptimizerConfig for PpoConfig {
+    fn validate(&self) -> Result<()> {
+        check::count("optimizer.steps_per_update", self.steps_per_update as u64)?;
+        check::discount("optimizer.gamma", self.gamma)?;
+        check::fraction("optimizer.lambda", self.lambda)?;
+        check::learning_rate("optimizer.learning_rate", self.learning_rate)?;
+        check::count("optimizer.epochs", self.epochs as u64)?;
+        check::count("optimizer.minibatch", self.minibatch as u64)?;
+        check::positive("optimizer.clip_range", self.clip_range)?;
+        if let Some(clip) = self.clip_range_vf {
+            check::positive("optimizer.clip_range_vf", clip)?;
+        }
+        check::finite("optimizer.entropy_coef", self.entropy_coef)?;
+        if let Some(norm) = self.max_grad_norm {
+            check::positive("optimizer.max_grad_norm", norm)?;
+        }
+        if let Some(kl) = self.target_kl {
+            check::positive("optimizer.target_kl", kl)?;
+        }
+        self.network.validate()
+    }
+
     fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
         Ok(Box::new(self.ppo(spec, seed)?))
     }

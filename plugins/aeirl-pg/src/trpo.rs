@@ -10,6 +10,7 @@
 
 use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
 use crate::cg::{conjugate_gradient, dot};
+use aeirl_core::check;
 use aeirl_core::{EnvSpec, OptimizerConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
 use aeirl_nn::gaussian::{log_prob, mean_kl};
 use aeirl_nn::params::{flat_grads, flat_params, norm, set_flat_params};
@@ -79,14 +80,30 @@ impl Default for TrpoConfig {
 
 #[typetag::serde(name = "trpo")]
 impl OptimizerConfig for TrpoConfig {
-    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
-        if self.steps_per_update == 0 || self.cg_iters == 0 || self.max_kl <= 0.0 {
-            bail!("trpo: steps_per_update and cg_iters must be positive, and max_kl > 0");
-        }
-        self.network.validate()?;
+    fn validate(&self) -> Result<()> {
+        check::count("optimizer.steps_per_update", self.steps_per_update as u64)?;
+        check::discount("optimizer.gamma", self.gamma)?;
+        check::fraction("optimizer.lambda", self.lambda)?;
+        check::positive("optimizer.max_kl", self.max_kl)?;
+        check::count("optimizer.cg_iters", self.cg_iters as u64)?;
+        check::non_negative("optimizer.cg_damping", self.cg_damping)?;
+        check::count("optimizer.fvp_subsample", self.fvp_subsample as u64)?;
+        check::count("optimizer.line_search_steps", self.line_search_steps as u64)?;
+        check::finite("optimizer.entropy_coef", self.entropy_coef)?;
+        check::count("optimizer.vf_epochs", self.vf_epochs as u64)?;
+        check::learning_rate("optimizer.vf_lr", self.vf_lr)?;
+        check::count("optimizer.vf_minibatch", self.vf_minibatch as u64)?;
         if self.gradient_variance_batches == 1 {
-            bail!("trpo: gradient_variance_batches = 1 has no variance; use 0 (off) or at least 2");
+            check::fail(
+                "optimizer.gradient_variance_batches",
+                "must be 0 (off) or at least 2, not 1 (one minibatch has no variance)".into(),
+            )?;
         }
+        self.network.validate()
+    }
+
+    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
+        self.validate()?;
         let ac = ActorCritic::new(
             spec.observation_space.dim(),
             spec.action_space.dim(),

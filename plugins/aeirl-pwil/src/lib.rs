@@ -57,19 +57,12 @@ aeirl_core::register_plugin!(
 #[typetag::serde(name = "pwil")]
 impl RewardConfig for PwilConfig {
     fn validate(&self) -> Result<()> {
-        ensure!(
-            self.demonstrations >= 1,
-            "reward.demonstrations must be at least 1"
-        );
-        ensure!(
-            self.subsampling >= 1,
-            "reward.subsampling must be at least 1"
-        );
-        ensure!(self.horizon >= 1, "reward.horizon must be at least 1");
-        ensure!(
-            self.alpha > 0.0 && self.beta > 0.0 && self.alpha.is_finite() && self.beta.is_finite(),
-            "reward.alpha and reward.beta must be > 0"
-        );
+        use aeirl_core::check;
+        check::count("reward.demonstrations", self.demonstrations as u64)?;
+        check::count("reward.subsampling", self.subsampling as u64)?;
+        check::count("reward.horizon", self.horizon as u64)?;
+        check::positive("reward.alpha", self.alpha)?;
+        check::positive("reward.beta", self.beta)?;
         Ok(())
     }
 

@@ -265,7 +265,8 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
         columns.push(scaled);
     }
 
-    std::fs::create_dir_all(&args.out)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut rows = vec![format!(
         "level,snapshot,return,scaled_return,{}",
         labels.join(",")

@@ -11,7 +11,7 @@ use super::tsne::{TsneConfig, embed, neighbour_agreement};
 use super::{TrainedRun, batch_of, episodes, load_run};
 use crate::plot::{Points, scatter};
 use aeirl_core::Transitions;
-use anyhow::{Result, bail, ensure};
+use anyhow::{Context, Result, bail, ensure};
 use clap::Args;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -120,15 +120,16 @@ pub fn run(args: &TsneArgs) -> Result<()> {
     ensure!(args.samples >= 10, "--samples must be at least 10");
     ensure!(
         args.perplexity > 0.0 && args.perplexity < (2 * args.samples - 1) as f64,
-        "--perplexity {} must be below 2 x --samples - 1 = {}",
-        args.perplexity,
-        2 * args.samples - 1
+        "--perplexity must lie in (0, 2 x --samples - 1 = {}), not {}",
+        2 * args.samples - 1,
+        args.perplexity
     );
     ensure!(
         args.neighbours >= 1 && args.iterations >= 1,
         "--neighbours and --iterations must be at least 1"
     );
-    std::fs::create_dir_all(&args.out)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut points = vec!["run,label,source,x,y".to_string()];
     let mut summary = vec![
         "run,label,perplexity,samples,kl,iterations,agreement_embedding,agreement_latent"

@@ -140,7 +140,8 @@ pub fn run(args: &StabilityArgs) -> Result<()> {
             args.runs.display()
         );
     }
-    std::fs::create_dir_all(&args.out)?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
     let (weights, variance) = (binned(&runs, args.bins, 1), binned(&runs, args.bins, 2));
     let mut rows = vec![
         "panel,algorithm,env_steps,weights_mean,weights_std,variance_mean,variance_std,seeds"

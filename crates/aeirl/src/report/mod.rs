@@ -1,5 +1,5 @@
 //! `aeirl report RUNS_DIR...`: the paper's tables from run folders (or their committed summaries): the
-//! final ground-truth return of each run (its last evaluation: policy mode, 10 episodes), mean ± std over
+//! final ground-truth return of each run (its last evaluation: policy mode, `train.eval_episodes` episodes), mean ± std over
 //! seeds per algorithm and task, clean and noisy, with Random and Expert reference rows and the scaled
 //! score (R - R_random) / (R_expert - R_random) averaged over tasks.
 //!
@@ -25,7 +25,7 @@ pub use tables::{
     paper_scaled, read_paper, reference, scaled, start_cells,
 };
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -46,6 +46,10 @@ pub struct ReportArgs {
     /// lengths of the episodes that end in each iteration's last rollout, about a third).
     #[arg(long, value_enum, default_value = "env-steps")]
     pub x: XAxis,
+    /// Report runs whose final return is NaN or infinite (a diverged run) as they are, instead of
+    /// refusing them.
+    #[arg(long)]
+    pub allow_nan: bool,
 }
 /// The command line that made the report, for its README.
 fn command_line() -> String {
@@ -57,7 +61,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     crate::link_plugins();
     let mut runs = Vec::new();
     for dir in &args.runs {
-        runs.extend(collect(dir, args.x)?);
+        runs.extend(collect(dir, args.x, args.allow_nan)?);
     }
     if runs.is_empty() {
         bail!(
@@ -80,10 +84,11 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| args.runs[0].join("report"));
-    std::fs::create_dir_all(&out)?;
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let (clean, noisy) = (cells(&runs, false), cells(&runs, true));
-    let mut md = String::from(
-        "Final ground-truth return (policy mode, 10 episodes), mean ± std over seeds (number of seeds); best per task in bold; scaled score = (R - R_random) / (R_expert - R_random), averaged over tasks.\n\n",
+    let episodes = runs::episodes_text(&runs);
+    let mut md = format!(
+        "Final ground-truth return (policy mode, {episodes}), mean ± std over seeds (number of seeds); best per task in bold; scaled score = (R - R_random) / (R_expert - R_random), averaged over tasks.\n\n",
     );
     let mut csv = vec!["setting,algorithm,task,seeds,mean,std,scaled".to_string()];
     for (c, name) in [(&clean, "clean"), (&noisy, "noisy")] {
@@ -144,7 +149,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
             readme.push('\n');
         }
     }
-    readme.push_str(&format!("## Training curves\n\nGround-truth return of the policy's mode (10 episodes) against {}; mean ± std over seeds. Data: `curves.csv`.\n\n", args.x.label()));
+    readme.push_str(&format!("## Training curves\n\nGround-truth return of the policy's mode ({episodes}) against {}; mean ± std over seeds. Data: `curves.csv`.\n\n", args.x.label()));
     readme.push_str(&figures);
     let analysis = analyses(&out)?;
     if !analysis.is_empty() {

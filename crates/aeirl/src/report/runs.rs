@@ -48,10 +48,12 @@ pub struct RunResult {
     /// evaluation.
     pub env_steps: u64,
     pub counted_steps: Option<u64>,
+    /// Episodes per evaluation (`train.eval_episodes` of the run's config), if known.
+    pub eval_episodes: Option<usize>,
 }
 
 /// Reads every run folder under `dir` that has a `run.json` and an `eval.csv`, its curve against `x`.
-pub fn collect(dir: &Path, x: XAxis) -> Result<Vec<RunResult>> {
+pub fn collect(dir: &Path, x: XAxis, allow_nan: bool) -> Result<Vec<RunResult>> {
     let mut out = Vec::new();
     let entries =
         std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
@@ -59,7 +61,18 @@ pub fn collect(dir: &Path, x: XAxis) -> Result<Vec<RunResult>> {
     paths.sort();
     for run in paths {
         let (meta, evals) = (run.join("run.json"), run.join("eval.csv"));
+        let looks_like_a_run =
+            meta.is_file() || evals.is_file() || run.join("config.toml").is_file();
+        if !looks_like_a_run {
+            continue;
+        }
         if !meta.is_file() || !evals.is_file() {
+            let missing = if meta.is_file() {
+                "eval.csv"
+            } else {
+                "run.json"
+            };
+            tracing::warn!("{}: no {missing}; left out", run.display());
             continue;
         }
         let axes: BTreeMap<String, String> = serde_json::from_str(&std::fs::read_to_string(&meta)?)
@@ -72,7 +85,14 @@ pub fn collect(dir: &Path, x: XAxis) -> Result<Vec<RunResult>> {
         // A run that has just started has an empty eval.csv; one that has not finished is left out.
         let by_env_steps = match aeirl_train::metrics::evaluations(&evals) {
             Ok(c) if !c.is_empty() => c,
-            _ => continue,
+            Ok(_) => {
+                tracing::warn!("{}: no evaluation yet; left out", evals.display());
+                continue;
+            }
+            Err(e) => {
+                tracing::warn!("{}: unreadable ({e:#}); left out", evals.display());
+                continue;
+            }
         };
         // Runs from before step accounting have no counted_steps column.
         let counted: Option<Vec<u64>> =
@@ -99,6 +119,13 @@ pub fn collect(dir: &Path, x: XAxis) -> Result<Vec<RunResult>> {
             continue;
         }
         let final_return = curve.last().expect("not empty").1;
+        if !final_return.is_finite() && !allow_nan {
+            bail!(
+                "{}: the final evaluation return is {final_return} (a diverged run?); pass --allow-nan to report it as it is",
+                evals.display()
+            );
+        }
+        let eval_episodes = eval_episodes(&run);
         let initial_return = curve[0].1;
         let env_steps = by_env_steps.last().expect("not empty").0;
         let counted_steps = counted.and_then(|c| c.last().copied());
@@ -123,9 +150,29 @@ pub fn collect(dir: &Path, x: XAxis) -> Result<Vec<RunResult>> {
             curve,
             env_steps,
             counted_steps,
+            eval_episodes,
         });
     }
     Ok(out)
+}
+
+/// The episodes per evaluation a run's config says (`train.eval_episodes`), if it has a config.
+fn eval_episodes(run: &Path) -> Option<usize> {
+    let text = std::fs::read_to_string(run.join("config.toml")).ok()?;
+    let table: toml::Table = toml::from_str(&text).ok()?;
+    let n = table.get("train")?.get("eval_episodes")?.as_integer()?;
+    usize::try_from(n).ok()
+}
+
+/// How the runs' evaluations were averaged, for the report's text: "10 episodes", or the range.
+pub fn episodes_text(runs: &[RunResult]) -> String {
+    let counts: std::collections::BTreeSet<usize> =
+        runs.iter().filter_map(|r| r.eval_episodes).collect();
+    match (counts.first(), counts.last()) {
+        (Some(a), Some(b)) if a == b => format!("{a} episodes"),
+        (Some(a), Some(b)) => format!("{a} to {b} episodes"),
+        _ => "episodes as each run's config set".to_string(),
+    }
 }
 
 /// Training curves: per (setting, algo, task) and env step, mean and std over the seeds that
@@ -247,7 +294,7 @@ mod tests {
             r#"{"algo": "gail", "env": "hopper", "noise": "clean", "optimizer.gamma": "0.9999", "seed": "0"}"#,
             &format!("{header}0,5,1,0\n"),
         );
-        let mut runs = collect(dir.path(), XAxis::EnvSteps).unwrap();
+        let mut runs = collect(dir.path(), XAxis::EnvSteps, false).unwrap();
         // An ablation axis names its own row.
         let ablation = runs.pop().unwrap();
         assert_eq!(ablation.algo, "gail optimizer.gamma=0.9999");
@@ -265,6 +312,7 @@ mod tests {
                     curve: vec![(0, 10.0), (1000, 250.5)],
                     env_steps: 1000,
                     counted_steps: None,
+                    eval_episodes: None,
                 },
                 RunResult {
                     algo: "bc".into(),
@@ -276,6 +324,7 @@ mod tests {
                     curve: vec![(0, 7.0)],
                     env_steps: 0,
                     counted_steps: None,
+                    eval_episodes: None,
                 },
             ]
         );
@@ -295,7 +344,7 @@ mod tests {
             ]
         );
         // These runs predate step accounting: no counted-steps curves, said plainly.
-        let err = collect(dir.path(), XAxis::CountedSteps).unwrap_err();
+        let err = collect(dir.path(), XAxis::CountedSteps, false).unwrap_err();
         assert!(err.to_string().contains("--x env-steps"), "{err}");
     }
     #[test]
@@ -313,8 +362,8 @@ mod tests {
             "counted_steps,env_steps,eval/return_mean,eval/return_std,iteration\n0,0,5,1,0\n1000,3072,50,2,1\n",
         )
         .unwrap();
-        let by_env = collect(dir.path(), XAxis::EnvSteps).unwrap();
-        let by_counted = collect(dir.path(), XAxis::CountedSteps).unwrap();
+        let by_env = collect(dir.path(), XAxis::EnvSteps, false).unwrap();
+        let by_counted = collect(dir.path(), XAxis::CountedSteps, false).unwrap();
         assert_eq!(by_env[0].curve, vec![(0, 5.0), (3072, 50.0)]);
         assert_eq!(by_counted[0].curve, vec![(0, 5.0), (1000, 50.0)]);
         assert_eq!(

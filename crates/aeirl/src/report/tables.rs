@@ -169,13 +169,28 @@ pub type PaperTable = BTreeMap<(String, String, String), f64>;
 pub fn read_paper(file: &Path) -> Result<PaperTable> {
     let text =
         std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
+    let header = text.lines().next().unwrap_or_default();
+    if !header
+        .replace(' ', "")
+        .starts_with("setting,algorithm,task,mean")
+    {
+        bail!(
+            "{}: expected a CSV with the header setting,algorithm,task,mean[,std], found `{}`",
+            file.display(),
+            header.chars().take(60).collect::<String>()
+        );
+    }
     let mut out = PaperTable::new();
     for (i, line) in text.lines().enumerate().skip(1) {
         if line.trim().is_empty() || line.starts_with('#') {
             continue;
         }
         let f: Vec<&str> = line.split(',').map(str::trim).collect();
-        let Some(mean) = f.get(3).and_then(|m| m.parse::<f64>().ok()) else {
+        let Some(mean) = f
+            .get(3)
+            .and_then(|m| m.parse::<f64>().ok())
+            .filter(|m| m.is_finite())
+        else {
             bail!(
                 "{} line {}: expected setting,algorithm,task,mean[,std] with a numeric mean",
                 file.display(),
@@ -183,6 +198,9 @@ pub fn read_paper(file: &Path) -> Result<PaperTable> {
             );
         };
         out.insert((f[0].into(), f[1].into(), f[2].into()), mean);
+    }
+    if out.is_empty() {
+        bail!("{}: no rows under the header", file.display());
     }
     Ok(out)
 }

@@ -117,6 +117,11 @@ pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> 
                 }
             })
             .collect();
+        if runs.iter().any(|r: &RunSpec| r.name == name) {
+            bail!(
+                "the grid holds the run `{name}` twice (an axis lists a value twice?): each run needs its own folder"
+            );
+        }
         runs.push(RunSpec {
             name,
             layers,

@@ -26,7 +26,7 @@ mod slurm;
 pub use grid::{RunSpec, expand};
 pub use runner::summarize;
 
-use runner::{execute, prepare};
+use runner::{execute, prepare, resolve};
 use slurm::emit_slurm;
 
 use anyhow::{Context, Result, ensure};
@@ -153,11 +153,14 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     if args.dry_run {
         for r in &runs {
+            resolve(r)?;
             println!("{}", r.name);
         }
         println!("{} runs into {}", runs.len(), out.display());
         return Ok(());
     }
+    // One sweep per output folder at a time (a second would start the same runs).
+    let _lock = aeirl_train::RunDir::new(&out).lock()?;
     let mut prepared = Vec::with_capacity(runs.len());
     for r in &runs {
         let dir = out.join(&r.name);

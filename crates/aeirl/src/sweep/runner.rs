@@ -6,9 +6,8 @@ use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
-/// Writes the run's resolved config into its folder; returns the worker's `aeirl` arguments.
-pub(super) fn prepare(run: &RunSpec, dir: &Path) -> Result<Vec<String>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+/// The run's resolved config, checked as its worker will check it.
+pub(super) fn resolve(run: &RunSpec) -> Result<aeirl_core::config::RunConfig> {
     let config = run
         .layers
         .load()
@@ -16,6 +15,13 @@ pub(super) fn prepare(run: &RunSpec, dir: &Path) -> Result<Vec<String>> {
     config
         .validate_imitation()
         .with_context(|| format!("run {}", run.name))?;
+    Ok(config)
+}
+
+/// Writes the run's resolved config into its folder; returns the worker's `aeirl` arguments.
+pub(super) fn prepare(run: &RunSpec, dir: &Path) -> Result<Vec<String>> {
+    let config = resolve(run)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let requested = dir.join("requested.toml");
     std::fs::write(&requested, aeirl_core::config::to_toml(&config)?)?;
     let axes: serde_json::Map<String, serde_json::Value> = run
@@ -75,6 +81,64 @@ fn copy_tree(from: &Path, to: &Path) -> Result<()> {
     Ok(())
 }
 
+/// The signal (SIGTERM, SIGINT) that asked the sweep to stop, once one has.
+static STOP: std::sync::atomic::AtomicI32 = std::sync::atomic::AtomicI32::new(0);
+
+extern "C" fn on_stop(signal: libc::c_int) {
+    STOP.store(signal, std::sync::atomic::Ordering::SeqCst);
+}
+
+/// Makes SIGTERM and SIGINT ask the sweep to stop (see [`stop_workers`]) instead of killing it.
+fn catch_stop_signals() {
+    let handler = on_stop as extern "C" fn(libc::c_int) as libc::sighandler_t;
+    // SAFETY: the handler only stores to an atomic, which is async-signal-safe.
+    unsafe {
+        libc::signal(libc::SIGTERM, handler);
+        libc::signal(libc::SIGINT, handler);
+    }
+}
+
+fn stop_signal() -> Option<i32> {
+    match STOP.load(std::sync::atomic::Ordering::SeqCst) {
+        0 => None,
+        s => Some(s),
+    }
+}
+
+/// A worker gets SIGTERM when the sweep dies, however it dies (SIGKILL included), so that no run
+/// goes on writing into the sweep's folders unwatched.
+fn stop_with_parent(command: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    // SAFETY: prctl is async-signal-safe and touches no memory of the parent.
+    unsafe {
+        command.pre_exec(|| {
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+}
+
+/// Passes the stop signal on to every running worker, waits for them, and ends the sweep with an
+/// error that says how to go on (their runs resume from their saved state).
+fn stop_workers(running: &mut [(String, PathBuf, Child)], signal: i32) -> Result<()> {
+    for (_, _, child) in running.iter() {
+        // SAFETY: kill() on our own child's pid.
+        unsafe {
+            libc::kill(child.id() as libc::pid_t, signal);
+        }
+    }
+    for (name, _, child) in running.iter_mut() {
+        let _ = child.wait();
+        tracing::info!("stopped {name}");
+    }
+    bail!(
+        "the sweep was stopped by signal {signal} and stopped its {} running workers; run it again to resume them",
+        running.len()
+    )
+}
+
 /// Runs every unfinished run as a worker process, at most `jobs` at once.
 pub(super) fn execute(
     runs: &[(String, PathBuf, Vec<String>)],
@@ -82,6 +146,7 @@ pub(super) fn execute(
     summaries: Option<&Summaries>,
 ) -> Result<()> {
     let exe = std::env::current_exe()?;
+    catch_stop_signals();
     let (mut finished, mut failed) = (0usize, Vec::new());
     let summarized = |name: &str| summaries.is_some_and(|s| is_done(&s.dir.join(name)));
     let pending: Vec<_> = runs
@@ -101,11 +166,11 @@ pub(super) fn execute(
             let Some((name, dir, args)) = queue.next() else {
                 break;
             };
+            if let Some(signal) = stop_signal() {
+                return stop_workers(&mut running, signal);
+            }
             let mut args = args.clone();
-            let resume = dir
-                .join("checkpoint")
-                .join(aeirl_train::checkpoint::STATE_FILE)
-                .is_file();
+            let resume = aeirl_train::RunDir::new(dir).has_saved_state()?;
             if resume {
                 args.push("--resume".into());
             }
@@ -116,11 +181,14 @@ pub(super) fn execute(
                 .append(resume)
                 .truncate(!resume)
                 .open(dir.join("log.txt"))?;
-            let child = Command::new(&exe)
+            let mut command = Command::new(&exe);
+            command
                 .args(&args)
                 .stdout(log.try_clone()?)
                 .stderr(log)
-                .stdin(Stdio::null())
+                .stdin(Stdio::null());
+            stop_with_parent(&mut command);
+            let child = command
                 .spawn()
                 .with_context(|| format!("cannot start run {name}"))?;
             tracing::info!("started {name}");
@@ -130,6 +198,9 @@ pub(super) fn execute(
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(100));
+        if let Some(signal) = stop_signal() {
+            return stop_workers(&mut running, signal);
+        }
         let mut i = 0;
         while i < running.len() {
             if let Some(status) = running[i].2.try_wait()? {

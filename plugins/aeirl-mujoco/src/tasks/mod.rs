@@ -31,6 +31,12 @@ macro_rules! common_options {
         fn xml_file(&self) -> Option<&std::path::PathBuf> {
             self.xml_file.as_ref()
         }
+        fn bundled(&self) -> Self {
+            Self {
+                xml_file: None,
+                ..self.clone()
+            }
+        }
     };
 }
 pub(crate) use common_options;
@@ -41,7 +47,16 @@ macro_rules! task_plugin {
     ($config:ty, $id:literal, $summary:literal) => {
         #[aeirl_core::typetag::serde(name = $id)]
         impl aeirl_core::EnvConfig for $config {
+            fn validate(&self) -> anyhow::Result<()> {
+                use aeirl_core::check;
+                check::count("env.frame_skip", self.frame_skip as u64)?;
+                check::non_negative("env.reset_noise_scale", self.reset_noise_scale)?;
+                check::count("env.max_episode_steps", self.max_episode_steps as u64)?;
+                Ok(())
+            }
+
             fn build(&self) -> anyhow::Result<Box<dyn aeirl_core::Environment>> {
+                aeirl_core::EnvConfig::validate(self)?;
                 anyhow::ensure!(
                     self.max_episode_steps >= 1,
                     "{}: max_episode_steps must be at least 1",

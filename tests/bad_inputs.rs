@@ -1,0 +1,359 @@
+//! The corpus of bad inputs: every one is refused before anything runs, with exit status 2, no
+//! panic, and one `error:` line that names the offending key (and where its value came from) or file.
+
+mod common;
+use common::aeirl;
+use std::path::Path;
+use std::process::Output;
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The one `error:` line of a clean failure (exit status 2, no panic, no backtrace).
+fn clean_error(o: &Output, case: &str) -> String {
+    let err = stderr(o);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{case}: exit status; stderr: {err}"
+    );
+    assert!(
+        !err.contains("panicked") && !err.contains("backtrace"),
+        "{case}: {err}"
+    );
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(lines.len(), 1, "{case}: one error line: {err}");
+    lines[0].to_string()
+}
+
+/// A short imitation run of `algo` on InvertedPendulum with `extra` arguments, in `dir`.
+fn train(dir: &Path, algo: &str, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "train",
+        "--algo",
+        algo,
+        "--env",
+        "inverted_pendulum",
+        "--run-dir",
+        "run",
+        "--set",
+        "train.total_steps=2048",
+    ];
+    args.extend_from_slice(extra);
+    aeirl(&args, dir)
+}
+
+/// `--set key=value` overrides that must be refused, each with the text its error must contain
+/// (besides the key itself): (algorithm, override, expected).
+const BAD_SETS: &[(&str, &str, &str)] = &[
+    ("gail", "optimizer.network.hidden=[0]", "at least 1"),
+    ("gail", "optimizer.network.hidden=[]", "at least one width"),
+    ("gail", "reward.score.hidden=[0]", "at least 1"),
+    ("gail", "optimizer.network.obs_clip=-1", "> 0, not -1"),
+    ("gail", "optimizer.network.obs_clip=0", "> 0, not 0"),
+    ("gail", "optimizer.network.init_log_std=nan", "finite"),
+    ("gail", "optimizer.network.min_log_std=inf", "finite"),
+    ("gail", "optimizer.network.obs_min_std=-1", ">= 0"),
+    (
+        "gail",
+        "env.reset_noise_scale=inf",
+        "finite number >= 0, not inf",
+    ),
+    ("gail", "env.reset_noise_scale=nan", "not NaN"),
+    ("gail", "env.reset_noise_scale=-1", ">= 0, not -1"),
+    ("gail", "env.frame_skip=0", "at least 1"),
+    ("gail", "env.max_episode_steps=0", "at least 1"),
+    ("gail", "optimizer.gamma=2", "(0, 1], not 2"),
+    ("gail", "optimizer.gamma=-1", "(0, 1]"),
+    ("gail", "optimizer.gamma=0", "(0, 1], not 0"),
+    ("gail", "optimizer.lambda=5", "[0, 1], not 5"),
+    ("gail", "optimizer.lambda=-0.1", "[0, 1], not -0.1"),
+    ("gail", "optimizer.max_kl=nan", "> 0, not NaN"),
+    ("gail", "optimizer.max_kl=0", "> 0, not 0"),
+    ("gail", "optimizer.cg_iters=0", "at least 1"),
+    ("gail", "optimizer.cg_damping=-1", ">= 0"),
+    ("gail", "optimizer.fvp_subsample=0", "at least 1"),
+    ("gail", "optimizer.line_search_steps=0", "at least 1"),
+    ("gail", "optimizer.steps_per_update=0", "at least 1"),
+    ("gail", "optimizer.entropy_coef=nan", "finite"),
+    ("gail", "optimizer.vf_epochs=0", "at least 1"),
+    ("gail", "optimizer.vf_lr=0", "(0, 1], not 0"),
+    ("gail", "optimizer.vf_lr=inf", "(0, 1], not inf"),
+    ("gail", "optimizer.vf_minibatch=0", "at least 1"),
+    (
+        "gail",
+        "optimizer.gradient_variance_batches=1",
+        "no variance",
+    ),
+    ("gail", "reward.lr=1e30", "(0, 1]"),
+    ("gail", "reward.lr=0", "(0, 1], not 0"),
+    ("gail", "reward.lr=-1", "(0, 1], not -1"),
+    ("gail", "reward.lr=nan", "not NaN"),
+    ("gail", "reward.normalizer_min_std=-1", ">= 0"),
+    ("gail", "reward.gradient_penalty=-1", ">= 0"),
+    ("gail", "reward.weight_clip=0", "> 0"),
+    ("gail", "reward.divergence.entropy_coef=nan", "not NaN"),
+    ("gail", "reward.divergence.entropy_coef=-1", ">= 0"),
+    ("gail", "train.total_steps=0", "at least 1"),
+    ("gail", "train.eval_every=0", "at least 1"),
+    ("gail", "train.eval_episodes=0", "at least 1"),
+    ("gail", "train.checkpoint_every=0", "at least 1"),
+    ("gail", "vec_env.num_envs=0", "at least 1"),
+    ("gail", "vec_env.threads=0", "at least 1"),
+    ("gail", "imitation.g_steps=0", "at least 1"),
+    ("gail", "imitation.d_steps=0", "at least 1"),
+    ("gail", "imitation.policy_buffer=0", "at least 1"),
+    ("gail", "imitation.reward_batch=0", "at least 1"),
+    ("gail", "imitation.episodes=0", "at least 1"),
+    ("gail", "imitation.noise.sigma=-1", ">= 0, not -1"),
+    ("gail", "imitation.noise.sigma=nan", "not NaN"),
+    ("gail", "imitation.bc.lr=0", "(0, 1]"),
+    ("gail", "imitation.bc.batch_size=0", "at least 1"),
+    ("gail", "imitation.bc.train_fraction=0", "(0, 1], not 0"),
+    ("bc", "imitation.bc.iterations=0", "at least 1"),
+    ("aeirl", "reward.score.hidden=[]", "at least one width"),
+    ("aeirl-vae", "reward.score.latent=0", "at least 1"),
+    ("aeirl-vae", "reward.score.log_var_clamp=0", "> 0"),
+    ("aeirl-exp", "reward.divergence.floor=0", "(0, 1)"),
+    ("pwil", "reward.alpha=0", "> 0"),
+    ("pwil", "reward.horizon=0", "at least 1"),
+    ("pwil", "reward.subsampling=0", "at least 1"),
+    ("gail", "seed=-1", "u64"),
+    ("gail", "seed=18446744073709551615", "beyond the range"),
+    ("gail", "train.total_steps=abc", "expected u64"),
+    ("gail", "env.kind=Nope-v5", "unknown variant"),
+    ("gail", "optimizer.kind=nope", "unknown variant"),
+    ("gail", "nonsense.key=1", "unknown field"),
+];
+
+#[test]
+fn out_of_range_values_are_refused_naming_the_key_and_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    for (algo, set, expected) in BAD_SETS {
+        let key = set.split_once('=').unwrap().0;
+        let case = format!("{algo} --set {set}");
+        let line = clean_error(&train(dir.path(), algo, &["--set", set]), &case);
+        let named = key.split('.').next().unwrap();
+        assert!(
+            line.contains(&format!("`{key}`")) || line.contains(&format!("`{named}`")),
+            "{case}: the key: {line}"
+        );
+        assert!(line.contains(expected), "{case}: {line}");
+        assert!(line.contains("--set"), "{case}: the source: {line}");
+        assert!(!dir.path().join("run/checkpoint").exists(), "{case} ran");
+    }
+    // PPO's own settings.
+    for (set, expected) in [
+        ("optimizer.clip_range=0", "> 0"),
+        ("optimizer.learning_rate=2", "(0, 1]"),
+        ("optimizer.epochs=0", "at least 1"),
+        ("optimizer.minibatch=0", "at least 1"),
+    ] {
+        let line = clean_error(
+            &train(
+                dir.path(),
+                "gail",
+                &["--set", "optimizer.kind=ppo", "--set", set],
+            ),
+            set,
+        );
+        assert!(line.contains(expected), "ppo {set}: {line}");
+    }
+    assert!(
+        BAD_SETS.len() + 4 >= 60,
+        "the corpus keeps at least 60 cases"
+    );
+}
+
+#[test]
+fn a_bad_value_in_a_file_names_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("bad.toml"), "[optimizer]\ngamma = 1.5\n").unwrap();
+    let line = clean_error(
+        &train(dir.path(), "gail", &["--config", "bad.toml"]),
+        "file",
+    );
+    assert!(
+        line.contains("`optimizer.gamma`") && line.contains("bad.toml") && line.contains("1.5"),
+        "{line}"
+    );
+    // A folder or a missing file where a config file should be.
+    std::fs::create_dir(dir.path().join("folder.toml")).unwrap();
+    for name in ["folder.toml", "missing.toml"] {
+        let line = clean_error(&train(dir.path(), "gail", &["--config", name]), name);
+        assert!(line.contains(name), "{name}: {line}");
+    }
+    let line = clean_error(&train(dir.path(), "gail", &["--set", "noequals"]), "--set");
+    assert!(line.contains("key=value"), "{line}");
+}
+
+#[test]
+fn a_model_file_of_another_task_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    // One hinge and two motors: 2-d observations and 2-d actions, where InvertedPendulum has 4 and 1.
+    std::fs::write(
+        dir.path().join("other.xml"),
+        r#"<mujoco><worldbody><body><joint name="a" type="hinge"/><geom size="0.1"/></body></worldbody><actuator><motor joint="a"/><motor joint="a"/></actuator></mujoco>"#,
+    )
+    .unwrap();
+    let line = clean_error(
+        &train(dir.path(), "gail", &["--set", "env.xml_file=other.xml"]),
+        "xml_file",
+    );
+    assert!(
+        line.contains("env.xml_file") && line.contains("InvertedPendulum-v5 has 4 and 1"),
+        "{line}"
+    );
+}
+
+#[test]
+fn empty_and_malformed_datasets_are_invalid_everywhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let empty = dir.path().join("empty.npz");
+    aeirl_core::dataset::Dataset::new(4, 1)
+        .save(&empty)
+        .unwrap();
+    let line = clean_error(&aeirl(&["dataset", "empty.npz"], dir.path()), "dataset");
+    assert!(
+        line.contains("empty.npz") && line.contains("no transitions"),
+        "{line}"
+    );
+    let line = clean_error(
+        &train(
+            dir.path(),
+            "gail",
+            &["--set", "imitation.dataset=empty.npz"],
+        ),
+        "train on empty",
+    );
+    assert!(line.contains("no transitions"), "{line}");
+    std::fs::write(dir.path().join("garbage.npz"), "not a zip file").unwrap();
+    let line = clean_error(&aeirl(&["dataset", "garbage.npz"], dir.path()), "garbage");
+    assert!(line.contains("garbage.npz"), "{line}");
+}
+
+#[test]
+fn a_resume_with_another_config_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = train(dir.path(), "gail", &["--set", "train.eval_every=1024"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let line = clean_error(
+        &train(
+            dir.path(),
+            "gail",
+            &["--set", "train.eval_every=1024", "--seed", "1", "--resume"],
+        ),
+        "resume with another seed",
+    );
+    assert!(
+        line.contains("`seed` was 0") && line.contains("config.toml"),
+        "{line}"
+    );
+    // The run's own config may be extended.
+    let o = train(
+        dir.path(),
+        "gail",
+        &[
+            "--set",
+            "train.eval_every=1024",
+            "--set",
+            "train.total_steps=3072",
+            "--resume",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // And `--resume --run-dir` alone continues with the run's own config.
+    let o = aeirl(&["train", "--run-dir", "run", "--resume"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn report_refuses_a_malformed_paper_file_and_nan_returns_and_warns_about_skipped_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs = dir.path().join("runs");
+    let write_run = |name: &str, ret: &str| {
+        let d = runs.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(
+            d.join("run.json"),
+            r#"{"algo": "gail", "env": "hopper", "noise": "clean", "seed": "0"}"#,
+        )
+        .unwrap();
+        std::fs::write(
+            d.join("eval.csv"),
+            format!("env_steps,eval/return_mean,eval/return_std,iteration\n0,{ret},0,0\n"),
+        )
+        .unwrap();
+        std::fs::write(d.join("done"), "").unwrap();
+    };
+    write_run("gail-hopper-clean-s0", "100");
+    // A run folder with a garbage eval.csv, one without run.json.
+    let garbage = runs.join("garbage");
+    std::fs::create_dir_all(&garbage).unwrap();
+    std::fs::write(garbage.join("run.json"), "{}").unwrap();
+    std::fs::write(garbage.join("eval.csv"), "\u{0}\u{1}nonsense").unwrap();
+    std::fs::create_dir_all(runs.join("orphan")).unwrap();
+    std::fs::write(runs.join("orphan/config.toml"), "").unwrap();
+    std::fs::write(dir.path().join("paper.csv"), "nothing,like,a,table\n").unwrap();
+    let line = clean_error(
+        &aeirl(
+            &["report", "runs", "--paper", "paper.csv", "--out", "out"],
+            dir.path(),
+        ),
+        "paper",
+    );
+    assert!(
+        line.contains("paper.csv") && line.contains("header"),
+        "{line}"
+    );
+    let o = aeirl(&["report", "runs", "--out", "out"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("garbage") && err.contains("orphan") && err.contains("left out"),
+        "one warning per skipped run: {err}"
+    );
+    write_run("gail-hopper-clean-s1", "NaN");
+    let line = clean_error(
+        &aeirl(&["report", "runs", "--out", "out"], dir.path()),
+        "nan",
+    );
+    assert!(
+        line.contains("NaN") && line.contains("--allow-nan"),
+        "{line}"
+    );
+    let o = aeirl(
+        &["report", "runs", "--out", "out", "--allow-nan"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn sweeps_refuse_repeated_grid_points_and_dry_runs_check_what_runs_check() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("twice.toml"),
+        "[grid]\nalgo = [\"gail\"]\nenv = [\"inverted_pendulum\"]\nseed = [0, 0]\n",
+    )
+    .unwrap();
+    let line = clean_error(
+        &aeirl(
+            &["sweep", "--config", "twice.toml", "--dry-run"],
+            dir.path(),
+        ),
+        "twice",
+    );
+    assert!(line.contains("twice"), "{line}");
+    std::fs::write(
+        dir.path().join("bad.toml"),
+        "[grid]\nalgo = [\"gail\"]\nenv = [\"inverted_pendulum\"]\noptimizer.gamma = [0.99, 2.0]\n",
+    )
+    .unwrap();
+    let line = clean_error(
+        &aeirl(&["sweep", "--config", "bad.toml", "--dry-run"], dir.path()),
+        "dry run",
+    );
+    assert!(line.contains("optimizer.gamma"), "{line}");
+}

@@ -1,0 +1,212 @@
+//! Runs that never lie: SIGKILL at any moment and `--resume` loses at most one iteration and logs
+//! every iteration once; one writer per run folder; a killed sweep leaves no worker behind.
+
+mod common;
+use common::{aeirl, config_dir};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const TOTAL_ITERATIONS: u64 = 12;
+
+fn args(resume: bool) -> Vec<&'static str> {
+    let mut a = vec![
+        "train",
+        "--algo",
+        "gail",
+        "--env",
+        "InvertedPendulum-v5",
+        "--run-dir",
+        "run",
+        "--set",
+        "train.total_steps=36864",
+        "--set",
+        "train.checkpoint_every=9216",
+        "--set",
+        "train.eval_every=3072",
+        "--set",
+        "train.eval_episodes=2",
+    ];
+    if resume {
+        a.push("--resume");
+    }
+    a
+}
+
+fn spawn(args: &[&str], dir: &Path) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_aeirl"))
+        .args(args)
+        .current_dir(dir)
+        .env("AEIRL_CONFIG_DIR", config_dir())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// The rows of a CSV file (0 if it does not exist yet).
+fn rows(file: &Path) -> u64 {
+    std::fs::read_to_string(file)
+        .map(|t| t.lines().count().saturating_sub(1) as u64)
+        .unwrap_or(0)
+}
+
+fn column(file: &Path, column: &str) -> Vec<f64> {
+    aeirl_train::metrics::read_columns(file, &[column])
+        .unwrap()
+        .into_iter()
+        .map(|row| row[0])
+        .collect()
+}
+
+/// Waits until `ready` holds (panicking after a minute, or if `child` ends first).
+fn wait_for(child: &mut Child, mut ready: impl FnMut() -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !ready() {
+        assert!(Instant::now() < deadline, "no progress");
+        assert!(child.try_wait().unwrap().is_none(), "ended early");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+#[test]
+fn sigkill_at_any_moment_then_resume_loses_at_most_one_iteration_and_logs_each_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let metrics = run.join("metrics.csv");
+    // Killed before its first iteration ends (nothing saved yet), then after 1, 4 and 7 logged
+    // iterations: between checkpoints, just after one, and mid-way, each time in a resumed process.
+    for (i, after_rows) in [0u64, 1, 4, 7].into_iter().enumerate() {
+        let mut child = spawn(&args(i > 0), dir.path());
+        wait_for(&mut child, || {
+            if after_rows == 0 {
+                run.join(".lock").is_file()
+            } else {
+                rows(&metrics) >= after_rows
+            }
+        });
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let logged = rows(&metrics);
+        let saved = aeirl_train::checkpoint::newest(&aeirl_train::RunDir::new(&run).saved_states())
+            .unwrap()
+            .map_or(0, |(_, s)| s.iteration);
+        assert!(
+            saved + 1 >= logged,
+            "killed with {logged} iterations logged, {saved} saved: lost more than one"
+        );
+    }
+    let o = aeirl(&args(true), dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let iterations = column(&metrics, "iteration");
+    let expected: Vec<f64> = (1..=TOTAL_ITERATIONS).map(|i| i as f64).collect();
+    assert_eq!(iterations, expected, "each iteration once, in order");
+    let evals = column(&run.join("eval.csv"), "iteration");
+    assert!(
+        evals.windows(2).all(|w| w[0] < w[1]),
+        "each evaluation once, in order: {evals:?}"
+    );
+    assert_eq!(
+        (evals.first(), evals.last()),
+        (Some(&0.0), Some(&(TOTAL_ITERATIONS as f64)))
+    );
+    // The report sees one run, one seed.
+    std::fs::write(
+        run.join("run.json"),
+        r#"{"algo": "gail", "env": "inverted_pendulum", "noise": "clean", "seed": "0"}"#,
+    )
+    .unwrap();
+    std::fs::write(run.join("done"), "").unwrap();
+    let o = aeirl(&["report", ".", "--out", "report"], dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let tables = std::fs::read_to_string(dir.path().join("report/tables.csv")).unwrap();
+    let row = tables
+        .lines()
+        .find(|l| l.starts_with("clean,gail,inverted_pendulum,"))
+        .unwrap_or_else(|| panic!("{tables}"));
+    assert_eq!(row.split(',').nth(3), Some("1"), "one seed: {row}");
+}
+
+#[test]
+fn a_second_writer_of_a_run_folder_is_refused_naming_the_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut first = spawn(&args(false), dir.path());
+    wait_for(&mut first, || rows(&run.join("metrics.csv")) >= 1);
+    let o = aeirl(&args(true), dir.path());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!(
+            "in use by another aeirl process (pid {})",
+            first.id()
+        )),
+        "{err}"
+    );
+    first.kill().unwrap();
+    first.wait().unwrap();
+    // The lock died with its holder.
+    let o = aeirl(&args(true), dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// Whether process `pid` is still running (a zombie counts as gone).
+fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .map(|s| s.split_whitespace().nth(2).is_none_or(|state| state != "Z"))
+        .unwrap_or(false)
+}
+
+/// The pid in a run folder's lock, once a worker holds it.
+fn worker_pid(run: &Path) -> Option<u32> {
+    std::fs::read_to_string(run.join(".lock"))
+        .ok()?
+        .trim()
+        .parse()
+        .ok()
+}
+
+fn wait_gone(pid: u32) -> bool {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while Instant::now() < deadline {
+        if !alive(pid) {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+#[test]
+fn a_killed_sweep_leaves_no_worker_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("sweep.toml"),
+        "out_dir = \"sweep\"\n[grid]\nalgo = [\"gail\"]\nenv = [\"inverted_pendulum\"]\nseed = [0]\n[set]\ntrain.total_steps = 1_000_000\n",
+    )
+    .unwrap();
+    let run = dir.path().join("sweep/gail-inverted_pendulum-s0");
+    for signal in ["KILL", "TERM"] {
+        let mut sweep = spawn(&["sweep", "--config", "sweep.toml"], dir.path());
+        let (mut pid, sweep_pid) = (None, sweep.id());
+        wait_for(&mut sweep, || {
+            pid = worker_pid(&run).filter(|&p| p != sweep_pid && alive(p));
+            pid.is_some() && rows(&run.join("metrics.csv")) >= 1
+        });
+        let pid = pid.unwrap();
+        let status = Command::new("kill")
+            .args([format!("-{signal}"), sweep.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let ended = sweep.wait().unwrap();
+        assert!(
+            !ended.success(),
+            "SIG{signal}: the sweep reports it was stopped"
+        );
+        assert!(
+            wait_gone(pid),
+            "SIG{signal}: worker {pid} outlived its sweep"
+        );
+    }
+}
