@@ -55,3 +55,50 @@ pub fn train_pendulum_seeded(
         aeirl_train::Objective::Imitation,
     )
 }
+
+/// A Python virtual environment under the build's scratch folder with `packages` (pinned
+/// `name==version` requirements) installed from PyPI, made once and reused; returns its
+/// interpreter. Fails with the pip output if the packages cannot be installed.
+pub fn python_venv(name: &str, packages: &[&str]) -> PathBuf {
+    static MADE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_at_a_time = MADE.lock().unwrap_or_else(|e| e.into_inner());
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("python")
+        .join(name);
+    let python = dir.join("bin/python");
+    let stamp = dir.join("installed.txt");
+    let wanted = packages.join("\n");
+    if std::fs::read_to_string(&stamp).ok().as_deref() == Some(wanted.as_str()) {
+        return python;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let interpreter = std::env::var("AEIRL_PYTHON").unwrap_or_else(|_| "python3".into());
+    let o = Command::new(&interpreter)
+        .args(["-m", "venv"])
+        .arg(&dir)
+        .output()
+        .expect("python3 runs");
+    assert!(
+        o.status.success(),
+        "python3 -m venv: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = Command::new(&python)
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+        ])
+        .args(packages)
+        .output()
+        .expect("pip runs");
+    assert!(
+        o.status.success(),
+        "pip install {packages:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    std::fs::write(&stamp, wanted).unwrap();
+    python
+}

@@ -101,6 +101,9 @@ pub struct TrainConfig {
     pub snapshot_every: u64,
     /// The unit of `eval_every`, `checkpoint_every` and `snapshot_every` (as `unit`).
     pub cadence_unit: StepUnit,
+    /// Also write every logged row as TensorBoard scalars into `<run>/tensorboard/` (at the row's
+    /// env step; behaviour cloning's at its iteration).
+    pub tensorboard: bool,
 }
 
 /// How training time is counted. Every run logs all three (`env_steps`, `counted_steps`,
@@ -139,6 +142,7 @@ impl Default for TrainConfig {
             snapshot_every: 0,
             unit: StepUnit::EnvSteps,
             cadence_unit: StepUnit::EnvSteps,
+            tensorboard: true,
         }
     }
 }

@@ -61,7 +61,8 @@ impl Run {
             CsvLog::resume(&bc_file, "bc/iteration", self.state.iteration as f64)?
         } else {
             CsvLog::open(&bc_file, false)?
-        };
+        }
+        .mirrored(self.events.clone(), "bc/iteration");
         let bar = crate::progress::bar(iterations as u64, "BC steps");
         bar.set_position(first as u64 - 1);
         let (start, wall_before) = (Instant::now(), self.state.wall_seconds);

@@ -19,6 +19,7 @@ pub mod replay;
 mod reward_update;
 mod run;
 pub mod run_dir;
+pub mod tensorboard;
 pub mod trainer;
 
 pub use checkpoint::TrainerState;

@@ -2,6 +2,7 @@
 //! line per row, appended to on resume (after cutting the rows a resumed run redoes); and reading
 //! columns back.
 
+use crate::tensorboard::SharedEvents;
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
 use std::fs::{File, OpenOptions};
@@ -13,7 +14,12 @@ pub struct CsvLog {
     path: PathBuf,
     columns: Option<Vec<String>>,
     file: File,
+    /// Where every row also goes as TensorBoard scalars, and the column that is their step.
+    mirror: Option<(SharedEvents, &'static str)>,
 }
+
+/// Columns that say where a row is, not what was measured: not sent to TensorBoard as scalars.
+const POSITION_COLUMNS: [&str; 4] = ["env_steps", "iteration", "counted_steps", "bc/iteration"];
 
 impl CsvLog {
     /// Opens `path`; with `append`, keeps its rows (and its columns), else starts it afresh.
@@ -39,7 +45,14 @@ impl CsvLog {
             path: path.to_path_buf(),
             columns,
             file,
+            mirror: None,
         })
+    }
+
+    /// Also writes every row into `events` as scalars at the step the row's `step` column holds.
+    pub fn mirrored(mut self, events: Option<SharedEvents>, step: &'static str) -> Self {
+        self.mirror = events.map(|e| (e, step));
+        self
     }
 
     /// Opens the log of a resumed run for appending, after cutting it back to the checkpoint: only
@@ -92,6 +105,18 @@ impl CsvLog {
         writeln!(self.file, "{}", line.join(","))
             .with_context(|| format!("cannot write {}", self.path.display()))?;
         self.file.flush()?;
+        if let Some((events, step)) = &self.mirror
+            && let Some(&at) = row.get(*step)
+        {
+            let scalars = row
+                .iter()
+                .filter(|(k, _)| !POSITION_COLUMNS.contains(&k.as_str()))
+                .map(|(k, v)| (k.as_str(), *v));
+            events
+                .lock()
+                .expect("no panic while holding the event file")
+                .scalars(at as u64, scalars)?;
+        }
         Ok(())
     }
 

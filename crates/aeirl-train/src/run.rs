@@ -38,6 +38,8 @@ pub(crate) struct Run {
     pub(crate) schedule: Schedule,
     /// An off-policy learner's replay buffer (saved with the checkpoint, not with `best/`).
     pub(crate) replay: Option<ReplayBuffer>,
+    /// The run's TensorBoard event file (`train.tensorboard`), which every log mirrors its rows to.
+    pub(crate) events: Option<crate::tensorboard::SharedEvents>,
 }
 
 /// What the main loop carries from one iteration to the next.
@@ -201,7 +203,8 @@ impl Run {
             CsvLog::resume(&metrics_file, "iteration", self.state.iteration as f64)?
         } else {
             CsvLog::open(&metrics_file, false)?
-        };
+        }
+        .mirrored(self.events.clone(), "env_steps");
         let train = &config.train;
         let demo_sigma = if config.imitation.net_of_demonstration_noise {
             config.imitation.noise.sigma_for(&env.spec().id)

@@ -5,6 +5,7 @@
 //! <run>/metrics.csv      one row per iteration
 //! <run>/eval.csv         one row per evaluation
 //! <run>/bc.csv           behaviour cloning's losses
+//! <run>/tensorboard/     the same rows as TensorBoard event files (`train.tensorboard`)
 //! <run>/checkpoint/      the latest resume state (learner, reward model in reward/, trainer.json)
 //! <run>/best/            the state of the best evaluation so far
 //! <run>/snapshots/<env steps, 9 digits>/   policy snapshots (train.snapshot_every)
@@ -62,6 +63,9 @@ impl RunDir {
     }
     pub fn last_good(&self) -> PathBuf {
         self.0.join(".last_good")
+    }
+    pub fn tensorboard(&self) -> PathBuf {
+        self.0.join("tensorboard")
     }
     pub fn snapshots(&self) -> PathBuf {
         self.0.join(SNAPSHOTS_DIR)

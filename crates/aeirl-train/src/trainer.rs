@@ -15,6 +15,7 @@ use crate::metrics::CsvLog;
 use crate::replay::ReplayBuffer;
 use crate::run::Run;
 use crate::run_dir::{REPLAY_DIR, REWARD_DIR, RunDir};
+use crate::tensorboard::EventFile;
 use aeirl_core::PolicyOptimizer;
 use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
@@ -191,12 +192,19 @@ impl Trainer {
         std::fs::write(dir.config(), aeirl_core::config::to_toml(&config)?)
             .with_context(|| format!("cannot write {}", dir.config().display()))?;
         let eval_file = dir.evaluations();
+        let events = match config.train.tensorboard {
+            true => Some(
+                EventFile::create(&dir.tensorboard(), resume.then_some(state.env_steps))?.shared(),
+            ),
+            false => None,
+        };
         let (evals, evaluations) = if resume {
             let log = CsvLog::resume(&eval_file, "iteration", state.iteration as f64)?;
             (log, crate::metrics::evaluations(&eval_file)?)
         } else {
             (CsvLog::open(&eval_file, false)?, Vec::new())
         };
+        let evals = evals.mirrored(events.clone(), "env_steps");
         let guard = Guard {
             last_good: dir.last_good(),
             checkpoint: dir.checkpoint(),
@@ -212,6 +220,7 @@ impl Trainer {
             evaluations,
             schedule,
             replay,
+            events,
         };
         if let Some(data) = &demonstrations {
             let bc = run.config.imitation.bc.clone();

@@ -1,0 +1,148 @@
+//! TensorBoard sees what the CSV logs hold: every run's event files, read back by the `tensorboard`
+//! package itself, give each logged scalar at its env step, once, with the CSV's value (as float32),
+//! also after a resume that redoes iterations.
+
+mod common;
+use common::{aeirl, python_venv};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+const READ: &str = r#"
+import json, sys
+from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+acc = EventAccumulator(sys.argv[1], size_guidance={"scalars": 0})
+acc.Reload()
+print(json.dumps({t: [[e.step, e.value] for e in acc.Scalars(t)] for t in acc.Tags()["scalars"]}))
+"#;
+
+/// tag -> [(step, value)] as TensorBoard reads the run's event files.
+fn tensorboard_scalars(run: &Path) -> BTreeMap<String, Vec<(u64, f64)>> {
+    let python = python_venv("tensorboard", &["tensorboard==2.18.0"]);
+    let o = std::process::Command::new(python)
+        .args(["-c", READ])
+        .arg(run.join("tensorboard"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+/// tag -> [(env step, value as float32)] of every measured column of a run's CSV log.
+fn csv_scalars(file: &Path, out: &mut BTreeMap<String, Vec<(u64, f64)>>) {
+    let text = std::fs::read_to_string(file).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let step = header.iter().position(|h| *h == "env_steps").unwrap();
+    for line in lines {
+        let fields: Vec<&str> = line.split(',').collect();
+        let at: u64 = fields[step].parse::<f64>().unwrap() as u64;
+        for (h, f) in header.iter().zip(&fields) {
+            if ["env_steps", "iteration", "counted_steps"].contains(h) || f.is_empty() {
+                continue;
+            }
+            let v = f.parse::<f64>().unwrap() as f32 as f64;
+            out.entry(h.to_string()).or_default().push((at, v));
+        }
+    }
+}
+
+fn train(dir: &Path, total: u64, resume: bool) {
+    let total = format!("train.total_steps={total}");
+    let mut args = vec![
+        "train",
+        "--algo",
+        "gail",
+        "--env",
+        "inverted_pendulum",
+        "--run-dir",
+        "run",
+        "--set",
+        &total,
+        "--set",
+        "train.eval_every=3072",
+        "--set",
+        "train.checkpoint_every=3072",
+        "--set",
+        "train.eval_episodes=2",
+    ];
+    if resume {
+        args.push("--resume");
+    }
+    let o = aeirl(&args, dir);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+#[test]
+fn tensorboard_reads_every_logged_scalar_once_with_the_csv_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    train(dir.path(), 3072, false);
+    // Keep the state after iteration 1, run on to iteration 3, then go back to iteration 1 and
+    // redo 2 and 3: their first rows in the event files are orphans TensorBoard must drop.
+    let copy = |from: &Path, to: &Path| {
+        std::fs::create_dir_all(to).unwrap();
+        for e in std::fs::read_dir(from).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_file() {
+                std::fs::copy(&p, to.join(p.file_name().unwrap())).unwrap();
+            }
+        }
+    };
+    copy(&run.join("checkpoint"), &dir.path().join("kept"));
+    copy(
+        &run.join("checkpoint/reward"),
+        &dir.path().join("kept/reward"),
+    );
+    train(dir.path(), 9216, true);
+    std::fs::remove_dir_all(run.join("checkpoint")).unwrap();
+    copy(&dir.path().join("kept"), &run.join("checkpoint"));
+    copy(
+        &dir.path().join("kept/reward"),
+        &run.join("checkpoint/reward"),
+    );
+    train(dir.path(), 9216, true);
+    let files = std::fs::read_dir(run.join("tensorboard")).unwrap().count();
+    assert_eq!(files, 3, "one event file per process");
+
+    let mut expected = BTreeMap::new();
+    csv_scalars(&run.join("metrics.csv"), &mut expected);
+    csv_scalars(&run.join("eval.csv"), &mut expected);
+    let got = tensorboard_scalars(&run);
+    assert!(
+        expected.contains_key("eval/return_mean") && expected.contains_key("losses/value_loss")
+    );
+    assert_eq!(
+        got.keys().collect::<Vec<_>>(),
+        expected.keys().collect::<Vec<_>>(),
+        "the same tags"
+    );
+    let as_f32 = |rows: &[(u64, f64)]| -> Vec<(u64, f32)> {
+        rows.iter().map(|&(s, v)| (s, v as f32)).collect()
+    };
+    for (tag, rows) in &expected {
+        assert_eq!(
+            as_f32(&got[tag]),
+            as_f32(rows),
+            "{tag}: each step once, the CSV's value"
+        );
+    }
+    // Switched off, no event files.
+    let o = aeirl(
+        &[
+            "train",
+            "--algo",
+            "gail",
+            "--env",
+            "inverted_pendulum",
+            "--run-dir",
+            "off",
+            "--set",
+            "train.total_steps=1024",
+            "--set",
+            "train.tensorboard=false",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!dir.path().join("off/tensorboard").exists());
+}
