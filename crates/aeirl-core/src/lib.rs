@@ -5,6 +5,7 @@ pub mod check;
 pub mod config;
 pub mod dataset;
 pub mod env;
+pub mod export;
 pub mod imitation;
 pub mod normalize;
 pub mod npz;

@@ -149,6 +149,12 @@ pub trait PolicyOptimizer: Send {
         Stats::new()
     }
 
+    /// The policy as plain arrays (what acting in its mode needs: networks, normaliser), for use
+    /// outside aeirl; `None` if the learner cannot export one.
+    fn export_policy(&self) -> Option<crate::export::PolicyExport> {
+        None
+    }
+
     /// The policy as a target of behaviour cloning, if this optimiser's policy can be trained on
     /// demonstrated actions.
     fn cloning(&mut self) -> Option<&mut dyn CloningTarget> {

@@ -39,6 +39,9 @@ enum Command {
     },
     /// Imitate demonstrations: a reward model learned adversarially (AEIRL, GAIL, ...), PWIL, or BC.
     Train(crate::train::TrainArgs),
+    /// Write a trained policy as safetensors (arrays and metadata), to act with outside aeirl
+    /// (`scripts/load_policy.py` loads it with numpy).
+    Export(crate::export::ExportArgs),
     /// The paper's tables (Markdown, CSV) and scaled scores from a folder of runs.
     Report(crate::report::ReportArgs),
     /// The paper's analyses of trained runs: t-SNE of the reward's latent space, reward denseness,
@@ -81,6 +84,7 @@ pub fn main() -> Result<()> {
         Command::Expert { what } => crate::expert::run(&what),
         Command::Sweep(args) => crate::sweep::run(&args),
         Command::Report(args) => crate::report::run(&args),
+        Command::Export(args) => crate::export::run(&args),
         Command::Analyze { what } => crate::analysis::run(&what),
         Command::Train(args) => {
             crate::train::train(&args, aeirl_train::Objective::Imitation).map(|_| ())

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod cli;
 pub mod example;
 pub mod expert;
+pub mod export;
 pub mod logging;
 pub mod plot;
 pub mod plugins;

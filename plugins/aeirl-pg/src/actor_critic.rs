@@ -422,6 +422,68 @@ impl ActorCritic {
         self.policy_inf.log_prob(obs_norm, actions)
     }
 
+    /// The policy's mode as plain arrays: the normaliser (`obs_mean`, `obs_scale`, float64: an
+    /// observation becomes clip((x - mean) * scale, +-obs_clip), rounded to float32), each layer of
+    /// the mean network (`mean.{i}.weight` (in, out), `mean.{i}.bias`, tanh between layers) and
+    /// `log_std`.
+    pub fn export_policy(&self) -> aeirl_core::export::PolicyExport {
+        use aeirl_core::export::{ExportData, PolicyExport};
+        let mut out = PolicyExport::default();
+        let normalize = self.config.normalize_observations;
+        let rms = &self.obs_rms;
+        let (mean, scale): (Vec<f64>, Vec<f64>) = if normalize {
+            (
+                rms.mean.clone(),
+                rms.var
+                    .iter()
+                    .map(|v| 1.0 / (v + 1e-8).sqrt().max(rms.min_std))
+                    .collect(),
+            )
+        } else {
+            (vec![0.0; self.obs_dim], vec![1.0; self.obs_dim])
+        };
+        out.push("obs_mean", vec![self.obs_dim], ExportData::F64(mean));
+        out.push("obs_scale", vec![self.obs_dim], ExportData::F64(scale));
+        let layers = &self.policy_inf.mean.layers;
+        for (i, layer) in layers.iter().enumerate() {
+            let w = layer.weight.val();
+            let dims = w.dims().to_vec();
+            out.push(
+                format!("mean.{i}.weight"),
+                dims.clone(),
+                ExportData::F32(values(w)),
+            );
+            let bias = match &layer.bias {
+                Some(b) => values(b.val()),
+                None => vec![0.0; dims[1]],
+            };
+            out.push(
+                format!("mean.{i}.bias"),
+                vec![dims[1]],
+                ExportData::F32(bias),
+            );
+        }
+        out.push(
+            "log_std",
+            vec![self.act_dim],
+            ExportData::F32(values(self.policy_inf.log_std.val())),
+        );
+        out.meta("format", "aeirl-gaussian-mlp/1");
+        out.meta("activation", "tanh");
+        out.meta("layers", layers.len());
+        out.meta("obs_dim", self.obs_dim);
+        out.meta("act_dim", self.act_dim);
+        out.meta(
+            "obs_clip",
+            if normalize {
+                self.config.obs_clip
+            } else {
+                f32::INFINITY
+            },
+        );
+        out
+    }
+
     pub fn weight_norms(&self) -> aeirl_core::Stats {
         aeirl_core::Stats::from([
             (

@@ -457,6 +457,10 @@ impl PolicyOptimizer for Trpo {
         self.ac.load(dir)
     }
 
+    fn export_policy(&self) -> Option<aeirl_core::export::PolicyExport> {
+        Some(self.ac.export_policy())
+    }
+
     fn weight_norms(&self) -> Stats {
         self.ac.weight_norms()
     }
