@@ -192,9 +192,16 @@ impl Dataset {
         npz::write_npz(path, &self.to_arrays())
     }
 
-    /// Reads and validates a dataset; with `spec`, also checks that it belongs to that task.
+    /// Reads and validates a dataset; with `spec`, also checks that it belongs to that task. The
+    /// format comes from the path: a Minari dataset folder or an HDF5 file (Minari or D4RL layout,
+    /// see [`crate::hdf5`]), else this project's `.npz`.
     pub fn load(path: &Path, spec: Option<&EnvSpec>) -> Result<Self> {
-        let arrays = npz::read_npz(path)?;
+        let arrays = if path.is_dir() || crate::hdf5::is_hdf5(path) {
+            crate::hdf5::read(path)
+                .with_context(|| format!("invalid dataset {}", path.display()))?
+        } else {
+            npz::read_npz(path)?
+        };
         Self::from_arrays(&arrays, spec)
             .with_context(|| format!("invalid dataset {}", path.display()))
     }

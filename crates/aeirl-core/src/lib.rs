@@ -6,6 +6,7 @@ pub mod config;
 pub mod dataset;
 pub mod env;
 pub mod export;
+pub mod hdf5;
 pub mod imitation;
 pub mod normalize;
 pub mod npz;

@@ -1,0 +1,261 @@
+//! Demonstrations in HDF5, the formats researchers already have, read with a pure-Rust HDF5 decoder
+//! (nothing to install):
+//!
+//! - **Minari** (Farama, D4RL's successor): a dataset folder with `data/main_data.hdf5` (or the file
+//!   itself), one group `episode_<id>` per episode holding `observations` (T+1, obs_dim), `actions`
+//!   (T, act_dim), `rewards`, `terminations` and `truncations` (T); the task in the root attribute
+//!   `env_spec` (JSON) or in the `metadata.json` beside the file.
+//! - **D4RL**: one file of flat arrays `observations` (N, obs_dim), `actions`, `rewards`, `terminals`,
+//!   `timeouts` (N), optionally `next_observations`; episodes end where `terminals | timeouts`.
+//!
+//! Both become the arrays of [`Dataset`](crate::dataset::Dataset)'s own format (its D4RL keys), which
+//! validate them as they validate an `.npz`.
+
+use crate::npz::{Array, Arrays};
+use anyhow::{Context, Result, bail, ensure};
+use hdf5_pure::{AttrValue, File};
+use std::path::{Path, PathBuf};
+
+/// The first bytes of every HDF5 file (at offset 0 for the files h5py and Minari write).
+pub const SIGNATURE: &[u8; 8] = b"\x89HDF\r\n\x1a\n";
+
+/// Whether `path` starts like an HDF5 file.
+pub fn is_hdf5(path: &Path) -> bool {
+    let mut head = [0u8; 8];
+    std::fs::File::open(path)
+        .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+        .is_ok()
+        && &head == SIGNATURE
+}
+
+/// The HDF5 file of a Minari dataset folder, or `path` itself.
+pub fn minari_file(path: &Path) -> PathBuf {
+    if path.is_dir() {
+        path.join("data").join("main_data.hdf5")
+    } else {
+        path.to_path_buf()
+    }
+}
+
+/// Reads a Minari or D4RL HDF5 file (or a Minari dataset folder) into a dataset's arrays.
+pub fn read(path: &Path) -> Result<Arrays> {
+    let file_path = minari_file(path);
+    ensure!(
+        file_path.is_file(),
+        "{} is not a Minari dataset folder (no data/main_data.hdf5)",
+        path.display()
+    );
+    let file = File::open(&file_path)
+        .map_err(|e| anyhow::anyhow!("{e}"))
+        .with_context(|| format!("{} is not a readable HDF5 file", file_path.display()))?;
+    let root = file.root();
+    let datasets = root.datasets().map_err(h5)?;
+    let groups = root.groups().map_err(h5)?;
+    if datasets.iter().any(|d| d == "observations") {
+        read_d4rl(&file)
+    } else if groups.iter().any(|g| g.starts_with("episode_")) {
+        read_minari(&file, path)
+    } else {
+        bail!(
+            "neither a D4RL file (a root dataset `observations`) nor a Minari one (groups `episode_<id>`): found datasets [{}] and groups [{}]",
+            datasets.join(", "),
+            groups.join(", ")
+        )
+    }
+}
+
+fn h5(e: hdf5_pure::Error) -> anyhow::Error {
+    anyhow::anyhow!("{e}")
+}
+
+/// A dataset's shape and values as float64.
+fn floats(file: &File, path: &str) -> Result<(Vec<usize>, Vec<f64>)> {
+    let ds = file
+        .dataset(path)
+        .map_err(h5)
+        .with_context(|| format!("no dataset `{path}`"))?;
+    let shape: Vec<usize> = ds
+        .shape()
+        .map_err(h5)?
+        .iter()
+        .map(|&d| d as usize)
+        .collect();
+    let values = ds
+        .read_f64()
+        .map_err(h5)
+        .with_context(|| format!("`{path}` is not numeric"))?;
+    Ok((shape, values))
+}
+
+/// A boolean (or 0/1 numeric) dataset.
+fn flags(file: &File, path: &str) -> Result<Vec<bool>> {
+    let ds = file
+        .dataset(path)
+        .map_err(h5)
+        .with_context(|| format!("no dataset `{path}`"))?;
+    let values = match ds.read_u8() {
+        Ok(v) => v.into_iter().map(|x| x != 0).collect(),
+        Err(_) => ds
+            .read_f64()
+            .map_err(h5)
+            .with_context(|| format!("`{path}` is not boolean"))?
+            .into_iter()
+            .map(|x| x != 0.0)
+            .collect(),
+    };
+    Ok(values)
+}
+
+/// The rows of a 2-D array (a 1-D one is one column).
+fn columns(shape: &[usize], key: &str) -> Result<usize> {
+    match shape {
+        [_, c] => Ok(*c),
+        [_] => Ok(1),
+        other => bail!("`{key}` has shape {other:?}, expected (N, dim)"),
+    }
+}
+
+fn read_d4rl(file: &File) -> Result<Arrays> {
+    let (shape, obs) = floats(file, "observations")?;
+    let obs_dim = columns(&shape, "observations")?;
+    let n = shape[0];
+    let (act_shape, actions) = floats(file, "actions")?;
+    let act_dim = columns(&act_shape, "actions")?;
+    let (_, rewards) = floats(file, "rewards")?;
+    let terminals = flags(file, "terminals")?;
+    let timeouts = flags(file, "timeouts")?;
+    for (key, len) in [
+        ("actions", act_shape[0]),
+        ("rewards", rewards.len()),
+        ("terminals", terminals.len()),
+        ("timeouts", timeouts.len()),
+    ] {
+        ensure!(len == n, "`{key}` has {len} rows, `observations` {n}");
+    }
+    let next = match file.dataset("next_observations") {
+        Ok(_) => floats(file, "next_observations")?.1,
+        // Without them: the next row within an episode; at an episode's end, its own observation.
+        Err(_) => (0..n)
+            .flat_map(|i| {
+                let j = if terminals[i] || timeouts[i] || i + 1 == n {
+                    i
+                } else {
+                    i + 1
+                };
+                obs[j * obs_dim..(j + 1) * obs_dim].to_vec()
+            })
+            .collect(),
+    };
+    let mut a = Arrays::new();
+    a.insert("observations".into(), Array::f64(vec![n, obs_dim], obs));
+    a.insert(
+        "next_observations".into(),
+        Array::f64(vec![n, obs_dim], next),
+    );
+    a.insert("actions".into(), Array::f64(vec![n, act_dim], actions));
+    a.insert("rewards".into(), Array::f64(vec![n], rewards));
+    a.insert("terminals".into(), Array::bool(vec![n], terminals));
+    a.insert("timeouts".into(), Array::bool(vec![n], timeouts));
+    a.insert("metadata/policy".into(), Array::string("d4rl"));
+    Ok(a)
+}
+
+fn read_minari(file: &File, path: &Path) -> Result<Arrays> {
+    let root = file.root();
+    let mut episodes: Vec<(u64, String)> = root
+        .groups()
+        .map_err(h5)?
+        .into_iter()
+        .filter_map(|g| Some((g.strip_prefix("episode_")?.parse().ok()?, g)))
+        .collect();
+    episodes.sort();
+    let (mut obs, mut next, mut actions, mut rewards) = (vec![], vec![], vec![], vec![]);
+    let (mut terminals, mut timeouts) = (vec![], vec![]);
+    let (mut obs_dim, mut act_dim) = (None, None);
+    for (_, g) in &episodes {
+        let at = |k: &str| format!("{g}/{k}");
+        let (o_shape, o) =
+            floats(file, &at("observations")).with_context(|| format!("episode group `{g}`"))?;
+        let d = columns(&o_shape, &at("observations"))?;
+        let (a_shape, a) = floats(file, &at("actions"))?;
+        let ad = columns(&a_shape, &at("actions"))?;
+        let t = a_shape[0];
+        ensure!(
+            o_shape[0] == t + 1,
+            "`{}` has {} rows; Minari stores T + 1 = {} observations for {t} actions",
+            at("observations"),
+            o_shape[0],
+            t + 1
+        );
+        ensure!(
+            *obs_dim.get_or_insert(d) == d && *act_dim.get_or_insert(ad) == ad,
+            "`{g}` has other observation or action sizes than the episodes before it"
+        );
+        let (_, r) = floats(file, &at("rewards"))?;
+        let term = flags(file, &at("terminations"))?;
+        let mut trunc = flags(file, &at("truncations"))?;
+        for (key, len) in [
+            ("rewards", r.len()),
+            ("terminations", term.len()),
+            ("truncations", trunc.len()),
+        ] {
+            ensure!(
+                len == t,
+                "`{}` has {len} rows, `{}` {t}",
+                at(key),
+                at("actions")
+            );
+        }
+        // An episode the collection stopped in the middle of still ends here.
+        if let (Some(last), Some(&ended)) = (trunc.last_mut(), term.last())
+            && !ended
+        {
+            *last = true;
+        }
+        obs.extend_from_slice(&o[..t * d]);
+        next.extend_from_slice(&o[d..]);
+        actions.extend(a);
+        rewards.extend(r);
+        terminals.extend(term);
+        timeouts.extend(trunc);
+    }
+    ensure!(!episodes.is_empty(), "no episode groups");
+    let (obs_dim, act_dim, n) = (obs_dim.unwrap_or(0), act_dim.unwrap_or(0), rewards.len());
+    let mut a = Arrays::new();
+    a.insert("observations".into(), Array::f64(vec![n, obs_dim], obs));
+    a.insert(
+        "next_observations".into(),
+        Array::f64(vec![n, obs_dim], next),
+    );
+    a.insert("actions".into(), Array::f64(vec![n, act_dim], actions));
+    a.insert("rewards".into(), Array::f64(vec![n], rewards));
+    a.insert("terminals".into(), Array::bool(vec![n], terminals));
+    a.insert("timeouts".into(), Array::bool(vec![n], timeouts));
+    let attrs = root.attrs().map_err(h5)?;
+    let text = |k: &str| attrs.get(k).and_then(AttrValue::as_str).map(str::to_string);
+    // The task: the env_spec attribute, or the folder's metadata.json.
+    let spec = text("env_spec").or_else(|| {
+        let meta =
+            std::fs::read_to_string(minari_file(path).with_file_name("metadata.json")).ok()?;
+        let meta: serde_json::Value = serde_json::from_str(&meta).ok()?;
+        meta.get("env_spec")?.as_str().map(str::to_string)
+    });
+    if let Some(id) = spec
+        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+        .and_then(|v| v.get("id")?.as_str().map(str::to_string))
+    {
+        a.insert("metadata/env_id".into(), Array::string(&id));
+    }
+    let name = text("dataset_id")
+        .or_else(|| text("dataset_name"))
+        .unwrap_or_default();
+    a.insert(
+        "metadata/policy".into(),
+        Array::string(&format!("minari:{name}")),
+    );
+    a.insert(
+        "metadata/num_episodes".into(),
+        Array::scalar_i64(episodes.len() as i64),
+    );
+    Ok(a)
+}
