@@ -130,3 +130,74 @@ fn minari_and_d4rl_files_read_as_h5py_reads_them_and_train() {
         }
     }
 }
+
+const LOAD_EXPORT: &str = r#"
+import json, sys, minari, numpy as np
+ds = minari.load_dataset(sys.argv[1])
+eps = list(ds.iterate_episodes())
+d = np.load(sys.argv[2])
+cat = lambda f: np.concatenate([f(e) for e in eps])
+print(json.dumps({
+    "episodes": ds.total_episodes,
+    "steps": ds.total_steps,
+    "env": ds.spec.env_spec.id,
+    "observations": bool(np.array_equal(cat(lambda e: e.observations[:-1]).astype(np.float32), d["observations"])),
+    "next_observations": bool(np.array_equal(cat(lambda e: e.observations[1:]).astype(np.float32), d["next_observations"])),
+    "actions": bool(np.array_equal(cat(lambda e: e.actions), d["actions"])),
+    "rewards": bool(np.array_equal(cat(lambda e: e.rewards).astype(np.float32), d["rewards"])),
+    "terminals": bool(np.array_equal(cat(lambda e: e.terminations), d["terminals"])),
+    "bool": str(eps[0].terminations.dtype),
+    "env_recovered": ds.recover_environment().spec.id,
+}))
+"#;
+
+#[test]
+fn an_exported_minari_dataset_loads_in_minari_with_every_array() {
+    let dir = tempfile::tempdir().unwrap();
+    let npz =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/inverted_pendulum-expert-25.npz");
+    let o = aeirl(
+        &[
+            "dataset",
+            &npz.display().to_string(),
+            "--export-minari",
+            "minari",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let python = python_venv("minari", PACKAGES);
+    let o = std::process::Command::new(python)
+        .env("MINARI_DATASETS_PATH", dir.path().join("minari"))
+        .args(["-c", LOAD_EXPORT, "aeirl/invertedpendulum/expert-v0"])
+        .arg(&npz)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let got: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(got["episodes"], 25, "{got}");
+    assert_eq!(got["steps"], 25000, "{got}");
+    assert_eq!(got["env"], "InvertedPendulum-v5", "{got}");
+    assert_eq!(got["env_recovered"], "InvertedPendulum-v5", "{got}");
+    assert_eq!(got["bool"], "bool", "{got}");
+    for k in [
+        "observations",
+        "next_observations",
+        "actions",
+        "rewards",
+        "terminals",
+    ] {
+        assert_eq!(got[k], true, "{k}: {got}");
+    }
+    // And aeirl reads its own export back as the dataset it came from.
+    let back = aeirl_core::dataset::Dataset::load(
+        &dir.path().join("minari/aeirl/invertedpendulum/expert-v0"),
+        None,
+    )
+    .unwrap();
+    let original = aeirl_core::dataset::Dataset::load(&npz, None).unwrap();
+    assert_eq!(back.observations, original.observations);
+    assert_eq!(back.next_observations, original.next_observations);
+    assert_eq!(back.actions, original.actions);
+    assert_eq!(back.episode_returns(), original.episode_returns());
+}

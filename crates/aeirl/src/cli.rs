@@ -24,13 +24,19 @@ enum Command {
     Config(ConfigArgs),
     /// Run a policy for some episodes and write a dataset (.npz).
     Rollout(crate::rollout::RolloutArgs),
-    /// Validate a dataset and summarise it.
+    /// Validate a dataset and summarise it; optionally write it as a Minari dataset.
     Dataset {
-        /// The .npz file.
+        /// The dataset: an .npz, a Minari dataset folder or HDF5 file, or a D4RL HDF5 file.
         file: PathBuf,
         /// Also check that it belongs to this task.
         #[arg(long)]
         env: Option<String>,
+        /// Write it as a Minari dataset under this folder (a `MINARI_DATASETS_PATH`).
+        #[arg(long, value_name = "DIR")]
+        export_minari: Option<PathBuf>,
+        /// The Minari dataset id (default `aeirl/<task>/expert-v0`).
+        #[arg(long, requires = "export_minari")]
+        dataset_id: Option<String>,
     },
     /// Train experts on the environment's reward, and collect their demonstrations.
     Expert {
@@ -80,7 +86,20 @@ pub fn main() -> Result<()> {
             Ok(())
         }
         Command::Rollout(args) => crate::rollout::run(&args),
-        Command::Dataset { file, env } => crate::rollout::check_dataset(&file, env.as_deref()),
+        Command::Dataset {
+            file,
+            env,
+            export_minari,
+            dataset_id,
+        } => {
+            let data = crate::rollout::check_dataset(&file, env.as_deref())?;
+            match export_minari {
+                Some(root) => {
+                    crate::rollout::export_minari(&data, env.as_deref(), &root, dataset_id)
+                }
+                None => Ok(()),
+            }
+        }
         Command::Expert { what } => crate::expert::run(&what),
         Command::Sweep(args) => crate::sweep::run(&args),
         Command::Report(args) => crate::report::run(&args),

@@ -81,7 +81,48 @@ fn beside(path: &Path, suffix: &str) -> PathBuf {
     path.with_file_name(format!("{stem}.{suffix}"))
 }
 
-pub fn check_dataset(file: &Path, env: Option<&str>) -> Result<()> {
+/// Writes `data` as a Minari dataset under `root` (the task from `env`, else its metadata).
+pub fn export_minari(
+    data: &Dataset,
+    env: Option<&str>,
+    root: &Path,
+    dataset_id: Option<String>,
+) -> Result<()> {
+    let task = match env {
+        Some(t) => t.to_string(),
+        None if !data.metadata.env_id.is_empty() => data.metadata.env_id.clone(),
+        None => anyhow::bail!("the dataset does not say its task: pass --env"),
+    };
+    let args = ConfigArgs {
+        env: Some(task),
+        ..ConfigArgs::default()
+    };
+    let spec = args.load()?.env.build()?.spec().clone();
+    let id = dataset_id.unwrap_or_else(|| {
+        let name = spec.id.split('-').next().unwrap_or(&spec.id).to_lowercase();
+        format!("aeirl/{name}/expert-v0")
+    });
+    let dir = aeirl_core::hdf5::write_minari(
+        data,
+        root,
+        &id,
+        &aeirl_core::hdf5::MinariTask {
+            env_id: &spec.id,
+            max_episode_steps: spec.max_episode_steps,
+            action_low: &spec.action_space.low,
+            action_high: &spec.action_space.high,
+        },
+    )?;
+    println!(
+        "{}: Minari dataset `{id}` ({} episodes); load it with MINARI_DATASETS_PATH={} and minari.load_dataset(\"{id}\")",
+        dir.display(),
+        data.episodes().len(),
+        root.display()
+    );
+    Ok(())
+}
+
+pub fn check_dataset(file: &Path, env: Option<&str>) -> Result<Dataset> {
     let spec = match env {
         Some(task) => {
             let args = ConfigArgs {
@@ -114,5 +155,5 @@ pub fn check_dataset(file: &Path, env: Option<&str>) -> Result<()> {
             ""
         }
     );
-    Ok(())
+    Ok(data)
 }
