@@ -69,7 +69,11 @@ pub fn tick_label(v: f64) -> String {
     let s = if (x - x.round()).abs() < 1e-9 {
         format!("{}", x.round() as i64)
     } else if a < 1.0 {
+        // Three decimals at most, no trailing zeros: 0.8, 0.025.
         format!("{x:.3}")
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
     } else {
         format!("{x:.1}")
     };
@@ -391,6 +395,8 @@ mod tests {
         assert_eq!(tick_label(250.0), "250");
         assert_eq!(tick_label(-3.5), "-3.5");
         assert_eq!(tick_label(0.025), "0.025");
+        assert_eq!(tick_label(0.8), "0.8");
+        assert_eq!(tick_label(-0.2), "-0.2");
     }
 
     fn two_series() -> Vec<Series> {
