@@ -96,8 +96,26 @@ fn sigkill_at_any_moment_then_resume_loses_at_most_one_iteration_and_logs_each_o
             "killed with {logged} iterations logged, {saved} saved: lost more than one"
         );
     }
-    let o = aeirl(&args(true), dir.path());
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A resume is a function of the saved state: a copy of the folder resumed apart ends the same.
+    let twin = tempfile::tempdir().unwrap();
+    copy_tree(&run, &twin.path().join("run"));
+    for d in [dir.path(), twin.path()] {
+        let o = aeirl(&args(true), d);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    let eval = |d: &Path| std::fs::read_to_string(d.join("run/eval.csv")).unwrap();
+    assert_eq!(eval(dir.path()), eval(twin.path()), "the same evaluations");
+    for col in [
+        "charts/episodic_return",
+        "losses/value_loss",
+        "reward/learned_mean",
+    ] {
+        assert_eq!(
+            column(&metrics, col),
+            column(&twin.path().join("run/metrics.csv"), col),
+            "{col}"
+        );
+    }
     let iterations = column(&metrics, "iteration");
     let expected: Vec<f64> = (1..=TOTAL_ITERATIONS).map(|i| i as f64).collect();
     assert_eq!(iterations, expected, "each iteration once, in order");
@@ -148,6 +166,19 @@ fn a_second_writer_of_a_run_folder_is_refused_naming_the_first() {
     // The lock died with its holder.
     let o = aeirl(&args(true), dir.path());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn copy_tree(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let path = entry.unwrap().path();
+        let target = to.join(path.file_name().unwrap());
+        if path.is_dir() {
+            copy_tree(&path, &target);
+        } else {
+            std::fs::copy(&path, &target).unwrap();
+        }
+    }
 }
 
 /// Whether process `pid` is still running (a zombie counts as gone).
