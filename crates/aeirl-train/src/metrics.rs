@@ -81,7 +81,8 @@ impl CsvLog {
         match &self.columns {
             None => {
                 let columns: Vec<String> = row.keys().cloned().collect();
-                writeln!(self.file, "{}", columns.join(","))?;
+                write_records(&mut self.file, std::iter::once(&columns))
+                    .with_context(|| format!("cannot write {}", self.path.display()))?;
                 self.columns = Some(columns);
             }
             Some(columns) => {
@@ -102,9 +103,8 @@ impl CsvLog {
             .iter()
             .map(|c| row.get(c).map(|v| format!("{v}")).unwrap_or_default())
             .collect();
-        writeln!(self.file, "{}", line.join(","))
+        write_records(&mut self.file, std::iter::once(&line))
             .with_context(|| format!("cannot write {}", self.path.display()))?;
-        self.file.flush()?;
         if let Some((events, step)) = &self.mirror
             && let Some(&at) = row.get(*step)
         {
@@ -124,19 +124,19 @@ impl CsvLog {
     /// earlier row padded, then appends to it.
     fn grow(&mut self, new: Vec<String>) -> Result<()> {
         self.file.flush()?;
-        let text = std::fs::read_to_string(&self.path)
-            .with_context(|| format!("cannot read {}", self.path.display()))?;
+        let (_, rows) = read_records(&self.path)?;
         let columns = self.columns.as_mut().expect("grown after the header");
         columns.extend(new.iter().cloned());
-        let padding = ",".repeat(new.len());
-        let mut out = format!("{}\n", columns.join(","));
-        for line in text.lines().skip(1) {
-            out.push_str(line);
-            out.push_str(&padding);
-            out.push('\n');
-        }
+        let width = columns.len();
+        let padded = rows.into_iter().map(|mut r| {
+            r.resize(width, String::new());
+            r
+        });
         let tmp = self.path.with_extension("csv.tmp");
-        std::fs::write(&tmp, out).with_context(|| format!("cannot write {}", tmp.display()))?;
+        let mut out =
+            File::create(&tmp).with_context(|| format!("cannot write {}", tmp.display()))?;
+        write_records(&mut out, std::iter::once(columns.clone()).chain(padded))
+            .with_context(|| format!("cannot write {}", tmp.display()))?;
         std::fs::rename(&tmp, &self.path)
             .with_context(|| format!("cannot write {}", self.path.display()))?;
         self.file = OpenOptions::new()
@@ -147,36 +147,73 @@ impl CsvLog {
     }
 }
 
+/// Writes `records` as CSV lines (quoted where a field needs it) and flushes them.
+fn write_records<R: AsRef<[String]>>(
+    out: &mut File,
+    records: impl IntoIterator<Item = R>,
+) -> Result<()> {
+    let mut w = csv::WriterBuilder::new().flexible(true).from_writer(out);
+    for r in records {
+        w.write_record(r.as_ref())?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+/// The header and the rows of a CSV file (rows of any width).
+fn read_records(file: &Path) -> Result<(Vec<String>, Vec<Vec<String>>)> {
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
+    parse(&text).with_context(|| format!("{} is not CSV", file.display()))
+}
+
+fn parse(text: &str) -> Result<(Vec<String>, Vec<Vec<String>>)> {
+    let mut r = csv::ReaderBuilder::new()
+        .flexible(true)
+        .has_headers(false)
+        .from_reader(text.as_bytes());
+    let mut records = r.records();
+    let header = match records.next() {
+        Some(h) => h?.iter().map(str::to_owned).collect(),
+        None => Vec::new(),
+    };
+    let rows = records
+        .map(|rec| Ok(rec?.iter().map(str::to_owned).collect()))
+        .collect::<Result<Vec<Vec<String>>>>()?;
+    Ok((header, rows))
+}
+
 /// The header and the complete rows of a CSV text whose `column` is at most `up_to`, as text.
 fn rows_up_to(text: &str, column: &str, up_to: f64) -> Result<String> {
     // Only lines that end in a newline were written whole.
-    let mut lines = text.split_inclusive('\n').filter(|l| l.ends_with('\n'));
-    let Some(header) = lines.next() else {
+    let whole = &text[..text.rfind('\n').map_or(0, |i| i + 1)];
+    let (names, rows) = parse(whole)?;
+    if names.is_empty() {
         return Ok(String::new());
-    };
-    let names: Vec<&str> = header.trim_end().split(',').collect();
+    }
     let index = names
         .iter()
-        .position(|h| *h == column)
+        .position(|h| h == column)
         .with_context(|| format!("it has no column {column}"))?;
-    let mut out = header.to_string();
-    for line in lines {
-        let fields: Vec<&str> = line.trim_end().split(',').collect();
+    let kept = rows.into_iter().filter(|fields| {
         let at = fields.get(index).and_then(|f| f.parse::<f64>().ok());
-        if fields.len() == names.len() && at.is_some_and(|x| x <= up_to) {
-            out.push_str(line);
-        }
+        fields.len() == names.len() && at.is_some_and(|x| x <= up_to)
+    });
+    let mut w = csv::WriterBuilder::new()
+        .flexible(true)
+        .from_writer(Vec::new());
+    for r in std::iter::once(names.clone()).chain(kept) {
+        w.write_record(&r)?;
     }
-    Ok(out)
+    Ok(String::from_utf8(
+        w.into_inner().map_err(|e| anyhow::anyhow!("{e}"))?,
+    )?)
 }
 
 /// The named columns of a CSV file, row by row, keeping the rows where every one of them parses as a
 /// number. A missing column is an error naming the file.
 pub fn read_columns(file: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
-    let text =
-        std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    let (header, rows) = read_records(file)?;
     let index: Vec<usize> = names
         .iter()
         .map(|name| {
@@ -186,9 +223,9 @@ pub fn read_columns(file: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>> {
                 .with_context(|| format!("{} has no column {name}", file.display()))
         })
         .collect::<Result<_>>()?;
-    Ok(lines
-        .filter_map(|line| {
-            let fields: Vec<&str> = line.split(',').collect();
+    Ok(rows
+        .iter()
+        .filter_map(|fields| {
             index
                 .iter()
                 .map(|&i| fields.get(i).and_then(|f| f.parse::<f64>().ok()))
