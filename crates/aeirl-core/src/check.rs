@@ -82,12 +82,7 @@ pub fn non_negative(key: &str, value: impl Into<f64> + fmt::Display) -> Check {
 
 /// A discount factor: in (0, 1].
 pub fn discount(key: &str, value: impl Into<f64> + fmt::Display) -> Check {
-    let shown = value.to_string();
-    let value: f64 = value.into();
-    if !(value > 0.0 && value <= 1.0) {
-        return fail(key, format!("must lie in (0, 1], not {shown}"));
-    }
-    Ok(())
+    up_to_one(key, value)
 }
 
 /// A fraction: in [0, 1].
@@ -102,6 +97,11 @@ pub fn fraction(key: &str, value: impl Into<f64> + fmt::Display) -> Check {
 
 /// A learning rate: in (0, 1] (larger steps only ever diverge).
 pub fn learning_rate(key: &str, value: impl Into<f64> + fmt::Display) -> Check {
+    up_to_one(key, value)
+}
+
+/// A number in (0, 1].
+fn up_to_one(key: &str, value: impl Into<f64> + fmt::Display) -> Check {
     let shown = value.to_string();
     let value: f64 = value.into();
     if !(value > 0.0 && value <= 1.0) {

@@ -115,6 +115,29 @@ fn columns(shape: &[usize], key: &str) -> Result<usize> {
     }
 }
 
+/// The transition columns of a dataset's arrays: observations, next observations, actions and
+/// rewards (row-major float64), then the terminal and timeout flags.
+fn transition_arrays(
+    obs_dim: usize,
+    act_dim: usize,
+    [obs, next, actions, rewards]: [Vec<f64>; 4],
+    terminals: Vec<bool>,
+    timeouts: Vec<bool>,
+) -> Arrays {
+    let n = rewards.len();
+    Arrays::from([
+        ("observations".into(), Array::f64(vec![n, obs_dim], obs)),
+        (
+            "next_observations".into(),
+            Array::f64(vec![n, obs_dim], next),
+        ),
+        ("actions".into(), Array::f64(vec![n, act_dim], actions)),
+        ("rewards".into(), Array::f64(vec![n], rewards)),
+        ("terminals".into(), Array::bool(vec![n], terminals)),
+        ("timeouts".into(), Array::bool(vec![n], timeouts)),
+    ])
+}
+
 fn read_d4rl(file: &File) -> Result<Arrays> {
     let (shape, obs) = floats(file, "observations")?;
     let obs_dim = columns(&shape, "observations")?;
@@ -146,16 +169,13 @@ fn read_d4rl(file: &File) -> Result<Arrays> {
             })
             .collect(),
     };
-    let mut a = Arrays::new();
-    a.insert("observations".into(), Array::f64(vec![n, obs_dim], obs));
-    a.insert(
-        "next_observations".into(),
-        Array::f64(vec![n, obs_dim], next),
+    let mut a = transition_arrays(
+        obs_dim,
+        act_dim,
+        [obs, next, actions, rewards],
+        terminals,
+        timeouts,
     );
-    a.insert("actions".into(), Array::f64(vec![n, act_dim], actions));
-    a.insert("rewards".into(), Array::f64(vec![n], rewards));
-    a.insert("terminals".into(), Array::bool(vec![n], terminals));
-    a.insert("timeouts".into(), Array::bool(vec![n], timeouts));
     a.insert("metadata/policy".into(), Array::string("d4rl"));
     Ok(a)
 }
@@ -220,17 +240,14 @@ fn read_minari(file: &File, path: &Path) -> Result<Arrays> {
         timeouts.extend(trunc);
     }
     ensure!(!episodes.is_empty(), "no episode groups");
-    let (obs_dim, act_dim, n) = (obs_dim.unwrap_or(0), act_dim.unwrap_or(0), rewards.len());
-    let mut a = Arrays::new();
-    a.insert("observations".into(), Array::f64(vec![n, obs_dim], obs));
-    a.insert(
-        "next_observations".into(),
-        Array::f64(vec![n, obs_dim], next),
+    let (obs_dim, act_dim) = (obs_dim.unwrap_or(0), act_dim.unwrap_or(0));
+    let mut a = transition_arrays(
+        obs_dim,
+        act_dim,
+        [obs, next, actions, rewards],
+        terminals,
+        timeouts,
     );
-    a.insert("actions".into(), Array::f64(vec![n, act_dim], actions));
-    a.insert("rewards".into(), Array::f64(vec![n], rewards));
-    a.insert("terminals".into(), Array::bool(vec![n], terminals));
-    a.insert("timeouts".into(), Array::bool(vec![n], timeouts));
     let attrs = root.attrs().map_err(h5)?;
     let text = |k: &str| attrs.get(k).and_then(AttrValue::as_str).map(str::to_string);
     // The task: the env_spec attribute, or the folder's metadata.json.

@@ -45,12 +45,14 @@ fn fonts() {
 }
 
 /// One line of a panel: its label and (x, mean, std) points.
+#[derive(Clone)]
 pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64, f64)>,
 }
 
 /// One group of points of a scatter panel.
+#[derive(Clone)]
 pub struct Points {
     pub label: String,
     pub points: Vec<(f64, f64)>,
@@ -102,19 +104,7 @@ pub struct Figure {
 /// band; series with the same label share a colour across panels.
 pub fn curves(panels: &[(String, Vec<Series>)], x_label: &str, y_label: &str) -> Figure {
     let labels = unique(panels.iter().flat_map(|(_, s)| s.iter().map(|s| &s.label)));
-    let panels = panels
-        .iter()
-        .map(|(t, s)| {
-            let s = s
-                .iter()
-                .map(|s| Series {
-                    label: s.label.clone(),
-                    points: s.points.clone(),
-                })
-                .collect();
-            (t.clone(), s)
-        })
-        .collect::<Vec<_>>();
+    let panels = panels.to_vec();
     Figure {
         columns: panels.len().clamp(1, 3),
         kind: Kind::Curves {
@@ -129,19 +119,7 @@ pub fn curves(panels: &[(String, Vec<Series>)], x_label: &str, y_label: &str) ->
 /// Scatter panels in a grid of `columns`, a dot per point, one colour per label.
 pub fn scatter(panels: &[(String, Vec<Points>)], columns: usize) -> Figure {
     let labels = unique(panels.iter().flat_map(|(_, g)| g.iter().map(|g| &g.label)));
-    let panels: Vec<(String, Vec<Points>)> = panels
-        .iter()
-        .map(|(t, g)| {
-            let g = g
-                .iter()
-                .map(|g| Points {
-                    label: g.label.clone(),
-                    points: g.points.clone(),
-                })
-                .collect();
-            (t.clone(), g)
-        })
-        .collect();
+    let panels = panels.to_vec();
     Figure {
         columns: columns.clamp(1, panels.len().max(1)),
         kind: Kind::Scatter { panels },
