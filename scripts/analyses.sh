@@ -38,6 +38,10 @@ for task in hopper swimmer walker2d; do
     for a in $algos; do panels+=("$runs/$a-$task-$noise-s0"); done
   done
   "$AEIRL" analyze tsne "${panels[@]}" --columns 5 --out "$out/tsne-$task"
+  if [ "$task" = hopper ]; then
+    # The Barnes-Hut approximation (bhtsne) on the same samples, against the exact descent.
+    "$AEIRL" analyze tsne "${panels[@]}" --columns 5 --method barnes-hut --out "$out/tsne-hopper-barnes-hut"
+  fi
 done
 for task in hopper walker2d; do
   clean=()

@@ -78,29 +78,33 @@ fn analyses_of_a_trained_run() {
     );
     assert!(column(&metrics, "weights/policy").iter().all(|w| *w > 0.0));
 
-    // t-SNE of the reward's latent space.
-    let out = root.path().join("tsne");
-    latent::run(&latent::TsneArgs {
-        runs: vec![run_dir.clone()],
-        samples: 60,
-        perplexity: 10.0,
-        iterations: 300,
-        neighbours: 5,
-        seed: 0,
-        columns: 4,
-        out: out.clone(),
-    })
-    .unwrap();
-    let points = csv(&out.join("tsne.csv"));
-    assert_eq!(points.len(), 1 + 120);
-    let experts = points.iter().filter(|r| r[2] == "expert").count();
-    assert_eq!(experts, 60);
-    let summary = csv(&out.join("tsne-summary.csv"));
-    for name in ["agreement_embedding", "agreement_latent"] {
-        let v = column(&summary, name)[0];
-        assert!((0.0..=1.0).contains(&v), "{name} {v}");
+    // t-SNE of the reward's latent space, by either method.
+    for method in [latent::TsneMethod::Exact, latent::TsneMethod::BarnesHut] {
+        let out = root.path().join(format!("tsne-{method:?}"));
+        latent::run(&latent::TsneArgs {
+            runs: vec![run_dir.clone()],
+            samples: 60,
+            perplexity: 10.0,
+            iterations: 300,
+            method,
+            neighbours: 5,
+            seed: 0,
+            columns: 4,
+            out: out.clone(),
+        })
+        .unwrap();
+        let points = csv(&out.join("tsne.csv"));
+        assert_eq!(points.len(), 1 + 120);
+        let experts = points.iter().filter(|r| r[2] == "expert").count();
+        assert_eq!(experts, 60);
+        let summary = csv(&out.join("tsne-summary.csv"));
+        for name in ["agreement_embedding", "agreement_latent"] {
+            let v = column(&summary, name)[0];
+            assert!((0.0..=1.0).contains(&v), "{method:?}: {name} {v}");
+        }
+        assert!(column(&summary, "kl")[0].is_finite());
+        assert!(out.join("tsne.png").is_file());
     }
-    assert!(out.join("tsne.png").is_file());
 
     // Denseness: levels from the run's own snapshots, scored by its reward.
     let out = root.path().join("denseness");
@@ -168,6 +172,7 @@ fn analyses_of_a_trained_run() {
         samples: 20,
         perplexity: 5.0,
         iterations: 10,
+        method: latent::TsneMethod::Exact,
         neighbours: 5,
         seed: 0,
         columns: 1,

@@ -1,7 +1,8 @@
 //! Reading and writing NumPy `.npy` arrays inside `.npz` archives (what `numpy.load` reads).
 //!
-//! Supports the dtypes datasets use: little-endian `f8`, `f4`, `i8`, `i4`, `u1`, `b1` and unicode
-//! strings (`U`), C order.
+//! The `.npy` codec is the `npyz` crate's; the archive is a zip (deflated on write, as
+//! `numpy.savez_compressed`; stored or deflated on read). Elements are kept as the dtypes datasets use
+//! (`f8`, `f4`, `i8`, `i4`, `u1`, `b1`, scalar unicode strings); narrower integers are widened.
 
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use std::collections::BTreeMap;
@@ -117,163 +118,139 @@ impl Array {
         self.len() == 0
     }
 
-    fn descr(&self) -> String {
-        match &self.data {
-            Data::F64(_) => "<f8".into(),
-            Data::F32(_) => "<f4".into(),
-            Data::I64(_) => "<i8".into(),
-            Data::I32(_) => "<i4".into(),
-            Data::U8(_) => "|u1".into(),
-            Data::Bool(_) => "|b1".into(),
-            Data::Str(s) => format!("<U{}", s.chars().count().max(1)),
-        }
-    }
-
-    /// The `.npy` encoding (format version 1.0).
+    /// The `.npy` encoding, written by `npyz` (C order, little-endian as numpy writes it).
     pub fn to_npy(&self) -> Vec<u8> {
-        let shape = match self.shape.len() {
-            0 => "()".to_string(),
-            1 => format!("({},)", self.shape[0]),
-            _ => format!(
-                "({})",
-                self.shape
-                    .iter()
-                    .map(|d| d.to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
+        let mut out = Vec::with_capacity(128 + self.len() * 8);
+        let shape: Vec<u64> = self.shape.iter().map(|&d| d as u64).collect();
+        let written = match &self.data {
+            Data::F64(v) => write_npy(&mut out, &shape, v),
+            Data::F32(v) => write_npy(&mut out, &shape, v),
+            Data::I64(v) => write_npy(&mut out, &shape, v),
+            Data::I32(v) => write_npy(&mut out, &shape, v),
+            Data::U8(v) => write_npy(&mut out, &shape, v),
+            Data::Bool(v) => write_npy(&mut out, &shape, v),
+            Data::Str(s) => write_string(&mut out, s),
         };
-        let mut header = format!(
-            "{{'descr': '{}', 'fortran_order': False, 'shape': {shape}, }}",
-            self.descr()
-        );
-        // Pad so that the data starts on a 64-byte boundary; the header ends with a newline.
-        let unpadded = 10 + header.len() + 1;
-        header.push_str(&" ".repeat((64 - unpadded % 64) % 64));
-        header.push('\n');
-        let mut out = Vec::with_capacity(10 + header.len() + self.len() * 8);
-        out.extend_from_slice(b"\x93NUMPY\x01\x00");
-        out.extend_from_slice(&(header.len() as u16).to_le_bytes());
-        out.extend_from_slice(header.as_bytes());
-        match &self.data {
-            Data::F64(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            Data::F32(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            Data::I64(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            Data::I32(v) => v
-                .iter()
-                .for_each(|x| out.extend_from_slice(&x.to_le_bytes())),
-            Data::U8(v) => out.extend_from_slice(v),
-            Data::Bool(v) => out.extend(v.iter().map(|&b| b as u8)),
-            Data::Str(s) => {
-                let n = s.chars().count().max(1);
-                let mut chars: Vec<u32> = s.chars().map(|c| c as u32).collect();
-                chars.resize(n, 0);
-                chars
-                    .iter()
-                    .for_each(|c| out.extend_from_slice(&c.to_le_bytes()));
-            }
-        }
+        // Writing into memory fails only on a dtype/shape mismatch, which the types rule out.
+        written.expect("an in-memory .npy write cannot fail");
         out
     }
 
-    /// Decodes a `.npy` file.
+    /// Decodes a `.npy` file of any numeric, boolean or scalar-string dtype, either byte order,
+    /// C or Fortran order (read through `npyz`; the elements come back in C order).
     pub fn from_npy(bytes: &[u8]) -> Result<Self> {
-        ensure!(
-            bytes.len() >= 10 && &bytes[..6] == b"\x93NUMPY",
-            "not a .npy array"
-        );
-        let (header_len, start) = match bytes[6] {
-            1 => (u16::from_le_bytes([bytes[8], bytes[9]]) as usize, 10),
-            2 | 3 => {
-                ensure!(bytes.len() >= 12, "truncated .npy header");
-                (u32::from_le_bytes(bytes[8..12].try_into()?) as usize, 12)
-            }
-            v => bail!("unsupported .npy format version {v}"),
-        };
-        let end = start + header_len;
-        ensure!(bytes.len() >= end, "truncated .npy header");
-        let header = std::str::from_utf8(&bytes[start..end]).context(".npy header is not text")?;
-        let descr = dict_value(header, "descr").ok_or_else(|| anyhow!("no descr in {header}"))?;
-        let descr = descr.trim_matches(|c| c == '\'' || c == '"');
-        let fortran = dict_value(header, "fortran_order").unwrap_or("False");
-        ensure!(
-            fortran.trim() == "False",
-            "Fortran-ordered arrays are not supported"
-        );
-        let shape_text =
-            dict_value(header, "shape").ok_or_else(|| anyhow!("no shape in {header}"))?;
-        let shape: Vec<usize> = shape_text
-            .trim_matches(|c| c == '(' || c == ')')
-            .split(',')
-            .map(str::trim)
-            .filter(|s| !s.is_empty())
-            .map(|s| {
-                s.parse::<usize>()
-                    .with_context(|| format!("bad shape {shape_text}"))
-            })
-            .collect::<Result<_>>()?;
-        let count: usize = shape.iter().product();
-        let body = &bytes[end..];
-        let take = |size: usize| -> Result<&[u8]> {
-            let need = count
-                .checked_mul(size)
-                .ok_or_else(|| anyhow!("array too large"))?;
-            ensure!(
-                body.len() >= need,
-                "array data truncated: {} bytes for shape {shape:?} of {descr}",
-                body.len()
+        let file = npyz::NpyFile::new(bytes).context("not a readable .npy array")?;
+        let shape: Vec<usize> = file.shape().iter().map(|&d| d as usize).collect();
+        let fortran = file.order() == npyz::Order::Fortran;
+        let npyz::DType::Plain(ty) = file.dtype() else {
+            bail!(
+                "structured arrays are not supported (dtype {})",
+                file.dtype().descr()
             );
-            Ok(&body[..need])
         };
-        macro_rules! numbers {
-            ($t:ty, $n:expr) => {
-                take($n)?
-                    .chunks_exact($n)
-                    .map(|c| <$t>::from_le_bytes(c.try_into().unwrap()))
-                    .collect()
-            };
-        }
-        let data = match descr {
-            "<f8" | "=f8" => Data::F64(numbers!(f64, 8)),
-            "<f4" | "=f4" => Data::F32(numbers!(f32, 4)),
-            "<i8" | "=i8" => Data::I64(numbers!(i64, 8)),
-            "<i4" | "=i4" => Data::I32(numbers!(i32, 4)),
-            "|u1" | "<u1" => Data::U8(take(1)?.to_vec()),
-            "|b1" | "<b1" => Data::Bool(take(1)?.iter().map(|&b| b != 0).collect()),
-            d if d.starts_with("<U") => {
-                ensure!(count == 1, "only scalar strings are supported");
-                let n: usize = d[2..].parse().context("bad string dtype")?;
-                let raw = take(4 * n)?;
-                let s: String = raw
-                    .chunks_exact(4)
-                    .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-                    .take_while(|&u| u != 0)
-                    .map(|u| char::from_u32(u).unwrap_or('\u{fffd}'))
-                    .collect();
-                Data::Str(s)
+        let descr = ty.to_string();
+        let truncated = |e: std::io::Error| {
+            anyhow!("array data truncated or unreadable for shape {shape:?} of {descr}: {e}")
+        };
+        use npyz::TypeChar as T;
+        let data = match (ty.type_char(), ty.size_field()) {
+            (T::Float, 8) => Data::F64(file.into_vec().map_err(truncated)?),
+            (T::Float, 4) => Data::F32(file.into_vec().map_err(truncated)?),
+            (T::Int, 8) => Data::I64(file.into_vec().map_err(truncated)?),
+            (T::Int, 4) => Data::I32(file.into_vec().map_err(truncated)?),
+            (T::Int, 2) => Data::I32(widen::<i16, _>(file.into_vec().map_err(truncated)?)),
+            (T::Int, 1) => Data::I32(widen::<i8, _>(file.into_vec().map_err(truncated)?)),
+            (T::Uint, 1) => Data::U8(file.into_vec().map_err(truncated)?),
+            (T::Uint, 2) => Data::I32(widen::<u16, _>(file.into_vec().map_err(truncated)?)),
+            (T::Uint, 4) => Data::I64(widen::<u32, _>(file.into_vec().map_err(truncated)?)),
+            (T::Bool, _) => Data::Bool(file.into_vec().map_err(truncated)?),
+            (T::UnicodeStr, _) => {
+                ensure!(
+                    shape.iter().product::<usize>() == 1,
+                    "only scalar strings are supported"
+                );
+                let mut strings: Vec<String> = file.into_vec().map_err(truncated)?;
+                Data::Str(strings.pop().unwrap_or_default())
             }
-            d => bail!("unsupported dtype {d}"),
+            _ => bail!("unsupported dtype {descr}"),
+        };
+        let data = if fortran && shape.len() > 1 {
+            data.fortran_to_c(&shape)
+        } else {
+            data
         };
         Ok(Self { shape, data })
     }
 }
 
-/// The raw text of `key`'s value in a NumPy header dict.
-fn dict_value<'a>(header: &'a str, key: &str) -> Option<&'a str> {
-    let at = header.find(&format!("'{key}'"))? + key.len() + 2;
-    let rest = header[at..].trim_start().strip_prefix(':')?.trim_start();
-    let end = if rest.starts_with('(') {
-        rest.find(')')? + 1
-    } else {
-        rest.find(',').or_else(|| rest.find('}'))?
-    };
-    Some(&rest[..end])
+impl Data {
+    /// The same elements reordered from Fortran (first index fastest) to C order.
+    fn fortran_to_c(self, shape: &[usize]) -> Self {
+        fn reorder<T: Clone>(v: Vec<T>, shape: &[usize]) -> Vec<T> {
+            let mut index = vec![0usize; shape.len()];
+            let mut out = Vec::with_capacity(v.len());
+            for _ in 0..v.len() {
+                let (mut at, mut stride) = (0, 1);
+                for (i, n) in index.iter().zip(shape) {
+                    at += i * stride;
+                    stride *= n;
+                }
+                out.push(v[at].clone());
+                // Advance the C-order index: the last axis fastest.
+                for (i, n) in index.iter_mut().zip(shape).rev() {
+                    *i += 1;
+                    if *i < *n {
+                        break;
+                    }
+                    *i = 0;
+                }
+            }
+            out
+        }
+        match self {
+            Data::F64(v) => Data::F64(reorder(v, shape)),
+            Data::F32(v) => Data::F32(reorder(v, shape)),
+            Data::I64(v) => Data::I64(reorder(v, shape)),
+            Data::I32(v) => Data::I32(reorder(v, shape)),
+            Data::U8(v) => Data::U8(reorder(v, shape)),
+            Data::Bool(v) => Data::Bool(reorder(v, shape)),
+            Data::Str(s) => Data::Str(s),
+        }
+    }
+}
+
+/// Integers of a narrower dtype, widened losslessly.
+fn widen<N, W: From<N>>(v: Vec<N>) -> Vec<W> {
+    v.into_iter().map(W::from).collect()
+}
+
+fn write_npy<T: npyz::AutoSerialize>(
+    out: &mut Vec<u8>,
+    shape: &[u64],
+    v: &[T],
+) -> std::io::Result<()> {
+    use npyz::WriterBuilder;
+    let mut writer = npyz::WriteOptions::new()
+        .default_dtype()
+        .shape(shape)
+        .writer(out)
+        .begin_nd()?;
+    writer.extend(v)?;
+    writer.finish()
+}
+
+/// A scalar unicode string (`<U{n}`, n code points, at least 1 as numpy writes an empty one).
+fn write_string(out: &mut Vec<u8>, s: &str) -> std::io::Result<()> {
+    use npyz::WriterBuilder;
+    let n = s.chars().count().max(1);
+    let dtype = npyz::DType::Plain(format!("<U{n}").parse().expect("a valid unicode dtype"));
+    let mut writer = npyz::WriteOptions::<str>::new()
+        .dtype(dtype)
+        .shape(&[])
+        .writer(out)
+        .begin_nd()?;
+    writer.push(s)?;
+    writer.finish()
 }
 
 /// Named arrays, kept in name order.
@@ -350,7 +327,7 @@ mod tests {
         for a in arrays {
             let bytes = a.to_npy();
             let header_end = 10 + u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
-            assert_eq!(header_end % 64, 0, "data aligned to 64 bytes");
+            assert_eq!(header_end % 16, 0, "data aligned as numpy requires");
             assert_eq!(Array::from_npy(&bytes).unwrap(), a);
         }
     }

@@ -7,6 +7,7 @@
 //! in the embedding and in the latent space itself: 0.5 when policy and expert samples are
 //! indistinguishable, 1 when they separate (the figure's claim, as a number).
 
+pub use super::tsne::TsneMethod;
 use super::tsne::{TsneConfig, embed, neighbour_agreement};
 use super::{TrainedRun, batch_of, episodes, load_run};
 use crate::plot::{Points, scatter};
@@ -29,6 +30,9 @@ pub struct TsneArgs {
     pub perplexity: f64,
     #[arg(long, default_value_t = 1000)]
     pub iterations: usize,
+    /// `exact` gradient or the `barnes-hut` approximation (for many thousand samples).
+    #[arg(long, value_enum, default_value_t = TsneMethod::Exact)]
+    pub method: TsneMethod,
     /// Neighbours counted by the agreement score.
     #[arg(long, default_value_t = 10)]
     pub neighbours: usize,
@@ -99,6 +103,7 @@ pub fn embed_run(run: &mut TrainedRun, args: &TsneArgs) -> Result<RunEmbedding> 
     let n = policy.len() + expert.len();
     let labels: Vec<usize> = (0..n).map(|i| usize::from(i >= policy.len())).collect();
     let config = TsneConfig {
+        method: args.method,
         perplexity: args.perplexity,
         iterations: args.iterations,
         ..TsneConfig::default()

@@ -8,8 +8,20 @@
 
 use anyhow::{Result, ensure};
 
+/// How the embedding is optimised.
+#[derive(Clone, Copy, Debug, PartialEq, clap::ValueEnum)]
+pub enum TsneMethod {
+    /// The exact gradient, O(n^2) per iteration (ours, scikit-learn's `method="exact"`).
+    Exact,
+    /// The Barnes-Hut approximation (theta 0.5) of the `bhtsne` crate, scikit-learn's default
+    /// `method`; P from each point's 3 x perplexity nearest neighbours. Same PCA start, exaggeration,
+    /// learning rate, momenta and gains; no early stop (it runs every iteration).
+    BarnesHut,
+}
+
 #[derive(Clone, Debug)]
 pub struct TsneConfig {
+    pub method: TsneMethod,
     pub perplexity: f64,
     pub early_exaggeration: f64,
     pub learning_rate: f64,
@@ -22,6 +34,7 @@ pub struct TsneConfig {
 impl Default for TsneConfig {
     fn default() -> Self {
         Self {
+            method: TsneMethod::Exact,
             perplexity: 30.0,
             early_exaggeration: 12.0,
             learning_rate: 200.0,
@@ -180,7 +193,33 @@ pub fn embed(x: &[f64], n: usize, d: usize, config: &TsneConfig) -> Result<Embed
         "t-SNE input holds NaN or Inf"
     );
     let dist = squared_distances(x, n, d);
-    let cond = conditional_probabilities(&dist, n, config.perplexity);
+    let p = joint_probabilities(&dist, n, config.perplexity);
+    let y = pca_start(x, n, d);
+    let (y, kl, iterations) = match config.method {
+        TsneMethod::Exact => exact(&p, n, y, config),
+        TsneMethod::BarnesHut => {
+            let (y, iterations) = barnes_hut(&dist, n, y, config)?;
+            // Its own KL is the tree's approximation over the sparse P; the exact one over the
+            // dense P is comparable between the methods.
+            let kl = kl_divergence(&p, &y, n);
+            (y, kl, iterations)
+        }
+    };
+    ensure!(
+        y.iter().all(|v| v.is_finite()),
+        "t-SNE diverged (non-finite embedding); try a smaller learning rate"
+    );
+    Ok(Embedding {
+        points: y,
+        kl,
+        iterations,
+    })
+}
+
+/// The symmetric joint probabilities p_ij = (p(j|i) + p(i|j)) / 2n, floored at machine epsilon as
+/// scikit-learn does.
+fn joint_probabilities(dist: &[f64], n: usize, perplexity: f64) -> Vec<f64> {
+    let cond = conditional_probabilities(dist, n, perplexity);
     let mut p = vec![0.0; n * n];
     for i in 0..n {
         for j in 0..n {
@@ -188,6 +227,31 @@ pub fn embed(x: &[f64], n: usize, d: usize, config: &TsneConfig) -> Result<Embed
                 ((cond[i * n + j] + cond[j * n + i]) / (2.0 * n as f64)).max(f64::EPSILON);
         }
     }
+    p
+}
+
+/// KL(P || Q) of a 2-d embedding `y` (n, 2) against the dense joint probabilities `p`.
+fn kl_divergence(p: &[f64], y: &[f64], n: usize) -> f64 {
+    let w = |i: usize, j: usize| {
+        1.0 / (1.0 + (y[2 * i] - y[2 * j]).powi(2) + (y[2 * i + 1] - y[2 * j + 1]).powi(2))
+    };
+    let sum_q: f64 = (0..n)
+        .flat_map(|i| (0..n).filter(move |&j| j != i).map(move |j| (i, j)))
+        .map(|(i, j)| w(i, j))
+        .sum();
+    let mut kl = 0.0;
+    for i in 0..n {
+        for j in (0..n).filter(|&j| j != i) {
+            let q = (w(i, j) / sum_q).max(f64::EPSILON);
+            kl += p[i * n + j] * (p[i * n + j] / q).ln();
+        }
+    }
+    kl
+}
+
+/// scikit-learn's `init="pca"`: the first two principal components, scaled so that the first has a
+/// standard deviation of 1e-4.
+fn pca_start(x: &[f64], n: usize, d: usize) -> Vec<f64> {
     let mut y = pca(x, n, d, 2);
     let sd = {
         let m = (0..n).map(|i| y[2 * i]).sum::<f64>() / n as f64;
@@ -195,7 +259,51 @@ pub fn embed(x: &[f64], n: usize, d: usize, config: &TsneConfig) -> Result<Embed
     };
     let scale = if sd > 0.0 { 1e-4 / sd } else { 1e-4 };
     y.iter_mut().for_each(|v| *v *= scale);
+    y
+}
 
+/// The Barnes-Hut fit by `bhtsne`, given each point's exact nearest neighbours (so no random
+/// vantage-point tree) and run on one thread (so its parallel sums add in one order: the same
+/// embedding every time).
+fn barnes_hut(
+    dist: &[f64],
+    n: usize,
+    y: Vec<f64>,
+    config: &TsneConfig,
+) -> Result<(Vec<f64>, usize)> {
+    let k = ((3.0 * config.perplexity) as usize).clamp(1, n - 1);
+    let neighbours: Vec<Vec<bhtsne::Neighbor<f64>>> = (0..n)
+        .map(|i| {
+            let row = &dist[i * n..(i + 1) * n];
+            let mut order: Vec<usize> = (0..n).filter(|&j| j != i).collect();
+            order.sort_by(|&a, &b| row[a].total_cmp(&row[b]).then(a.cmp(&b)));
+            order[..k]
+                .iter()
+                .map(|&j| bhtsne::Neighbor {
+                    index: j,
+                    distance: row[j].sqrt(),
+                })
+                .collect()
+        })
+        .collect();
+    let ids: Vec<usize> = (0..n).collect();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    pool.install(|| {
+        let mut tsne: bhtsne::tSNE<f64, usize> = bhtsne::tSNE::new(&ids);
+        tsne.embedding_dim(2)
+            .perplexity(config.perplexity)
+            .learning_rate(config.learning_rate)
+            .epochs(config.iterations)
+            .stop_lying_epoch(config.exaggeration_iterations)
+            .momentum_switch_epoch(config.exaggeration_iterations)
+            .initial_embedding(y)
+            .barnes_hut_with_neighbors(0.5, &neighbours);
+        Ok((tsne.embedding(), config.iterations))
+    })
+}
+
+/// The exact-gradient descent, as scikit-learn's `method="exact"` runs it.
+fn exact(p: &[f64], n: usize, mut y: Vec<f64>, config: &TsneConfig) -> (Vec<f64>, f64, usize) {
     let mut update = vec![0.0; 2 * n];
     let mut gains = vec![1.0; 2 * n];
     let mut grad = vec![0.0; 2 * n];
@@ -268,15 +376,7 @@ pub fn embed(x: &[f64], n: usize, d: usize, config: &TsneConfig) -> Result<Embed
             }
         }
     }
-    ensure!(
-        y.iter().all(|v| v.is_finite()),
-        "t-SNE diverged (non-finite embedding); try a smaller learning rate"
-    );
-    Ok(Embedding {
-        points: y,
-        kl,
-        iterations: done,
-    })
+    (y, kl, done)
 }
 
 /// The mean fraction of each point's `k` nearest neighbours (Euclidean, in `x` (n, d)) that share its
@@ -374,6 +474,45 @@ mod tests {
             (0.35..0.65).contains(&agree),
             "one distribution: agreement {agree}"
         );
+    }
+
+    #[test]
+    fn barnes_hut_separates_like_exact_and_repeats_itself() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let (n, d) = (120, 8);
+        let labels: Vec<usize> = (0..2 * n).map(|i| i / n).collect();
+        let mut x = gaussian(&mut rng, n, d, 0.0);
+        x.extend(gaussian(&mut rng, n, d, 1.5));
+        let exact = embed(&x, 2 * n, d, &TsneConfig::default()).unwrap();
+        let config = TsneConfig {
+            method: TsneMethod::BarnesHut,
+            ..TsneConfig::default()
+        };
+        let bh = embed(&x, 2 * n, d, &config).unwrap();
+        let latent = neighbour_agreement(&x, 2 * n, d, &labels, 10);
+        let (a_exact, a_bh) = (
+            neighbour_agreement(&exact.points, 2 * n, 2, &labels, 10),
+            neighbour_agreement(&bh.points, 2 * n, 2, &labels, 10),
+        );
+        // Overlapping clusters: neither 0.5 nor 1, so a wrong embedding would show.
+        assert!((0.7..0.99).contains(&latent), "latent agreement {latent}");
+        assert!(
+            (a_bh - a_exact).abs() < 0.05,
+            "exact {a_exact}, Barnes-Hut {a_bh}"
+        );
+        assert!(
+            (a_bh - latent).abs() < 0.08,
+            "latent {latent}, Barnes-Hut {a_bh}"
+        );
+        // The approximation does not beat the exact descent on the exact KL, by much.
+        assert!(
+            bh.kl < exact.kl * 1.5,
+            "KL exact {}, Barnes-Hut {}",
+            exact.kl,
+            bh.kl
+        );
+        let again = embed(&x, 2 * n, d, &config).unwrap();
+        assert_eq!(again.points, bh.points, "one thread, one summation order");
     }
 
     #[test]
