@@ -99,8 +99,13 @@ pub struct TrainConfig {
     /// `<run>/snapshots/<env steps>`, for analyses over policy levels (`aeirl analyze denseness`).
     /// 0: no snapshots.
     pub snapshot_every: u64,
-    /// The unit of `eval_every`, `checkpoint_every` and `snapshot_every` (as `unit`).
+    /// The unit of `eval_every`, `checkpoint_every`, `snapshot_every` and `log_every` (as `unit`).
     pub cadence_unit: StepUnit,
+    /// Write a `metrics.csv` row at least every this many `cadence_unit`s (and at every checkpoint
+    /// and the end); a row stands for the iterations since the previous one: their statistics
+    /// averaged, their `time/*` columns summed. 1: a row per iteration. Off-policy learners, whose
+    /// iteration is one env step, set it higher.
+    pub log_every: u64,
     /// Also write every logged row as TensorBoard scalars into `<run>/tensorboard/` (at the row's
     /// env step; behaviour cloning's at its iteration).
     pub tensorboard: bool,
@@ -128,7 +133,8 @@ impl TrainConfig {
         check::count("train.total_steps", self.total_steps)?;
         check::count("train.eval_every", self.eval_every)?;
         check::count("train.eval_episodes", self.eval_episodes as u64)?;
-        check::count("train.checkpoint_every", self.checkpoint_every)
+        check::count("train.checkpoint_every", self.checkpoint_every)?;
+        check::count("train.log_every", self.log_every)
     }
 }
 
@@ -142,6 +148,7 @@ impl Default for TrainConfig {
             snapshot_every: 0,
             unit: StepUnit::EnvSteps,
             cadence_unit: StepUnit::EnvSteps,
+            log_every: 1,
             tensorboard: true,
         }
     }

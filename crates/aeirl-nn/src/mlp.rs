@@ -145,6 +145,20 @@ impl Mlp {
         self.forward_hidden(x).0
     }
 
+    /// The output with ReLU hidden layers (the same weights read as a ReLU network: SAC's actor and
+    /// critics).
+    pub fn forward_relu(&self, x: Tensor<2>) -> Tensor<2> {
+        let last = self.layers.len() - 1;
+        let mut h = x;
+        for (i, layer) in self.layers.iter().enumerate() {
+            h = layer.forward(h);
+            if i < last {
+                h = burn::tensor::activation::relu(h);
+            }
+        }
+        h
+    }
+
     /// The output, and the activations of every hidden layer.
     pub fn forward_hidden(&self, x: Tensor<2>) -> (Tensor<2>, Vec<Tensor<2>>) {
         let last = self.layers.len() - 1;

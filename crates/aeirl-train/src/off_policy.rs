@@ -85,7 +85,6 @@ impl Run {
             }
         }
         self.state.iteration += 1;
-        row.extend(self.learner.weight_norms());
         self.log_iteration(lp, row)
     }
 }

@@ -58,6 +58,9 @@ pub(crate) struct LoopState {
     pub(crate) next_eval: u64,
     pub(crate) next_checkpoint: u64,
     pub(crate) next_snapshot: u64,
+    /// The metrics of the iterations since the last row: each column's sum and count.
+    pub(crate) pending: BTreeMap<String, (f64, u32)>,
+    pub(crate) next_log: u64,
     pub(crate) bar: indicatif::ProgressBar,
     pub(crate) start: Instant,
     pub(crate) wall_before: f64,
@@ -227,6 +230,8 @@ impl Run {
             next_eval: next_multiple(now, train.eval_every),
             next_checkpoint: next_multiple(now, train.checkpoint_every),
             next_snapshot: next_multiple(now, train.snapshot_every),
+            pending: BTreeMap::new(),
+            next_log: next_multiple(now, train.log_every),
             bar,
             start: Instant::now(),
             wall_before: self.state.wall_seconds,
@@ -313,7 +318,6 @@ impl Run {
             timing.reward_update += t.elapsed().as_secs_f64();
         }
         self.state.iteration += 1;
-        row.extend(self.learner.weight_norms());
         row.extend(timing.stats());
         self.log_iteration(lp, row)?;
         self.after_iteration(lp, env)
@@ -386,23 +390,46 @@ impl Run {
     pub(crate) fn log_iteration(
         &mut self,
         lp: &mut LoopState,
-        mut row: BTreeMap<String, f64>,
+        row: BTreeMap<String, f64>,
     ) -> Result<()> {
         self.state.wall_seconds = lp.wall_before + lp.start.elapsed().as_secs_f64();
         let keep = lp.recent_returns.len().saturating_sub(20);
         lp.recent_returns.drain(..keep);
-        row.insert("iteration".into(), self.state.iteration as f64);
-        row.insert("env_steps".into(), self.state.env_steps as f64);
-        row.insert("counted_steps".into(), self.state.counted_steps as f64);
-        row.insert("wall_seconds".into(), self.state.wall_seconds);
-        row.insert("episodes".into(), self.state.episodes as f64);
-        let (train_ret, _) = mean_std(&lp.recent_returns);
-        row.insert("charts/episodic_return".into(), train_ret);
-        lp.metrics.write(&row)?;
+        for (key, value) in row {
+            let entry = lp.pending.entry(key).or_insert((0.0, 0));
+            entry.0 += value;
+            entry.1 += 1;
+        }
         let train = &self.config.train;
+        let now = self.state.at(train.cadence_unit);
+        let last = self.state.at(train.unit) >= train.total_steps;
+        // A row at every checkpoint too, so that a resumed run's log continues without a gap.
+        if now >= lp.next_log || now >= lp.next_checkpoint || last {
+            lp.next_log = next_multiple(now, train.log_every);
+            let mut row: BTreeMap<String, f64> = std::mem::take(&mut lp.pending)
+                .into_iter()
+                .map(|(key, (sum, n))| {
+                    let value = if key.starts_with("time/") {
+                        sum
+                    } else {
+                        sum / n as f64
+                    };
+                    (key, value)
+                })
+                .collect();
+            row.extend(self.learner.weight_norms());
+            row.insert("iteration".into(), self.state.iteration as f64);
+            row.insert("env_steps".into(), self.state.env_steps as f64);
+            row.insert("counted_steps".into(), self.state.counted_steps as f64);
+            row.insert("wall_seconds".into(), self.state.wall_seconds);
+            row.insert("episodes".into(), self.state.episodes as f64);
+            let (train_ret, _) = mean_std(&lp.recent_returns);
+            row.insert("charts/episodic_return".into(), train_ret);
+            lp.metrics.write(&row)?;
+            lp.bar.set_prefix(format!("return {train_ret:.1}"));
+        }
         lp.bar
             .set_position(self.state.at(train.unit).min(train.total_steps));
-        lp.bar.set_prefix(format!("return {train_ret:.1}"));
         Ok(())
     }
 

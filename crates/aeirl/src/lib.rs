@@ -23,4 +23,5 @@ pub fn link_plugins() {
     aeirl_ae::link();
     aeirl_discriminator::link();
     aeirl_pwil::link();
+    aeirl_sac::link();
 }

@@ -1,0 +1,240 @@
+//! SAC's parts against their definitions: the actor's and the critics' loss gradients against
+//! central finite differences, the temperature moving towards its target entropy, and a checkpoint
+//! that resumes into the identical next update.
+
+use aeirl_core::{BoxSpace, EnvSpec, Policy, PolicyOptimizer, Transition, Transitions};
+use aeirl_nn::burn::module::Module;
+use aeirl_nn::params::{flat_grads, flat_params, set_flat_params};
+use aeirl_nn::{Device, Tensor, matrix, values, vector};
+use aeirl_sac::{Sac, SacConfig};
+use rand::{Rng, SeedableRng};
+
+const OBS: usize = 3;
+const ACT: usize = 2;
+
+fn spec() -> EnvSpec {
+    EnvSpec {
+        id: "Box-v0".into(),
+        observation_space: BoxSpace::unbounded(OBS),
+        // Not the unit box: the affine map between the actor's (-1, 1) and the task's actions is
+        // part of what is tested.
+        action_space: BoxSpace::new(vec![-0.4, 0.0], vec![0.4, 2.0]),
+        max_episode_steps: None,
+    }
+}
+
+fn small(config: SacConfig) -> SacConfig {
+    SacConfig {
+        hidden: vec![16, 16],
+        batch_size: 32,
+        ..config
+    }
+}
+
+fn batch(rng: &mut rand_pcg::Pcg64, n: usize) -> Transitions {
+    let mut b = Transitions::new(OBS, ACT);
+    for i in 0..n {
+        let o: Vec<f32> = (0..OBS).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let s: Vec<f32> = (0..OBS).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let a = [rng.random_range(-0.4..0.4), rng.random_range(0.0..2.0)];
+        b.push(Transition {
+            observation: &o,
+            action: &a,
+            next_observation: &s,
+            reward: Some(rng.random_range(-1.0..1.0)),
+            terminated: i % 5 == 0,
+            truncated: i % 7 == 0,
+            log_prob: None,
+            absorbing: None,
+        });
+    }
+    b
+}
+
+fn random_unit(rng: &mut rand_pcg::Pcg64, n: usize) -> Vec<f32> {
+    let v: Vec<f32> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let norm = v.iter().map(|x| x * x).sum::<f32>().sqrt();
+    v.into_iter().map(|x| x / norm).collect()
+}
+
+/// `loss` as a function of flat parameters; the analytic gradient `grad` must give its
+/// directional derivatives to finite-difference accuracy: along the gradient itself and along
+/// directions half random (a random unit vector alone sees only a sliver of the gradient).
+fn check_directions(name: &str, theta: &[f32], grad: &[f32], loss: impl Fn(&[f32]) -> f64) {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+    let h = 1e-3f32;
+    let g_norm = grad.iter().map(|g| g * g).sum::<f32>().sqrt();
+    assert!(g_norm > 1e-3, "{name}: a vanishing gradient tests nothing");
+    for k in 0..5 {
+        let r = random_unit(&mut rng, theta.len());
+        let mix = if k == 0 { 0.0 } else { 1.0 };
+        let v: Vec<f32> = grad
+            .iter()
+            .zip(&r)
+            .map(|(g, r)| g / g_norm + mix * r)
+            .collect();
+        let v_norm = v.iter().map(|x| x * x).sum::<f32>().sqrt();
+        let v: Vec<f32> = v.iter().map(|x| x / v_norm).collect();
+        let shifted =
+            |s: f32| -> Vec<f32> { theta.iter().zip(&v).map(|(t, d)| t + s * d).collect() };
+        let numeric = (loss(&shifted(h)) - loss(&shifted(-h))) / (2.0 * h as f64);
+        let analytic: f64 = grad.iter().zip(&v).map(|(g, d)| (g * d) as f64).sum();
+        let tolerance = 0.01 * analytic.abs() + 3e-4;
+        assert!(
+            (numeric - analytic).abs() <= tolerance,
+            "{name}, direction {k}: finite differences {numeric}, gradient {analytic}"
+        );
+    }
+}
+
+#[test]
+fn the_losses_gradients_match_finite_differences() {
+    let sac = Sac::new(small(SacConfig::default()), &spec(), 3).unwrap();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+    let b = batch(&mut rng, 32);
+    let n = b.len();
+    let ad = Device::flex().autodiff();
+    let inf = Device::flex();
+    let eps: Vec<f32> = (0..n * ACT).map(|_| rng.random_range(-2.0..2.0)).collect();
+    let alpha = 0.3;
+
+    // The actor's loss, through the squashed sample and the (frozen) critics.
+    let obs = |d: &Device| matrix(b.observations.clone(), n, OBS, d);
+    let (loss, _) = sac.actor_loss(
+        &sac.actor,
+        &sac.critics,
+        obs(&ad),
+        matrix(eps.clone(), n, ACT, &ad),
+        alpha,
+    );
+    let grad = flat_grads(&sac.actor, &loss.backward());
+    let critics = sac.critics.valid();
+    check_directions("actor loss", &flat_params(&sac.actor), &grad, |theta| {
+        let actor = set_flat_params(sac.actor.valid(), theta);
+        let (l, _) = sac.actor_loss(
+            &actor,
+            &critics,
+            obs(&inf),
+            matrix(eps.clone(), n, ACT, &inf),
+            alpha,
+        );
+        values(l)[0] as f64
+    });
+
+    // The critics' loss towards fixed targets.
+    let targets: Vec<f32> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
+    let actions = |d: &Device| matrix(b.actions.clone(), n, ACT, d);
+    let t = |d: &Device| -> Tensor<1> { vector(targets.clone(), d) };
+    let loss = Sac::critic_loss(&sac.critics, obs(&ad), actions(&ad), t(&ad));
+    let grad = flat_grads(&sac.critics, &loss.backward());
+    check_directions("critic loss", &flat_params(&sac.critics), &grad, |theta| {
+        let critics = set_flat_params(sac.critics.valid(), theta);
+        values(Sac::critic_loss(
+            &critics,
+            obs(&inf),
+            actions(&inf),
+            t(&inf),
+        ))[0] as f64
+    });
+}
+
+#[test]
+fn the_targets_bootstrap_only_rows_that_did_not_terminate() {
+    let sac = Sac::new(small(SacConfig::default()), &spec(), 4).unwrap();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(6);
+    let b = batch(&mut rng, 20);
+    let eps = vec![0.0; 20 * ACT];
+    let y = sac.targets(&b, eps.clone(), 0.5);
+    let mut scored_zero = b.clone();
+    scored_zero.rewards.iter_mut().for_each(|r| *r = 0.0);
+    let soft = sac.targets(&scored_zero, eps, 0.5);
+    for i in 0..b.len() {
+        if b.terminated[i] {
+            assert_eq!(y[i], b.rewards[i], "row {i} terminated: no bootstrap");
+        } else {
+            // Truncated rows bootstrap like any other.
+            assert!((y[i] - (b.rewards[i] + soft[i])).abs() < 1e-5, "row {i}");
+            assert!(soft[i] != 0.0);
+        }
+    }
+}
+
+#[test]
+fn the_temperature_moves_towards_its_target_entropy() {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+    let b = batch(&mut rng, 32);
+    // A squashed distribution on a 2-d box has at most 2 ln 2 = 1.39 nats: +5 is out of reach (alpha
+    // must rise), -50 far below any policy's entropy here (alpha must fall).
+    for (target, rises) in [(5.0, true), (-50.0, false)] {
+        let config = SacConfig {
+            target_entropy: Some(target),
+            ..small(SacConfig::default())
+        };
+        let mut sac = Sac::new(config, &spec(), 8).unwrap();
+        let mut last = sac.alpha();
+        assert_eq!(last, 1.0);
+        for _ in 0..20 {
+            let stats = sac.update_batch(&b).unwrap();
+            assert!(stats["losses/critic_loss"].is_finite());
+            let alpha = sac.alpha();
+            assert_eq!(
+                alpha > last,
+                rises,
+                "target {target}: alpha {last} -> {alpha}"
+            );
+            last = alpha;
+        }
+    }
+}
+
+#[test]
+fn a_checkpoint_resumes_into_the_identical_next_update() {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(9);
+    let batches: Vec<Transitions> = (0..6).map(|_| batch(&mut rng, 32)).collect();
+    let mut sac = Sac::new(small(SacConfig::default()), &spec(), 10).unwrap();
+    for b in &batches[..5] {
+        sac.update_batch(b).unwrap();
+    }
+    let dir = tempfile::tempdir().unwrap();
+    sac.save(dir.path()).unwrap();
+    let mut resumed = Sac::new(small(SacConfig::default()), &spec(), 99).unwrap();
+    resumed.load(dir.path()).unwrap();
+    let a = sac.update_batch(&batches[5]).unwrap();
+    let b = resumed.update_batch(&batches[5]).unwrap();
+    assert_eq!(a, b, "the same losses");
+    assert_eq!(flat_params(&sac.actor), flat_params(&resumed.actor));
+    assert_eq!(flat_params(&sac.critics), flat_params(&resumed.critics));
+    assert_eq!(sac.alpha(), resumed.alpha());
+    let obs = &batches[0].observations;
+    let (mut x, mut y) = (vec![0.0; 32 * ACT], vec![0.0; 32 * ACT]);
+    sac.act(obs, false, &mut x);
+    resumed.act(obs, false, &mut y);
+    assert_eq!(x, y, "the same exploration draws");
+    // Actions lie in the task's box, and have a density there.
+    assert!(
+        x.chunks(2)
+            .all(|a| a[0].abs() < 0.4 && (0.0..2.0).contains(&a[1]))
+    );
+    let lp = sac.log_prob(obs, &x).unwrap();
+    assert!(lp.iter().all(|l| l.is_finite()));
+
+    // A policy snapshot acts like the learner, without the training state.
+    let snap = tempfile::tempdir().unwrap();
+    sac.save_policy(snap.path()).unwrap();
+    let mut actor_only = Sac::new(small(SacConfig::default()), &spec(), 5).unwrap();
+    actor_only.load_policy(snap.path()).unwrap();
+    let (mut p, mut q) = (vec![0.0; 32 * ACT], vec![0.0; 32 * ACT]);
+    sac.act(obs, true, &mut p);
+    actor_only.act(obs, true, &mut q);
+    assert_eq!(p, q);
+}
+
+#[test]
+fn an_unscored_minibatch_is_refused() {
+    let mut sac = Sac::new(small(SacConfig::default()), &spec(), 1).unwrap();
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(2);
+    let mut b = batch(&mut rng, 8);
+    b.rewards.clear();
+    let err = sac.update_batch(&b).unwrap_err().to_string();
+    assert!(err.contains("unscored"), "{err}");
+}
