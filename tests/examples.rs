@@ -15,10 +15,41 @@ fn example(name: &str) -> PathBuf {
         .join(name)
 }
 
+/// Runs one example on InvertedPendulum with a tiny budget and checks its evaluation table.
+fn runs_with_overrides(name: &str, dir: &std::path::Path, sets: &[&str]) {
+    let config_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let bin = example(name);
+    assert!(bin.is_file(), "{} is built by cargo test", bin.display());
+    let mut command = Command::new(&bin);
+    command
+        .current_dir(dir)
+        .env("AEIRL_CONFIG_DIR", &config_dir)
+        .args(["--env", "inverted_pendulum"])
+        .args(["--set", "train.eval_episodes=1"]);
+    for set in sets {
+        command.args(["--set", set]);
+    }
+    let out = command.output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{name}: {}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        stdout.contains("InvertedPendulum-v5") && stdout.contains("| env steps |"),
+        "{name} prints its evaluations:\n{stdout}"
+    );
+    assert!(
+        dir.join("runs/examples")
+            .join(name.replace('_', "-"))
+            .is_dir()
+    );
+}
+
 #[test]
 fn every_example_runs_with_overrides() {
     let dir = tempfile::tempdir().unwrap();
-    let config_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs");
     for name in [
         "aeirl",
         "aeirl_vae",
@@ -31,29 +62,27 @@ fn every_example_runs_with_overrides() {
         "pwil",
         "bc",
     ] {
-        let bin = example(name);
-        assert!(bin.is_file(), "{} is built by cargo test", bin.display());
-        let out = Command::new(&bin)
-            .current_dir(dir.path())
-            .env("AEIRL_CONFIG_DIR", &config_dir)
-            .args(["--env", "inverted_pendulum"])
-            .args(["--set", "train.total_steps=2048"])
-            .args(["--set", "optimizer.steps_per_update=512"])
-            .args(["--set", "train.eval_episodes=1"])
-            .args(["--set", "imitation.bc.iterations=200"])
-            .args(["--set", "imitation.bc.eval_every=100"])
-            .output()
-            .unwrap();
-        let stdout = String::from_utf8_lossy(&out.stdout);
-        assert!(
-            out.status.success(),
-            "{name}: {}\n{stdout}",
-            String::from_utf8_lossy(&out.stderr)
+        runs_with_overrides(
+            name,
+            dir.path(),
+            &[
+                "train.total_steps=2048",
+                "optimizer.steps_per_update=512",
+                "imitation.bc.iterations=200",
+                "imitation.bc.eval_every=100",
+            ],
         );
-        assert!(
-            stdout.contains("InvertedPendulum-v5") && stdout.contains("| env steps |"),
-            "{name} prints its evaluations:\n{stdout}"
+    }
+    for name in ["aeirl_sac", "gail_sac"] {
+        runs_with_overrides(
+            name,
+            dir.path(),
+            &[
+                "train.total_steps=700",
+                "train.eval_every=350",
+                "optimizer.learning_starts=500",
+                "optimizer.hidden=[16, 16]",
+            ],
         );
-        assert!(dir.path().join("runs/examples").is_dir());
     }
 }

@@ -1,5 +1,7 @@
 //! SAC through the whole tool: it learns InvertedPendulum-v5 on the environment's reward from
-//! replay minibatches within 30k env steps (about 40 s here).
+//! replay minibatches within 30k env steps (about 40 s here), and imitates it off-policy with
+//! AEIRL's reward (`--algo aeirl-sac`, relabelled replay) and DAC's (`--algo gail-sac`, absorbing
+//! states); every reward model composes with SAC.
 
 mod common;
 use common::config_dir;
@@ -53,4 +55,142 @@ fn sac_learns_inverted_pendulum() {
             .join("checkpoint/replay/replay.json")
             .is_file()
     );
+}
+
+/// Imitation of InvertedPendulum-v5 with `algo` (an off-policy one) for 20k env steps; its
+/// evaluations, which must start low and reach 900 at the end.
+fn imitates_pendulum(algo: &str, dir: &std::path::Path) -> aeirl_train::TrainOutcome {
+    let outcome = aeirl::train::train(
+        &aeirl::train::TrainArgs {
+            config: aeirl::args::ConfigArgs {
+                algo: Some(algo.into()),
+                env: Some("inverted_pendulum".into()),
+                config_dir: Some(config_dir()),
+                sets: sets(&[
+                    "optimizer.hidden=[64, 64]",
+                    "optimizer.learning_starts=1000",
+                    "train.total_steps=20000",
+                    "train.eval_every=2000",
+                    "train.eval_episodes=5",
+                    "train.checkpoint_every=10000",
+                    "train.log_every=500",
+                ]),
+                ..aeirl::args::ConfigArgs::default()
+            },
+            run_dir: Some(dir.join("run")),
+            resume: false,
+            seed: Some(0),
+        },
+        aeirl_train::Objective::Imitation,
+    )
+    .unwrap();
+    let returns: Vec<f64> = outcome.evaluations.iter().map(|e| e.1).collect();
+    println!("{algo}: evaluations {returns:?}");
+    assert!(returns[0] < 200.0, "{algo}: {returns:?}");
+    let best_late = returns[returns.len() - 3..]
+        .iter()
+        .cloned()
+        .fold(0.0, f64::max);
+    assert!(best_late >= 900.0, "{algo}: {returns:?}");
+    // The learner trained on relabelled minibatches.
+    let metrics = outcome.run_dir.join("metrics.csv");
+    let learned = aeirl_train::metrics::read_columns(&metrics, &["reward/learned_mean"]).unwrap();
+    assert!(learned.iter().any(|r| r[0].is_finite() && r[0] > 0.0));
+    outcome
+}
+
+/// The saved replay buffer's observations, `dim` per row.
+fn replay_observations(run: &std::path::Path, dim: usize) -> Vec<Vec<f32>> {
+    let replay = run.join("checkpoint/replay");
+    let meta = std::fs::read_to_string(replay.join("replay.json")).unwrap();
+    assert!(meta.contains(&format!("\"obs_dim\":{dim}")), "{meta}");
+    let bytes = std::fs::read(replay.join("replay_observations.f32")).unwrap();
+    let obs: Vec<f32> = bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    obs.chunks_exact(dim).map(<[f32]>::to_vec).collect()
+}
+
+#[test]
+fn aeirl_with_sac_imitates_inverted_pendulum() {
+    let dir = tempfile::tempdir().unwrap();
+    let outcome = imitates_pendulum("aeirl-sac", dir.path());
+    // No absorbing states in AEIRL's layer: the task's own 4 dimensions.
+    assert_eq!(replay_observations(&outcome.run_dir, 4).len(), 20_000);
+}
+
+#[test]
+fn dac_imitates_inverted_pendulum_through_absorbing_states() {
+    let dir = tempfile::tempdir().unwrap();
+    let outcome = imitates_pendulum("gail-sac", dir.path());
+    // The buffer holds observations with the indicator (4 + 1 dimensions), and every fall led into
+    // the absorbing state: one row whose indicator is 1 and the rest 0 per terminated episode.
+    let rows = replay_observations(&outcome.run_dir, 5);
+    let absorbing = rows
+        .iter()
+        .filter(|o| o[4] == 1.0 && o[..4].iter().all(|&x| x == 0.0))
+        .count();
+    assert!(rows.iter().all(|o| o[4] == 0.0 || o[4] == 1.0));
+    let episodes = outcome.state.episodes as usize;
+    assert!(
+        absorbing > 50 && absorbing <= episodes,
+        "{absorbing} absorbing rows for {episodes} episodes"
+    );
+    assert_eq!(rows.len(), 20_000 + absorbing);
+}
+
+/// Every reward model runs with SAC through the off-policy layer (`configs/profile/off-policy.toml`):
+/// the AE variants, the discriminators (AIRL reading SAC's log pi) and PWIL (scored once at
+/// collection, its rewards stored in the buffer).
+#[test]
+fn every_reward_model_composes_with_sac() {
+    for algo in [
+        "aeirl-vae",
+        "aeirl-exp",
+        "aeirl-sigmoid",
+        "wgail",
+        "fairl",
+        "airl",
+        "pwil",
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let outcome = aeirl::train::train(
+            &aeirl::train::TrainArgs {
+                config: aeirl::args::ConfigArgs {
+                    algo: Some(algo.into()),
+                    env: Some("inverted_pendulum".into()),
+                    config_dir: Some(config_dir()),
+                    configs: vec![config_dir().join("profile/off-policy.toml")],
+                    sets: sets(&[
+                        "optimizer.hidden=[16, 16]",
+                        "optimizer.learning_starts=300",
+                        "train.total_steps=600",
+                        "train.eval_every=600",
+                        "train.eval_episodes=1",
+                        "train.log_every=100",
+                    ]),
+                },
+                run_dir: Some(dir.path().join("run")),
+                resume: false,
+                seed: Some(0),
+            },
+            aeirl_train::Objective::Imitation,
+        )
+        .unwrap_or_else(|e| panic!("{algo}: {e:#}"));
+        let metrics = outcome.run_dir.join("metrics.csv");
+        let rows =
+            aeirl_train::metrics::read_columns(&metrics, &["env_steps", "reward/learned_mean"]);
+        let stored = algo == "pwil";
+        match rows {
+            // A learned reward relabels the minibatches after the warm-up.
+            Ok(rows) => assert!(
+                !stored && rows.iter().any(|r| r[0] > 300.0 && r[1].is_finite()),
+                "{algo}: {rows:?}"
+            ),
+            // PWIL's reward is stored at collection, not relabelled.
+            Err(e) => assert!(stored, "{algo}: {e:#}"),
+        }
+        assert_eq!(outcome.state.env_steps, 600, "{algo}");
+    }
 }

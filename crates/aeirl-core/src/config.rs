@@ -48,6 +48,16 @@ pub struct RunConfig {
 }
 
 impl RunConfig {
+    /// One environment of the task as the learner sees it: `env`'s, with the absorbing-state
+    /// indicator dimension when `imitation.absorbing` is on.
+    pub fn build_env(&self) -> anyhow::Result<Box<dyn crate::Environment>> {
+        let env = self.env.build()?;
+        Ok(match self.imitation.absorbing {
+            true => Box::new(crate::absorbing::Indicator::new(env)),
+            false => env,
+        })
+    }
+
     /// Checks what the schema cannot: every value's range, in every section present. A failure is
     /// an [`InvalidValue`](crate::check::InvalidValue) naming the key (see [`Layers::invalid`]).
     pub fn validate(&self) -> anyhow::Result<()> {

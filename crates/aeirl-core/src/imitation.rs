@@ -60,6 +60,10 @@ pub struct ImitationConfig {
     /// dimension ([`matched_action_noise`]), instead of all of sigma_pi. Off by default: on noisy
     /// Hopper it did not help (docs/results/discussion.md, triage 9).
     pub net_of_demonstration_noise: bool,
+    /// DAC's absorbing states for expert and policy data ([`crate::absorbing`]): observations get
+    /// an indicator dimension, terminations lead into an absorbing state that loops on itself, and
+    /// the learner bootstraps through it. Needs an off-policy learner (SAC).
+    pub absorbing: bool,
     pub noise: NoiseConfig,
     pub bc: BcConfig,
 }
@@ -77,6 +81,7 @@ impl Default for ImitationConfig {
             minibatches: Minibatches::Independent,
             match_exploration_noise: false,
             net_of_demonstration_noise: false,
+            absorbing: false,
             noise: NoiseConfig::default(),
             bc: BcConfig::default(),
         }
@@ -265,6 +270,9 @@ impl ImitationConfig {
             self.noise.sigma_for(&spec.id),
             self.noise.seed.unwrap_or(run_seed),
         );
+        if self.absorbing {
+            data = crate::absorbing::dataset(&data);
+        }
         Ok(data)
     }
 }

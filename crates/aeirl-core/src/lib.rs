@@ -1,6 +1,7 @@
 //! aeirl's core: the traits plugins implement, the data types they share, the plugin registry and the
 //! layered config. It depends on no plugin.
 
+pub mod absorbing;
 pub mod check;
 pub mod config;
 pub mod dataset;

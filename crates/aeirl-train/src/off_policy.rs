@@ -47,6 +47,9 @@ impl Run {
         };
         let mut rows = r.transitions.clone();
         rows.rewards = stored.unwrap_or_default();
+        if self.config.imitation.absorbing {
+            rows = aeirl_core::absorbing::transitions(&rows);
+        }
         let replay = self.replay.as_mut().expect("created before the loop");
         replay.push(&rows)?;
         self.state.env_steps += r.len() as u64;

@@ -195,7 +195,7 @@ impl Run {
     ) -> Result<()> {
         let config = &self.config;
         let venv = VecEnv::from_fn(config.vec_env.num_envs, config.vec_env.threads, || {
-            config.env.build()
+            config.build_env()
         })?;
         // A resumed run starts fresh episodes, seeded apart from the ones before.
         let sample_seed = config

@@ -155,7 +155,7 @@ fn load_learner(ckpt: &Path, policy_only: bool) -> Result<(RunConfig, Box<dyn Po
     let Some(opt_config) = &config.optimizer else {
         bail!("the run's config has no [optimizer] section");
     };
-    let spec = config.env.build()?.spec().clone();
+    let spec = config.build_env()?.spec().clone();
     let mut learner = opt_config.build(&spec, config.seed)?;
     if policy_only {
         learner.load_policy(&found)?;
@@ -182,7 +182,7 @@ pub fn load_run(dir: &Path, config_dir: &Path) -> Result<LoadedRun> {
     let (config, learner) = load_checkpoint(&run.checkpoint())
         .with_context(|| format!("cannot load the run in {}", dir.display()))?;
     let (found, _) = checkpoint::find(&run.checkpoint())?;
-    let env = config.env.build()?;
+    let env = config.build_env()?;
     let spec = env.spec().clone();
     let Some(reward_config) = &config.reward else {
         bail!(
@@ -196,9 +196,10 @@ pub fn load_run(dir: &Path, config_dir: &Path) -> Result<LoadedRun> {
             dir.display()
         );
     }
-    let expert = config
-        .imitation
-        .demonstrations(&spec, config_dir, config.seed)?;
+    let expert =
+        config
+            .imitation
+            .demonstrations(config.env.build()?.spec(), config_dir, config.seed)?;
     let mut reward = reward_config.build(&RewardContext {
         spec: &spec,
         expert: &expert,

@@ -16,12 +16,12 @@ use crate::replay::ReplayBuffer;
 use crate::run::Run;
 use crate::run_dir::{REPLAY_DIR, REWARD_DIR, RunDir};
 use crate::tensorboard::EventFile;
-use aeirl_core::PolicyOptimizer;
 use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::imitation::Mode;
 use aeirl_core::reward::{RewardContext, RewardModel};
-use anyhow::{Context, Result, bail};
+use aeirl_core::{PolicyOptimizer, Schedule};
+use anyhow::{Context, Result, bail, ensure};
 use std::path::PathBuf;
 
 /// What the policy learns from.
@@ -87,15 +87,16 @@ impl Trainer {
         let Some(opt_config) = &config.optimizer else {
             bail!("no [optimizer] section: set one, e.g. --set optimizer.kind=trpo");
         };
-        let spec = config.env.build()?.spec().clone();
+        let spec = config.build_env()?.spec().clone();
         let learner = opt_config.build(&spec, config.seed)?;
         let (demonstrations, reward) = match options.objective {
             Objective::Environment => (None, None),
             Objective::Imitation => {
-                let data =
-                    config
-                        .imitation
-                        .demonstrations(&spec, &options.config_dir, config.seed)?;
+                let data = config.imitation.demonstrations(
+                    config.env.build()?.spec(),
+                    &options.config_dir,
+                    config.seed,
+                )?;
                 let reward = match (&config.imitation.mode, &config.reward) {
                     (Mode::Reward, Some(r)) => Some(r.build(&RewardContext {
                         spec: &spec,
@@ -144,8 +145,26 @@ impl Trainer {
         if options.objective == Objective::Imitation && demonstrations.is_none() {
             bail!("an imitation run needs demonstrations");
         }
-        let mut env = config.env.build()?;
+        if config.imitation.absorbing && !matches!(schedule, Schedule::OffPolicy(_)) {
+            bail!(
+                "imitation.absorbing needs an off-policy learner (e.g. --set optimizer.kind=sac): an on-policy learner ends its returns at terminations"
+            );
+        }
+        let mut env = config.build_env()?;
         let spec = env.spec().clone();
+        if let Some(data) = &demonstrations {
+            let dim = spec.observation_space.dim();
+            ensure!(
+                data.obs_dim == dim,
+                "the demonstrations have {} observation dimensions and the task {dim}{}",
+                data.obs_dim,
+                match config.imitation.absorbing {
+                    true =>
+                        " (with the absorbing-state indicator: wrap them with aeirl_core::absorbing::dataset)",
+                    false => "",
+                }
+            );
+        }
         let dir = RunDir::new(&options.run_dir);
         std::fs::create_dir_all(dir.path())
             .with_context(|| format!("cannot create {}", dir.path().display()))?;

@@ -7,7 +7,7 @@ use aeirl_core::config::ConfigSources;
 use aeirl_core::{EnvConfig, Environment, VecEnv};
 use aeirl_core::{Policy, RandomPolicy};
 use aeirl_train::Objective;
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use std::path::Path;
 use std::time::Instant;
@@ -264,13 +264,126 @@ pub fn peak_memory_mb() -> Option<f64> {
 
 /// The sum of one column of a metrics CSV.
 fn column_sum(path: &std::path::Path, column: &str) -> Result<f64> {
-    let text = std::fs::read_to_string(path)?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
-    let Some(col) = header.iter().position(|h| *h == column) else {
-        anyhow::bail!("{} has no column {column}", path.display());
+    let rows = aeirl_train::metrics::read_columns(path, &[column])?;
+    Ok(rows.iter().map(|r| r[0]).filter(|x| x.is_finite()).sum())
+}
+
+#[derive(Args, Debug)]
+pub struct BenchSacArgs {
+    /// The task (and any config layers: --config, --set optimizer.hidden=[64, 64], ...).
+    #[command(flatten)]
+    pub config: ConfigArgs,
+    /// Env steps with updates to time, after the 10k random warm-up steps.
+    #[arg(long, default_value_t = 5_000)]
+    pub steps: u64,
+}
+
+/// SAC's multiply-adds per gradient step, per minibatch row: the actor forward on s and s'
+/// (4 passes with its backward), the twin critics forward on (s, a), their targets on s', their
+/// backward (12 passes together with the actor loss's forward and input-gradient pass).
+fn sac_macs_per_row(obs: usize, act: usize, hidden: &[usize]) -> f64 {
+    let macs = |sizes: Vec<usize>| -> f64 { sizes.windows(2).map(|w| (w[0] * w[1]) as f64).sum() };
+    let mut actor = vec![obs];
+    actor.extend(hidden);
+    actor.push(2 * act);
+    let mut critic = vec![obs + act];
+    critic.extend(hidden);
+    critic.push(1);
+    4.0 * macs(actor) + 12.0 * macs(critic)
+}
+
+/// One timed SAC run of `aeirl bench sac`.
+struct SacTiming {
+    task: String,
+    hidden: Vec<usize>,
+    batch: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    /// Env steps per second after the warm-up, updates included.
+    rate: f64,
+    /// Milliseconds per gradient step (its minibatch's relabelling included).
+    ms: f64,
+}
+
+/// Trains SAC for `warm + steps` env steps and times the part after the warm-up.
+fn time_sac(config: &ConfigArgs, warm: u64, steps: u64) -> Result<SacTiming> {
+    let dir = tempfile::tempdir()?;
+    let (outcome, task, _) =
+        timed_training(config, warm + steps, Objective::Environment, dir.path())?;
+    let resolved: toml::Table = toml::from_str(&std::fs::read_to_string(
+        outcome.run_dir.join("config.toml"),
+    )?)?;
+    let opt = resolved["optimizer"]
+        .as_table()
+        .context("an [optimizer] table")?;
+    let hidden: Vec<usize> = opt["hidden"]
+        .as_array()
+        .context("a list of widths")?
+        .iter()
+        .map(|w| w.as_integer().unwrap_or(0) as usize)
+        .collect();
+    let batch = opt["batch_size"].as_integer().unwrap_or(0) as usize;
+    let rows = aeirl_train::metrics::read_columns(
+        &outcome.run_dir.join("metrics.csv"),
+        &["env_steps", "wall_seconds", "time/policy_update"],
+    )?;
+    let at_warm = rows
+        .iter()
+        .find(|r| r[0] as u64 >= warm)
+        .map_or(0.0, |r| r[1]);
+    let timed: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] as u64 > warm).collect();
+    let (Some(last), false) = (timed.last(), timed.is_empty()) else {
+        anyhow::bail!("no metrics rows after the warm-up: pass more --steps");
     };
-    Ok(lines
-        .filter_map(|l| l.split(',').nth(col)?.parse::<f64>().ok())
-        .sum())
+    let steps = last[0] - warm as f64;
+    let updates: f64 = timed.iter().map(|r| r[2]).sum();
+    let spec = config.load()?.env.build()?.spec().clone();
+    Ok(SacTiming {
+        task,
+        hidden,
+        batch,
+        obs_dim: spec.observation_space.dim(),
+        act_dim: spec.action_space.dim(),
+        rate: steps / (last[1] - at_warm),
+        ms: updates / steps * 1e3,
+    })
+}
+
+/// `aeirl bench sac`: SAC's env steps per second with one gradient step each (after the warm-up),
+/// the milliseconds of a gradient step, and how much of it is per-op overhead: the same run with
+/// 4-4 hidden layers has the same ops at no arithmetic to speak of.
+pub fn sac(args: &BenchSacArgs) -> Result<()> {
+    let mut base = args.config.clone();
+    if base.env.is_none() {
+        base.env = Some("hopper".into());
+    }
+    base.sets.splice(
+        0..0,
+        [
+            "optimizer.kind=sac".to_string(),
+            "optimizer.learning_starts=10000".to_string(),
+            "train.log_every=1000".to_string(),
+        ],
+    );
+    let warm = 10_000u64;
+    println!(
+        "| task | hidden | batch | env steps/s with updates | ms per gradient step | GFLOP/s | per-op overhead ms (4-4 net) |"
+    );
+    println!("|---|---|---|---|---|---|---|");
+    let t = time_sac(&base, warm, args.steps)?;
+    let mut tiny = base.clone();
+    tiny.sets.push("optimizer.hidden=[4, 4]".into());
+    let overhead = time_sac(&tiny, warm, args.steps)?.ms;
+    let flops = sac_macs_per_row(t.obs_dim, t.act_dim, &t.hidden) * t.batch as f64 * 2.0;
+    let gflops = flops / (t.ms * 1e-3) / 1e9;
+    let widths: Vec<String> = t.hidden.iter().map(|w| w.to_string()).collect();
+    println!(
+        "| {} | {} | {} | {:.0} | {:.2} | {gflops:.1} | {overhead:.2} |",
+        t.task,
+        widths.join("-"),
+        t.batch,
+        t.rate,
+        t.ms
+    );
+    Ok(())
 }

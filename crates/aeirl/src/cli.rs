@@ -74,6 +74,9 @@ enum BenchCommand {
     /// Imitation throughput (default: AEIRL on Hopper, paper settings) against the bare env-step
     /// rate, and peak memory.
     Imitation(crate::bench::BenchImitationArgs),
+    /// SAC's env steps per second with updates, the cost of a gradient step and its per-op
+    /// overhead (default: Hopper, SB3's settings).
+    Sac(crate::bench::BenchSacArgs),
 }
 
 pub fn main() -> Result<()> {
@@ -111,6 +114,7 @@ pub fn main() -> Result<()> {
         Command::Bench { what } => match what {
             BenchCommand::Env(args) => crate::bench::env(&args),
             BenchCommand::Train(args) => crate::bench::train(&args),
+            BenchCommand::Sac(args) => crate::bench::sac(&args),
             BenchCommand::Imitation(args) => crate::bench::imitation(&args),
         },
     }

@@ -63,3 +63,6 @@ pub fn main(algo: &str, defaults: &[&str]) -> Result<()> {
 
 /// The short default budget of the adversarial and PWIL examples.
 pub const SHORT: &[&str] = &["train.total_steps=153600", "train.eval_every=30720"];
+
+/// The default budget of the off-policy (SAC) examples.
+pub const OFF_POLICY: &[&str] = &["train.total_steps=100000", "train.eval_every=10000"];

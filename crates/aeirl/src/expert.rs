@@ -48,6 +48,12 @@ fn collect_dataset(args: &CollectArgs) -> Result<()> {
         bail!("--episodes must be at least 1");
     }
     let (config, mut optimizer) = load_policy(&args.policy)?;
+    if config.imitation.absorbing {
+        bail!(
+            "{} was trained with imitation.absorbing: its policy reads the absorbing-state indicator, which a dataset of the task has no column for",
+            args.policy.display()
+        );
+    }
     let mut env = config.env.build()?;
     let spec = env.spec().clone();
     let bar = aeirl_train::progress::bar(args.episodes as u64, "episodes");

@@ -189,7 +189,7 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
     let mut levels = Vec::new();
     for (k, &i) in chosen.iter().enumerate() {
         let (config, mut optimizer) = aeirl_train::load_policy(&all[i])?;
-        let mut env = config.env.build()?;
+        let mut env = config.build_env()?;
         let data = collect(
             env.as_mut(),
             optimizer.policy(),
