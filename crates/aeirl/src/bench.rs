@@ -7,7 +7,7 @@ use aeirl_core::config::ConfigSources;
 use aeirl_core::{EnvConfig, Environment, VecEnv};
 use aeirl_core::{Policy, RandomPolicy};
 use aeirl_train::Objective;
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, ensure};
 use clap::Args;
 use std::path::Path;
 use std::time::Instant;
@@ -323,20 +323,26 @@ fn time_sac(config: &ConfigArgs, warm: u64, steps: u64) -> Result<SacTiming> {
         .map(|w| w.as_integer().unwrap_or(0) as usize)
         .collect();
     let batch = opt["batch_size"].as_integer().unwrap_or(0) as usize;
-    let rows = aeirl_train::metrics::read_columns(
-        &outcome.run_dir.join("metrics.csv"),
-        &["env_steps", "wall_seconds", "time/policy_update"],
-    )?;
-    let at_warm = rows
-        .iter()
-        .find(|r| r[0] as u64 >= warm)
-        .map_or(0.0, |r| r[1]);
-    let timed: Vec<&Vec<f64>> = rows.iter().filter(|r| r[0] as u64 > warm).collect();
-    let (Some(last), false) = (timed.last(), timed.is_empty()) else {
+    // The clock from every row; the updates from the rows after the warm-up (the only ones with
+    // the column filled in).
+    let metrics = outcome.run_dir.join("metrics.csv");
+    let clock = aeirl_train::metrics::read_columns(&metrics, &["env_steps", "wall_seconds"])?;
+    let updates =
+        aeirl_train::metrics::read_columns(&metrics, &["env_steps", "time/policy_update"])?;
+    let at_warm = clock.iter().find(|r| r[0] as u64 >= warm);
+    let (Some(at_warm), Some(last)) = (at_warm, clock.last()) else {
         anyhow::bail!("no metrics rows after the warm-up: pass more --steps");
     };
-    let steps = last[0] - warm as f64;
-    let updates: f64 = timed.iter().map(|r| r[2]).sum();
+    let steps = last[0] - at_warm[0];
+    ensure!(
+        steps > 0.0,
+        "no metrics rows after the warm-up: pass more --steps"
+    );
+    let updates: f64 = updates
+        .iter()
+        .filter(|r| r[0] > at_warm[0])
+        .map(|r| r[1])
+        .sum();
     let spec = config.load()?.env.build()?.spec().clone();
     Ok(SacTiming {
         task,
@@ -344,7 +350,7 @@ fn time_sac(config: &ConfigArgs, warm: u64, steps: u64) -> Result<SacTiming> {
         batch,
         obs_dim: spec.observation_space.dim(),
         act_dim: spec.action_space.dim(),
-        rate: steps / (last[1] - at_warm),
+        rate: steps / (last[1] - at_warm[1]),
         ms: updates / steps * 1e3,
     })
 }
