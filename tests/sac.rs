@@ -10,42 +10,63 @@ fn sets(pairs: &[&str]) -> Vec<String> {
     pairs.iter().map(|s| s.to_string()).collect()
 }
 
-#[test]
-fn sac_learns_inverted_pendulum() {
-    let dir = tempfile::tempdir().unwrap();
-    let outcome = aeirl::train::train(
+/// Trains on InvertedPendulum-v5 in `dir/run`, seed 0, with `config`'s layers (its task and config
+/// folder are set here), and returns the outcome.
+fn train_pendulum(
+    config: aeirl::args::ConfigArgs,
+    objective: aeirl_train::Objective,
+    dir: &std::path::Path,
+) -> anyhow::Result<aeirl_train::TrainOutcome> {
+    aeirl::train::train(
         &aeirl::train::TrainArgs {
             config: aeirl::args::ConfigArgs {
                 env: Some("inverted_pendulum".into()),
                 config_dir: Some(config_dir()),
-                sets: sets(&[
-                    "optimizer.kind=sac",
-                    "optimizer.hidden=[64, 64]",
-                    "optimizer.learning_starts=1000",
-                    "train.total_steps=30000",
-                    "train.eval_every=2000",
-                    "train.eval_episodes=5",
-                    "train.checkpoint_every=10000",
-                    "train.log_every=500",
-                ]),
-                ..aeirl::args::ConfigArgs::default()
+                ..config
             },
-            run_dir: Some(dir.path().join("run")),
+            run_dir: Some(dir.join("run")),
             resume: false,
             seed: Some(0),
         },
-        aeirl_train::Objective::Environment,
+        objective,
     )
-    .unwrap();
+}
+
+/// The evaluations, which must start below 200 (the untrained and the warming-up policy drop the
+/// pole within about 100 steps) and reach 900 in one of the last three.
+fn check_learned(what: &str, outcome: &aeirl_train::TrainOutcome) {
     let returns: Vec<f64> = outcome.evaluations.iter().map(|e| e.1).collect();
-    println!("evaluations {returns:?}");
-    // The untrained (and the warming-up) policy drops the pole within about 100 steps.
-    assert!(returns[0] < 200.0, "{returns:?}");
+    println!("{what}: evaluations {returns:?}");
+    assert!(returns[0] < 200.0, "{what}: {returns:?}");
     let best_late = returns[returns.len() - 3..]
         .iter()
         .cloned()
         .fold(0.0, f64::max);
-    assert!(best_late >= 900.0, "{returns:?}");
+    assert!(best_late >= 900.0, "{what}: {returns:?}");
+}
+
+#[test]
+fn sac_learns_inverted_pendulum() {
+    let dir = tempfile::tempdir().unwrap();
+    let outcome = train_pendulum(
+        aeirl::args::ConfigArgs {
+            sets: sets(&[
+                "optimizer.kind=sac",
+                "optimizer.hidden=[64, 64]",
+                "optimizer.learning_starts=1000",
+                "train.total_steps=30000",
+                "train.eval_every=2000",
+                "train.eval_episodes=5",
+                "train.checkpoint_every=10000",
+                "train.log_every=500",
+            ]),
+            ..aeirl::args::ConfigArgs::default()
+        },
+        aeirl_train::Objective::Environment,
+        dir.path(),
+    )
+    .unwrap();
+    check_learned("sac", &outcome);
     // One metrics row per 500 env steps, and the buffer saved with the checkpoint.
     let metrics = std::fs::read_to_string(outcome.run_dir.join("metrics.csv")).unwrap();
     assert_eq!(metrics.lines().count(), 1 + 30000 / 500);
@@ -60,38 +81,25 @@ fn sac_learns_inverted_pendulum() {
 /// Imitation of InvertedPendulum-v5 with `algo` (an off-policy one) for 20k env steps; its
 /// evaluations, which must start low and reach 900 at the end.
 fn imitates_pendulum(algo: &str, dir: &std::path::Path) -> aeirl_train::TrainOutcome {
-    let outcome = aeirl::train::train(
-        &aeirl::train::TrainArgs {
-            config: aeirl::args::ConfigArgs {
-                algo: Some(algo.into()),
-                env: Some("inverted_pendulum".into()),
-                config_dir: Some(config_dir()),
-                sets: sets(&[
-                    "optimizer.hidden=[64, 64]",
-                    "optimizer.learning_starts=1000",
-                    "train.total_steps=20000",
-                    "train.eval_every=2000",
-                    "train.eval_episodes=5",
-                    "train.checkpoint_every=10000",
-                    "train.log_every=500",
-                ]),
-                ..aeirl::args::ConfigArgs::default()
-            },
-            run_dir: Some(dir.join("run")),
-            resume: false,
-            seed: Some(0),
+    let outcome = train_pendulum(
+        aeirl::args::ConfigArgs {
+            algo: Some(algo.into()),
+            sets: sets(&[
+                "optimizer.hidden=[64, 64]",
+                "optimizer.learning_starts=1000",
+                "train.total_steps=20000",
+                "train.eval_every=2000",
+                "train.eval_episodes=5",
+                "train.checkpoint_every=10000",
+                "train.log_every=500",
+            ]),
+            ..aeirl::args::ConfigArgs::default()
         },
         aeirl_train::Objective::Imitation,
+        dir,
     )
     .unwrap();
-    let returns: Vec<f64> = outcome.evaluations.iter().map(|e| e.1).collect();
-    println!("{algo}: evaluations {returns:?}");
-    assert!(returns[0] < 200.0, "{algo}: {returns:?}");
-    let best_late = returns[returns.len() - 3..]
-        .iter()
-        .cloned()
-        .fold(0.0, f64::max);
-    assert!(best_late >= 900.0, "{algo}: {returns:?}");
+    check_learned(algo, &outcome);
     // The learner trained on relabelled minibatches.
     let metrics = outcome.run_dir.join("metrics.csv");
     let learned = aeirl_train::metrics::read_columns(&metrics, &["reward/learned_mean"]).unwrap();
@@ -155,27 +163,22 @@ fn every_reward_model_composes_with_sac() {
         "pwil",
     ] {
         let dir = tempfile::tempdir().unwrap();
-        let outcome = aeirl::train::train(
-            &aeirl::train::TrainArgs {
-                config: aeirl::args::ConfigArgs {
-                    algo: Some(algo.into()),
-                    env: Some("inverted_pendulum".into()),
-                    config_dir: Some(config_dir()),
-                    configs: vec![config_dir().join("profile/off-policy.toml")],
-                    sets: sets(&[
-                        "optimizer.hidden=[16, 16]",
-                        "optimizer.learning_starts=300",
-                        "train.total_steps=600",
-                        "train.eval_every=600",
-                        "train.eval_episodes=1",
-                        "train.log_every=100",
-                    ]),
-                },
-                run_dir: Some(dir.path().join("run")),
-                resume: false,
-                seed: Some(0),
+        let outcome = train_pendulum(
+            aeirl::args::ConfigArgs {
+                algo: Some(algo.into()),
+                configs: vec![config_dir().join("profile/off-policy.toml")],
+                sets: sets(&[
+                    "optimizer.hidden=[16, 16]",
+                    "optimizer.learning_starts=300",
+                    "train.total_steps=600",
+                    "train.eval_every=600",
+                    "train.eval_episodes=1",
+                    "train.log_every=100",
+                ]),
+                ..aeirl::args::ConfigArgs::default()
             },
             aeirl_train::Objective::Imitation,
+            dir.path(),
         )
         .unwrap_or_else(|e| panic!("{algo}: {e:#}"));
         let metrics = outcome.run_dir.join("metrics.csv");

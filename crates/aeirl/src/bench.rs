@@ -159,8 +159,9 @@ pub struct BenchTrainArgs {
 /// of the same task in the same run.
 pub fn train(args: &BenchTrainArgs) -> Result<()> {
     let dir = tempfile::tempdir()?;
-    let (outcome, task, bare) =
+    let (outcome, spec, bare) =
         timed_training(&args.config, args.steps, Objective::Environment, dir.path())?;
+    let task = &spec.id;
     let metrics = outcome.run_dir.join("metrics.csv");
     let rate = outcome.state.env_steps as f64 / outcome.state.wall_seconds;
     let returns = aeirl_train::metrics::read_columns(&metrics, &["charts/episodic_return"])?;
@@ -181,13 +182,13 @@ pub fn train(args: &BenchTrainArgs) -> Result<()> {
 
 /// Trains `steps` env steps of `config` (one evaluation episode at the end, no checkpoint on the
 /// way) into `dir`, after measuring the task's bare env-step rate with a random policy. Returns the
-/// outcome, the task id and the bare rate.
+/// outcome, the task's spec and the bare rate.
 fn timed_training(
     config: &ConfigArgs,
     steps: u64,
     objective: Objective,
     dir: &Path,
-) -> Result<(aeirl_train::TrainOutcome, String, f64)> {
+) -> Result<(aeirl_train::TrainOutcome, aeirl_core::EnvSpec, f64)> {
     let loaded = config.load()?;
     let mut env = loaded.env.build()?;
     let (bare, _) = single(env.as_mut(), 20_000);
@@ -207,7 +208,7 @@ fn timed_training(
         },
         objective,
     )?;
-    Ok((outcome, env.spec().id.clone(), bare))
+    Ok((outcome, env.spec().clone(), bare))
 }
 
 #[derive(Args, Debug)]
@@ -232,8 +233,9 @@ pub fn imitation(args: &BenchImitationArgs) -> Result<()> {
         config.env = Some("hopper".into());
     }
     let dir = tempfile::tempdir()?;
-    let (outcome, task, bare) =
+    let (outcome, spec, bare) =
         timed_training(&config, args.steps, Objective::Imitation, dir.path())?;
+    let task = &spec.id;
     let rate = outcome.state.env_steps as f64 / outcome.state.wall_seconds;
     let peak = peak_memory_mb();
     // The share of the loop spent inside env.step: the learning machinery's overhead, measured on
@@ -308,7 +310,7 @@ struct SacTiming {
 /// Trains SAC for `warm + steps` env steps and times the part after the warm-up.
 fn time_sac(config: &ConfigArgs, warm: u64, steps: u64) -> Result<SacTiming> {
     let dir = tempfile::tempdir()?;
-    let (outcome, task, _) =
+    let (outcome, spec, _) =
         timed_training(config, warm + steps, Objective::Environment, dir.path())?;
     let resolved: toml::Table = toml::from_str(&std::fs::read_to_string(
         outcome.run_dir.join("config.toml"),
@@ -343,9 +345,8 @@ fn time_sac(config: &ConfigArgs, warm: u64, steps: u64) -> Result<SacTiming> {
         .filter(|r| r[0] > at_warm[0])
         .map(|r| r[1])
         .sum();
-    let spec = config.load()?.env.build()?.spec().clone();
     Ok(SacTiming {
-        task,
+        task: spec.id.clone(),
         hidden,
         batch,
         obs_dim: spec.observation_space.dim(),
