@@ -6,6 +6,7 @@
 //! and `.autodiff()` for a device that records gradients. Rollouts run on the plain device (a module's
 //! `.valid()` copy); training on the autodiff one.
 
+pub mod adam;
 pub mod backend;
 pub mod gaussian;
 pub mod mlp;

@@ -2,7 +2,7 @@
 
 use aeirl_nn::Tensor;
 use aeirl_nn::burn::module::Module;
-use aeirl_nn::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use aeirl_nn::burn::optim::{GradientsParams, ModuleOptimizer};
 use aeirl_nn::params::{flat_params, norm, set_flat_params};
 use anyhow::{Context, Result};
 use std::path::Path;
@@ -20,7 +20,7 @@ impl<M: Module> Trained<M> {
         Self {
             inference: module.valid(),
             module,
-            optimizer: AdamConfig::new().with_epsilon(1e-8).init(),
+            optimizer: aeirl_nn::adam::adam(),
         }
     }
 
@@ -57,7 +57,7 @@ impl<M: Module> Trained<M> {
     pub fn load(&mut self, dir: &Path, name: &str) -> Result<()> {
         self.module =
             aeirl_nn::record::load(self.module.clone(), &dir.join(format!("{name}.bpk")))?;
-        let optimizer = std::mem::replace(&mut self.optimizer, AdamConfig::new().init());
+        let optimizer = std::mem::replace(&mut self.optimizer, aeirl_nn::adam::adam());
         self.optimizer = optimizer
             .load(dir.join(format!("{name}_adam.bpk")))
             .map_err(|e| anyhow::anyhow!("{e:?}"))

@@ -77,6 +77,8 @@ enum BenchCommand {
     /// SAC's env steps per second with updates, the cost of a gradient step and its per-op
     /// overhead (default: Hopper, SB3's settings).
     Sac(crate::bench::BenchSacArgs),
+    /// burn's Adam against the fused Adam every learner uses: time of a step, same bits or not.
+    Adam(crate::bench::BenchAdamArgs),
 }
 
 pub fn main() -> Result<()> {
@@ -115,6 +117,7 @@ pub fn main() -> Result<()> {
             BenchCommand::Env(args) => crate::bench::env(&args),
             BenchCommand::Train(args) => crate::bench::train(&args),
             BenchCommand::Sac(args) => crate::bench::sac(&args),
+            BenchCommand::Adam(args) => crate::bench::adam(&args),
             BenchCommand::Imitation(args) => crate::bench::imitation(&args),
         },
     }

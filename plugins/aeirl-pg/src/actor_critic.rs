@@ -4,7 +4,7 @@
 use aeirl_core::check;
 use aeirl_core::normalize::RunningMeanStd;
 use aeirl_nn::burn::module::Module;
-use aeirl_nn::burn::optim::{AdamConfig, GradientsParams};
+use aeirl_nn::burn::optim::GradientsParams;
 use aeirl_nn::params::flat_params;
 use aeirl_nn::{Backend, Device, GaussianPolicy, Init, Mlp, MlpConfig, Tensor, matrix, values};
 use anyhow::{Context, Result};
@@ -185,7 +185,7 @@ impl ActorCritic {
             policy_inf: policy.valid(),
             policy,
             value,
-            value_opt: AdamConfig::new().with_epsilon(1e-8).init(),
+            value_opt: aeirl_nn::adam::adam(),
             bc_opt: None,
             obs_rms: RunningMeanStd::with_min_std(obs_dim, config.obs_min_std),
             reward_scale: config.normalize_rewards.then(|| RewardScale {
@@ -279,7 +279,7 @@ impl ActorCritic {
     pub fn take_value_fit(&mut self) -> ValueFit {
         ValueFit {
             value: self.value.clone(),
-            opt: std::mem::replace(&mut self.value_opt, AdamConfig::new().init()),
+            opt: std::mem::replace(&mut self.value_opt, aeirl_nn::adam::adam()),
             rng: self.rng.clone(),
             obs_rms: self.obs_rms.clone(),
             config: self.config.clone(),
@@ -362,7 +362,7 @@ impl ActorCritic {
         self.policy = aeirl_nn::record::load(self.policy.clone(), &dir.join("policy.bpk"))?;
         self.value = aeirl_nn::record::load(self.value.clone(), &dir.join("value.bpk"))?;
         // Load into the optimiser as configured (learning settings such as clipping are not saved).
-        let configured = std::mem::replace(&mut self.value_opt, AdamConfig::new().init());
+        let configured = std::mem::replace(&mut self.value_opt, aeirl_nn::adam::adam());
         self.value_opt = configured
             .load(dir.join("value_adam.bpk"))
             .map_err(|e| anyhow::anyhow!("{e:?}"))
@@ -556,9 +556,7 @@ impl aeirl_core::CloningTarget for ActorCritic {
         let value = objective.clone().into_scalar::<f32>() as f64;
         anyhow::ensure!(value.is_finite(), "the behaviour-cloning loss is {value}");
         let grads = GradientsParams::from_grads(objective.backward(), &self.policy);
-        let opt = self
-            .bc_opt
-            .get_or_insert_with(|| AdamConfig::new().with_epsilon(1e-8).init());
+        let opt = self.bc_opt.get_or_insert_with(|| aeirl_nn::adam::adam());
         self.policy = opt.step(lr, self.policy.clone(), grads);
         self.cloned_log_std = Some(values(self.policy.log_std.val()));
         self.sync();

@@ -6,7 +6,7 @@ use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
 use aeirl_core::check;
 use aeirl_core::{EnvSpec, OptimizerConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
 use aeirl_nn::burn::grad_clipping::GradientClippingConfig;
-use aeirl_nn::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use aeirl_nn::burn::optim::{GradientsParams, ModuleOptimizer};
 use aeirl_nn::{Tensor, matrix, vector};
 use anyhow::{Context, Result};
 use rand::seq::SliceRandom;
@@ -60,10 +60,11 @@ impl Default for PpoConfig {
 
 impl PpoConfig {
     fn adam(&self) -> ModuleOptimizer {
-        AdamConfig::new()
-            .with_epsilon(1e-8)
-            .with_grad_clipping(self.max_grad_norm.map(GradientClippingConfig::Norm))
-            .init()
+        let adam = aeirl_nn::adam::adam();
+        match self.max_grad_norm {
+            Some(norm) => adam.with_grad_clipping(GradientClippingConfig::Norm(norm).init()),
+            None => adam,
+        }
     }
 
     /// The optimiser with fresh networks for a task.

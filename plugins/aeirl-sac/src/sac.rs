@@ -10,9 +10,10 @@ use crate::config::{EntropyCoef, SacConfig};
 use crate::networks::{Actor, Critics};
 use crate::squashed;
 use aeirl_core::{EnvSpec, Policy, PolicyOptimizer, Schedule, Stats, Transitions};
+use aeirl_nn::adam::adam;
 use aeirl_nn::burn;
 use aeirl_nn::burn::module::{Module, Param};
-use aeirl_nn::burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use aeirl_nn::burn::optim::{GradientsParams, ModuleOptimizer};
 use aeirl_nn::params::{flat_params, norm, set_flat_params};
 use aeirl_nn::{Device, Tensor, matrix, values, vector};
 use anyhow::{Context, Result, ensure};
@@ -62,10 +63,6 @@ pub struct Sac {
     half: Vec<f32>,
     obs_dim: usize,
     act_dim: usize,
-}
-
-fn adam() -> ModuleOptimizer {
-    AdamConfig::new().with_epsilon(1e-8).init()
 }
 
 impl Sac {

@@ -51,6 +51,40 @@ pub struct SweepArgs {
     /// List the runs and stop.
     #[arg(long)]
     pub dry_run: bool,
+    /// Only the runs whose grid axis has one of these values, e.g. `--only seed=0` (first a one-seed
+    /// table, the other seeds in a later call) or `--only env=hopper,ant`; repeat for several axes.
+    #[arg(long, value_name = "AXIS=VALUES")]
+    pub only: Vec<String>,
+}
+
+/// The runs that pass every `--only AXIS=V1,V2` filter.
+fn select(runs: Vec<RunSpec>, only: &[String]) -> Result<Vec<RunSpec>> {
+    let mut runs = runs;
+    for filter in only {
+        let Some((axis, values)) = filter.split_once('=') else {
+            anyhow::bail!("--only {filter}: expected AXIS=VALUE[,VALUE...], e.g. --only seed=0");
+        };
+        let values: Vec<&str> = values.split(',').map(str::trim).collect();
+        let known: Vec<&str> = runs
+            .first()
+            .map(|r| r.axes.iter().map(|(k, _)| k.as_str()).collect())
+            .unwrap_or_default();
+        ensure!(
+            known.contains(&axis),
+            "--only {filter}: the sweep has no axis `{axis}` (its axes: {})",
+            known.join(", ")
+        );
+        runs.retain(|r| {
+            r.axes
+                .iter()
+                .any(|(k, v)| k == axis && values.contains(&v.as_str()))
+        });
+        ensure!(
+            !runs.is_empty(),
+            "--only {filter}: no run of the sweep matches"
+        );
+    }
+    Ok(runs)
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -150,6 +184,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         summaries,
         runs,
     } = load(&args.config, args.config_dir.as_deref())?;
+    let runs = select(runs, &args.only)?;
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     if args.dry_run {
         for r in &runs {
@@ -175,6 +210,41 @@ pub fn run(args: &SweepArgs) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_keeps_the_runs_with_the_given_axis_values() {
+        let grid: toml::Table = toml::from_str(
+            "algo = [\"aeirl\", \"gail\"]\nenv = [\"hopper\", \"ant\"]\nseed = [0, 1, 2]",
+        )
+        .unwrap();
+        let runs = || expand(&grid, &toml::Table::new()).unwrap();
+        let names = |only: &[&str]| -> Vec<String> {
+            let only: Vec<String> = only.iter().map(|s| s.to_string()).collect();
+            select(runs(), &only)
+                .unwrap()
+                .into_iter()
+                .map(|r| r.name)
+                .collect()
+        };
+        assert_eq!(
+            names(&["seed=0"]),
+            [
+                "aeirl-hopper-s0",
+                "aeirl-ant-s0",
+                "gail-hopper-s0",
+                "gail-ant-s0"
+            ]
+        );
+        assert_eq!(
+            names(&["seed=1,2", "env=ant", "algo=gail"]),
+            ["gail-ant-s1", "gail-ant-s2"]
+        );
+        assert_eq!(names(&[]).len(), 12);
+        let err = |only: &str| select(runs(), &[only.to_string()]).unwrap_err().to_string();
+        assert!(err("task=hopper").contains("no axis `task` (its axes: algo, env, seed)"));
+        assert!(err("seed=7").contains("no run of the sweep matches"));
+        assert!(err("seed").contains("expected AXIS=VALUE"));
+    }
 
     #[test]
     fn profiles_and_sweep_configs_layer_from_the_config_folder() {
