@@ -556,7 +556,7 @@ impl aeirl_core::CloningTarget for ActorCritic {
         let value = objective.clone().into_scalar::<f32>() as f64;
         anyhow::ensure!(value.is_finite(), "the behaviour-cloning loss is {value}");
         let grads = GradientsParams::from_grads(objective.backward(), &self.policy);
-        let opt = self.bc_opt.get_or_insert_with(|| aeirl_nn::adam::adam());
+        let opt = self.bc_opt.get_or_insert_with(aeirl_nn::adam::adam);
         self.policy = opt.step(lr, self.policy.clone(), grads);
         self.cloned_log_std = Some(values(self.policy.log_std.val()));
         self.sync();
