@@ -449,9 +449,29 @@ pub fn load<T: DeserializeOwned>(sources: &ConfigSources) -> Result<T, ConfigErr
     Layers::load(sources)?.extract()
 }
 
-/// A resolved config as TOML text (what every run writes next to its outputs).
+/// A resolved config as TOML text (what every run writes next to its outputs), floats tidied
+/// ([`tidy_floats`]).
 pub fn to_toml<T: Serialize>(config: &T) -> anyhow::Result<String> {
-    Ok(toml::to_string_pretty(&toml::Table::try_from(config)?)?)
+    let mut table = toml::Table::try_from(config)?;
+    tidy_floats(&mut table);
+    Ok(toml::to_string_pretty(&table)?)
+}
+
+/// Writes every float that is exactly an f32 as that f32's shortest decimal: an f32 config field
+/// serialises widened to f64 (0.99 as 0.9900000095367432), and the short form reads back to the
+/// same f32. Floats that are not f32 values (an f64 field's 0.99) are left as they are.
+pub fn tidy_floats(table: &mut toml::Table) {
+    fn tidy(value: &mut toml::Value) {
+        match value {
+            toml::Value::Float(x) if x.is_finite() && (*x as f32) as f64 == *x => {
+                *x = (*x as f32).to_string().parse().unwrap_or(*x);
+            }
+            toml::Value::Table(t) => t.iter_mut().for_each(|(_, v)| tidy(v)),
+            toml::Value::Array(a) => a.iter_mut().for_each(tidy),
+            _ => {}
+        }
+    }
+    table.iter_mut().for_each(|(_, v)| tidy(v));
 }
 
 /// One `--set` override, named after itself in error messages.
@@ -1108,6 +1128,24 @@ mod tests {
         s.files = vec![back];
         let again: RunConfig = load(&s).unwrap();
         assert_eq!(to_toml(&again).unwrap(), text);
+    }
+
+    #[test]
+    fn f32_values_are_written_short_and_read_back_the_same() {
+        let mut t: toml::Table = toml::from_str(
+            "a = 0.9900000095367432\nb = 0.99\n[c]\nd = [0.004999999888241291, 1e-8, 2.5]",
+        )
+        .unwrap();
+        tidy_floats(&mut t);
+        let text = toml::to_string(&t).unwrap();
+        assert!(text.contains("a = 0.99\n"), "{text}");
+        assert!(text.contains("b = 0.99\n"), "{text}");
+        assert!(text.contains("d = [0.005, 0.00000001, 2.5]"), "{text}");
+        let back: toml::Table = toml::from_str(&text).unwrap();
+        let a = back["a"].as_float().unwrap();
+        assert_eq!(a as f32, 0.99f32);
+        // An f64 that is not an f32 value keeps every digit.
+        assert_eq!(back["b"].as_float().unwrap(), 0.99f64);
     }
 
     #[test]

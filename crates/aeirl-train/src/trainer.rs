@@ -268,8 +268,10 @@ fn check_resumed_config(dir: &RunDir, config: &RunConfig) -> Result<()> {
     let Ok(text) = std::fs::read_to_string(&file) else {
         return Ok(());
     };
-    let before: toml::Table = toml::from_str(&text)
+    let mut before: toml::Table = toml::from_str(&text)
         .with_context(|| format!("{} is not a config file", file.display()))?;
+    // Files written before floats were tidied hold f32 values with all their f64 digits.
+    aeirl_core::config::tidy_floats(&mut before);
     let now: toml::Table = toml::from_str(&aeirl_core::config::to_toml(config)?)?;
     let mut differ = Vec::new();
     differences("", &before, &now, &mut differ);

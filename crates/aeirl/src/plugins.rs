@@ -12,7 +12,8 @@ pub fn list() -> Result<()> {
             println!("# family `{}`: {}\n", r.family, r.family_description);
         }
         println!("## {} ({})", r.kind(), r.summary);
-        let table = (r.default_config)().map_err(|e| anyhow::anyhow!("{}: {e}", r.kind()))?;
+        let mut table = (r.default_config)().map_err(|e| anyhow::anyhow!("{}: {e}", r.kind()))?;
+        aeirl_core::config::tidy_floats(&mut table);
         let mut wrapped = toml::Table::new();
         wrapped.insert(r.family.to_string(), toml::Value::Table(table));
         println!("{}", toml::to_string(&wrapped)?);
