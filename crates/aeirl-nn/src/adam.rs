@@ -1,8 +1,8 @@
 //! Adam in one pass per parameter, with burn's arithmetic.
 //!
 //! burn's `Adam` updates a parameter with thirteen tensor operations, most of which allocate a
-//! buffer the size of the parameter; at the sizes of RL networks (SAC's 256-256 critics) that is a
-//! fifth of a gradient step. [`FusedAdam`] reads the parameter, its gradient and both moments once
+//! buffer the size of the parameter. [`FusedAdam`] (2.0-2.4x faster on SAC's 70k-parameter critic,
+//! `aeirl bench adam`; about 0.5 ms of SAC's 15 ms gradient step) reads the parameter, its gradient and both moments once
 //! and writes them back in place, doing per element the same f32 operations in the same order as
 //! burn (`m1 b1 + g (1 - b1)`, `m2 b2 + g g (1 - b2)`, `(m1 c) / (sqrt(m2) + eps s) lr`), so its
 //! results are the same bits and its state is burn's `AdamState`: checkpoints written with either
