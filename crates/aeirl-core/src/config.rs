@@ -51,11 +51,26 @@ impl RunConfig {
     /// One environment of the task as the learner sees it: `env`'s, with the absorbing-state
     /// indicator dimension when `imitation.absorbing` is on.
     pub fn build_env(&self) -> anyhow::Result<Box<dyn crate::Environment>> {
-        let env = self.env.build()?;
-        Ok(match self.imitation.absorbing {
+        Ok(self.wrap_env(self.env.build()?))
+    }
+
+    /// The task's environment `env` as the learner sees it (see [`build_env`](Self::build_env)).
+    pub fn wrap_env(&self, env: Box<dyn crate::Environment>) -> Box<dyn crate::Environment> {
+        match self.imitation.absorbing {
             true => Box::new(crate::absorbing::Indicator::new(env)),
             false => env,
-        })
+        }
+    }
+
+    /// The task's spec and the learner's (the task's with the absorbing indicator dimension when
+    /// `imitation.absorbing` is on), from one environment build.
+    pub fn specs(&self) -> anyhow::Result<(crate::EnvSpec, crate::EnvSpec)> {
+        let task = self.env.build()?.spec().clone();
+        let learner = match self.imitation.absorbing {
+            true => crate::absorbing::spec(&task),
+            false => task.clone(),
+        };
+        Ok((task, learner))
     }
 
     /// Checks what the schema cannot: every value's range, in every section present. A failure is

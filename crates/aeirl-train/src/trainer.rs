@@ -87,16 +87,15 @@ impl Trainer {
         let Some(opt_config) = &config.optimizer else {
             bail!("no [optimizer] section: set one, e.g. --set optimizer.kind=trpo");
         };
-        let spec = config.build_env()?.spec().clone();
+        let (task, spec) = config.specs()?;
         let learner = opt_config.build(&spec, config.seed)?;
         let (demonstrations, reward) = match options.objective {
             Objective::Environment => (None, None),
             Objective::Imitation => {
-                let data = config.imitation.demonstrations(
-                    config.env.build()?.spec(),
-                    &options.config_dir,
-                    config.seed,
-                )?;
+                let data =
+                    config
+                        .imitation
+                        .demonstrations(&task, &options.config_dir, config.seed)?;
                 let reward = match (&config.imitation.mode, &config.reward) {
                     (Mode::Reward, Some(r)) => Some(r.build(&RewardContext {
                         spec: &spec,
