@@ -65,12 +65,9 @@ impl RunConfig {
     /// The task's spec and the learner's (the task's with the absorbing indicator dimension when
     /// `imitation.absorbing` is on), from one environment build.
     pub fn specs(&self) -> anyhow::Result<(crate::EnvSpec, crate::EnvSpec)> {
-        let task = self.env.build()?.spec().clone();
-        let learner = match self.imitation.absorbing {
-            true => crate::absorbing::spec(&task),
-            false => task.clone(),
-        };
-        Ok((task, learner))
+        let env = self.env.build()?;
+        let task = env.spec().clone();
+        Ok((task, self.wrap_env(env).spec().clone()))
     }
 
     /// Checks what the schema cannot: every value's range, in every section present. A failure is
