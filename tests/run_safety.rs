@@ -143,6 +143,16 @@ fn sigkill_at_any_moment_then_resume_loses_at_most_one_iteration_and_logs_each_o
         .find(|l| l.starts_with("clean,gail,inverted_pendulum,"))
         .unwrap_or_else(|| panic!("{tables}"));
     assert_eq!(row.split(',').nth(3), Some("1"), "one seed: {row}");
+    // Its training clock, resumed across the interruption, gives the wall-clock curves and a row
+    // of the time-to-score table.
+    assert!(dir.path().join("report/curves-clean-wall.png").is_file());
+    let reach = std::fs::read_to_string(dir.path().join("report/time-to-score.csv")).unwrap();
+    assert!(
+        reach
+            .lines()
+            .any(|l| l.starts_with("clean,gail,inverted_pendulum,1,")),
+        "{reach}"
+    );
 }
 
 #[test]

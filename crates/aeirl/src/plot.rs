@@ -6,6 +6,8 @@
 
 use anyhow::{Result, anyhow};
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -87,6 +89,7 @@ enum Kind {
         panels: Vec<(String, Vec<Series>)>,
         x_label: String,
         y_label: String,
+        log_x: bool,
     },
     Scatter {
         panels: Vec<(String, Vec<Points>)>,
@@ -111,6 +114,7 @@ pub fn curves(panels: &[(String, Vec<Series>)], x_label: &str, y_label: &str) ->
             panels,
             x_label: x_label.into(),
             y_label: y_label.into(),
+            log_x: false,
         },
         labels,
     }
@@ -157,6 +161,15 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 impl Figure {
+    /// The curves' x axis on a log scale (points at x <= 0 are left out): for quantities that span
+    /// orders of magnitude, such as training seconds of on- and off-policy runs side by side.
+    pub fn log_x(mut self) -> Self {
+        if let Kind::Curves { log_x, .. } = &mut self.kind {
+            *log_x = true;
+        }
+        self
+    }
+
     fn panel_count(&self) -> usize {
         match &self.kind {
             Kind::Curves { panels, .. } => panels.len(),
@@ -235,9 +248,10 @@ impl Figure {
                 panels,
                 x_label,
                 y_label,
+                log_x,
             } => {
                 for ((title, series), cell) in panels.iter().zip(&cells) {
-                    self.curve_panel(cell, title, series, x_label, y_label)?;
+                    self.curve_panel(cell, title, series, (x_label, y_label), *log_x)?;
                 }
             }
             Kind::Scatter { panels } => {
@@ -277,18 +291,59 @@ impl Figure {
         area: &DrawingArea<DB, Shift>,
         title: &str,
         series: &[Series],
-        x_label: &str,
-        y_label: &str,
+        labels: (&str, &str),
+        log_x: bool,
     ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+        // Only the points the axis can show: finite, and positive on a log axis.
+        let series: Vec<Series> = series
+            .iter()
+            .map(|s| Series {
+                label: s.label.clone(),
+                points: s
+                    .points
+                    .iter()
+                    .copied()
+                    .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
+                    .filter(|p| !log_x || p.0 > 0.0)
+                    .collect(),
+            })
+            .collect();
         let pts = || series.iter().flat_map(|s| s.points.iter());
-        let x = range(pts().map(|p| p.0));
         let y = range(pts().flat_map(|p| [p.1 - p.2, p.1 + p.2]));
-        let mut chart = ChartBuilder::on(area)
+        let mut builder = ChartBuilder::on(area);
+        builder
             .caption(title, (FONT, 19).into_font())
             .margin(10)
             .x_label_area_size(44)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+            .y_label_area_size(64);
+        if log_x {
+            let (lo, hi) = pts().fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
+                (lo.min(p.0), hi.max(p.0))
+            });
+            let (lo, hi) = if lo.is_finite() && hi > lo {
+                (lo / 1.1, hi * 1.1)
+            } else {
+                (1.0, 10.0)
+            };
+            let chart = builder.build_cartesian_2d((lo..hi).log_scale(), y.0..y.1)?;
+            self.curve_lines(chart, &series, labels)
+        } else {
+            let x = range(pts().map(|p| p.0));
+            let chart = builder.build_cartesian_2d(x.0..x.1, y.0..y.1)?;
+            self.curve_lines(chart, &series, labels)
+        }
+    }
+
+    /// A curve panel's mesh, then each series' band and line.
+    fn curve_lines<DB: DrawingBackend, X>(
+        &self,
+        mut chart: ChartContext<'_, DB, Cartesian2d<X, RangedCoordf64>>,
+        series: &[Series],
+        (x_label, y_label): (&str, &str),
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>
+    where
+        X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    {
         chart
             .configure_mesh()
             .x_desc(x_label)
@@ -304,20 +359,14 @@ impl Figure {
             .draw()?;
         for s in series {
             let colour = self.colour(&s.label);
-            let finite: Vec<(f64, f64, f64)> = s
-                .points
-                .iter()
-                .copied()
-                .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
-                .collect();
-            let mut band: Vec<(f64, f64)> = finite.iter().map(|p| (p.0, p.1 + p.2)).collect();
-            band.extend(finite.iter().rev().map(|p| (p.0, p.1 - p.2)));
+            let mut band: Vec<(f64, f64)> = s.points.iter().map(|p| (p.0, p.1 + p.2)).collect();
+            band.extend(s.points.iter().rev().map(|p| (p.0, p.1 - p.2)));
             chart.draw_series(std::iter::once(Polygon::new(
                 band,
                 colour.mix(0.18).filled(),
             )))?;
             chart.draw_series(LineSeries::new(
-                finite.iter().map(|p| (p.0, p.1)),
+                s.points.iter().map(|p| (p.0, p.1)),
                 colour.stroke_width(2),
             ))?;
         }
@@ -443,6 +492,36 @@ mod tests {
                 "the SVG has the text {text}"
             );
         }
+    }
+
+    #[test]
+    fn a_log_x_axis_spans_orders_of_magnitude_and_leaves_out_zero() {
+        let s = vec![
+            Series {
+                label: "on-policy".into(),
+                points: vec![(0.0, 900.0, 0.0), (3.0, 1000.0, 5.0), (300.0, 3000.0, 50.0)],
+            },
+            Series {
+                label: "off-policy".into(),
+                points: vec![(60.0, 1200.0, 10.0), (6000.0, 3500.0, 20.0)],
+            },
+        ];
+        let fig = curves(&[("hopper".into(), s)], "training seconds", "return").log_x();
+        let svg = fig.svg().unwrap();
+        // Ticks at powers of ten across the four decades, none at 0 (which a log axis cannot show;
+        // the returns stay away from 0, so no y tick is one either).
+        for tick in ["10", "100", "1000"] {
+            assert!(svg.contains(&format!(">\n{tick}\n</text>")), "tick {tick}");
+        }
+        assert!(!svg.contains(">\n0\n</text>"), "no tick at 0");
+        assert!(svg.contains("training seconds") && svg.contains("off-policy"));
+        // The linear figure of the same data has a tick at 0.
+        let s = vec![Series {
+            label: "a".into(),
+            points: vec![(0.0, 1000.0, 0.0), (6000.0, 3500.0, 20.0)],
+        }];
+        let linear = curves(&[("hopper".into(), s)], "training seconds", "return");
+        assert!(linear.svg().unwrap().contains(">\n0\n</text>"));
     }
 
     #[test]

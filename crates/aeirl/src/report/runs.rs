@@ -50,14 +50,22 @@ pub struct RunResult {
     pub counted_steps: Option<u64>,
     /// Episodes per evaluation (`train.eval_episodes` of the run's config), if known.
     pub eval_episodes: Option<usize>,
+    /// The training clock at each evaluation (seconds, evaluation time excluded; aligned with
+    /// `curve`), for runs whose `metrics.csv` records `wall_seconds`.
+    pub seconds: Option<Vec<f64>>,
 }
 
-/// Reads every run folder under `dir` that has a `run.json` and an `eval.csv`, its curve against `x`.
+/// Reads every run folder under `dir` that has a `run.json` and an `eval.csv` (or `dir` itself, if it
+/// is a run folder: so a shell glob can pick some runs of a sweep), its curve against `x`.
 pub fn collect(dir: &Path, x: XAxis, allow_nan: bool) -> Result<Vec<RunResult>> {
     let mut out = Vec::new();
-    let entries =
-        std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
-    let mut paths: Vec<PathBuf> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    let mut paths: Vec<PathBuf> = if dir.join("run.json").is_file() {
+        vec![dir.to_path_buf()]
+    } else {
+        let entries =
+            std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
+        entries.filter_map(|e| e.ok().map(|e| e.path())).collect()
+    };
     paths.sort();
     for run in paths {
         let (meta, evals) = (run.join("run.json"), run.join("eval.csv"));
@@ -126,6 +134,7 @@ pub fn collect(dir: &Path, x: XAxis, allow_nan: bool) -> Result<Vec<RunResult>> 
             );
         }
         let eval_episodes = eval_episodes(&run);
+        let seconds = training_seconds(&run, &by_env_steps);
         let initial_return = curve[0].1;
         let env_steps = by_env_steps.last().expect("not empty").0;
         let counted_steps = counted.and_then(|c| c.last().copied());
@@ -151,9 +160,35 @@ pub fn collect(dir: &Path, x: XAxis, allow_nan: bool) -> Result<Vec<RunResult>> 
             env_steps,
             counted_steps,
             eval_episodes,
+            seconds,
         });
     }
     Ok(out)
+}
+
+/// The training clock at each of `evals`' env steps: the `wall_seconds` of the last `metrics.csv`
+/// row at or before it (0 before the first row), or None for a run that records no clock.
+fn training_seconds(run: &Path, evals: &[(u64, f64)]) -> Option<Vec<f64>> {
+    let clock = aeirl_train::metrics::read_columns(
+        &run.join("metrics.csv"),
+        &["env_steps", "wall_seconds"],
+    )
+    .ok()?;
+    if clock.is_empty() {
+        return None;
+    }
+    Some(
+        evals
+            .iter()
+            .map(|&(steps, _)| {
+                clock
+                    .iter()
+                    .filter(|row| row[0] <= steps as f64)
+                    .map(|row| row[1])
+                    .fold(0.0, f64::max)
+            })
+            .collect(),
+    )
 }
 
 /// The episodes per evaluation a run's config says (`train.eval_episodes`), if it has a config.
@@ -295,6 +330,9 @@ mod tests {
             &format!("{header}0,5,1,0\n"),
         );
         let mut runs = collect(dir.path(), XAxis::EnvSteps, false).unwrap();
+        // A run folder given itself is read alone.
+        let alone = collect(&dir.path().join("a"), XAxis::EnvSteps, false).unwrap();
+        assert_eq!(alone, vec![runs[0].clone()]);
         // An ablation axis names its own row.
         let ablation = runs.pop().unwrap();
         assert_eq!(ablation.algo, "gail optimizer.gamma=0.9999");
@@ -313,6 +351,7 @@ mod tests {
                     env_steps: 1000,
                     counted_steps: None,
                     eval_episodes: None,
+                    seconds: None,
                 },
                 RunResult {
                     algo: "bc".into(),
@@ -325,6 +364,7 @@ mod tests {
                     env_steps: 0,
                     counted_steps: None,
                     eval_episodes: None,
+                    seconds: None,
                 },
             ]
         );
@@ -362,7 +402,14 @@ mod tests {
             "counted_steps,env_steps,eval/return_mean,eval/return_std,iteration\n0,0,5,1,0\n1000,3072,50,2,1\n",
         )
         .unwrap();
+        // The training clock: the last metrics row at or before each evaluation.
+        std::fs::write(
+            d.join("metrics.csv"),
+            "env_steps,loss,wall_seconds\n1024,0.5,1.5\n2048,0.4,\n3072,0.3,4\n4096,0.2,5\n",
+        )
+        .unwrap();
         let by_env = collect(dir.path(), XAxis::EnvSteps, false).unwrap();
+        assert_eq!(by_env[0].seconds, Some(vec![0.0, 4.0]));
         let by_counted = collect(dir.path(), XAxis::CountedSteps, false).unwrap();
         assert_eq!(by_env[0].curve, vec![(0, 5.0), (3072, 50.0)]);
         assert_eq!(by_counted[0].curve, vec![(0, 5.0), (1000, 50.0)]);
