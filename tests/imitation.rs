@@ -357,6 +357,105 @@ mod recorder {
     }
 }
 
+/// A reward model run one step after the other on the trainer's thread: a wrapper that asks for
+/// log pi(a|s) (and does not use it), which keeps the trainer from overlapping its updates with the
+/// next collection.
+mod in_turn {
+    use aeirl_core::reward::{RewardConfig, RewardContext, RewardModel};
+    use aeirl_core::{Stats, Transitions};
+    use serde::{Deserialize, Serialize};
+
+    #[derive(Debug, Serialize, Deserialize)]
+    pub struct InTurnConfig {
+        pub inner: Box<dyn RewardConfig>,
+    }
+
+    impl Default for InTurnConfig {
+        fn default() -> Self {
+            Self {
+                inner: Box::new(super::recorder::RecorderConfig {}),
+            }
+        }
+    }
+
+    #[typetag::serde(name = "test-in-turn")]
+    impl RewardConfig for InTurnConfig {
+        fn build(&self, ctx: &RewardContext) -> anyhow::Result<Box<dyn RewardModel>> {
+            Ok(Box::new(InTurn(self.inner.build(ctx)?)))
+        }
+    }
+
+    aeirl_core::register_plugin!(
+        dyn RewardConfig,
+        InTurnConfig,
+        "its inner model, never overlapped"
+    );
+
+    struct InTurn(Box<dyn RewardModel>);
+
+    impl RewardModel for InTurn {
+        fn reward(&mut self, batch: &Transitions) -> anyhow::Result<Vec<f32>> {
+            self.0.reward(batch)
+        }
+        fn needs_log_probs(&self) -> bool {
+            true
+        }
+        fn update(&mut self, expert: &Transitions, policy: &Transitions) -> anyhow::Result<Stats> {
+            assert!(policy.has_log_probs(), "the trainer filled in log pi(a|s)");
+            self.0.update(expert, policy)
+        }
+        fn save(&self, dir: &std::path::Path) -> anyhow::Result<()> {
+            self.0.save(dir)
+        }
+        fn load(&mut self, dir: &std::path::Path) -> anyhow::Result<()> {
+            self.0.load(dir)
+        }
+    }
+}
+
+#[test]
+fn the_reward_update_beside_the_next_collection_gives_the_bits_of_running_them_in_turn() {
+    // AEIRL's reward model (configs/algo/aeirl.toml), with the overlap and without it.
+    let reward = "reward={kind = \"adversarial\", lr = 3e-4, score = {kind = \"autoencoder\", target = \"expert-std\", hidden = [100, 100], reduction = \"sum\"}, divergence = {kind = \"ae-wasserstein\"}}";
+    let (overlapped, in_turn) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let steps = "train.total_steps=12288";
+    let a = run("aeirl", overlapped.path(), &[steps, reward]).unwrap();
+    let wrapped = format!(
+        "reward={{kind = \"test-in-turn\", inner = {}}}",
+        reward.strip_prefix("reward=").unwrap()
+    );
+    let b = run("aeirl", in_turn.path(), &[steps, &wrapped]).unwrap();
+    assert_eq!(
+        a.state.env_steps, 12288,
+        "no rollout collected past the budget"
+    );
+    assert_eq!(a.evaluations, b.evaluations);
+    // Every logged quantity but the clocks, value by value.
+    let table = |dir: &std::path::Path| {
+        let text = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+        let rows: Vec<Vec<String>> = lines
+            .map(|l| l.split(',').map(String::from).collect())
+            .collect();
+        (header, rows)
+    };
+    let ((ha, ra), (hb, rb)) = (table(overlapped.path()), table(in_turn.path()));
+    assert_eq!(ha, hb);
+    assert_eq!(ra.len(), 4);
+    let mut compared = 0;
+    for (i, h) in ha.iter().enumerate() {
+        if h.starts_with("time/") || h == "wall_seconds" {
+            continue;
+        }
+        for (x, y) in ra.iter().zip(&rb) {
+            assert_eq!(x[i], y[i], "{h}");
+            compared += 1;
+        }
+    }
+    assert!(ha.iter().any(|h| h == "loss/reward_model") && compared > 40);
+}
+
 #[test]
 fn the_reward_model_learns_from_the_last_policy_buffer_rollouts() {
     let dir = tempfile::tempdir().unwrap();

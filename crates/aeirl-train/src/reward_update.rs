@@ -2,15 +2,17 @@
 //! `d_steps` adversarial updates on policy samples against as many expert rows. On- and off-policy
 //! training share it; they differ only in where the policy samples come from ([`PolicySamples`]).
 
+use crate::guard::Guard;
 use crate::replay::ReplayBuffer;
-use crate::run::{LoopState, Run};
+use crate::run::{Collected, LoopState, Run};
 use aeirl_core::dataset::Dataset;
-use aeirl_core::imitation::{self, Minibatches, RowSampler};
-use aeirl_core::reward::fill_log_probs;
-use aeirl_core::{Rollout, Transitions};
+use aeirl_core::imitation::{self, ImitationConfig, Minibatches, RowSampler};
+use aeirl_core::reward::{RewardModel, fill_log_probs};
+use aeirl_core::{Policy, Rollout, Stats, Transitions};
 use anyhow::{Context, Result};
 use rand_distr::Distribution;
 use std::collections::BTreeMap;
+use std::time::Instant;
 
 /// Where the reward model's policy samples come from.
 pub(crate) enum PolicySamples<'a> {
@@ -104,48 +106,163 @@ impl Run {
         &mut self,
         lp: &mut LoopState,
         data: &Dataset,
-        mut samples: PolicySamples<'_>,
+        samples: PolicySamples<'_>,
         row: &mut BTreeMap<String, f64>,
     ) -> Result<()> {
-        let it = self.state.iteration + 1;
-        let imitation = &self.config.imitation;
+        let Some(exploration_std) = self.expert_noise(lp.demo_sigma, samples.is_empty(), row)?
+        else {
+            return Ok(());
+        };
         let (Some(model), Some(expert_rows)) = (self.reward.as_mut(), lp.expert_rows.as_mut())
         else {
             return Ok(());
         };
-        if !model.is_learned() || samples.is_empty() {
-            return Ok(());
-        }
-        let exploration_std = if imitation.match_exploration_noise {
-            let policy_std = self.learner.policy().exploration_std().context(
-                "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
-            )?;
-            let std = imitation::matched_action_noise(&policy_std, lp.demo_sigma);
-            row.insert(
-                "reward/expert_action_noise".into(),
-                std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
-            );
-            Some(std)
-        } else {
-            None
+        let policy = model.needs_log_probs().then(|| self.learner.policy());
+        let steps = RewardSteps {
+            model: model.as_mut(),
+            expert_rows,
+            rng: &mut lp.rng,
+            imitation: &self.config.imitation,
+            guard: &self.guard,
+            iteration: self.state.iteration + 1,
+            exploration_std,
         };
-        let rng = &mut lp.rng;
+        row.extend(steps.run(data, samples, policy)?);
+        Ok(())
+    }
+
+    /// Whether [`update_reward_while_collecting`](Self::update_reward_while_collecting) can run:
+    /// the reward model trains without the policy (no log pi(a|s)), so the two touch disjoint state.
+    pub(crate) fn reward_update_overlaps(&self) -> bool {
+        self.reward
+            .as_ref()
+            .is_some_and(|m| m.is_learned() && !m.needs_log_probs())
+    }
+
+    /// [`update_reward`](Self::update_reward) on a second thread while this one collects the next
+    /// rollout (of `steps` rows) with the updated policy: the reward update reads no policy and the
+    /// collection no reward model, and each keeps its own random stream, so the results are the
+    /// bits of running them one after the other, in less time. The rollout is for the next
+    /// iteration's first update; the seconds are the reward update's own.
+    pub(crate) fn update_reward_while_collecting(
+        &mut self,
+        lp: &mut LoopState,
+        data: &Dataset,
+        samples: PolicySamples<'_>,
+        steps: usize,
+        row: &mut BTreeMap<String, f64>,
+    ) -> Result<(Collected, f64)> {
+        let noise = self.expert_noise(lp.demo_sigma, samples.is_empty(), row)?;
+        let update = match (noise, self.reward.as_mut(), lp.expert_rows.as_mut()) {
+            (Some(exploration_std), Some(model), Some(expert_rows)) => Some(RewardSteps {
+                model: model.as_mut(),
+                expert_rows,
+                rng: &mut lp.rng,
+                imitation: &self.config.imitation,
+                guard: &self.guard,
+                iteration: self.state.iteration + 1,
+                exploration_std,
+            }),
+            _ => None,
+        };
+        let (sampler, policy) = (&mut lp.sampler, self.learner.policy());
+        let (collected, update) = std::thread::scope(|scope| {
+            let reward = update.map(|u| {
+                scope.spawn(move || {
+                    let t = Instant::now();
+                    let stats = u.run(data, samples, None);
+                    (stats, t.elapsed().as_secs_f64())
+                })
+            });
+            let collected = Collected::from(sampler, policy, steps);
+            let update = reward.map(|h| h.join().expect("the reward update panicked"));
+            (collected, update)
+        });
+        let mut seconds = 0.0;
+        if let Some((stats, secs)) = update {
+            row.extend(stats?);
+            seconds = secs;
+        }
+        Ok((collected, seconds))
+    }
+
+    /// The noise for the expert's actions in the reward update (logged into `row`), or None when
+    /// there is no update to do (a fixed reward, or no policy samples yet).
+    fn expert_noise(
+        &mut self,
+        demo_sigma: f64,
+        no_samples: bool,
+        row: &mut BTreeMap<String, f64>,
+    ) -> Result<Option<ExpertNoise>> {
+        let learned = self.reward.as_ref().is_some_and(|m| m.is_learned());
+        if !learned || no_samples {
+            return Ok(None);
+        }
+        if !self.config.imitation.match_exploration_noise {
+            return Ok(Some(None));
+        }
+        let policy_std = self.learner.policy().exploration_std().context(
+            "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
+        )?;
+        let std = imitation::matched_action_noise(&policy_std, demo_sigma);
+        row.insert(
+            "reward/expert_action_noise".into(),
+            std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
+        );
+        Ok(Some(Some(std)))
+    }
+}
+
+/// The per-dimension std of the noise added to the expert's actions (`imitation.match_exploration_noise`),
+/// or None for none.
+type ExpertNoise = Option<Vec<f32>>;
+
+/// A reward update's `d_steps`, with everything they touch borrowed apart from the learner (the
+/// policy is passed only to a model that reads log pi(a|s)).
+struct RewardSteps<'a> {
+    model: &'a mut dyn RewardModel,
+    expert_rows: &'a mut RowSampler,
+    rng: &'a mut rand_pcg::Pcg64,
+    imitation: &'a ImitationConfig,
+    guard: &'a Guard,
+    /// The iteration (1-based), for the guard's message.
+    iteration: u64,
+    exploration_std: ExpertNoise,
+}
+
+impl RewardSteps<'_> {
+    fn run(
+        self,
+        data: &Dataset,
+        mut samples: PolicySamples<'_>,
+        mut policy: Option<&mut dyn Policy>,
+    ) -> Result<Stats> {
+        let imitation = self.imitation;
+        let mut row = Stats::new();
         for _ in 0..imitation.d_steps {
-            let mut policy = samples.draw(imitation.reward_batch, imitation.minibatches, rng);
-            let mut expert = Transitions::from_dataset(data, expert_rows.draw(policy.len(), rng));
-            if let Some(std) = &exploration_std {
+            let mut policy_rows =
+                samples.draw(imitation.reward_batch, imitation.minibatches, self.rng);
+            let mut expert =
+                Transitions::from_dataset(data, self.expert_rows.draw(policy_rows.len(), self.rng));
+            if let Some(std) = &self.exploration_std {
                 for (i, a) in expert.actions.iter_mut().enumerate() {
-                    let z: f32 = rand_distr::StandardNormal.sample(rng);
+                    let z: f32 = rand_distr::StandardNormal.sample(self.rng);
                     *a += std[i % std.len()] * z;
                 }
             }
-            if model.needs_log_probs() {
-                fill_log_probs(&mut policy, self.learner.policy())?;
-                fill_log_probs(&mut expert, self.learner.policy())?;
+            if self.model.needs_log_probs() {
+                let policy = policy
+                    .as_deref_mut()
+                    .context("this reward model reads log pi(a|s) and was given no policy")?;
+                fill_log_probs(&mut policy_rows, policy)?;
+                fill_log_probs(&mut expert, policy)?;
             }
-            let stats = model.update(&expert, &policy);
-            row.extend(self.guard.stats(it, "reward-model update", stats)?);
+            let stats = self.model.update(&expert, &policy_rows);
+            row.extend(
+                self.guard
+                    .stats(self.iteration, "reward-model update", stats)?,
+            );
         }
-        Ok(())
+        Ok(row)
     }
 }

@@ -55,6 +55,8 @@ pub(crate) struct LoopState {
     pub(crate) recent_returns: Vec<f64>,
     /// The noise the demonstrations' actions already carry, if matching counts it.
     pub(crate) demo_sigma: f64,
+    /// The next update's rollout, collected while the reward model trained.
+    pub(crate) next_rollout: Option<Collected>,
     pub(crate) next_eval: u64,
     pub(crate) next_checkpoint: u64,
     pub(crate) next_snapshot: u64,
@@ -66,7 +68,32 @@ pub(crate) struct LoopState {
     pub(crate) wall_before: f64,
 }
 
-/// Seconds spent in each phase of one iteration (metrics columns `time/*`).
+/// A rollout and the seconds its collection took, in all and inside `env.step`.
+pub(crate) struct Collected {
+    pub(crate) rollout: Rollout,
+    pub(crate) sampling: f64,
+    pub(crate) env: f64,
+}
+
+impl Collected {
+    pub(crate) fn from(
+        sampler: &mut Sampler,
+        policy: &mut dyn aeirl_core::Policy,
+        steps: usize,
+    ) -> Self {
+        let (t, env_before) = (Instant::now(), sampler.env_seconds);
+        let rollout = sampler.collect(policy, steps);
+        Self {
+            rollout,
+            sampling: t.elapsed().as_secs_f64(),
+            env: sampler.env_seconds - env_before,
+        }
+    }
+}
+
+/// Seconds spent in each phase of one iteration (metrics columns `time/*`). The reward update can
+/// run beside the next iteration's first collection (`update_reward_while_collecting`), so the
+/// phases may add up to more than the wall clock.
 #[derive(Default)]
 struct Timing {
     /// Collecting rollouts, of which `env` inside the environment's step.
@@ -227,6 +254,7 @@ impl Run {
             recent_policy: VecDeque::with_capacity(config.imitation.policy_buffer + 1),
             recent_returns: Vec::new(),
             demo_sigma,
+            next_rollout: None,
             next_eval: next_multiple(now, train.eval_every),
             next_checkpoint: next_multiple(now, train.checkpoint_every),
             next_snapshot: next_multiple(now, train.snapshot_every),
@@ -314,8 +342,22 @@ impl Run {
         if let Some(data) = expert {
             let t = Instant::now();
             let samples = PolicySamples::recent(&lp.recent_policy);
-            self.update_reward(lp, data, samples, &mut row)?;
-            timing.reward_update += t.elapsed().as_secs_f64();
+            let last = self.state.at(self.config.train.unit) >= self.config.train.total_steps;
+            if !last && self.reward_update_overlaps() {
+                // The next iteration's first rollout is collected while the reward model trains.
+                let (next, seconds) = self.update_reward_while_collecting(
+                    lp,
+                    data,
+                    samples,
+                    steps_per_update,
+                    &mut row,
+                )?;
+                lp.next_rollout = Some(next);
+                timing.reward_update += seconds;
+            } else {
+                self.update_reward(lp, data, samples, &mut row)?;
+                timing.reward_update += t.elapsed().as_secs_f64();
+            }
         }
         self.state.iteration += 1;
         row.extend(timing.stats());
@@ -362,10 +404,13 @@ impl Run {
         timing: &mut Timing,
     ) -> Result<Rollout> {
         let it = self.state.iteration + 1;
-        let (t, env_before) = (Instant::now(), lp.sampler.env_seconds);
-        let mut r = lp.sampler.collect(self.learner.policy(), steps_per_update);
-        timing.sampling += t.elapsed().as_secs_f64();
-        timing.env += lp.sampler.env_seconds - env_before;
+        let collected = match lp.next_rollout.take() {
+            Some(c) => c,
+            None => Collected::from(&mut lp.sampler, self.learner.policy(), steps_per_update),
+        };
+        timing.sampling += collected.sampling;
+        timing.env += collected.env;
+        let mut r = collected.rollout;
         let t = Instant::now();
         if self.reward.is_some() {
             let learned = self.relabel_rollout(&r)?;
