@@ -314,6 +314,57 @@ fn expert_train_resume_and_collect() {
         data.actions.iter().all(|a| a.abs() <= 3.0),
         "actions clipped to the bounds"
     );
+
+    // A run whose dataset is missing makes it from [imitation.collect]: the same episodes as
+    // `expert collect`, kept for the runs after.
+    let made = dir.path().join("made.npz");
+    let policy = run.join("checkpoint");
+    let recipe = format!(
+        "imitation.collect={{policy = \"{}\", episodes = 3}}",
+        policy.display()
+    );
+    let dataset = format!("imitation.dataset={}", made.display());
+    let bc = |run_dir: &str| {
+        aeirl(
+            &[
+                "train",
+                "--algo",
+                "bc",
+                "--env",
+                "inverted_pendulum",
+                "--set",
+                &dataset,
+                "--set",
+                &recipe,
+                "--set",
+                "imitation.bc.iterations=20",
+                "--run-dir",
+                run_dir,
+            ],
+            dir.path(),
+        )
+    };
+    let o = bc("bc1");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("collecting 3 episodes"),
+        "{}",
+        stderr(&o)
+    );
+    let collected = aeirl_core::dataset::Dataset::load(&made, None).unwrap();
+    assert_eq!(collected.observations, data.observations);
+    assert_eq!(collected.actions, data.actions);
+    assert_eq!(
+        collected.metadata.episode_returns,
+        data.metadata.episode_returns
+    );
+    let o = bc("bc2");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        !stderr(&o).contains("collecting"),
+        "made once: {}",
+        stderr(&o)
+    );
 }
 
 #[test]

@@ -30,6 +30,9 @@ pub struct ImitationConfig {
     /// The demonstrations (.npz). Relative paths are looked up in the working folder, then in the
     /// project folder (the parent of the config folder). Each task file sets its shipped dataset.
     pub dataset: Option<PathBuf>,
+    /// How to make `dataset` where it is missing (a file too large to ship): collected from an
+    /// expert policy before training, and kept at `dataset` for the runs after.
+    pub collect: Option<CollectRecipe>,
     /// Use only the first this many episodes of the dataset (all if unset).
     pub episodes: Option<usize>,
     /// Policy updates per iteration (each on a fresh rollout relabelled by the reward model).
@@ -73,6 +76,7 @@ impl Default for ImitationConfig {
         Self {
             mode: Mode::Reward,
             dataset: None,
+            collect: None,
             episodes: None,
             g_steps: 3,
             d_steps: 1,
@@ -86,6 +90,27 @@ impl Default for ImitationConfig {
             bc: BcConfig::default(),
         }
     }
+}
+
+/// `[imitation.collect]`: the demonstrations as `aeirl expert collect` makes them, so a dataset too
+/// large to ship is built where it is missing.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CollectRecipe {
+    /// The expert policy's run folder or checkpoint (relative paths as for `dataset`).
+    pub policy: PathBuf,
+    /// Episodes of the policy's mode, seeded `seed`, `seed + 1`, ...
+    pub episodes: usize,
+    #[serde(default = "default_collect_seed")]
+    pub seed: u64,
+}
+
+/// The first episode's seed of collected demonstrations (`aeirl expert collect --seed`), apart from
+/// training's and evaluation's.
+pub const COLLECT_SEED: u64 = 1000;
+
+fn default_collect_seed() -> u64 {
+    COLLECT_SEED
 }
 
 /// How minibatches are drawn (`imitation.minibatches`).
@@ -222,6 +247,15 @@ impl ImitationConfig {
         check::non_negative("imitation.noise.sigma", self.noise.sigma)?;
         for (task, sigma) in &self.noise.by_task {
             check::non_negative(&format!("imitation.noise.by_task.{task}"), *sigma)?;
+        }
+        if let Some(recipe) = &self.collect {
+            check::count("imitation.collect.episodes", recipe.episodes as u64)?;
+            if self.dataset.is_none() {
+                check::fail(
+                    "imitation.collect",
+                    "needs imitation.dataset: the file it makes and keeps".into(),
+                )?;
+            }
         }
         let bc = &self.bc;
         if self.mode == Mode::Bc {
@@ -496,6 +530,30 @@ mod tests {
                 .unwrap_err()
                 .to_string()
                 .contains("imitation.noise.sigma")
+        );
+        let recipe = CollectRecipe {
+            policy: "data/experts/humanoid/best".into(),
+            episodes: 0,
+            seed: 0,
+        };
+        let bad = ImitationConfig {
+            dataset: Some("data/humanoid-expert-320.npz".into()),
+            collect: Some(recipe.clone()),
+            ..ImitationConfig::default()
+        };
+        let err = bad.validate().unwrap_err().to_string();
+        assert!(err.contains("imitation.collect.episodes"), "{err}");
+        let bad = ImitationConfig {
+            collect: Some(CollectRecipe {
+                episodes: 320,
+                ..recipe
+            }),
+            ..ImitationConfig::default()
+        };
+        let err = bad.validate().unwrap_err().to_string();
+        assert!(
+            err.contains("imitation.collect") && err.contains("imitation.dataset"),
+            "{err}"
         );
     }
 }

@@ -11,6 +11,7 @@
 
 mod bc;
 pub mod checkpoint;
+pub mod collect;
 mod guard;
 pub mod metrics;
 mod off_policy;
@@ -23,5 +24,6 @@ pub mod tensorboard;
 pub mod trainer;
 
 pub use checkpoint::TrainerState;
+pub use collect::{collect_dataset, ensure_demonstrations};
 pub use run_dir::{LoadedRun, RunDir, load_checkpoint, load_policy, load_run};
 pub use trainer::{Objective, TrainOptions, TrainOutcome, Trainer, run_name};

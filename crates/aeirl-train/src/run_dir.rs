@@ -198,6 +198,7 @@ pub fn load_run(dir: &Path, config_dir: &Path) -> Result<LoadedRun> {
             dir.display()
         );
     }
+    crate::collect::ensure_demonstrations(&config, config_dir)?;
     let expert = config
         .imitation
         .demonstrations(&task, config_dir, config.seed)?;

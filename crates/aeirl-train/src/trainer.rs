@@ -92,6 +92,7 @@ impl Trainer {
         let (demonstrations, reward) = match options.objective {
             Objective::Environment => (None, None),
             Objective::Imitation => {
+                crate::collect::ensure_demonstrations(&config, &options.config_dir)?;
                 let data =
                     config
                         .imitation

@@ -3,8 +3,6 @@
 //! `aeirl expert collect`: roll out a trained policy and write a demonstration dataset.
 
 use aeirl_core::dataset::mean_std;
-use aeirl_core::rollout::collect;
-use aeirl_train::load_policy;
 use anyhow::{Context, Result, bail};
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
@@ -25,7 +23,7 @@ pub struct CollectArgs {
     #[arg(long, default_value_t = 25)]
     pub episodes: usize,
     /// Episode `i` is reset with seed `seed + i`.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = aeirl_core::imitation::COLLECT_SEED)]
     pub seed: u64,
     /// Sample actions instead of taking the policy's mode.
     #[arg(long)]
@@ -47,28 +45,17 @@ fn collect_dataset(args: &CollectArgs) -> Result<()> {
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }
-    let (config, mut optimizer) = load_policy(&args.policy)?;
-    if config.imitation.absorbing {
-        bail!(
-            "{} was trained with imitation.absorbing: its policy reads the absorbing-state indicator, which a dataset of the task has no column for",
-            args.policy.display()
-        );
-    }
-    let mut env = config.env.build()?;
-    let spec = env.spec().clone();
     let bar = aeirl_train::progress::bar(args.episodes as u64, "episodes");
-    let data = collect(
-        env.as_mut(),
-        optimizer.policy(),
-        &args.policy.display().to_string(),
-        !args.stochastic,
+    let (spec, data) = aeirl_train::collect_dataset(
+        &args.policy,
         args.episodes,
         args.seed,
+        args.stochastic,
         |_, ret| {
             bar.set_prefix(format!("last return {ret:.1}"));
             bar.inc(1);
         },
-    );
+    )?;
     bar.finish_and_clear();
     if let Some(dir) = args.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;

@@ -153,6 +153,7 @@ pub fn reference(task: &str) -> Result<Reference> {
     let spec = env.spec().clone();
     let mut policy = RandomPolicy::new(&spec.action_space, 0);
     let random = rollout(env.as_mut(), &mut policy, "random", false, 10, 0, |_, _| {});
+    aeirl_train::ensure_demonstrations(&config, &args.config_dir())?;
     let data = config
         .imitation
         .demonstrations(&spec, &args.config_dir(), config.seed)
