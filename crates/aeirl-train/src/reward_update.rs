@@ -175,7 +175,7 @@ impl Run {
                 })
             });
             let collected = Collected::from(sampler, policy, steps);
-            let update = reward.map(|h| h.join().expect("the reward update panicked"));
+            let update = reward.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
             (collected, update)
         });
         let mut seconds = 0.0;
