@@ -8,6 +8,7 @@ use crate::run::{Collected, LoopState, Run};
 use aeirl_core::dataset::Dataset;
 use aeirl_core::imitation::{self, ImitationConfig, Minibatches, RowSampler};
 use aeirl_core::reward::{RewardModel, fill_log_probs};
+use aeirl_core::sampler::Sampler;
 use aeirl_core::{Policy, Rollout, Stats, Transitions};
 use anyhow::{Context, Result};
 use rand_distr::Distribution;
@@ -109,26 +110,35 @@ impl Run {
         samples: PolicySamples<'_>,
         row: &mut BTreeMap<String, f64>,
     ) -> Result<()> {
-        let Some(exploration_std) = self.expert_noise(lp.demo_sigma, samples.is_empty(), row)?
-        else {
+        let noise = self.expert_noise(lp.demo_sigma, samples.is_empty(), row)?;
+        let (Some(steps), policy, _) = self.reward_steps(lp, noise) else {
             return Ok(());
         };
-        let (Some(model), Some(expert_rows)) = (self.reward.as_mut(), lp.expert_rows.as_mut())
-        else {
-            return Ok(());
-        };
-        let policy = model.needs_log_probs().then(|| self.learner.policy());
-        let steps = RewardSteps {
-            model: model.as_mut(),
-            expert_rows,
-            rng: &mut lp.rng,
-            imitation: &self.config.imitation,
-            guard: &self.guard,
-            iteration: self.state.iteration + 1,
-            exploration_std,
-        };
+        let policy = steps.model.needs_log_probs().then_some(policy);
         row.extend(steps.run(data, samples, policy)?);
         Ok(())
+    }
+
+    /// The reward update's `d_steps` (None when there is none to do: `noise` None, no model or no
+    /// expert rows), borrowed apart from the learner's policy and the sampler, which come with it.
+    fn reward_steps<'a>(
+        &'a mut self,
+        lp: &'a mut LoopState,
+        noise: Option<ExpertNoise>,
+    ) -> (Option<RewardSteps<'a>>, &'a mut dyn Policy, &'a mut Sampler) {
+        let steps = match (noise, self.reward.as_mut(), lp.expert_rows.as_mut()) {
+            (Some(exploration_std), Some(model), Some(expert_rows)) => Some(RewardSteps {
+                model: model.as_mut(),
+                expert_rows,
+                rng: &mut lp.rng,
+                imitation: &self.config.imitation,
+                guard: &self.guard,
+                iteration: self.state.iteration + 1,
+                exploration_std,
+            }),
+            _ => None,
+        };
+        (steps, self.learner.policy(), &mut lp.sampler)
     }
 
     /// Whether [`update_reward_while_collecting`](Self::update_reward_while_collecting) can run:
@@ -153,19 +163,7 @@ impl Run {
         row: &mut BTreeMap<String, f64>,
     ) -> Result<(Collected, f64)> {
         let noise = self.expert_noise(lp.demo_sigma, samples.is_empty(), row)?;
-        let update = match (noise, self.reward.as_mut(), lp.expert_rows.as_mut()) {
-            (Some(exploration_std), Some(model), Some(expert_rows)) => Some(RewardSteps {
-                model: model.as_mut(),
-                expert_rows,
-                rng: &mut lp.rng,
-                imitation: &self.config.imitation,
-                guard: &self.guard,
-                iteration: self.state.iteration + 1,
-                exploration_std,
-            }),
-            _ => None,
-        };
-        let (sampler, policy) = (&mut lp.sampler, self.learner.policy());
+        let (update, policy, sampler) = self.reward_steps(lp, noise);
         let (collected, update) = std::thread::scope(|scope| {
             let reward = update.map(|u| {
                 scope.spawn(move || {
@@ -174,7 +172,7 @@ impl Run {
                     (stats, t.elapsed().as_secs_f64())
                 })
             });
-            let collected = Collected::from(sampler, policy, steps);
+            let collected = Collected::collect(sampler, policy, steps);
             let update = reward.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
             (collected, update)
         });

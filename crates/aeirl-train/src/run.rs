@@ -76,7 +76,8 @@ pub(crate) struct Collected {
 }
 
 impl Collected {
-    pub(crate) fn from(
+    /// Collects at least `steps` rows with `policy`, timed.
+    pub(crate) fn collect(
         sampler: &mut Sampler,
         policy: &mut dyn aeirl_core::Policy,
         steps: usize,
@@ -340,7 +341,6 @@ impl Run {
             self.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
         }
         if let Some(data) = expert {
-            let t = Instant::now();
             let samples = PolicySamples::recent(&lp.recent_policy);
             let last = self.state.at(self.config.train.unit) >= self.config.train.total_steps;
             if !last && self.reward_update_overlaps() {
@@ -355,6 +355,7 @@ impl Run {
                 lp.next_rollout = Some(next);
                 timing.reward_update += seconds;
             } else {
+                let t = Instant::now();
                 self.update_reward(lp, data, samples, &mut row)?;
                 timing.reward_update += t.elapsed().as_secs_f64();
             }
@@ -406,7 +407,7 @@ impl Run {
         let it = self.state.iteration + 1;
         let collected = match lp.next_rollout.take() {
             Some(c) => c,
-            None => Collected::from(&mut lp.sampler, self.learner.policy(), steps_per_update),
+            None => Collected::collect(&mut lp.sampler, self.learner.policy(), steps_per_update),
         };
         timing.sampling += collected.sampling;
         timing.env += collected.env;
