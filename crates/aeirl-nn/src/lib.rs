@@ -12,11 +12,13 @@ pub mod gaussian;
 pub mod mlp;
 pub mod params;
 pub mod record;
+pub mod tanh;
 
 pub use backend::Backend;
 pub use burn;
 pub use gaussian::GaussianPolicy;
-pub use mlp::{Init, Mlp, MlpConfig, softplus, tanh};
+pub use mlp::{Init, Mlp, MlpConfig, softplus};
+pub use tanh::tanh;
 
 pub use burn::tensor::{Device, Tensor, TensorData};
 

@@ -1,14 +1,15 @@
 //! A multi-layer perceptron with tanh hidden layers and a linear output, and its tangent
 //! (forward-mode) pass.
 //!
-//! tanh is computed as `2 * sigmoid(2x) - 1`: burn's CPU backends evaluate `tanh` as a scalar loop and
-//! autodiff recomputes it backwards; the sigmoid form measured 2.2-2.5x faster, and equal to rounding.
+//! tanh is [`crate::tanh::tanh`]: one vectorised pass that also yields the derivative, where burn's
+//! CPU backends take a scalar libm loop and autodiff evaluates it a second time backwards.
 
 use burn::module::{Module, Param};
 use burn::nn::{Linear, LinearConfig};
-use burn::tensor::activation::sigmoid;
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
+
+use crate::tanh::tanh;
 
 /// The architecture, as data.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -128,10 +129,6 @@ fn zeros(n: usize, device: &Device) -> Param<Tensor<1>> {
 #[derive(Module, Debug)]
 pub struct Mlp {
     pub layers: Vec<Linear>,
-}
-
-pub fn tanh<const D: usize>(x: Tensor<D>) -> Tensor<D> {
-    sigmoid(x.mul_scalar(2.0)).mul_scalar(2.0).sub_scalar(1.0)
 }
 
 /// log(1 + e^x), computed without overflow (or loss of the tail) as max(x, 0) + log1p(e^-|x|).
