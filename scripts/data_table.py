@@ -4,10 +4,13 @@
 import csv, json, re, subprocess, sys
 
 PAPER = {"hopper": "2719.8", "walker2d": "4904.2", "halfcheetah": "1969.2", "swimmer": "142.2",
-         "ant": "2646.1", "inverted_pendulum": "-"}
+         "ant": "2646.1", "inverted_pendulum": "-", "humanoid": "5187.9"}
 # The checkpoint each dataset was collected from (default: the run's last).
-SHIPPED = {"walker2d": "best"}
-for task in sys.argv[1:] or ["inverted_pendulum", "hopper", "walker2d", "halfcheetah", "swimmer", "ant"]:
+SHIPPED = {"walker2d": "best", "humanoid": "best"}
+# Episodes in each dataset (default 25; Humanoid's 320 are the paper's count).
+EPISODES = {"humanoid": 320}
+TASKS = ["inverted_pendulum", "hopper", "walker2d", "halfcheetah", "swimmer", "ant", "humanoid"]
+for task in sys.argv[1:] or TASKS:
     run = f"data/experts/{task}"
     shipped = SHIPPED.get(task, "checkpoint")
     try:
@@ -17,7 +20,7 @@ for task in sys.argv[1:] or ["inverted_pendulum", "hopper", "walker2d", "halfche
     evals = list(csv.DictReader(open(f"{run}/eval.csv")))
     # The evaluation of the shipped checkpoint: the last one, or the best one.
     last = [r for r in evals if int(float(r["env_steps"])) <= state["env_steps"]][-1]
-    data = f"data/{task}-expert-25.npz"
+    data = f"data/{task}-expert-{EPISODES.get(task, 25)}.npz"
     out = subprocess.run(["target/release/aeirl", "dataset", data], capture_output=True, text=True).stdout
     ret = re.search(r"return (\S+ \+- [0-9.]+)", out)
     print(f"| {task} | `{run}/{shipped}` | {state['env_steps']} | {state['wall_seconds']:.0f} s | "
