@@ -314,6 +314,36 @@ fn report_refuses_a_malformed_paper_file_and_nan_returns_and_warns_about_skipped
         err.contains("garbage") && err.contains("orphan") && err.contains("left out"),
         "one warning per skipped run: {err}"
     );
+    // --rename moves a row's runs to another row; a FROM that names no row is refused.
+    let o = aeirl(
+        &["report", "runs", "--out", "out", "--rename", "gail=dac"],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(dir.path().join("out/tables.csv")).unwrap();
+    assert!(
+        csv.contains("clean,dac,hopper,1,") && !csv.contains(",gail,"),
+        "{csv}"
+    );
+    let line = clean_error(
+        &aeirl(
+            &["report", "runs", "--out", "out", "--rename", "gial=dac"],
+            dir.path(),
+        ),
+        "rename typo",
+    );
+    assert!(
+        line.contains("gial") && line.contains("rows: gail"),
+        "{line}"
+    );
+    let line = clean_error(
+        &aeirl(
+            &["report", "runs", "--out", "out", "--rename", "gail"],
+            dir.path(),
+        ),
+        "rename without =",
+    );
+    assert!(line.contains("FROM=TO"), "{line}");
     write_run("gail-hopper-clean-s1", "NaN");
     let line = clean_error(
         &aeirl(&["report", "runs", "--out", "out"], dir.path()),

@@ -59,6 +59,42 @@ pub struct ReportArgs {
     /// evaluation first reaches it.
     #[arg(long, default_value_t = speed::TARGET)]
     pub target: f64,
+    /// `FROM=TO`, repeatable: the runs of row FROM join row TO. `--rename aeirl-paper=aeirl` puts
+    /// runs made with configs/algo/aeirl-paper.toml in the row of the runs that `--algo aeirl` made
+    /// before issue 12 (the same configuration under its old name).
+    #[arg(long, value_name = "FROM=TO", value_parser = parse_rename)]
+    pub rename: Vec<(String, String)>,
+}
+
+fn parse_rename(s: &str) -> Result<(String, String)> {
+    match s.split_once('=') {
+        Some((from, to)) if !from.trim().is_empty() && !to.trim().is_empty() => {
+            Ok((from.trim().to_string(), to.trim().to_string()))
+        }
+        _ => bail!("`{s}` is not FROM=TO (two row names, e.g. aeirl-paper=aeirl)"),
+    }
+}
+
+/// Applies `--rename`: every run whose row is a FROM takes its TO. A FROM that names no run is an
+/// error (a typo would otherwise leave a row silently apart).
+pub fn rename(runs: &mut [RunResult], renames: &[(String, String)]) -> Result<()> {
+    for (from, to) in renames {
+        let mut found = false;
+        for r in runs.iter_mut().filter(|r| &r.algo == from) {
+            r.algo = to.clone();
+            found = true;
+        }
+        if !found {
+            let mut rows: Vec<&str> = runs.iter().map(|r| r.algo.as_str()).collect();
+            rows.sort_unstable();
+            rows.dedup();
+            bail!(
+                "--rename {from}={to}: no run's row is `{from}` (rows: {})",
+                rows.join(", ")
+            );
+        }
+    }
+    Ok(())
 }
 /// The command line that made the report, for its README.
 fn command_line() -> String {
@@ -72,6 +108,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     for dir in &args.runs {
         runs.extend(collect(dir, args.x, args.allow_nan)?);
     }
+    rename(&mut runs, &args.rename)?;
     if runs.is_empty() {
         bail!(
             "no finished runs (run.json + eval.csv) in {}",
