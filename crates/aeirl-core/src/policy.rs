@@ -20,6 +20,20 @@ pub trait Policy: Send {
     fn exploration_std(&self) -> Option<Vec<f32>> {
         None
     }
+
+    /// For a policy whose exploration noise depends on the state (SAC's squashed Gaussian):
+    /// replaces each row of `actions` (n, act_dim), taken as the mode at its row of `observations`,
+    /// by a draw of this policy's own noise around it, as the policy would act if that were its mode.
+    /// Returns the mean standard deviation it applied (in the policy's own noise units), or None for
+    /// a policy without such noise (the actions untouched).
+    fn explore_around(
+        &mut self,
+        _observations: &[f32],
+        _actions: &mut [f32],
+        _rng: &mut dyn rand::RngCore,
+    ) -> Option<f64> {
+        None
+    }
 }
 
 /// Uniform in the action bounds, like Gymnasium's `action_space.sample()` (also when

@@ -114,8 +114,9 @@ impl Run {
         let (Some(steps), policy, _) = self.reward_steps(lp, noise) else {
             return Ok(());
         };
-        let policy = steps.model.needs_log_probs().then_some(policy);
-        row.extend(steps.run(data, samples, policy)?);
+        let needs_policy =
+            steps.model.needs_log_probs() || matches!(steps.exploration, ExpertNoise::Policy);
+        row.extend(steps.run(data, samples, needs_policy.then_some(policy))?);
         Ok(())
     }
 
@@ -127,14 +128,14 @@ impl Run {
         noise: Option<ExpertNoise>,
     ) -> (Option<RewardSteps<'a>>, &'a mut dyn Policy, &'a mut Sampler) {
         let steps = match (noise, self.reward.as_mut(), lp.expert_rows.as_mut()) {
-            (Some(exploration_std), Some(model), Some(expert_rows)) => Some(RewardSteps {
+            (Some(exploration), Some(model), Some(expert_rows)) => Some(RewardSteps {
                 model: model.as_mut(),
                 expert_rows,
                 rng: &mut lp.rng,
                 imitation: &self.config.imitation,
                 guard: &self.guard,
                 iteration: self.state.iteration + 1,
-                exploration_std,
+                exploration,
             }),
             _ => None,
         };
@@ -142,11 +143,16 @@ impl Run {
     }
 
     /// Whether [`update_reward_while_collecting`](Self::update_reward_while_collecting) can run:
-    /// the reward model trains without the policy (no log pi(a|s)), so the two touch disjoint state.
-    pub(crate) fn reward_update_overlaps(&self) -> bool {
-        self.reward
-            .as_ref()
-            .is_some_and(|m| m.is_learned() && !m.needs_log_probs())
+    /// the reward model trains without the policy (no log pi(a|s), and any matched noise is the
+    /// policy's state-independent std, read before the update), so the two touch disjoint state.
+    pub(crate) fn reward_update_overlaps(&mut self) -> bool {
+        let noise_needs_policy = self.config.imitation.match_exploration_noise
+            && self.learner.policy().exploration_std().is_none();
+        !noise_needs_policy
+            && self
+                .reward
+                .as_ref()
+                .is_some_and(|m| m.is_learned() && !m.needs_log_probs())
     }
 
     /// [`update_reward`](Self::update_reward) on a second thread while this one collects the next
@@ -197,23 +203,29 @@ impl Run {
             return Ok(None);
         }
         if !self.config.imitation.match_exploration_noise {
-            return Ok(Some(None));
+            return Ok(Some(ExpertNoise::None));
         }
-        let policy_std = self.learner.policy().exploration_std().context(
-            "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
-        )?;
+        // A policy without a state-independent std (SAC) adds its own noise in each update.
+        let Some(policy_std) = self.learner.policy().exploration_std() else {
+            return Ok(Some(ExpertNoise::Policy));
+        };
         let std = imitation::matched_action_noise(&policy_std, demo_sigma);
         row.insert(
             "reward/expert_action_noise".into(),
             std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
         );
-        Ok(Some(Some(std)))
+        Ok(Some(ExpertNoise::Fixed(std)))
     }
 }
 
-/// The per-dimension std of the noise added to the expert's actions (`imitation.match_exploration_noise`),
-/// or None for none.
-type ExpertNoise = Option<Vec<f32>>;
+/// The noise added to the expert's actions in the reward update (`imitation.match_exploration_noise`).
+enum ExpertNoise {
+    None,
+    /// N(0, std^2) per action dimension (a policy with state-independent Gaussian noise).
+    Fixed(Vec<f32>),
+    /// The policy's own state-dependent noise around each expert action ([`Policy::explore_around`]).
+    Policy,
+}
 
 /// A reward update's `d_steps`, with everything they touch borrowed apart from the learner (the
 /// policy is passed only to a model that reads log pi(a|s)).
@@ -225,7 +237,7 @@ struct RewardSteps<'a> {
     guard: &'a Guard,
     /// The iteration (1-based), for the guard's message.
     iteration: u64,
-    exploration_std: ExpertNoise,
+    exploration: ExpertNoise,
 }
 
 impl RewardSteps<'_> {
@@ -242,10 +254,24 @@ impl RewardSteps<'_> {
                 samples.draw(imitation.reward_batch, imitation.minibatches, self.rng);
             let mut expert =
                 Transitions::from_dataset(data, self.expert_rows.draw(policy_rows.len(), self.rng));
-            if let Some(std) = &self.exploration_std {
-                for (i, a) in expert.actions.iter_mut().enumerate() {
-                    let z: f32 = rand_distr::StandardNormal.sample(self.rng);
-                    *a += std[i % std.len()] * z;
+            match &self.exploration {
+                ExpertNoise::None => {}
+                ExpertNoise::Fixed(std) => {
+                    for (i, a) in expert.actions.iter_mut().enumerate() {
+                        let z: f32 = rand_distr::StandardNormal.sample(self.rng);
+                        *a += std[i % std.len()] * z;
+                    }
+                }
+                ExpertNoise::Policy => {
+                    let policy = policy
+                        .as_deref_mut()
+                        .context("matched exploration noise needs the policy")?;
+                    let std = policy
+                        .explore_around(&expert.observations, &mut expert.actions, self.rng)
+                        .context(
+                            "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
+                        )?;
+                    row.insert("reward/expert_action_noise".into(), std);
                 }
             }
             if self.model.needs_log_probs() {

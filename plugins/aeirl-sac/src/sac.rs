@@ -332,6 +332,33 @@ impl Policy for Sac {
         }
     }
 
+    /// a = tanh(atanh(a_mode) + sigma(s) z) in the unit box, scaled back to the action bounds: the
+    /// given action as the pre-squash mean, this actor's state-dependent sigma(s) as the noise.
+    fn explore_around(
+        &mut self,
+        observations: &[f32],
+        actions: &mut [f32],
+        rng: &mut dyn rand::RngCore,
+    ) -> Option<f64> {
+        let n = observations.len() / self.obs_dim;
+        let inf = self.device.clone().without_autodiff();
+        let x = matrix(observations.to_vec(), n, self.obs_dim, &inf);
+        let (_, log_std) = self.actor_inf.heads(x, self.log_std_range());
+        let log_std = values(log_std);
+        let unit = self.to_unit(actions);
+        let mut sum = 0.0f64;
+        for (i, out) in actions.iter_mut().enumerate() {
+            let a = unit[i].clamp(-1.0 + 1e-6, 1.0 - 1e-6);
+            let sigma = log_std[i].exp();
+            sum += sigma as f64;
+            let z: f32 = StandardNormal.sample(rng);
+            let u = a.atanh() + sigma * z;
+            let d = i % self.act_dim;
+            *out = self.centre[d] + self.half[d] * u.tanh();
+        }
+        Some(sum / actions.len().max(1) as f64)
+    }
+
     fn log_prob(&mut self, observations: &[f32], actions: &[f32]) -> Option<Vec<f32>> {
         let n = observations.len() / self.obs_dim;
         let inf = self.device.clone().without_autodiff();

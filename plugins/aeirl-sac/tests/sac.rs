@@ -238,3 +238,53 @@ fn an_unscored_minibatch_is_refused() {
     let err = sac.update_batch(&b).unwrap_err().to_string();
     assert!(err.contains("unscored"), "{err}");
 }
+
+/// The expert actions of a matched-noise reward update (`imitation.match_exploration_noise`): the
+/// policy's own mode, explored around with `explore_around`, is distributed as the policy's own
+/// stochastic actions (mean and std per dimension over 20k draws at one state), inside the box.
+#[test]
+fn exploring_around_the_mode_draws_the_policys_own_actions() {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(3);
+    let mut sac = Sac::new(small(SacConfig::default()), &spec(), 4).unwrap();
+    // A few updates so that the actor's std is not its initial one everywhere.
+    let b = batch(&mut rng, 32);
+    for _ in 0..5 {
+        sac.update_batch(&b).unwrap();
+    }
+    let n = 20_000;
+    let obs: Vec<f32> = b.observations[..OBS].repeat(n);
+    let mut mode = vec![0.0; n * ACT];
+    sac.act(&obs, true, &mut mode);
+    let mut own = vec![0.0; n * ACT];
+    sac.act(&obs, false, &mut own);
+    let mut around = mode.clone();
+    let mut noise_rng = rand_pcg::Pcg64::seed_from_u64(5);
+    let sigma = sac
+        .explore_around(&obs, &mut around, &mut noise_rng)
+        .unwrap();
+    assert!(sigma > 0.05 && sigma.is_finite(), "{sigma}");
+    assert!(
+        around
+            .chunks(2)
+            .all(|a| a[0].abs() < 0.4 && (0.0..2.0).contains(&a[1])),
+        "in the task's box"
+    );
+    let moments = |x: &[f32], d: usize| {
+        let v: Vec<f64> = x.iter().skip(d).step_by(ACT).map(|&v| v as f64).collect();
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64;
+        (mean, var.sqrt())
+    };
+    for d in 0..ACT {
+        let ((m1, s1), (m2, s2)) = (moments(&own, d), moments(&around, d));
+        println!("dim {d}: own {m1:.4} ± {s1:.4}, around the mode {m2:.4} ± {s2:.4}");
+        assert!(s1 > 0.01, "the policy explores in dim {d}");
+        assert!((m1 - m2).abs() < 0.05 * s1, "dim {d}: mean {m1} vs {m2}");
+        assert!((s1 / s2 - 1.0).abs() < 0.03, "dim {d}: std {s1} vs {s2}");
+    }
+    // A policy with state-independent noise (or none) leaves the actions alone.
+    let mut random = aeirl_core::RandomPolicy::new(&spec().action_space, 0);
+    let mut same = mode.clone();
+    assert_eq!(random.explore_around(&obs, &mut same, &mut noise_rng), None);
+    assert_eq!(same, mode);
+}
