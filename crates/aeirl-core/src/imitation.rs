@@ -56,7 +56,9 @@ pub struct ImitationConfig {
     /// policy's current exploration noise: the reward model then compares the demonstrations as the
     /// learner would act them, and cannot tell the two apart by the learner's noise alone (the
     /// demonstrations are an expert's mode; the learner's samples are its mean plus noise). Needs an
-    /// optimiser with Gaussian exploration (TRPO, PPO).
+    /// optimiser with Gaussian exploration: TRPO and PPO (a state-independent std, added to the
+    /// actions) or SAC (its state-dependent std, added before the squashing:
+    /// [`Policy::explore_around`](crate::Policy::explore_around)).
     pub match_exploration_noise: bool,
     /// With `match_exploration_noise`, add only the noise that noisy demonstrations (`noise`, which
     /// carry N(0, sigma_d^2) on every action already) lack: N(0, sigma_pi^2 - sigma_d^2) per
