@@ -126,6 +126,14 @@ fn aeirl_with_sac_imitates_inverted_pendulum() {
     let outcome = imitates_pendulum("aeirl-sac", dir.path());
     // No absorbing states in AEIRL's layer: the task's own 4 dimensions.
     assert_eq!(replay_observations(&outcome.run_dir, 4).len(), 20_000);
+    // The expert's actions got SAC's own exploration noise in the reward updates.
+    let metrics = outcome.run_dir.join("metrics.csv");
+    let noise =
+        aeirl_train::metrics::read_columns(&metrics, &["reward/expert_action_noise"]).unwrap();
+    assert!(
+        noise.iter().any(|r| r[0].is_finite() && r[0] > 0.0),
+        "{noise:?}"
+    );
 }
 
 #[test]
