@@ -228,7 +228,7 @@ enum ExpertNoise {
 }
 
 /// A reward update's `d_steps`, with everything they touch borrowed apart from the learner (the
-/// policy is passed only to a model that reads log pi(a|s)).
+/// policy is passed only to a model that reads log pi(a|s), or for [`ExpertNoise::Policy`]).
 struct RewardSteps<'a> {
     model: &'a mut dyn RewardModel,
     expert_rows: &'a mut RowSampler,
