@@ -138,6 +138,21 @@ impl Sac {
         }
     }
 
+    /// The inference actor's (mu, log_std) at `observations` (n, obs_dim), for acting and densities.
+    fn inference_heads(&self, observations: &[f32]) -> (Tensor<2>, Tensor<2>) {
+        let n = observations.len() / self.obs_dim;
+        let inf = self.device.clone().without_autodiff();
+        let x = matrix(observations.to_vec(), n, self.obs_dim, &inf);
+        self.actor_inf.heads(x, self.log_std_range())
+    }
+
+    /// The environment action of the pre-squash value `u` of element `i` of a row-major batch:
+    /// tanh(u) in (-1, 1), mapped onto the action box (the inverse of [`to_unit`](Self::to_unit)).
+    fn squash_to_box(&self, i: usize, u: f32) -> f32 {
+        let d = i % self.act_dim;
+        self.centre[d] + self.half[d] * u.tanh()
+    }
+
     /// Environment actions mapped into the squashed box (-1, 1).
     fn to_unit(&self, actions: &[f32]) -> Vec<f32> {
         actions
@@ -315,10 +330,7 @@ impl Sac {
 
 impl Policy for Sac {
     fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
-        let n = observations.len() / self.obs_dim;
-        let inf = self.device.clone().without_autodiff();
-        let x = matrix(observations.to_vec(), n, self.obs_dim, &inf);
-        let (mu, log_std) = self.actor_inf.heads(x, self.log_std_range());
+        let (mu, log_std) = self.inference_heads(observations);
         let (mu, log_std) = (values(mu), values(log_std));
         for (i, out) in actions.iter_mut().enumerate() {
             let u = if deterministic {
@@ -327,8 +339,7 @@ impl Policy for Sac {
                 let z: f32 = StandardNormal.sample(&mut self.act_rng);
                 mu[i] + log_std[i].exp() * z
             };
-            let d = i % self.act_dim;
-            *out = self.centre[d] + self.half[d] * u.tanh();
+            *out = self.squash_to_box(i, u);
         }
     }
 
@@ -340,10 +351,7 @@ impl Policy for Sac {
         actions: &mut [f32],
         rng: &mut dyn rand::RngCore,
     ) -> Option<f64> {
-        let n = observations.len() / self.obs_dim;
-        let inf = self.device.clone().without_autodiff();
-        let x = matrix(observations.to_vec(), n, self.obs_dim, &inf);
-        let (_, log_std) = self.actor_inf.heads(x, self.log_std_range());
+        let (_, log_std) = self.inference_heads(observations);
         let log_std = values(log_std);
         let unit = self.to_unit(actions);
         let mut sum = 0.0f64;
@@ -352,9 +360,7 @@ impl Policy for Sac {
             let sigma = log_std[i].exp();
             sum += sigma as f64;
             let z: f32 = StandardNormal.sample(rng);
-            let u = a.atanh() + sigma * z;
-            let d = i % self.act_dim;
-            *out = self.centre[d] + self.half[d] * u.tanh();
+            *out = self.squash_to_box(i, a.atanh() + sigma * z);
         }
         Some(sum / actions.len().max(1) as f64)
     }
@@ -362,8 +368,7 @@ impl Policy for Sac {
     fn log_prob(&mut self, observations: &[f32], actions: &[f32]) -> Option<Vec<f32>> {
         let n = observations.len() / self.obs_dim;
         let inf = self.device.clone().without_autodiff();
-        let x = matrix(observations.to_vec(), n, self.obs_dim, &inf);
-        let (mu, log_std) = self.actor_inf.heads(x, self.log_std_range());
+        let (mu, log_std) = self.inference_heads(observations);
         let unit = matrix(self.to_unit(actions), n, self.act_dim, &inf);
         // The density of the environment's action: the box's scaling is a constant Jacobian.
         let log_scale: f32 = self.half.iter().map(|h| h.ln()).sum();
