@@ -449,3 +449,74 @@ fn pretraining_on_the_demonstrations_alone_rewards_them_before_any_policy_sample
         "{err}"
     );
 }
+
+/// A gradient penalty on the auto-encoder needs d e / d input, where the reconstruction target is
+/// the raw (or expert-standardised) data while the input is normalised: the gradient follows the
+/// target through both. It matches central differences of the error in the raw rows, for each
+/// target and reduction, after an update has moved the normaliser off the identity.
+#[test]
+fn the_auto_encoders_input_gradient_matches_finite_differences_through_its_target() {
+    use aeirl_reward::adversarial::AdversarialConfig;
+    let expert = cloud(1.0, 64, 0.0);
+    let e_rows = Transitions::from_dataset(&expert, 0..64);
+    let p_rows = Transitions::from_dataset(&cloud(-0.5, 64, 0.3), 0..64);
+    let rows = Transitions::from_dataset(&cloud(0.2, 4, 0.9), 0..4);
+    let (o, a) = (3, 2);
+    for sets in [
+        &["reward.score.target=expert-std"][..],
+        &["reward.score.target=raw"],
+        &["reward.score.target=input", "reward.score.reduction=mean"],
+    ] {
+        let config = config("aeirl", sets).unwrap();
+        let table = serde_json::to_value(config.reward.as_ref().unwrap()).unwrap();
+        let mut table = table.as_object().unwrap().clone();
+        assert_eq!(table.remove("kind"), Some("adversarial".into()));
+        let adversarial: AdversarialConfig =
+            serde_json::from_value(serde_json::Value::Object(table)).unwrap();
+        let mut model = adversarial
+            .build_adversarial(&RewardContext {
+                spec: &spec(),
+                expert: &expert,
+                seed: 3,
+                discount: Some(0.99),
+            })
+            .unwrap();
+        model.update(&e_rows, &p_rows).unwrap();
+        let device = model.device().clone();
+        let (_, grad) = model
+            .score
+            .input_gradient(&model.input(&rows, &device))
+            .expect("the auto-encoder has an input gradient");
+        let grad = aeirl_nn::values(grad);
+        let inference = device.without_autodiff();
+        let error_and_input = |rows: &Transitions| {
+            let x = model.input(rows, &inference);
+            (
+                aeirl_nn::values(model.score.score_inference(&x)),
+                aeirl_nn::values(x.input),
+            )
+        };
+        let h = 1e-2f32;
+        for i in 0..rows.len() {
+            for d in 0..o + a {
+                let shifted = |by: f32| {
+                    let mut r = rows.clone();
+                    if d < o {
+                        r.observations[i * o + d] += by;
+                    } else {
+                        r.actions[i * a + d - o] += by;
+                    }
+                    error_and_input(&r)
+                };
+                let ((e_up, x_up), (e_down, x_down)) = (shifted(h), shifted(-h));
+                let k = i * (o + a) + d;
+                let fd = (e_up[i] - e_down[i]) / (x_up[k] - x_down[k]);
+                assert!(
+                    (fd - grad[k]).abs() < 2e-3 + 2e-2 * fd.abs(),
+                    "{sets:?}: d e / d input[{i}, {d}]: {fd} by differences, {} by the pass",
+                    grad[k]
+                );
+            }
+        }
+    }
+}

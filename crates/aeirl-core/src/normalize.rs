@@ -69,14 +69,18 @@ impl RunningMeanStd {
         self.count = total;
     }
 
+    /// The divisor of [`RunningMeanStd::normalize`] per dimension, max(sqrt(var + eps), min_std).
+    pub fn std(&self) -> Vec<f64> {
+        self.var
+            .iter()
+            .map(|v| (v + 1e-8).sqrt().max(self.min_std))
+            .collect()
+    }
+
     /// `clip((x - mean) / max(sqrt(var + eps), min_std), -clip, clip)`, row by row, in place.
     pub fn normalize(&self, rows: &mut [f32], clip: f32) {
         let dim = self.dim();
-        let scale: Vec<f64> = self
-            .var
-            .iter()
-            .map(|v| 1.0 / (v + 1e-8).sqrt().max(self.min_std))
-            .collect();
+        let scale: Vec<f64> = self.std().iter().map(|s| 1.0 / s).collect();
         for row in rows.chunks_exact_mut(dim) {
             for ((x, m), s) in row.iter_mut().zip(&self.mean).zip(&scale) {
                 *x = (((*x as f64 - m) * s) as f32).clamp(-clip, clip);

@@ -172,16 +172,29 @@ impl Mlp {
     }
 
     /// The output (n, out) and, for a single-output network, its gradient with respect to the input
-    /// (n, in), by a hand-written reverse pass made of ordinary tensor ops. The gradient is itself
-    /// differentiable in the parameters, so a gradient penalty on it trains with one ordinary
-    /// backward pass (burn has no double backward).
+    /// (n, in): [`Mlp::forward_backward`] with a unit upstream gradient.
+    pub fn forward_input_gradient(&self, x: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+        self.forward_backward(x, |out| {
+            let [n, outputs] = out.dims();
+            assert_eq!(outputs, 1, "input gradients are for single-output networks");
+            Tensor::ones([n, 1], &out.device())
+        })
+    }
+
+    /// The output (n, out) and the gradient of a per-row loss with respect to the input (n, in),
+    /// given the loss's gradient with respect to the output, `upstream(output)` (n, out), by a
+    /// hand-written reverse pass made of ordinary tensor ops. The gradient is itself differentiable
+    /// in the parameters, so a gradient penalty on it trains with one ordinary backward pass (burn
+    /// has no double backward).
     ///
     /// For y = x W + b, dL/dx = dL/dy W^T; through tanh, dL/dy = dL/dh (1 - h^2).
-    pub fn forward_input_gradient(&self, x: Tensor<2>) -> (Tensor<2>, Tensor<2>) {
+    pub fn forward_backward(
+        &self,
+        x: Tensor<2>,
+        upstream: impl FnOnce(&Tensor<2>) -> Tensor<2>,
+    ) -> (Tensor<2>, Tensor<2>) {
         let (out, hidden) = self.forward_hidden(x);
-        let [n, outputs] = out.dims();
-        assert_eq!(outputs, 1, "input gradients are for single-output networks");
-        let mut g: Tensor<2> = Tensor::ones([n, 1], &out.device());
+        let mut g = upstream(&out);
         for (i, layer) in self.layers.iter().enumerate().rev() {
             if i < self.layers.len() - 1 {
                 let h = hidden[i].clone();

@@ -185,6 +185,14 @@ impl RewardConfig for AdversarialConfig {
     }
 
     fn build(&self, ctx: &RewardContext) -> Result<Box<dyn RewardModel>> {
+        Ok(Box::new(self.build_adversarial(ctx)?))
+    }
+}
+
+impl AdversarialConfig {
+    /// The model [`RewardConfig::build`] boxes, as its own type (for tests and analyses that read
+    /// its score network).
+    pub fn build_adversarial(&self, ctx: &RewardContext) -> Result<Adversarial> {
         self.validate()?;
         let (obs_dim, act_dim) = (
             ctx.spec.observation_space.dim(),
@@ -197,7 +205,7 @@ impl RewardConfig for AdversarialConfig {
             discount: ctx.discount,
         };
         let score = self.score.build(dims, &device, ctx.seed ^ 0x5c0e)?;
-        Ok(Box::new(Adversarial {
+        Ok(Adversarial {
             score,
             divergence: clone_plugin(self.divergence.as_ref())?,
             lr: self.lr,
@@ -212,7 +220,7 @@ impl RewardConfig for AdversarialConfig {
             rng: rand_pcg::Pcg64::seed_from_u64(ctx.seed ^ 0xad7e_25a1),
             device,
             dims,
-        }))
+        })
     }
 }
 
@@ -242,6 +250,11 @@ pub struct Adversarial {
 }
 
 impl Adversarial {
+    /// The score network's (autodiff) device.
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
     /// A batch as the score network's input, on `device`.
     pub fn input(&self, b: &Transitions, device: &Device) -> ScoreInput {
         let n = b.len();
@@ -269,10 +282,23 @@ impl Adversarial {
                 ((x as f64 - self.expert_scale.0[d]) / self.expert_scale.1[d]) as f32
             })
             .collect();
+        // raw obs = normalised obs * std + mean; actions enter raw.
+        let mut target_slope = vec![1.0f64; o + a];
+        if self.normalize {
+            target_slope[..o].copy_from_slice(&self.obs_rms.std());
+        }
+        let standardized_slope: Vec<f32> = target_slope
+            .iter()
+            .zip(&self.expert_scale.1)
+            .map(|(s, e)| (s / e) as f32)
+            .collect();
+        let target_slope: Vec<f32> = target_slope.iter().map(|&s| s as f32).collect();
         ScoreInput {
             input: matrix(input, n, o + a, device),
             target: matrix(raw, n, o + a, device),
             standardized: matrix(standardized, n, o + a, device),
+            target_slope: matrix(target_slope, 1, o + a, device),
+            standardized_slope: matrix(standardized_slope, 1, o + a, device),
             obs: matrix(obs, n, o, device),
             next_obs: matrix(next, n, o, device),
             terminal: vector(
@@ -312,6 +338,8 @@ impl Adversarial {
             input: mix(&expert.input, &policy.input),
             target: mix(&expert.target, &policy.target),
             standardized: mix(&expert.standardized, &policy.standardized),
+            target_slope: policy.target_slope.clone(),
+            standardized_slope: policy.standardized_slope.clone(),
             obs: mix(&expert.obs, &policy.obs),
             next_obs: mix(&expert.next_obs, &policy.next_obs),
             terminal: policy.terminal.clone().slice(0..n),

@@ -31,6 +31,11 @@ pub struct ScoreInput {
     /// The same, standardised by the demonstrations' per-dimension mean and std (fixed at build;
     /// every dimension of [obs, act] in units of the expert's spread).
     pub standardized: Tensor<2>,
+    /// d target / d input and d standardized / d input per dimension, (1, obs_dim + act_dim): each
+    /// target is affine in `input` dimension by dimension (through the observation normaliser and
+    /// the expert's std), so a reconstruction error's input gradient can follow its target.
+    pub target_slope: Tensor<2>,
+    pub standardized_slope: Tensor<2>,
     /// Normalised observations and next observations, (n, obs_dim) (for potential shaping).
     pub obs: Tensor<2>,
     pub next_obs: Tensor<2>,

@@ -46,7 +46,7 @@ impl ScoreConfig for AutoEncoderConfig {
     }
 
     fn has_input_gradient(&self) -> bool {
-        false
+        true
     }
 
     fn validate(&self) -> Result<()> {
@@ -99,8 +99,20 @@ impl ScoreNetwork for AutoEncoder {
         self.error(&self.net.inference, x)
     }
 
-    fn input_gradient(&self, _x: &ScoreInput) -> Option<(Tensor<1>, Tensor<2>)> {
-        None
+    /// e = k sum_j (f_j(x) - t_j(x))^2 with the target t affine in x per dimension, so
+    /// de/dx = 2k (J_f^T (f - t) - slope * (f - t)).
+    fn input_gradient(&self, x: &ScoreInput) -> Option<(Tensor<1>, Tensor<2>)> {
+        let target = self.target.of(x);
+        let twice_k = 2.0 * self.reduction.weight(target.dims()[1]);
+        let (out, through_net) = self.net.module.forward_backward(x.input.clone(), |out| {
+            (out.clone() - target.clone()).mul_scalar(twice_k)
+        });
+        let residual = out.clone() - target.clone();
+        let through_target = (residual * self.target.slope(x)).mul_scalar(twice_k);
+        Some((
+            reconstruction_error(out, target, self.reduction),
+            through_net - through_target,
+        ))
     }
 
     fn latent(&self, x: &ScoreInput) -> Tensor<2> {

@@ -30,6 +30,16 @@ pub enum Reduction {
     Mean,
 }
 
+impl Reduction {
+    /// d error / d (sum of squared differences) over `dims` dimensions.
+    pub fn weight(self, dims: usize) -> f32 {
+        match self {
+            Self::Sum => 1.0,
+            Self::Mean => 1.0 / dims as f32,
+        }
+    }
+}
+
 /// What the auto-encoder reconstructs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -51,6 +61,15 @@ impl Target {
             Self::Raw => x.target.clone(),
             Self::Input => x.input.clone(),
             Self::ExpertStd => x.standardized.clone(),
+        }
+    }
+
+    /// d target / d input per dimension, (1, obs_dim + act_dim).
+    pub fn slope(self, x: &aeirl_reward::ScoreInput) -> aeirl_nn::Tensor<2> {
+        match self {
+            Self::Raw => x.target_slope.clone(),
+            Self::Input => x.target_slope.ones_like(),
+            Self::ExpertStd => x.standardized_slope.clone(),
         }
     }
 }
