@@ -50,6 +50,11 @@ pub struct AdversarialConfig {
     /// policy inputs. Unset: the divergence's default (10 for `wasserstein` and `forward-kl`, else 0).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gradient_penalty: Option<f64>,
+    /// `"two-sided"` (||grad|| - 1)^2, WGAN-GP's and DAC's, or `"one-sided"` max(0, ||grad|| - 1)^2,
+    /// which only caps the slope: a reconstruction error is flat at the expert's data and cannot
+    /// have unit slope everywhere, so two-sided pushes it to a large error on every row.
+    #[serde(default)]
+    pub gradient_penalty_sides: PenaltySides,
     /// Clip every weight to [-c, c] after each step (the original WGAN constraint).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub weight_clip: Option<f32>,
@@ -72,6 +77,32 @@ pub struct AdversarialConfig {
     pub pretrain_batch: usize,
     #[serde(default)]
     pub backend: Backend,
+}
+
+/// See [`AdversarialConfig::gradient_penalty_sides`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PenaltySides {
+    #[default]
+    TwoSided,
+    OneSided,
+}
+
+impl PenaltySides {
+    /// The mean over rows of (||g|| - 1)^2, or of max(0, ||g|| - 1)^2, for row gradients g (n, d).
+    pub fn of(self, grad: Tensor<2>) -> Tensor<1> {
+        let excess = grad
+            .square()
+            .sum_dim(1)
+            .add_scalar(1e-12)
+            .sqrt()
+            .sub_scalar(1.0);
+        let excess = match self {
+            Self::TwoSided => excess,
+            Self::OneSided => excess.clamp_min(0.0),
+        };
+        excess.square().mean()
+    }
 }
 
 /// See [`AdversarialConfig::regularizer_sides`].
@@ -210,6 +241,7 @@ impl AdversarialConfig {
             divergence: clone_plugin(self.divergence.as_ref())?,
             lr: self.lr,
             gradient_penalty: self.gradient_penalty(),
+            penalty_sides: self.gradient_penalty_sides,
             weight_clip: self.weight_clip,
             regularizer_weight: self.regularizer_weight,
             regularizer_sides: self.regularizer_sides,
@@ -235,6 +267,7 @@ pub struct Adversarial {
     pub divergence: Box<dyn Divergence>,
     lr: f64,
     gradient_penalty: f64,
+    penalty_sides: PenaltySides,
     weight_clip: Option<f32>,
     regularizer_weight: f64,
     regularizer_sides: RegularizerSides,
@@ -325,7 +358,7 @@ impl Adversarial {
         Ok(score - vector(b.log_probs.clone(), device))
     }
 
-    /// The penalty (||grad|| - 1)^2 at random interpolates of the two batches' inputs.
+    /// The penalty (||grad|| - 1)^2 (or its one-sided form) at random interpolates of the two batches' inputs.
     fn penalty(&mut self, expert: &ScoreInput, policy: &ScoreInput) -> Option<Tensor<1>> {
         let n = expert.input.dims()[0].min(policy.input.dims()[0]);
         let eps: Vec<f32> = (0..n).map(|_| self.rng.random::<f32>()).collect();
@@ -345,8 +378,7 @@ impl Adversarial {
             terminal: policy.terminal.clone().slice(0..n),
         };
         let (_, grad) = self.score.input_gradient(&interp)?;
-        let norm = grad.square().sum_dim(1).add_scalar(1e-12).sqrt();
-        Some(norm.sub_scalar(1.0).square().mean())
+        Some(self.penalty_sides.of(grad))
     }
 }
 

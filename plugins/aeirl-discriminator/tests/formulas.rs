@@ -7,6 +7,7 @@ use aeirl_nn::burn::nn::Linear;
 use aeirl_nn::params::{flat_grads, flat_params, set_flat_params};
 use aeirl_nn::{Device, Mlp, MlpConfig, matrix, values, vector};
 use aeirl_reward::Divergence;
+use aeirl_reward::adversarial::PenaltySides;
 use aeirl_reward::divergence::bernoulli_entropy;
 
 fn dev() -> Device {
@@ -106,7 +107,17 @@ fn entropy_bonus_is_the_bernoulli_entropy() {
 
 fn penalty(net: &Mlp, x: Vec<f32>, n: usize, d: usize) -> aeirl_nn::Tensor<1> {
     let (_, g) = net.forward_input_gradient(matrix(x, n, d, &dev().autodiff()));
-    g.square().sum_dim(1).sqrt().sub_scalar(1.0).square().mean()
+    PenaltySides::TwoSided.of(g)
+}
+
+#[test]
+fn the_one_sided_penalty_only_charges_slopes_above_one() {
+    // Row gradients of norm 0.5 and 2.
+    let g = || matrix(vec![0.3, 0.4, 0.0, 0.0, 1.2, 1.6], 2, 3, &dev());
+    let two = values(PenaltySides::TwoSided.of(g()))[0];
+    let one = values(PenaltySides::OneSided.of(g()))[0];
+    assert!((two - (0.25 + 1.0) / 2.0).abs() < 1e-6, "two-sided {two}");
+    assert!((one - 1.0 / 2.0).abs() < 1e-6, "one-sided {one}");
 }
 
 #[test]
