@@ -33,6 +33,20 @@ pub fn state(dim: usize) -> Vec<f32> {
     s
 }
 
+/// Whether `observation` (of wrapped rows, indicator included) is the absorbing state.
+pub fn is_state(observation: &[f32]) -> bool {
+    observation.last() == Some(&1.0)
+}
+
+/// Sets the absorbing flag of every row of wrapped rows from its observation's indicator (a replay
+/// buffer does not keep the flags), so a learner can tell which rows start in, or lead into, the
+/// absorbing state.
+pub fn flag(rows: &mut Transitions) {
+    rows.absorbing = (0..rows.len())
+        .map(|i| is_state(rows.observation(i)))
+        .collect();
+}
+
 /// An environment whose observations carry the indicator dimension (always 0: the environment
 /// never visits the absorbing state; [`transitions`] and [`dataset`] add it).
 pub struct Indicator {

@@ -63,6 +63,9 @@ impl Run {
             for _ in 0..schedule.gradient_steps {
                 let replay = self.replay.as_ref().expect("created before the loop");
                 let mut batch = replay.sample(schedule.batch_size, &mut lp.rng);
+                if self.config.imitation.absorbing {
+                    aeirl_core::absorbing::flag(&mut batch);
+                }
                 if !batch.has_rewards() {
                     let rewards = self.score_rows(&batch, "relabelling")?;
                     relabelled.extend_from_slice(&rewards);

@@ -173,12 +173,31 @@ impl Sac {
 
     /// The critics' regression targets r + gamma (1 - terminated) (min target Q(s', a') -
     /// alpha log pi(a'|s')), a' drawn by the current actor with the draws `eps` (n, act_dim).
+    ///
+    /// In DAC's absorbing state (rows flagged by `aeirl_core::absorbing::flag`) there is no choice:
+    /// its transition's action is the zero action, so a' is that action and there is no entropy
+    /// term. Otherwise the absorbing state would pay alpha x the entropy of whatever the actor does
+    /// there at every step forever, and ending an episode could pay more than living.
     pub fn targets(&self, batch: &Transitions, eps: Vec<f32>, alpha: f32) -> Vec<f32> {
-        let n = batch.len();
+        let (n, ad) = (batch.len(), self.act_dim);
         let inf = self.device.clone().without_autodiff();
         let next = matrix(batch.next_observations.clone(), n, self.obs_dim, &inf);
         let (mu, log_std) = self.actor_inf.heads(next.clone(), self.log_std_range());
-        let (a, log_prob) = squashed::sample(mu, log_std, matrix(eps, n, self.act_dim, &inf));
+        let (mut a, mut log_prob) = squashed::sample(mu, log_std, matrix(eps, n, ad, &inf));
+        let into_absorbing: Vec<usize> = (0..n)
+            .filter(|&i| {
+                batch.has_absorbing() && aeirl_core::absorbing::is_state(batch.next_observation(i))
+            })
+            .collect();
+        if !into_absorbing.is_empty() {
+            let zero_action = self.to_unit(&vec![0.0; ad]);
+            let (mut av, mut lp) = (values(a), values(log_prob));
+            for &i in &into_absorbing {
+                av[i * ad..(i + 1) * ad].copy_from_slice(&zero_action);
+                lp[i] = 0.0;
+            }
+            (a, log_prob) = (matrix(av, n, ad, &inf), vector(lp, &inf));
+        }
         let soft = values(self.target.min_q(next, a) - log_prob.mul_scalar(alpha));
         (0..n)
             .map(|i| {
@@ -234,11 +253,23 @@ impl Sac {
         let (mu, log_std) = self.actor.heads(obs.clone(), self.log_std_range());
         let (a_pi, log_prob) = squashed::sample(mu, log_std, matrix(eps, n, ad, &dev));
         let alpha = self.alpha();
+        // Rows in the absorbing state have no choice of action (see `targets`): neither the
+        // temperature nor the actor learns from them.
+        let chooses: Vec<f32> = (0..n)
+            .map(|i| f32::from(!batch.absorbing.get(i).copied().unwrap_or(false)))
+            .collect();
+        let choosing = chooses.iter().sum::<f32>();
+        let any_choice = choosing > 0.0;
+        let choosing = choosing.max(1.0);
         let log_prob_values = values(log_prob.clone().inner());
-        let mean_log_prob =
-            log_prob_values.iter().map(|&x| x as f64).sum::<f64>() / n.max(1) as f64;
+        let mean_log_prob = log_prob_values
+            .iter()
+            .zip(&chooses)
+            .map(|(&x, &w)| (x * w) as f64)
+            .sum::<f64>()
+            / choosing as f64;
         let mut stats = Stats::new();
-        if let EntropyCoef::Auto { .. } = self.config.ent_coef {
+        if let (EntropyCoef::Auto { .. }, true) = (&self.config.ent_coef, any_choice) {
             let gap = (mean_log_prob + self.target_entropy as f64) as f32;
             let loss = self.temperature.log_alpha.val().mul_scalar(-gap).sum();
             stats.insert(
@@ -262,7 +293,12 @@ impl Sac {
 
         // The actor against the updated critics, whose weights take no gradient here.
         let frozen = self.critics.clone().no_grad();
-        let actor_loss = (log_prob.mul_scalar(alpha) - frozen.min_q(obs, a_pi)).mean();
+        let per_row = log_prob.mul_scalar(alpha) - frozen.min_q(obs, a_pi);
+        let actor_loss = if choosing == n as f32 {
+            per_row.mean()
+        } else {
+            (per_row * vector(chooses, &dev)).sum().div_scalar(choosing)
+        };
         stats.insert(
             "losses/actor_loss".into(),
             values(actor_loss.clone().inner())[0] as f64,

@@ -159,6 +159,62 @@ fn the_targets_bootstrap_only_rows_that_did_not_terminate() {
     }
 }
 
+/// DAC's absorbing state has one action, the zero action: rows that lead into it bootstrap
+/// min target Q(absorbing, 0) whatever the actor's draws and the temperature (no entropy bonus for
+/// ending an episode), and rows in it train neither the actor nor the temperature.
+#[test]
+fn the_absorbing_state_bootstraps_its_zero_action_without_entropy_and_trains_no_actor() {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(12);
+    // The last observation dimension is the indicator: 0 in every real state.
+    let mut real = batch(&mut rng, 20);
+    for x in real
+        .observations
+        .iter_mut()
+        .chain(real.next_observations.iter_mut())
+        .skip(OBS - 1)
+        .step_by(OBS)
+    {
+        *x = 0.0;
+    }
+    let mut wrapped = aeirl_core::absorbing::transitions(&real);
+    // As a replay minibatch arrives (the buffer keeps no flags) and is flagged again.
+    wrapped.absorbing.clear();
+    aeirl_core::absorbing::flag(&mut wrapped);
+    let into: Vec<usize> = (0..wrapped.len())
+        .filter(|&i| aeirl_core::absorbing::is_state(wrapped.next_observation(i)))
+        .collect();
+    assert_eq!(into.len(), 2 * 4, "4 terminations, each entered and looped");
+    let sac = Sac::new(small(SacConfig::default()), &spec(), 4).unwrap();
+    let n = wrapped.len();
+    let calm = sac.targets(&wrapped, vec![0.0; n * ACT], 0.5);
+    let wild = sac.targets(&wrapped, random_unit(&mut rng, n * ACT), 3.0);
+    let bootstrap = calm[into[0]] - wrapped.rewards[into[0]];
+    for i in 0..n {
+        if into.contains(&i) {
+            assert_eq!(calm[i], wild[i], "row {i} leads into the absorbing state");
+            assert!((calm[i] - wrapped.rewards[i] - bootstrap).abs() < 1e-6);
+        } else {
+            assert_ne!(calm[i], wild[i], "row {i} bootstraps the actor's draw");
+        }
+    }
+    // A minibatch of absorbing rows alone: the critics learn, the actor and temperature stay.
+    let looped: Vec<usize> = (0..n).filter(|&i| wrapped.absorbing[i]).collect();
+    let mut only = Transitions::new(OBS, ACT);
+    for &i in &looped {
+        only.push(wrapped.row(i));
+    }
+    let mut sac = sac;
+    let (actor, critics, alpha) = (
+        flat_params(&sac.actor),
+        flat_params(&sac.critics),
+        sac.alpha(),
+    );
+    sac.update_batch(&only).unwrap();
+    assert_eq!(flat_params(&sac.actor), actor);
+    assert_eq!(sac.alpha(), alpha);
+    assert_ne!(flat_params(&sac.critics), critics);
+}
+
 #[test]
 fn the_temperature_moves_towards_its_target_entropy() {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
