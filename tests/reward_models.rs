@@ -391,8 +391,10 @@ fn invalid_combinations_are_refused_with_the_keys_named() {
         )
         .is_ok()
     );
-    let err = config("aeirl", &["reward.gradient_penalty=10"]).unwrap_err();
+    // The VAE has no input gradient (the auto-encoder has, see below).
+    let err = config("aeirl-vae", &["reward.gradient_penalty=10"]).unwrap_err();
     assert!(err.contains("reward.gradient_penalty"), "{err}");
+    assert!(config("aeirl", &["reward.gradient_penalty=10"]).is_ok());
     let err = config("pwil", &["reward.subsampling=0"]).unwrap_err();
     assert!(err.contains("reward.subsampling"), "{err}");
     let err = config("gail", &["reward.score.kind=transformer"]).unwrap_err();
