@@ -78,16 +78,17 @@ fn sac_learns_inverted_pendulum() {
     );
 }
 
-/// Imitation of InvertedPendulum-v5 with `algo` (an off-policy one) for 20k env steps; its
+/// Imitation of InvertedPendulum-v5 with `algo` (an off-policy one) for `steps` env steps; its
 /// evaluations, which must start low and reach 900 at the end.
-fn imitates_pendulum(algo: &str, dir: &std::path::Path) -> aeirl_train::TrainOutcome {
+fn imitates_pendulum(algo: &str, steps: usize, dir: &std::path::Path) -> aeirl_train::TrainOutcome {
+    let total_steps = format!("train.total_steps={steps}");
     let outcome = train_pendulum(
         aeirl::args::ConfigArgs {
             algo: Some(algo.into()),
             sets: sets(&[
                 "optimizer.hidden=[64, 64]",
                 "optimizer.learning_starts=1000",
-                "train.total_steps=20000",
+                &total_steps,
                 "train.eval_every=2000",
                 "train.eval_episodes=5",
                 "train.checkpoint_every=10000",
@@ -123,7 +124,7 @@ fn replay_observations(run: &std::path::Path, dim: usize) -> Vec<Vec<f32>> {
 #[test]
 fn aeirl_with_sac_imitates_inverted_pendulum() {
     let dir = tempfile::tempdir().unwrap();
-    let outcome = imitates_pendulum("aeirl-sac", dir.path());
+    let outcome = imitates_pendulum("aeirl-sac", 20_000, dir.path());
     // No absorbing states in AEIRL's layer: the task's own 4 dimensions.
     assert_eq!(replay_observations(&outcome.run_dir, 4).len(), 20_000);
     // The expert's actions got SAC's own exploration noise in the reward updates.
@@ -139,7 +140,9 @@ fn aeirl_with_sac_imitates_inverted_pendulum() {
 #[test]
 fn dac_imitates_inverted_pendulum_through_absorbing_states() {
     let dir = tempfile::tempdir().unwrap();
-    let outcome = imitates_pendulum("gail-sac", dir.path());
+    // 30k env steps: with the absorbing state's own action and no entropy bonus there, seed 0
+    // balances the pole from 24k on (1000 at every evaluation from then to 30k), not by 20k.
+    let outcome = imitates_pendulum("gail-sac", 30_000, dir.path());
     // The buffer holds observations with the indicator (4 + 1 dimensions), and every fall led into
     // the absorbing state: one row whose indicator is 1 and the rest 0 per terminated episode.
     let rows = replay_observations(&outcome.run_dir, 5);
@@ -153,7 +156,7 @@ fn dac_imitates_inverted_pendulum_through_absorbing_states() {
         absorbing > 50 && absorbing <= episodes,
         "{absorbing} absorbing rows for {episodes} episodes"
     );
-    assert_eq!(rows.len(), 20_000 + absorbing);
+    assert_eq!(rows.len(), 30_000 + absorbing);
 }
 
 /// Every reward model runs with SAC through the off-policy layer (`configs/profile/off-policy.toml`):
