@@ -51,8 +51,8 @@ pub struct AdversarialConfig {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gradient_penalty: Option<f64>,
     /// `"two-sided"` (||grad|| - 1)^2, WGAN-GP's and DAC's, or `"one-sided"` max(0, ||grad|| - 1)^2,
-    /// which only caps the slope: a reconstruction error is flat at the expert's data and cannot
-    /// have unit slope everywhere, so two-sided pushes it to a large error on every row.
+    /// which only caps the slope. (On AEIRL's auto-encoder both drove the error of every row, expert
+    /// and policy alike, to about 2000: docs/results/off-policy-check/README.md, "Walker2d".)
     #[serde(default)]
     pub gradient_penalty_sides: PenaltySides,
     /// Clip every weight to [-c, c] after each step (the original WGAN constraint).
@@ -358,7 +358,8 @@ impl Adversarial {
         Ok(score - vector(b.log_probs.clone(), device))
     }
 
-    /// The penalty (||grad|| - 1)^2 (or its one-sided form) at random interpolates of the two batches' inputs.
+    /// The penalty (||grad|| - 1)^2, or its one-sided form, at random interpolates of the two
+    /// batches' inputs.
     fn penalty(&mut self, expert: &ScoreInput, policy: &ScoreInput) -> Option<Tensor<1>> {
         let n = expert.input.dims()[0].min(policy.input.dims()[0]);
         let eps: Vec<f32> = (0..n).map(|_| self.rng.random::<f32>()).collect();
