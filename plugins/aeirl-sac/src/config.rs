@@ -32,6 +32,10 @@ pub struct SacConfig {
     /// Polyak coefficient of the target critics: target <- tau x online + (1 - tau) x target.
     pub tau: f32,
     pub gamma: f32,
+    /// Every reward is multiplied by this in the critics' target (SAC's first paper tuned it per task,
+    /// 5-20; with the tuned temperature SB3 leaves it at 1, and the temperature follows the scale:
+    /// 20 did not help off-policy AEIRL on Walker2d, docs/results/off-policy-check/README.md).
+    pub reward_scale: f32,
     /// Env steps between update phases (SB3's `train_freq`, in steps).
     pub train_freq: usize,
     /// Gradient steps per update phase.
@@ -58,6 +62,7 @@ impl Default for SacConfig {
             batch_size: 256,
             tau: 0.005,
             gamma: 0.99,
+            reward_scale: 1.0,
             train_freq: 1,
             gradient_steps: 1,
             ent_coef: EntropyCoef::Auto { initial: 1.0 },
@@ -99,6 +104,7 @@ impl OptimizerConfig for SacConfig {
         check::fraction("optimizer.tau", self.tau)?;
         check::positive("optimizer.tau", self.tau)?;
         check::discount("optimizer.gamma", self.gamma)?;
+        check::positive("optimizer.reward_scale", self.reward_scale)?;
         check::count("optimizer.train_freq", self.train_freq as u64)?;
         check::count("optimizer.gradient_steps", self.gradient_steps as u64)?;
         check::count(

@@ -171,7 +171,7 @@ impl Sac {
             .collect()
     }
 
-    /// The critics' regression targets r + gamma (1 - terminated) (min target Q(s', a') -
+    /// The critics' regression targets reward_scale r + gamma (1 - terminated) (min target Q(s', a') -
     /// alpha log pi(a'|s')), a' drawn by the current actor with the draws `eps` (n, act_dim).
     ///
     /// In DAC's absorbing state (rows flagged by `aeirl_core::absorbing::flag`) there is no choice:
@@ -202,7 +202,7 @@ impl Sac {
         (0..n)
             .map(|i| {
                 let bootstrap = if batch.terminated[i] { 0.0 } else { soft[i] };
-                batch.rewards[i] + self.config.gamma * bootstrap
+                self.config.reward_scale * batch.rewards[i] + self.config.gamma * bootstrap
             })
             .collect()
     }

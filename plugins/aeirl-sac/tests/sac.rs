@@ -157,6 +157,27 @@ fn the_targets_bootstrap_only_rows_that_did_not_terminate() {
             assert!(soft[i] != 0.0);
         }
     }
+    // The reward scale multiplies the reward and leaves the bootstrap alone (the same seed builds
+    // the same networks).
+    let scaled = Sac::new(
+        small(SacConfig {
+            reward_scale: 3.0,
+            ..SacConfig::default()
+        }),
+        &spec(),
+        4,
+    )
+    .unwrap()
+    .targets(&b, vec![0.0; 20 * ACT], 0.5);
+    for i in 0..b.len() {
+        assert!(
+            (scaled[i] - (y[i] + 2.0 * b.rewards[i])).abs() < 1e-5,
+            "row {i}: {} vs {} + 2 x {}",
+            scaled[i],
+            y[i],
+            b.rewards[i]
+        );
+    }
 }
 
 /// DAC's absorbing state has one action, the zero action: rows that lead into it bootstrap
