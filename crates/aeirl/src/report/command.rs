@@ -6,74 +6,63 @@
 /// `parent/{a,b}`, and inside that each stretch of names that differ only in their trailing digits
 /// as `stem{0,1,2}`: bash expands the result to the same arguments in the same order.
 pub fn braced(args: &[String]) -> Vec<String> {
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    factor(&args, split_path, |names| {
+        factor(names, split_digits, |tails| {
+            tails.iter().map(|t| t.to_string()).collect()
+        })
+    })
+}
+
+/// Each stretch of consecutive items that `split` cuts into the same head, as `head{t1,t2}` (or
+/// `head t1` for a stretch of one), the tails written by `inner`; items `split` leaves whole stay
+/// as they are.
+fn factor<'a>(
+    items: &[&'a str],
+    split: fn(&'a str) -> Option<(&'a str, &'a str)>,
+    inner: impl Fn(&[&'a str]) -> Vec<String>,
+) -> Vec<String> {
     let mut out = Vec::new();
     let mut i = 0;
-    while i < args.len() {
-        let Some((parent, _)) = split_path(&args[i]) else {
-            out.push(args[i].clone());
-            i += 1;
-            continue;
-        };
-        let mut names = Vec::new();
-        while let Some((p, name)) = args.get(i).and_then(|a| split_path(a)) {
-            if p != parent {
-                break;
-            }
-            names.push(name);
-            i += 1;
-        }
-        if names.len() == 1 {
-            out.push(format!("{parent}/{}", names[0]));
-        } else {
-            out.push(format!("{parent}/{{{}}}", by_stem(&names).join(",")));
-        }
-    }
-    out
-}
-
-/// `(parent, name)` for a path that brace form can carry: an argument that is no option and whose
-/// name has no shell-special characters.
-fn split_path(arg: &str) -> Option<(&str, &str)> {
-    let (parent, name) = arg.rsplit_once('/')?;
-    let plain = |s: &str| {
-        !s.is_empty()
-            && s.chars()
-                .all(|c| c.is_ascii_alphanumeric() || "-_.=/".contains(c))
-    };
-    (!arg.starts_with('-') && plain(parent) && plain(name)).then_some((parent, name))
-}
-
-/// `(stem, trailing digits)` for a name that ends in digits.
-fn stem(name: &str) -> Option<(&str, &str)> {
-    let digits = name.len() - name.trim_end_matches(|c: char| c.is_ascii_digit()).len();
-    (digits > 0).then(|| name.split_at(name.len() - digits))
-}
-
-/// Consecutive names sharing a stem and ending in digits become `stem{d1,d2}`.
-fn by_stem(names: &[&str]) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < names.len() {
-        let Some((s, _)) = stem(names[i]) else {
-            out.push(names[i].to_string());
+    while i < items.len() {
+        let Some((head, _)) = split(items[i]) else {
+            out.push(items[i].to_string());
             i += 1;
             continue;
         };
         let mut tails = Vec::new();
-        while let Some((t_stem, tail)) = names.get(i).and_then(|n| stem(n)) {
-            if t_stem != s {
+        while let Some((h, tail)) = items.get(i).and_then(|item| split(item)) {
+            if h != head {
                 break;
             }
             tails.push(tail);
             i += 1;
         }
-        if tails.len() == 1 {
-            out.push(format!("{s}{}", tails[0]));
-        } else {
-            out.push(format!("{s}{{{}}}", tails.join(",")));
+        match inner(&tails).as_slice() {
+            [one] => out.push(format!("{head}{one}")),
+            many => out.push(format!("{head}{{{}}}", many.join(","))),
         }
     }
     out
+}
+
+/// `("parent/", name)` for a path that brace form can carry: an argument that is no option and
+/// whose parent and name have no shell-special characters.
+fn split_path(arg: &str) -> Option<(&str, &str)> {
+    let cut = arg.rfind('/')?;
+    let (parent, name) = (&arg[..cut], &arg[cut + 1..]);
+    let plain = |s: &str| {
+        !s.is_empty()
+            && s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_.=/".contains(c))
+    };
+    (!arg.starts_with('-') && plain(parent) && plain(name)).then(|| arg.split_at(cut + 1))
+}
+
+/// `(stem, trailing digits)` for a name that ends in digits.
+fn split_digits(name: &str) -> Option<(&str, &str)> {
+    let digits = name.len() - name.trim_end_matches(|c: char| c.is_ascii_digit()).len();
+    (digits > 0).then(|| name.split_at(name.len() - digits))
 }
 
 #[cfg(test)]
@@ -119,5 +108,8 @@ mod tests {
         // Different parents are not merged; names without digits are not stemmed.
         let args = strings(&["a/x1", "b/x2", "a/run", "a/run"]);
         assert_eq!(braced(&args), strings(&["a/x1", "b/x2", "a/{run,run}"]));
+        // One stem in one folder needs no outer braces (bash would keep `{a-s{0,1}}`'s outer pair).
+        let args = strings(&["r/a-s0", "r/a-s1"]);
+        assert_eq!(braced(&args), strings(&["r/a-s{0,1}"]));
     }
 }
