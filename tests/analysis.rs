@@ -132,6 +132,52 @@ fn analyses_of_a_trained_run() {
     );
     assert!(out.join("denseness.png").is_file());
 
+    // A reward learned with absorbing states (DAC: gail-sac) reads one more observation dimension.
+    // Scoring the bare task's rows with it is a clear error, not a slice panic; denseness scores
+    // the levels as its learner saw them, first in the list or not.
+    let dac = root.path().join("runs/gail-sac");
+    let sac = [
+        "optimizer.hidden=[16, 16]",
+        "optimizer.learning_starts=200",
+        "train.total_steps=600",
+        "train.eval_every=600",
+        "train.eval_episodes=1",
+    ];
+    common::train_pendulum("gail-sac", &dac, sac.map(String::from).to_vec(), false).unwrap();
+    let mut trained = aeirl::analysis::load_run(&dac).unwrap();
+    assert!(trained.loaded.config.imitation.absorbing);
+    let mut bare_env = trained.loaded.config.env.build().unwrap();
+    let mut random = aeirl_core::RandomPolicy::new(&bare_env.spec().action_space.clone(), 3);
+    let bare = aeirl_core::rollout::collect(
+        bare_env.as_mut(),
+        &mut random,
+        "random",
+        false,
+        1,
+        3,
+        |_, _| {},
+    );
+    let rows = aeirl_core::Transitions::from_dataset(&bare, 0..bare.len());
+    let err = trained.loaded.reward.reward(&rows).unwrap_err();
+    assert!(format!("{err:#}").contains("absorbing"), "{err:#}");
+    let out = root.path().join("denseness-dac");
+    denseness::run(&denseness::DensenessArgs {
+        levels: run_dir.clone(),
+        rewards: vec![dac.clone(), run_dir.clone()],
+        count: 5,
+        episodes: 2,
+        seed: 0,
+        out: out.clone(),
+    })
+    .unwrap();
+    let both = csv(&out.join("denseness.csv"));
+    assert_eq!(
+        column(&both, "aeirl"),
+        scores,
+        "the same levels, the same scores"
+    );
+    assert!(column(&both, "gail-sac").iter().all(|v| v.is_finite()));
+
     // Stability curves from the metrics of the runs in a folder.
     std::fs::write(
         run_dir.join("run.json"),

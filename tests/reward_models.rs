@@ -487,12 +487,12 @@ fn the_auto_encoders_input_gradient_matches_finite_differences_through_its_targe
         let device = model.device().clone();
         let (_, grad) = model
             .score
-            .input_gradient(&model.input(&rows, &device))
+            .input_gradient(&model.input(&rows, &device).unwrap())
             .expect("the auto-encoder has an input gradient");
         let grad = aeirl_nn::values(grad);
         let inference = device.without_autodiff();
         let error_and_input = |rows: &Transitions| {
-            let x = model.input(rows, &inference);
+            let x = model.input(rows, &inference).unwrap();
             (
                 aeirl_nn::values(model.score.score_inference(&x)),
                 aeirl_nn::values(x.input),

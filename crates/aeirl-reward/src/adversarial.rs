@@ -288,10 +288,22 @@ impl Adversarial {
         &self.device
     }
 
-    /// A batch as the score network's input, on `device`.
-    pub fn input(&self, b: &Transitions, device: &Device) -> ScoreInput {
+    /// A batch as the score network's input, on `device`; rows of another width than the task's
+    /// the model was built for are an error.
+    pub fn input(&self, b: &Transitions, device: &Device) -> Result<ScoreInput> {
         let n = b.len();
         let (o, a) = (self.dims.obs_dim, self.dims.act_dim);
+        ensure!(
+            (b.obs_dim, b.act_dim) == (o, a),
+            "the reward model was built for {o} observation and {a} action dimensions, and these rows have {} and {}{}",
+            b.obs_dim,
+            b.act_dim,
+            if b.obs_dim.abs_diff(o) == 1 {
+                " (the absorbing-state indicator, imitation.absorbing, is one dimension)"
+            } else {
+                ""
+            }
+        );
         let norm = |x: &[f32]| {
             let mut x = x.to_vec();
             if self.normalize {
@@ -326,7 +338,7 @@ impl Adversarial {
             .map(|(s, e)| (s / e) as f32)
             .collect();
         let target_slope: Vec<f32> = target_slope.iter().map(|&s| s as f32).collect();
-        ScoreInput {
+        Ok(ScoreInput {
             input: matrix(input, n, o + a, device),
             target: matrix(raw, n, o + a, device),
             standardized: matrix(standardized, n, o + a, device),
@@ -338,7 +350,7 @@ impl Adversarial {
                 b.terminated.iter().map(|&t| t as u8 as f32).collect(),
                 device,
             ),
-        }
+        })
     }
 
     /// The score as the divergence reads it: f, or f - log pi(a|s) if it uses the log-density.
@@ -389,7 +401,7 @@ impl RewardModel for Adversarial {
             return Ok(Vec::new());
         }
         let inf = self.device.clone().without_autodiff();
-        let x = self.input(batch, &inf);
+        let x = self.input(batch, &inf)?;
         let h = self.net_of_log_prob(self.score.score_inference(&x), batch, &inf)?;
         Ok(values(self.divergence.reward(h)))
     }
@@ -408,7 +420,7 @@ impl RewardModel for Adversarial {
             self.obs_rms.update(&policy.observations);
         }
         let dev = self.device.clone();
-        let (xe, xp) = (self.input(expert, &dev), self.input(policy, &dev));
+        let (xe, xp) = (self.input(expert, &dev)?, self.input(policy, &dev)?);
         let mut se = self.score.score(&xe, &mut self.rng);
         let mut sp = self.score.score(&xp, &mut self.rng);
         se.score = self.net_of_log_prob(se.score, expert, &dev)?;
@@ -461,7 +473,7 @@ impl RewardModel for Adversarial {
             let rows: Vec<usize> = (0..batch)
                 .map(|_| self.rng.random_range(0..expert.len()))
                 .collect();
-            let x = self.input(&Transitions::from_dataset(expert, rows), &dev);
+            let x = self.input(&Transitions::from_dataset(expert, rows), &dev)?;
             let scored = self.score.score(&x, &mut self.rng);
             let mut loss = scored.score.mean();
             let error = scalar(&loss);
@@ -540,7 +552,7 @@ fn mean(v: &[f32]) -> f64 {
 impl Inspect for Adversarial {
     fn latent(&mut self, batch: &Transitions) -> Result<(Vec<f32>, usize)> {
         let inf = self.device.clone().without_autodiff();
-        let h = self.score.latent(&self.input(batch, &inf));
+        let h = self.score.latent(&self.input(batch, &inf)?);
         let width = h.dims()[1];
         Ok((values(h), width))
     }

@@ -157,6 +157,18 @@ impl Scaler {
         }
     }
 
+    /// Rows of `obs_dim` observation and `act_dim` action dimensions are of the demonstrations'
+    /// width (else [`apply`](Self::apply) would pair the wrong dimensions).
+    pub fn check(&self, obs_dim: usize, act_dim: usize) -> Result<()> {
+        let width = obs_dim + if self.use_actions { act_dim } else { 0 };
+        ensure!(
+            width == self.mean.len(),
+            "PWIL's reward was fitted to demonstrations {} wide, and these rows are {width} wide ({obs_dim} observation and {act_dim} action dimensions)",
+            self.mean.len()
+        );
+        Ok(())
+    }
+
     pub fn apply(&self, obs: &[f32], act: &[f32]) -> Vec<f64> {
         let acts: &[f32] = if self.use_actions { act } else { &[] };
         obs.iter()
@@ -249,6 +261,7 @@ impl RewardModel for Pwil {
     /// The rows of `batch` as consecutive steps of episodes (each ends at a termination or a
     /// time-out), from fresh atoms. Training scores rollouts through [`EpisodicReward::relabel`].
     fn reward(&mut self, batch: &Transitions) -> Result<Vec<f32>> {
+        self.scaler.check(batch.obs_dim, batch.act_dim)?;
         let mut coupling = self.fresh.clone();
         let mut out = Vec::with_capacity(batch.len());
         for i in 0..batch.len() {
@@ -294,6 +307,8 @@ impl RewardModel for Pwil {
 impl EpisodicReward for Pwil {
     /// Walks each copy's steps in order, restoring the atoms when its episode ends.
     fn relabel(&mut self, r: &Rollout) -> Result<Vec<f32>> {
+        self.scaler
+            .check(r.transitions.obs_dim, r.transitions.act_dim)?;
         if self.states.len() < r.num_envs {
             self.states.resize(r.num_envs, self.fresh.clone());
         }
@@ -315,6 +330,7 @@ impl EpisodicReward for Pwil {
 
 impl Inspect for Pwil {
     fn latent(&mut self, batch: &Transitions) -> Result<(Vec<f32>, usize)> {
+        self.scaler.check(batch.obs_dim, batch.act_dim)?;
         let dim = self.scaler.mean.len();
         let mut out = Vec::with_capacity(batch.len() * dim);
         for i in 0..batch.len() {
@@ -509,5 +525,17 @@ mod tests {
         long.truncated = vec![false; 300];
         let r = model.reward(&long).unwrap();
         assert!(r[..100].iter().all(|&x| x > 0.0) && r[100..].iter().all(|&x| x == 0.0));
+    }
+
+    #[test]
+    fn rows_of_another_width_are_an_error() {
+        let data = dataset(2, 50);
+        let mut model = pwil(&data);
+        let mut wide = Dataset::new(3, 1);
+        wide.push(&[0.0; 3], &[0.0], 1.0, &[0.0; 3], false, true, None);
+        let err = model
+            .reward(&Transitions::from_dataset(&wide, 0..1))
+            .unwrap_err();
+        assert!(format!("{err}").contains("3 observation"), "{err}");
     }
 }

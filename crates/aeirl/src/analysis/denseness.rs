@@ -72,9 +72,20 @@ pub fn spread(n: usize, count: usize) -> Vec<usize> {
     out
 }
 
-/// The mean over episodes of each episode's per-step learned reward.
+/// The mean over episodes of each episode's per-step learned reward. `data` is of the bare task;
+/// a run that learned with absorbing states (`imitation.absorbing`) scores it as its learner saw
+/// it, with the indicator dimension, and only at the episode's real states (not the absorbing
+/// state that follows a termination).
 pub fn per_step_score(run: &mut TrainedRun, data: &Dataset) -> Result<f64> {
     ensure!(!data.is_empty(), "no trajectories to score");
+    let absorbing = run.loaded.config.imitation.absorbing;
+    let wrapped;
+    let data = if absorbing {
+        wrapped = aeirl_core::absorbing::dataset(data);
+        &wrapped
+    } else {
+        data
+    };
     let mut scores = Vec::new();
     for span in data.episodes() {
         let rows = Transitions::from_dataset(data, span.start..span.end);
@@ -84,7 +95,13 @@ pub fn per_step_score(run: &mut TrainedRun, data: &Dataset) -> Result<f64> {
             &rows,
             run.loaded.learner.policy(),
         )?;
-        scores.push(r.iter().map(|&x| x as f64).sum::<f64>() / r.len().max(1) as f64);
+        let real: Vec<f64> = r
+            .iter()
+            .enumerate()
+            .filter(|&(i, _)| !absorbing || !aeirl_core::absorbing::is_state(rows.observation(i)))
+            .map(|(_, &x)| x as f64)
+            .collect();
+        scores.push(real.iter().sum::<f64>() / real.len().max(1) as f64);
     }
     let (m, _) = mean_std(&scores);
     ensure!(
@@ -214,11 +231,14 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
     bar.finish_and_clear();
     levels.sort_by(|a, b| a.ret.total_cmp(&b.ret));
 
-    // References: the uniform random policy and the clean demonstrations.
-    let first = &mut runs[0];
-    let mut random_policy = RandomPolicy::new(&first.loaded.spec.action_space, args.seed);
+    // References, in the bare task (as the levels are): the uniform random policy and the clean
+    // demonstrations.
+    let first = &runs[0];
+    let mut task_env = first.loaded.config.env.build()?;
+    let task_spec = task_env.spec().clone();
+    let mut random_policy = RandomPolicy::new(&task_spec.action_space, args.seed);
     let random = collect(
-        first.loaded.env.as_mut(),
+        task_env.as_mut(),
         &mut random_policy,
         "random",
         false,
@@ -228,8 +248,9 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
     );
     let mut clean = first.loaded.config.imitation.clone();
     clean.noise = Default::default();
+    clean.absorbing = false;
     let expert = clean.demonstrations(
-        &first.loaded.spec,
+        &task_spec,
         &crate::args::default_config_dir(),
         first.loaded.config.seed,
     )?;
