@@ -9,7 +9,8 @@ cd "$(dirname "$0")/.."
 cargo build --release
 aeirl=target/release/aeirl
 sweeps=${SWEEPS:-core aeirl-d10 long extended walker-ant swimmer-gamma authors study/triage1 study/triage2 \
-  study/triage4 study/triage7 study/triage8 study/triage9 aeirl-1m gail-schedule variants-1m}
+  study/triage4 study/triage7 study/triage8 study/triage9 aeirl-1m gail-schedule variants-1m vae-eq9 humanoid \
+  off-policy}
 for s in $sweeps; do
   "$aeirl" sweep --config "configs/sweeps/$s.toml" --jobs "${JOBS:-2}"
 done
@@ -27,9 +28,18 @@ report_runs() {
   fi
 }
 paper=(--paper docs/results/paper-tables.csv)
-report_runs docs/results "core aeirl-d10 extended walker-ant swimmer-gamma" "${paper[@]}"
+shopt -s nullglob
+# Humanoid (issue 16): the main tables take the baselines and, as their aeirl row, the paper-schedule
+# AEIRL; the issue-12 schedule's aeirl and aeirl-vae join the schedule report.
+humanoid_main=(docs/results/runs/humanoid/{gail,pwil,bc,wgail,fairl,aeirl-paper}-humanoid-*)
+humanoid_schedule=(docs/results/runs/humanoid/{aeirl,aeirl-vae}-humanoid-*)
+report_runs docs/results "core aeirl-d10 extended walker-ant swimmer-gamma" "${humanoid_main[@]}" \
+  --rename aeirl-paper=aeirl "${paper[@]}"
 # AEIRL at the authors' 1e7-step budget, reported apart from the 1M-step tables.
 report_runs docs/results/long long "${paper[@]}"
 # Issue 12: the study's triages and the shipped AEIRL schedule (with GAIL on it, and the AE variants).
 report_runs docs/results/study "study/triage1 study/triage2 study/triage4 study/triage7 study/triage8 study/triage9"
-report_runs docs/results/schedule "aeirl-1m gail-schedule variants-1m" "${paper[@]}"
+report_runs docs/results/schedule "aeirl-1m gail-schedule variants-1m vae-eq9" "${humanoid_schedule[@]}" "${paper[@]}"
+# Issue 16: off-policy AEIRL and DAC next to on-policy AEIRL (issue 12's schedule) and GAIL on their four tasks.
+report_runs docs/results/off-policy off-policy docs/results/runs/aeirl-1m/aeirl-{hopper,walker2d,halfcheetah,ant}-* \
+  docs/results/runs/core/gail-{hopper,halfcheetah}-* docs/results/runs/walker-ant/gail-{walker2d,ant}-*
