@@ -344,6 +344,15 @@ fn report_refuses_a_malformed_paper_file_and_nan_returns_and_warns_about_skipped
         "rename without =",
     );
     assert!(line.contains("FROM=TO"), "{line}");
+    // --final takes last, best or last-K, and says so for anything else.
+    let line = clean_error(
+        &aeirl(
+            &["report", "runs", "--out", "out", "--final", "last-0"],
+            dir.path(),
+        ),
+        "--final",
+    );
+    assert!(line.contains("last-0") && line.contains("last-K"), "{line}");
     write_run("gail-hopper-clean-s1", "NaN");
     let line = clean_error(
         &aeirl(&["report", "runs", "--out", "out"], dir.path()),

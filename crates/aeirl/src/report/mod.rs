@@ -1,5 +1,6 @@
 //! `aeirl report RUNS_DIR...`: the paper's tables from run folders (or their committed summaries): the
-//! final ground-truth return of each run (its last evaluation: policy mode, `train.eval_episodes` episodes), mean ± std over
+//! final ground-truth return of each run (its last evaluation: policy mode, `train.eval_episodes`
+//! episodes; or, with `--final`, its best evaluation or the mean of its last K), mean ± std over
 //! seeds per algorithm and task, clean and noisy, with Random and Expert reference rows and the scaled
 //! score (R - R_random) / (R_expert - R_random) averaged over tasks.
 //!
@@ -23,7 +24,7 @@ mod tables;
 
 use readme::analyses;
 
-pub use runs::{RunResult, XAxis, budget, collect, curve_panels, curve_rows};
+pub use runs::{FinalMeasure, RunResult, XAxis, budget, collect, curve_panels, curve_rows};
 pub use speed::{Reach, first_reach, reach_cells, wall_curve_panels};
 pub use tables::{
     Cells, PaperTable, Reference, average_scaled, cells, comparison, csv_rows, markdown, mean_std,
@@ -52,6 +53,15 @@ pub struct ReportArgs {
     /// lengths of the episodes that end in each iteration's last rollout, about a third).
     #[arg(long, value_enum, default_value = "env-steps")]
     pub x: XAxis,
+    /// Which evaluation of each run the tables take: `last` (the paper's measure), `best` (each
+    /// run's best evaluation: optimistic, the maximum of noisy estimates) or `last-K` (the mean of
+    /// its last K evaluations, e.g. `last-5`). Curves and the time-to-score table do not change.
+    #[arg(
+        long = "final",
+        value_name = "last|best|last-K",
+        default_value = "last"
+    )]
+    pub final_measure: FinalMeasure,
     /// Report runs whose final return is NaN or infinite (a diverged run) as they are, instead of
     /// refusing them.
     #[arg(long)]
@@ -108,7 +118,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     crate::link_plugins();
     let mut runs = Vec::new();
     for dir in &args.runs {
-        runs.extend(collect(dir, args.x, args.allow_nan)?);
+        runs.extend(collect(dir, args.x, args.final_measure, args.allow_nan)?);
     }
     rename(&mut runs, &args.rename)?;
     if runs.is_empty() {
@@ -136,7 +146,8 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     let (clean, noisy) = (cells(&runs, false), cells(&runs, true));
     let episodes = runs::episodes_text(&runs);
     let mut md = format!(
-        "Final ground-truth return (policy mode, {episodes}), mean ± std over seeds (number of seeds); best per task in bold; scaled score = (R - R_random) / (R_expert - R_random), averaged over tasks.\n\n",
+        "{}, mean ± std over seeds (number of seeds); best per task in bold; scaled score = (R - R_random) / (R_expert - R_random), averaged over tasks.\n\n",
+        args.final_measure.caption(&episodes),
     );
     let mut csv = vec!["setting,algorithm,task,seeds,mean,std,scaled".to_string()];
     for (c, name) in [(&clean, "clean"), (&noisy, "noisy")] {

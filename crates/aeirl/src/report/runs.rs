@@ -30,6 +30,66 @@ impl XAxis {
     }
 }
 
+/// Which of a run's evaluations its table entry is (`--final`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum FinalMeasure {
+    /// The last evaluation: the paper's measure, and the default.
+    #[default]
+    Last,
+    /// The best evaluation: an optimistic measure (the maximum of noisy estimates).
+    Best,
+    /// The mean of the last K evaluations (of all of them, for a run that has fewer).
+    MeanOfLast(usize),
+}
+
+impl FinalMeasure {
+    /// The measure of a curve of (x, mean evaluation return); `curve` is not empty.
+    pub fn of(self, curve: &[(u64, f64)]) -> f64 {
+        match self {
+            FinalMeasure::Last => curve.last().expect("not empty").1,
+            FinalMeasure::Best => curve.iter().map(|&(_, r)| r).fold(f64::NAN, f64::max),
+            FinalMeasure::MeanOfLast(k) => {
+                let tail = &curve[curve.len().saturating_sub(k)..];
+                tail.iter().map(|&(_, r)| r).sum::<f64>() / tail.len() as f64
+            }
+        }
+    }
+
+    /// What the tables hold, as the start of their caption; `episodes` says how each evaluation
+    /// was averaged.
+    pub fn caption(self, episodes: &str) -> String {
+        match self {
+            FinalMeasure::Last => format!("Final ground-truth return (policy mode, {episodes})"),
+            FinalMeasure::Best => format!(
+                "Best ground-truth return (policy mode, {episodes}; each run's best evaluation, not its last: an optimistic measure)"
+            ),
+            FinalMeasure::MeanOfLast(k) => format!(
+                "Ground-truth return (policy mode, {episodes}) averaged over each run's last {k} evaluations"
+            ),
+        }
+    }
+}
+
+impl std::str::FromStr for FinalMeasure {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || {
+            format!(
+                "`{s}` is not last, best or last-K (the mean of the last K evaluations, e.g. last-5)"
+            )
+        };
+        match s.trim() {
+            "last" => Ok(FinalMeasure::Last),
+            "best" => Ok(FinalMeasure::Best),
+            other => match other.strip_prefix("last-").map(str::parse::<usize>) {
+                Some(Ok(k)) if k >= 1 => Ok(FinalMeasure::MeanOfLast(k)),
+                _ => Err(bad()),
+            },
+        }
+    }
+}
+
 /// One finished run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunResult {
@@ -38,6 +98,7 @@ pub struct RunResult {
     pub task: String,
     pub noisy: bool,
     pub seed: u64,
+    /// Its table entry: the return of its last evaluation, or what `--final` chose.
     pub final_return: f64,
     /// The first evaluation's return: at env step 0, after any BC warm start, before any policy
     /// update (how much of a score the warm start explains).
@@ -56,8 +117,14 @@ pub struct RunResult {
 }
 
 /// Reads every run folder under `dir` that has a `run.json` and an `eval.csv` (or `dir` itself, if it
-/// is a run folder: so a shell glob can pick some runs of a sweep), its curve against `x`.
-pub fn collect(dir: &Path, x: XAxis, allow_nan: bool) -> Result<Vec<RunResult>> {
+/// is a run folder: so a shell glob can pick some runs of a sweep), its curve against `x`, its table
+/// entry as `measure` says.
+pub fn collect(
+    dir: &Path,
+    x: XAxis,
+    measure: FinalMeasure,
+    allow_nan: bool,
+) -> Result<Vec<RunResult>> {
     let mut out = Vec::new();
     let mut paths: Vec<PathBuf> = if dir.join("run.json").is_file() {
         vec![dir.to_path_buf()]
@@ -126,13 +193,19 @@ pub fn collect(dir: &Path, x: XAxis, allow_nan: bool) -> Result<Vec<RunResult>> 
             );
             continue;
         }
-        let final_return = curve.last().expect("not empty").1;
-        if !final_return.is_finite() && !allow_nan {
-            bail!(
-                "{}: the final evaluation return is {final_return} (a diverged run?); pass --allow-nan to report it as it is",
-                evals.display()
-            );
+        // A run whose last evaluation diverged is refused whichever measure the table takes.
+        for (what, value) in [
+            ("final evaluation return", FinalMeasure::Last.of(&curve)),
+            ("table entry", measure.of(&curve)),
+        ] {
+            if !value.is_finite() && !allow_nan {
+                bail!(
+                    "{}: the {what} is {value} (a diverged run?); pass --allow-nan to report it as it is",
+                    evals.display()
+                );
+            }
         }
+        let final_return = measure.of(&curve);
         let eval_episodes = eval_episodes(&run);
         let seconds = training_seconds(&run, &by_env_steps);
         let initial_return = curve[0].1;
@@ -329,9 +402,15 @@ mod tests {
             r#"{"algo": "gail", "env": "hopper", "noise": "clean", "optimizer.gamma": "0.9999", "seed": "0"}"#,
             &format!("{header}0,5,1,0\n"),
         );
-        let mut runs = collect(dir.path(), XAxis::EnvSteps, false).unwrap();
+        let mut runs = collect(dir.path(), XAxis::EnvSteps, FinalMeasure::Last, false).unwrap();
         // A run folder given itself is read alone.
-        let alone = collect(&dir.path().join("a"), XAxis::EnvSteps, false).unwrap();
+        let alone = collect(
+            &dir.path().join("a"),
+            XAxis::EnvSteps,
+            FinalMeasure::Last,
+            false,
+        )
+        .unwrap();
         assert_eq!(alone, vec![runs[0].clone()]);
         // An ablation axis names its own row.
         let ablation = runs.pop().unwrap();
@@ -384,9 +463,63 @@ mod tests {
             ]
         );
         // These runs predate step accounting: no counted-steps curves, said plainly.
-        let err = collect(dir.path(), XAxis::CountedSteps, false).unwrap_err();
+        let err = collect(dir.path(), XAxis::CountedSteps, FinalMeasure::Last, false).unwrap_err();
         assert!(err.to_string().contains("--x env-steps"), "{err}");
     }
+    #[test]
+    fn the_table_entry_is_the_last_the_best_or_the_mean_of_the_last_k_evaluations() {
+        let parse = |s: &str| s.parse::<FinalMeasure>();
+        assert_eq!(parse("last"), Ok(FinalMeasure::Last));
+        assert_eq!(parse("best"), Ok(FinalMeasure::Best));
+        assert_eq!(parse("last-5"), Ok(FinalMeasure::MeanOfLast(5)));
+        for bad in ["last-0", "last-", "last-x", "first", "mean"] {
+            let err = parse(bad).unwrap_err();
+            assert!(err.contains(bad) && err.contains("last-K"), "{err}");
+        }
+        let curve = [(0, 10.0), (1, 40.0), (2, 30.0), (3, 20.0)];
+        assert_eq!(FinalMeasure::Last.of(&curve), 20.0);
+        assert_eq!(FinalMeasure::Best.of(&curve), 40.0);
+        assert_eq!(FinalMeasure::MeanOfLast(2).of(&curve), 25.0);
+        // A run with fewer evaluations than K: the mean of all of them.
+        assert_eq!(FinalMeasure::MeanOfLast(9).of(&curve), 25.0);
+        // The tables say which measure they hold.
+        for (m, says) in [
+            (FinalMeasure::Last, "Final"),
+            (FinalMeasure::Best, "best evaluation"),
+            (FinalMeasure::MeanOfLast(5), "last 5 evaluations"),
+        ] {
+            let caption = m.caption("10 episodes");
+            assert!(
+                caption.contains(says) && caption.contains("10 episodes"),
+                "{caption}"
+            );
+        }
+
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path().join("r");
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(
+            d.join("run.json"),
+            r#"{"algo": "gail", "env": "hopper", "seed": "0"}"#,
+        )
+        .unwrap();
+        let header = "env_steps,eval/return_mean,eval/return_std,iteration\n";
+        let evals = |rows: &str| std::fs::write(d.join("eval.csv"), format!("{header}{rows}"));
+        evals("0,10,1,0\n1000,40,1,1\n2000,20,1,2\n").unwrap();
+        let entry = |m| collect(dir.path(), XAxis::EnvSteps, m, false).map(|r| r[0].final_return);
+        assert_eq!(entry(FinalMeasure::Best).unwrap(), 40.0);
+        assert_eq!(entry(FinalMeasure::MeanOfLast(2)).unwrap(), 30.0);
+        // A run whose last evaluation diverged is refused under every measure, and one whose
+        // table entry is not finite too.
+        evals("0,10,1,0\n1000,40,1,1\n2000,NaN,1,2\n").unwrap();
+        let err = entry(FinalMeasure::Best).unwrap_err().to_string();
+        assert!(err.contains("final evaluation return is NaN"), "{err}");
+        evals("0,10,1,0\n1000,NaN,1,1\n2000,20,1,2\n").unwrap();
+        let err = entry(FinalMeasure::MeanOfLast(2)).unwrap_err().to_string();
+        assert!(err.contains("table entry is NaN"), "{err}");
+        assert_eq!(entry(FinalMeasure::Best).unwrap(), 20.0);
+    }
+
     #[test]
     fn curves_follow_either_step_count() {
         let dir = tempfile::tempdir().unwrap();
@@ -408,9 +541,10 @@ mod tests {
             "env_steps,loss,wall_seconds\n1024,0.5,1.5\n2048,0.4,\n3072,0.3,4\n4096,0.2,5\n",
         )
         .unwrap();
-        let by_env = collect(dir.path(), XAxis::EnvSteps, false).unwrap();
+        let by_env = collect(dir.path(), XAxis::EnvSteps, FinalMeasure::Last, false).unwrap();
         assert_eq!(by_env[0].seconds, Some(vec![0.0, 4.0]));
-        let by_counted = collect(dir.path(), XAxis::CountedSteps, false).unwrap();
+        let by_counted =
+            collect(dir.path(), XAxis::CountedSteps, FinalMeasure::Last, false).unwrap();
         assert_eq!(by_env[0].curve, vec![(0, 5.0), (3072, 50.0)]);
         assert_eq!(by_counted[0].curve, vec![(0, 5.0), (1000, 50.0)]);
         assert_eq!(
