@@ -194,9 +194,10 @@ pub fn collect(
             continue;
         }
         // A run whose last evaluation diverged is refused whichever measure the table takes.
+        let final_return = measure.of(&curve);
         for (what, value) in [
             ("final evaluation return", FinalMeasure::Last.of(&curve)),
-            ("table entry", measure.of(&curve)),
+            ("table entry", final_return),
         ] {
             if !value.is_finite() && !allow_nan {
                 bail!(
@@ -205,7 +206,6 @@ pub fn collect(
                 );
             }
         }
-        let final_return = measure.of(&curve);
         let eval_episodes = eval_episodes(&run);
         let seconds = training_seconds(&run, &by_env_steps);
         let initial_return = curve[0].1;
@@ -371,6 +371,15 @@ pub fn budget(runs: &[RunResult]) -> String {
 mod tests {
     use super::*;
 
+    /// A report folder `dir/r` holding one run of `algo` on Hopper, seed 0; returns the run's folder.
+    fn one_run(dir: &Path, algo: &str) -> PathBuf {
+        let d = dir.join("r");
+        std::fs::create_dir_all(&d).unwrap();
+        let meta = format!(r#"{{"algo": "{algo}", "env": "hopper", "seed": "0"}}"#);
+        std::fs::write(d.join("run.json"), meta).unwrap();
+        d
+    }
+
     #[test]
     fn runs_are_read_from_their_folders() {
         let dir = tempfile::tempdir().unwrap();
@@ -496,13 +505,7 @@ mod tests {
         }
 
         let dir = tempfile::tempdir().unwrap();
-        let d = dir.path().join("r");
-        std::fs::create_dir_all(&d).unwrap();
-        std::fs::write(
-            d.join("run.json"),
-            r#"{"algo": "gail", "env": "hopper", "seed": "0"}"#,
-        )
-        .unwrap();
+        let d = one_run(dir.path(), "gail");
         let header = "env_steps,eval/return_mean,eval/return_std,iteration\n";
         let evals = |rows: &str| std::fs::write(d.join("eval.csv"), format!("{header}{rows}"));
         evals("0,10,1,0\n1000,40,1,1\n2000,20,1,2\n").unwrap();
@@ -523,13 +526,7 @@ mod tests {
     #[test]
     fn curves_follow_either_step_count() {
         let dir = tempfile::tempdir().unwrap();
-        let d = dir.path().join("r");
-        std::fs::create_dir_all(&d).unwrap();
-        std::fs::write(
-            d.join("run.json"),
-            r#"{"algo": "aeirl", "env": "hopper", "seed": "0"}"#,
-        )
-        .unwrap();
+        let d = one_run(dir.path(), "aeirl");
         std::fs::write(
             d.join("eval.csv"),
             "counted_steps,env_steps,eval/return_mean,eval/return_std,iteration\n0,0,5,1,0\n1000,3072,50,2,1\n",
