@@ -353,6 +353,18 @@ fn report_refuses_a_malformed_paper_file_and_nan_returns_and_warns_about_skipped
         "--final",
     );
     assert!(line.contains("last-0") && line.contains("last-K"), "{line}");
+    // --metric names a metrics.csv column; one that no run records is refused by name.
+    let line = clean_error(
+        &aeirl(
+            &["report", "runs", "--out", "out", "--metric", "reward/typo"],
+            dir.path(),
+        ),
+        "--metric",
+    );
+    assert!(
+        line.contains("reward/typo") && line.contains("metrics.csv"),
+        "{line}"
+    );
     write_run("gail-hopper-clean-s1", "NaN");
     let line = clean_error(
         &aeirl(&["report", "runs", "--out", "out"], dir.path()),

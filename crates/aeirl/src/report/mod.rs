@@ -11,9 +11,10 @@
 //!
 //! Besides `tables.md`, `tables.csv`, `curves.csv` and `curves-{clean,noisy}.png`, it writes the
 //! same curves against the training clock (`curves-{clean,noisy}-wall.png`, for runs whose metrics
-//! record it), the steps and seconds to a scaled score of `--target` (`time-to-score.csv`), and
-//! `README.md`: the scaled scores next to the paper's over the same tasks (`--paper`, the paper's
-//! Tables 1 and 2 as CSV), the tables, the curves, every figure and summary table under
+//! record it), the steps and seconds to a scaled score of `--target` (`time-to-score.csv`), with
+//! `--metric` training metrics at the end of training (`training-metrics.csv`), and `README.md`:
+//! the scaled scores next to the paper's over the same tasks (`--paper`, the paper's Tables 1 and 2
+//! as CSV), the tables, the curves, every figure and summary table under
 //! `<out>/analysis/` (from `aeirl analyze`), and `<out>/discussion.md`, the hand-written part.
 
 mod command;
@@ -21,6 +22,7 @@ mod readme;
 mod runs;
 mod speed;
 mod tables;
+mod training_metrics;
 
 use readme::analyses;
 
@@ -75,6 +77,14 @@ pub struct ReportArgs {
     /// before issue 12 (the same configuration under its old name).
     #[arg(long, value_name = "FROM=TO", value_parser = parse_rename)]
     pub rename: Vec<(String, String)>,
+    /// A column of the runs' `metrics.csv` (`reward/policy_mean`, `train/ent_coef`), repeatable: its
+    /// mean over each run's last `--metric-window` env steps, per algorithm and task and over all of
+    /// an algorithm's tasks, in the README and `training-metrics.csv`.
+    #[arg(long = "metric", value_name = "NAME")]
+    pub metrics: Vec<String>,
+    /// The env steps at the end of each run that `--metric` averages over.
+    #[arg(long, value_name = "ENV_STEPS", default_value_t = training_metrics::WINDOW)]
+    pub metric_window: u64,
 }
 
 fn parse_rename(s: &str) -> Result<(String, String)> {
@@ -258,6 +268,20 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         readme.push_str("## Training curves against the training clock\n\nThe curves above against the mean training seconds of the seeds at each evaluation (log scale), for runs whose metrics record the clock.\n\n");
         readme.push_str(&wall_figures);
     }
+    let mut wrote = "tables.md, tables.csv, curves.csv and time-to-score.csv".to_string();
+    if !args.metrics.is_empty() {
+        let cells = training_metrics::cells(&runs, &args.metrics, args.metric_window)?;
+        let mut rows = vec!["setting,algorithm,task,metric,runs,mean,min,max".to_string()];
+        rows.extend(training_metrics::csv_rows(&cells));
+        std::fs::write(out.join("training-metrics.csv"), rows.join("\n") + "\n")?;
+        readme.push_str(&training_metrics::markdown(
+            &cells,
+            &args.metrics,
+            args.metric_window,
+        ));
+        wrote =
+            "tables.md, tables.csv, curves.csv, time-to-score.csv and training-metrics.csv".into();
+    }
     let analysis = analyses(&out)?;
     if !analysis.is_empty() {
         readme.push_str("## Analyses (`aeirl analyze`)\n\n");
@@ -268,9 +292,6 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     }
     std::fs::write(out.join("README.md"), readme)?;
     print!("{md}");
-    println!(
-        "wrote {}, tables.md, tables.csv, curves.csv and time-to-score.csv",
-        out.join("README.md").display()
-    );
+    println!("wrote {}, {wrote}", out.join("README.md").display());
     Ok(())
 }

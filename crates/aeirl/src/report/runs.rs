@@ -93,6 +93,8 @@ impl std::str::FromStr for FinalMeasure {
 /// One finished run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunResult {
+    /// The run's folder (its `metrics.csv` is read for `--metric`).
+    pub dir: PathBuf,
     pub algo: String,
     /// The task's file stem (`hopper`).
     pub task: String,
@@ -221,6 +223,7 @@ pub fn collect(
             }
         }
         out.push(RunResult {
+            dir: run.clone(),
             algo,
             task: get("env")?,
             noisy: axes.get("noise").is_some_and(|n| n != "clean"),
@@ -429,6 +432,7 @@ mod tests {
             runs,
             vec![
                 RunResult {
+                    dir: dir.path().join("a"),
                     algo: "gail".into(),
                     task: "hopper".into(),
                     noisy: true,
@@ -442,6 +446,7 @@ mod tests {
                     seconds: None,
                 },
                 RunResult {
+                    dir: dir.path().join("b"),
                     algo: "bc".into(),
                     task: "hopper".into(),
                     noisy: false,

@@ -170,9 +170,11 @@ pub fn reach_csv(cells: &BTreeMap<(String, String), Reach>, setting: &str) -> Ve
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::PathBuf;
 
     fn run(algo: &str, seed: u64, curve: &[(u64, f64)], seconds: Option<&[f64]>) -> RunResult {
         RunResult {
+            dir: PathBuf::from(format!("{algo}-s{seed}")),
             algo: algo.into(),
             task: "hopper".into(),
             noisy: false,
