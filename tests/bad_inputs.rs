@@ -353,10 +353,11 @@ fn report_refuses_a_malformed_paper_file_and_nan_returns_and_warns_about_skipped
         "--final",
     );
     assert!(line.contains("last-0") && line.contains("last-K"), "{line}");
-    // --metric names a metrics.csv column; one that no run records is refused by name.
+    // --metric names a metrics.csv column; one that no run records is refused by name, before
+    // anything is written.
     let line = clean_error(
         &aeirl(
-            &["report", "runs", "--out", "out", "--metric", "reward/typo"],
+            &["report", "runs", "--out", "typo", "--metric", "reward/typo"],
             dir.path(),
         ),
         "--metric",
@@ -365,6 +366,7 @@ fn report_refuses_a_malformed_paper_file_and_nan_returns_and_warns_about_skipped
         line.contains("reward/typo") && line.contains("metrics.csv"),
         "{line}"
     );
+    assert!(!dir.path().join("typo").exists(), "a half-made report");
     write_run("gail-hopper-clean-s1", "NaN");
     let line = clean_error(
         &aeirl(&["report", "runs", "--out", "out"], dir.path()),

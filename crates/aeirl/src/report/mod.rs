@@ -141,6 +141,16 @@ pub fn run(args: &ReportArgs) -> Result<()> {
                 .join(", ")
         );
     }
+    // Before anything is written: a metric no run records is refused without a half-made report.
+    let metric_cells = if args.metrics.is_empty() {
+        None
+    } else {
+        Some(training_metrics::cells(
+            &runs,
+            &args.metrics,
+            args.metric_window,
+        )?)
+    };
     let paper = args.paper.as_deref().map(read_paper).transpose()?;
     let mut refs = BTreeMap::new();
     for task in runs.iter().map(|r| r.task.clone()) {
@@ -269,13 +279,12 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         readme.push_str(&wall_figures);
     }
     let mut wrote = "tables.md, tables.csv, curves.csv and time-to-score.csv".to_string();
-    if !args.metrics.is_empty() {
-        let cells = training_metrics::cells(&runs, &args.metrics, args.metric_window)?;
+    if let Some(cells) = &metric_cells {
         let mut rows = vec!["setting,algorithm,task,metric,runs,mean,min,max".to_string()];
-        rows.extend(training_metrics::csv_rows(&cells));
+        rows.extend(training_metrics::csv_rows(cells));
         std::fs::write(out.join("training-metrics.csv"), rows.join("\n") + "\n")?;
         readme.push_str(&training_metrics::markdown(
-            &cells,
+            cells,
             &args.metrics,
             args.metric_window,
         ));
