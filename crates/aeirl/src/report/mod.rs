@@ -278,7 +278,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         readme.push_str("## Training curves against the training clock\n\nThe curves above against the mean training seconds of the seeds at each evaluation (log scale), for runs whose metrics record the clock.\n\n");
         readme.push_str(&wall_figures);
     }
-    let mut wrote = "tables.md, tables.csv, curves.csv and time-to-score.csv".to_string();
+    let mut written = vec!["tables.md", "tables.csv", "curves.csv", "time-to-score.csv"];
     if let Some(cells) = &metric_cells {
         let mut rows = vec!["setting,algorithm,task,metric,runs,mean,min,max".to_string()];
         rows.extend(training_metrics::csv_rows(cells));
@@ -288,8 +288,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
             &args.metrics,
             args.metric_window,
         ));
-        wrote =
-            "tables.md, tables.csv, curves.csv, time-to-score.csv and training-metrics.csv".into();
+        written.push("training-metrics.csv");
     }
     let analysis = analyses(&out)?;
     if !analysis.is_empty() {
@@ -301,6 +300,11 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     }
     std::fs::write(out.join("README.md"), readme)?;
     print!("{md}");
-    println!("wrote {}, {wrote}", out.join("README.md").display());
+    let last = written.pop().expect("not empty");
+    println!(
+        "wrote {}, {} and {last}",
+        out.join("README.md").display(),
+        written.join(", ")
+    );
     Ok(())
 }

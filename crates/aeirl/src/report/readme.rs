@@ -30,11 +30,21 @@ fn readable(cell: &str) -> String {
     if cell.parse::<i64>().is_ok() || !x.is_finite() || x == 0.0 {
         return cell.to_owned();
     }
-    let magnitude = x.abs().log10().floor();
-    if !(-3.0..6.0).contains(&magnitude) {
-        return format!("{x:.3e}");
+    significant(x, 4)
+}
+
+/// `x` to `digits` significant digits: fixed-point from 1e-3 up to 1e6, scientific outside; zero and
+/// non-finite values as they print.
+pub(super) fn significant(x: f64, digits: usize) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
     }
-    format!("{x:.*}", (3.0 - magnitude).max(0.0) as usize)
+    let magnitude = x.abs().log10().floor();
+    let decimals = digits.saturating_sub(1);
+    if !(-3.0..6.0).contains(&magnitude) {
+        return format!("{x:.decimals$e}");
+    }
+    format!("{x:.*}", (decimals as f64 - magnitude).max(0.0) as usize)
 }
 
 /// The figures (`*.png`) and summary tables (`*-summary.csv`) of each folder under `analysis`, with

@@ -5,6 +5,7 @@
 //! all its tasks ("all"), the range a discussion quotes.
 
 use super::RunResult;
+use super::readme::significant;
 use super::tables::mean_std;
 use anyhow::{Result, bail};
 use std::collections::BTreeMap;
@@ -56,7 +57,7 @@ fn run_value(run: &RunResult, metric: &str, window: u64) -> Option<f64> {
         .filter(|r| r[0] > end - window as f64)
         .map(|r| r[1])
         .collect();
-    (!kept.is_empty()).then(|| kept.iter().sum::<f64>() / kept.len() as f64)
+    (!kept.is_empty()).then(|| mean_std(&kept).0)
 }
 
 /// Every metric's cells, in the order of `metrics`, then setting (clean first), algorithm, task (the
@@ -112,15 +113,6 @@ pub fn cells(runs: &[RunResult], metrics: &[String], window: u64) -> Result<Vec<
     Ok(out)
 }
 
-/// A value with three significant digits (metrics range from rewards near 0.01 to losses near 1e3).
-fn sig3(v: f64) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let digits = (2 - v.abs().log10().floor() as i64).clamp(0, 6) as usize;
-    format!("{v:.digits$}")
-}
-
 /// The cells as CSV rows (`setting,algorithm,task,metric,runs,mean,min,max`).
 pub fn csv_rows(cells: &[MetricCell]) -> Vec<String> {
     cells
@@ -141,7 +133,8 @@ pub fn csv_rows(cells: &[MetricCell]) -> Vec<String> {
         .collect()
 }
 
-/// The README's section: one table per setting, a row per (algorithm, task), a column per metric.
+/// The README's section: one table per setting, a row per (algorithm, task), a column per metric;
+/// values to three significant digits (metrics range from rewards near 0.01 to losses near 1e3).
 pub fn markdown(cells: &[MetricCell], metrics: &[String], window: u64) -> String {
     let mut s = format!(
         "## Training metrics at the end of training\n\nEach run's mean of its `metrics.csv` rows over its last {window} env steps; per cell, the mean over its runs, their range and their number (`all`: every run of the algorithm). Data: `training-metrics.csv`.\n\n"
@@ -180,9 +173,9 @@ pub fn markdown(cells: &[MetricCell], metrics: &[String], window: u64) -> String
                             let n = c.values.len();
                             format!(
                                 "{} ({} to {}, {n} run{})",
-                                sig3(c.mean()),
-                                sig3(c.min()),
-                                sig3(c.max()),
+                                significant(c.mean(), 3),
+                                significant(c.min(), 3),
+                                significant(c.max(), 3),
                                 if n == 1 { "" } else { "s" }
                             )
                         })
@@ -307,10 +300,10 @@ mod tests {
 
     #[test]
     fn values_keep_three_significant_digits() {
-        assert_eq!(sig3(0.01449), "0.0145");
-        assert_eq!(sig3(0.975), "0.975");
-        assert_eq!(sig3(1.949), "1.95");
-        assert_eq!(sig3(1234.4), "1234");
-        assert_eq!(sig3(0.0), "0");
+        assert_eq!(significant(0.01449, 3), "0.0145");
+        assert_eq!(significant(0.975, 3), "0.975");
+        assert_eq!(significant(1.949, 3), "1.95");
+        assert_eq!(significant(1234.4, 3), "1234");
+        assert_eq!(significant(0.0, 3), "0");
     }
 }
