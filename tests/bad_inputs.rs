@@ -388,7 +388,7 @@ fn sweeps_refuse_repeated_grid_points_and_dry_runs_check_what_runs_check() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
         dir.path().join("twice.toml"),
-        "[grid]\nalgo = [\"gail\"]\nenv = [\"inverted_pendulum\"]\nseed = [0, 0]\n",
+        "seed_role = \"tuning\"\n[grid]\nalgo = [\"gail\"]\nenv = [\"inverted_pendulum\"]\nseed = [0, 0]\n",
     )
     .unwrap();
     let line = clean_error(
@@ -401,7 +401,7 @@ fn sweeps_refuse_repeated_grid_points_and_dry_runs_check_what_runs_check() {
     assert!(line.contains("twice"), "{line}");
     std::fs::write(
         dir.path().join("bad.toml"),
-        "[grid]\nalgo = [\"gail\"]\nenv = [\"inverted_pendulum\"]\noptimizer.gamma = [0.99, 2.0]\n",
+        "seed_role = \"tuning\"\n[grid]\nalgo = [\"gail\"]\nenv = [\"inverted_pendulum\"]\noptimizer.gamma = [0.99, 2.0]\n",
     )
     .unwrap();
     let line = clean_error(
@@ -409,4 +409,37 @@ fn sweeps_refuse_repeated_grid_points_and_dry_runs_check_what_runs_check() {
         "dry run",
     );
     assert!(line.contains("optimizer.gamma"), "{line}");
+    // Every sweep says what its seeds are for, and the seeds must fit: evaluation seeds (10-19) are
+    // for evaluation sweeps only.
+    for (file, body, expected) in [
+        ("norole", "", "no `seed_role`"),
+        (
+            "early",
+            "seed_role = \"evaluation\"\n",
+            "seed 3 is not an evaluation seed",
+        ),
+        (
+            "peek",
+            "seed_role = \"tuning\"\n",
+            "seed 12 is an evaluation seed (10-19)",
+        ),
+        ("odd", "seed_role = \"testing\"\n", "seed_role"),
+    ] {
+        let seed = if file == "peek" { 12 } else { 3 };
+        std::fs::write(
+            dir.path().join(format!("{file}.toml")),
+            format!(
+                "{body}[grid]\nalgo = [\"gail\"]\nenv = [\"inverted_pendulum\"]\nseed = [{seed}]\n"
+            ),
+        )
+        .unwrap();
+        let line = clean_error(
+            &aeirl(
+                &["sweep", "--config", &format!("{file}.toml"), "--dry-run"],
+                dir.path(),
+            ),
+            file,
+        );
+        assert!(line.contains(expected), "{file}: {line}");
+    }
 }

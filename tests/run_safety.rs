@@ -223,7 +223,7 @@ fn a_killed_sweep_leaves_no_worker_behind() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
         dir.path().join("sweep.toml"),
-        "out_dir = \"sweep\"\n[grid]\nalgo = [\"gail\"]\nenv = [\"inverted_pendulum\"]\nseed = [0]\n[set]\ntrain.total_steps = 1_000_000\n",
+        "seed_role = \"tuning\"\nout_dir = \"sweep\"\n[grid]\nalgo = [\"gail\"]\nenv = [\"inverted_pendulum\"]\nseed = [0]\n[set]\ntrain.total_steps = 1_000_000\n",
     )
     .unwrap();
     let run = dir.path().join("sweep/gail-inverted_pendulum-s0");

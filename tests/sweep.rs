@@ -7,6 +7,7 @@ use std::path::Path;
 use std::process::Command;
 
 const SWEEP: &str = r#"
+seed_role = "tuning"
 out_dir = "out"
 summaries = "summaries"
 [grid]
@@ -73,6 +74,25 @@ fn a_sweep_runs_skips_and_resumes() {
         config.contains("seed = 1") && config.contains("kind = \"logistic\""),
         "{config}"
     );
+    // run.json: the axes, then the provenance (seed role, method, config id, behaviour version);
+    // one method's runs share their config id across seeds, another method's differ.
+    let record = |name: &str| -> serde_json::Value {
+        let text = std::fs::read_to_string(dir.path().join("out").join(name).join("run.json"));
+        serde_json::from_str(&text.unwrap()).unwrap()
+    };
+    let (s0, s1, bc) = (
+        record("gail-inverted_pendulum-s0"),
+        record("gail-inverted_pendulum-s1"),
+        record("bc-inverted_pendulum-s0"),
+    );
+    assert_eq!(s1["seed"], "1");
+    assert_eq!(s1["seed_role"], "tuning");
+    assert_eq!(s1["method"], "gail");
+    assert_eq!(s1["behaviour"], aeirl_core::BEHAVIOUR_VERSION.to_string());
+    let id = s1["config_id"].as_str().unwrap();
+    assert!(id.len() == 8 && id.chars().all(|c| c.is_ascii_hexdigit()), "{id}");
+    assert_eq!(s0["config_id"], s1["config_id"]);
+    assert_ne!(bc["config_id"], s1["config_id"]);
 
     // Each finished run's summary (no checkpoints) is copied; a fresh checkout with only the summaries
     // runs nothing again.
@@ -127,6 +147,20 @@ fn a_sweep_runs_skips_and_resumes() {
         "one iteration of 3 x 512 steps, not repeated:\n{metrics}"
     );
 
+    // A run folder made under other settings is neither resumed nor counted as done under new ones.
+    std::fs::write(
+        dir.path().join("changed.toml"),
+        SWEEP.replace("eval_episodes = 1", "eval_episodes = 2"),
+    )
+    .unwrap();
+    let o = aeirl(&["sweep", "--config", "changed.toml"], dir.path());
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("holds a run made as another one") && stderr.contains("config_id: "),
+        "{stderr}"
+    );
+
     // The Slurm script: valid bash, and one array index runs locally.
     let o = aeirl(
         &["sweep", "--config", "tiny.toml", "--emit", "slurm"],
@@ -178,6 +212,7 @@ fn a_sweep_runs_skips_and_resumes() {
 fn summaries_can_keep_the_final_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let sweep = r#"
+seed_role = "tuning"
 out_dir = "out"
 summaries = "summaries"
 summary_checkpoint = true

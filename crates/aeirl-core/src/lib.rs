@@ -29,6 +29,15 @@ pub use reward::{RewardConfig, RewardContext, RewardModel};
 pub use transition::{Transition, Transitions};
 pub use vec_env::{VecEnv, VecStep};
 
+/// The version of what training computes for a given resolved config. A change that alters a run's
+/// results while its resolved config stays the same (a fix with no config key of its own) must either
+/// add a config key (whose default keeps the old behaviour, or whose new default shows in every
+/// resolved config) or bump this number; runs record it in their `run.json`, and `aeirl report`
+/// refuses to pool runs of different versions. History:
+/// - 1: the code as of issue 36 (the log-std floor, the expert-std target and matched exploration
+///   noise all in place). Runs from before have no version.
+pub const BEHAVIOUR_VERSION: u32 = 1;
+
 // Re-exported for the registration macro and for plugin crates.
 pub use inventory;
 pub use typetag;

@@ -105,7 +105,7 @@ impl Run {
                 env,
                 self.learner.policy(),
                 self.config.train.eval_episodes,
-                u64::MAX / 2,
+                crate::EVAL_SEED,
             );
             tracing::info!(
                 "behaviour-cloning warm start: {iterations} steps, return {:.1}",

@@ -23,6 +23,10 @@ pub mod run_dir;
 pub mod tensorboard;
 pub mod trainer;
 
+/// Evaluation episode `i` is reset with seed `EVAL_SEED + i`: the same initial states for every
+/// evaluation of every run (and of the expert, in `aeirl report`), never a training episode's.
+pub const EVAL_SEED: u64 = u64::MAX / 2;
+
 pub use checkpoint::TrainerState;
 pub use collect::{collect_dataset, ensure_demonstrations};
 pub use run_dir::{LoadedRun, RunDir, load_checkpoint, load_policy, load_run};

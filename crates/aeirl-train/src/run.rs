@@ -133,7 +133,7 @@ impl Run {
             env,
             self.learner.policy(),
             train.eval_episodes,
-            u64::MAX / 2,
+            crate::EVAL_SEED,
         );
         let (mean, std) = mean_std(&returns);
         self.evals.write(&BTreeMap::from([

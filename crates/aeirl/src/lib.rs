@@ -10,6 +10,7 @@ pub mod export;
 pub mod logging;
 pub mod plot;
 pub mod plugins;
+pub mod provenance;
 pub mod report;
 pub mod rollout;
 pub mod sweep;

@@ -46,11 +46,20 @@ fn fonts() {
     });
 }
 
-/// One line of a panel: its label and (x, mean, std) points.
+/// One line of a panel: its label and (x, y, band low, band high) points; the band is drawn
+/// shaded around the line (a mean's ± std, or a confidence interval).
 #[derive(Clone)]
 pub struct Series {
     pub label: String,
-    pub points: Vec<(f64, f64, f64)>,
+    pub points: Vec<(f64, f64, f64, f64)>,
+}
+
+/// (x, mean, std) points as [`Series`] points with a ± std band.
+pub fn std_band(points: impl IntoIterator<Item = (f64, f64, f64)>) -> Vec<(f64, f64, f64, f64)> {
+    points
+        .into_iter()
+        .map(|(x, m, sd)| (x, m, m - sd, m + sd))
+        .collect()
 }
 
 /// One group of points of a scatter panel.
@@ -303,13 +312,13 @@ impl Figure {
                     .points
                     .iter()
                     .copied()
-                    .filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite())
+                    .filter(|p| [p.0, p.1, p.2, p.3].iter().all(|v| v.is_finite()))
                     .filter(|p| !log_x || p.0 > 0.0)
                     .collect(),
             })
             .collect();
         let pts = || series.iter().flat_map(|s| s.points.iter());
-        let y = range(pts().flat_map(|p| [p.1 - p.2, p.1 + p.2]));
+        let y = range(pts().flat_map(|p| [p.2, p.3]));
         let mut builder = ChartBuilder::on(area);
         builder
             .caption(title, (FONT, 19).into_font())
@@ -359,8 +368,8 @@ impl Figure {
             .draw()?;
         for s in series {
             let colour = self.colour(&s.label);
-            let mut band: Vec<(f64, f64)> = s.points.iter().map(|p| (p.0, p.1 + p.2)).collect();
-            band.extend(s.points.iter().rev().map(|p| (p.0, p.1 - p.2)));
+            let mut band: Vec<(f64, f64)> = s.points.iter().map(|p| (p.0, p.3)).collect();
+            band.extend(s.points.iter().rev().map(|p| (p.0, p.2)));
             chart.draw_series(std::iter::once(Polygon::new(
                 band,
                 colour.mix(0.18).filled(),
@@ -430,11 +439,11 @@ mod tests {
         vec![
             Series {
                 label: "aeirl".into(),
-                points: vec![(0.0, 0.0, 0.0), (5e5, 2000.0, 300.0), (1e6, 3000.0, 200.0)],
+                points: std_band(vec![(0.0, 0.0, 0.0), (5e5, 2000.0, 300.0), (1e6, 3000.0, 200.0)]),
             },
             Series {
                 label: "gail".into(),
-                points: vec![(0.0, 100.0, 50.0), (1e6, 1000.0, 100.0)],
+                points: std_band(vec![(0.0, 100.0, 50.0), (1e6, 1000.0, 100.0)]),
             },
         ]
     }
@@ -499,11 +508,11 @@ mod tests {
         let s = vec![
             Series {
                 label: "on-policy".into(),
-                points: vec![(0.0, 900.0, 0.0), (3.0, 1000.0, 5.0), (300.0, 3000.0, 50.0)],
+                points: std_band(vec![(0.0, 900.0, 0.0), (3.0, 1000.0, 5.0), (300.0, 3000.0, 50.0)]),
             },
             Series {
                 label: "off-policy".into(),
-                points: vec![(60.0, 1200.0, 10.0), (6000.0, 3500.0, 20.0)],
+                points: std_band(vec![(60.0, 1200.0, 10.0), (6000.0, 3500.0, 20.0)]),
             },
         ];
         let fig = curves(&[("hopper".into(), s)], "training seconds", "return").log_x();
@@ -518,7 +527,7 @@ mod tests {
         // The linear figure of the same data has a tick at 0.
         let s = vec![Series {
             label: "a".into(),
-            points: vec![(0.0, 1000.0, 0.0), (6000.0, 3500.0, 20.0)],
+            points: std_band(vec![(0.0, 1000.0, 0.0), (6000.0, 3500.0, 20.0)]),
         }];
         let linear = curves(&[("hopper".into(), s)], "training seconds", "return");
         assert!(linear.svg().unwrap().contains(">\n0\n</text>"));
@@ -530,11 +539,11 @@ mod tests {
         let s = vec![
             Series {
                 label: "bc".into(),
-                points: vec![(0.0, 1.0, 0.0)],
+                points: std_band(vec![(0.0, 1.0, 0.0)]),
             },
             Series {
                 label: long.into(),
-                points: vec![(0.0, 2.0, 0.0)],
+                points: std_band(vec![(0.0, 2.0, 0.0)]),
             },
         ];
         let fig = curves(&[("hopper".into(), s)], "env steps", "return");

@@ -314,26 +314,18 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
         .zip(&columns)
         .map(|(label, c)| Series {
             label: label.clone(),
-            points: c
-                .iter()
-                .enumerate()
-                .map(|(k, &v)| (k as f64, v, 0.0))
-                .collect(),
+            points: crate::plot::std_band(c.iter().enumerate().map(|(k, &v)| (k as f64, v, 0.0))),
         })
         .collect();
     series.push(Series {
         label: "ground-truth return".into(),
-        points: levels
-            .iter()
-            .enumerate()
-            .map(|(k, l)| {
-                (
-                    k as f64,
-                    crate::report::scaled(l.ret, ret_random, ret_expert),
-                    0.0,
-                )
-            })
-            .collect(),
+        points: crate::plot::std_band(levels.iter().enumerate().map(|(k, l)| {
+            (
+                k as f64,
+                crate::report::scaled(l.ret, ret_random, ret_expert),
+                0.0,
+            )
+        })),
     });
     curves(
         &[(format!("{task} policy levels"), series)],

@@ -120,13 +120,10 @@ fn panels(data: &Binned) -> Vec<(String, Vec<Series>)> {
     for ((panel, algo), bins) in data {
         by_panel.entry(panel.clone()).or_default().push(Series {
             label: algo.clone(),
-            points: bins
-                .values()
-                .map(|(x, v)| {
-                    let (m, s) = mean_std(v);
-                    (*x, m, s)
-                })
-                .collect(),
+            points: crate::plot::std_band(bins.values().map(|(x, v)| {
+                let (m, s) = mean_std(v);
+                (*x, m, s)
+            })),
         });
     }
     by_panel.into_iter().collect()
@@ -223,6 +220,6 @@ mod tests {
         assert_eq!(a[&1], (75.0, vec![3.0, 9.0]));
         let p = panels(&b);
         assert_eq!(p.len(), 1);
-        assert_eq!(p[0].1[0].points[0], (25.0, 2.0, 1.0));
+        assert_eq!(p[0].1[0].points[0], (25.0, 2.0, 1.0, 3.0));
     }
 }

@@ -17,7 +17,10 @@
 //! as CSV), the tables, the curves, every figure and summary table under
 //! `<out>/analysis/` (from `aeirl analyze`), and `<out>/discussion.md`, the hand-written part.
 
+mod aggregate;
 mod command;
+mod intervals;
+mod pools;
 mod readme;
 mod runs;
 mod speed;
@@ -26,7 +29,9 @@ mod training_metrics;
 
 use readme::analyses;
 
-pub use runs::{FinalMeasure, RunResult, XAxis, budget, collect, curve_panels, curve_rows};
+pub use runs::{
+    FinalMeasure, Reading, RunResult, XAxis, budget, collect, curve_panels, curve_rows,
+};
 pub use speed::{Reach, first_reach, reach_cells, wall_curve_panels};
 pub use tables::{
     Cells, PaperTable, Reference, average_scaled, cells, comparison, csv_rows, markdown, mean_std,
@@ -68,6 +73,15 @@ pub struct ReportArgs {
     /// refusing them.
     #[arg(long)]
     pub allow_nan: bool,
+    /// Report runs whose last evaluation is short of their config's budget (a run cut short, or a
+    /// truncated copy of one), which are otherwise left out with a warning.
+    #[arg(long)]
+    pub allow_short: bool,
+    /// A config key (dotted, `imitation.d_steps`), or `behaviour`, in which the runs of one row may
+    /// differ; repeatable. Without it a row whose runs' resolved configs differ anywhere but the
+    /// task, its demonstrations, their noise and the seed is refused, naming the keys.
+    #[arg(long, value_name = "KEY")]
+    pub pool_despite: Vec<String>,
     /// The scaled score of the time-to-score table: each run's steps and training seconds until its
     /// evaluation first reaches it.
     #[arg(long, default_value_t = speed::TARGET)]
@@ -82,6 +96,15 @@ pub struct ReportArgs {
     /// an algorithm's tasks, in the README and `training-metrics.csv`.
     #[arg(long = "metric", value_name = "NAME")]
     pub metrics: Vec<String>,
+    /// Bootstrap resamples for each confidence interval of the aggregate section (IQM, median, mean,
+    /// optimality gap, probability of improvement, performance profiles, IQM curves).
+    #[arg(long, value_name = "N", default_value_t = aggregate::REPS, value_parser = clap::value_parser!(u64).range(100..))]
+    pub bootstrap_reps: u64,
+    /// Tasks to aggregate over besides each method's own (comma-separated, e.g.
+    /// `hopper,halfcheetah,walker2d,swimmer,ant`), for the methods that have all of them;
+    /// repeatable.
+    #[arg(long, value_name = "TASKS", value_parser = intervals::parse_group)]
+    pub task_group: Vec<Vec<String>>,
     /// The env steps at the end of each run that `--metric` averages over.
     #[arg(long, value_name = "ENV_STEPS", default_value_t = training_metrics::WINDOW)]
     pub metric_window: u64,
@@ -126,11 +149,19 @@ fn command_line() -> String {
 
 pub fn run(args: &ReportArgs) -> Result<()> {
     crate::link_plugins();
+    let reading = Reading {
+        x: args.x,
+        measure: args.final_measure,
+        allow_nan: args.allow_nan,
+        allow_short: args.allow_short,
+    };
     let mut runs = Vec::new();
     for dir in &args.runs {
-        runs.extend(collect(dir, args.x, args.final_measure, args.allow_nan)?);
+        runs.extend(collect(dir, &reading)?);
     }
     rename(&mut runs, &args.rename)?;
+    let task_keys = crate::provenance::task_keys(&crate::args::default_config_dir());
+    pools::check(&runs, &task_keys, &args.pool_despite)?;
     if runs.is_empty() {
         bail!(
             "no finished runs (run.json + eval.csv) in {}",
@@ -174,6 +205,10 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         if !c.is_empty() {
             md.push_str(&markdown(c, &refs, &format!("{name} demonstrations")));
             md.push('\n');
+            md.push_str(&pools::seed_line(&pools::seed_labels(
+                &runs,
+                name == "noisy",
+            )));
             csv.extend(csv_rows(c, &refs, name));
         }
     }
@@ -232,6 +267,29 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         }
     }
     std::fs::write(out.join("time-to-score.csv"), reach_csv.join("\n") + "\n")?;
+    let aggregates = intervals::section(
+        &runs,
+        &refs,
+        &intervals::Options {
+            reps: args.bootstrap_reps as usize,
+            groups: args.task_group.clone(),
+            x_label: args.x.label().to_string(),
+        },
+    );
+    let mut header = vec!["setting,algorithm,tasks,runs,metric,point,low,high".to_string()];
+    header.extend(aggregates.aggregates.iter().cloned());
+    std::fs::write(out.join("aggregates.csv"), header.join("\n") + "\n")?;
+    let mut header = vec!["setting,x,y,tasks,runs_x,runs_y,point,low,high".to_string()];
+    header.extend(aggregates.improvement.iter().cloned());
+    std::fs::write(out.join("improvement.csv"), header.join("\n") + "\n")?;
+    for (file, figure) in &aggregates.figures {
+        figure.save(&out.join(file))?;
+    }
+    let mut reference_rows = vec!["task,random,expert,expert_dataset".to_string()];
+    for (task, r) in &refs {
+        reference_rows.push(format!("{task},{},{},{}", r.random, r.expert, r.dataset));
+    }
+    std::fs::write(out.join("references.csv"), reference_rows.join("\n") + "\n")?;
 
     let discussion = out.join("discussion.md");
     let run_dirs: Vec<String> = args.runs.iter().map(|d| d.display().to_string()).collect();
@@ -249,6 +307,11 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         &refs,
         paper.as_ref(),
     ));
+    readme.push_str(&format!(
+        "\n## Aggregate scores\n\nOver tasks x seeds, as `rliable` computes them (Agarwal et al., 2021): the interquartile mean (IQM), median and mean of the scaled score and the optimality gap (how far below 1 it falls, scores above 1 counted as 1), with 95% stratified-bootstrap intervals (each task's runs resampled on their own); the probability that a run of one method scores above a run of another on the same task; performance profiles (the fraction of runs above each score, with 95% bands); the IQM against {} (each run's last evaluation at each point). The expert's return that scales the scores is the expert policy's evaluation (its mode, the runs' evaluation episodes and seeds), the demonstrations' mean beside it in the tables. Data: `aggregates.csv`, `improvement.csv`, `references.csv`.\n\n",
+        args.x.label()
+    ));
+    readme.push_str(&aggregates.markdown);
     readme.push_str("\n## Tables\n\n");
     readme.push_str(&budget(&runs));
     readme.push_str(&md);
@@ -278,7 +341,15 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         readme.push_str("## Training curves against the training clock\n\nThe curves above against the mean training seconds of the seeds at each evaluation (log scale), for runs whose metrics record the clock.\n\n");
         readme.push_str(&wall_figures);
     }
-    let mut written = vec!["tables.md", "tables.csv", "curves.csv", "time-to-score.csv"];
+    let mut written = vec![
+        "tables.md",
+        "tables.csv",
+        "curves.csv",
+        "time-to-score.csv",
+        "aggregates.csv",
+        "improvement.csv",
+        "references.csv",
+    ];
     if let Some(cells) = &metric_cells {
         let mut rows = vec!["setting,algorithm,task,metric,runs,mean,min,max".to_string()];
         rows.extend(training_metrics::csv_rows(cells));

@@ -1,6 +1,7 @@
 //! Reading run folders: each finished run's final return, its curve, the budget they share.
 
 use super::tables::mean_std;
+use crate::provenance::{self, RunRecord, SeedRole};
 use anyhow::{Context, Result, bail};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -116,17 +117,40 @@ pub struct RunResult {
     /// The training clock at each evaluation (seconds, evaluation time excluded; aligned with
     /// `curve`), for runs whose `metrics.csv` records `wall_seconds`.
     pub seconds: Option<Vec<f64>>,
+    /// What its seed is for (`run.json`), None for runs from before seed roles.
+    pub seed_role: Option<SeedRole>,
+    /// The behaviour version that made it (`run.json`), None for runs from before versions.
+    pub behaviour: Option<u32>,
+    /// The method part of its resolved config ([`provenance::identity`]), for runs with a
+    /// `config.toml`.
+    pub identity: Option<toml::Table>,
+}
+
+/// How [`collect`] reads run folders.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Reading {
+    /// What the curves are drawn against.
+    pub x: XAxis,
+    /// Which evaluation is each run's table entry.
+    pub measure: FinalMeasure,
+    /// Keep runs whose table entry is NaN or infinite.
+    pub allow_nan: bool,
+    /// Keep runs that ended short of their budget.
+    pub allow_short: bool,
 }
 
 /// Reads every run folder under `dir` that has a `run.json` and an `eval.csv` (or `dir` itself, if it
-/// is a run folder: so a shell glob can pick some runs of a sweep), its curve against `x`, its table
-/// entry as `measure` says.
-pub fn collect(
-    dir: &Path,
-    x: XAxis,
-    measure: FinalMeasure,
-    allow_nan: bool,
-) -> Result<Vec<RunResult>> {
+/// is a run folder: so a shell glob can pick some runs of a sweep), its curve against `reading.x`, its
+/// table entry as `reading.measure` says. A run that has not finished (a checkpoint and no `done`
+/// marker), or whose last evaluation is short of its config's budget (a truncated copy), is left out
+/// with a warning; the latter is kept with `reading.allow_short`.
+pub fn collect(dir: &Path, reading: &Reading) -> Result<Vec<RunResult>> {
+    let Reading {
+        x,
+        measure,
+        allow_nan,
+        allow_short,
+    } = *reading;
     let mut out = Vec::new();
     let mut paths: Vec<PathBuf> = if dir.join("run.json").is_file() {
         vec![dir.to_path_buf()]
@@ -152,8 +176,8 @@ pub fn collect(
             tracing::warn!("{}: no {missing}; left out", run.display());
             continue;
         }
-        let axes: BTreeMap<String, String> = serde_json::from_str(&std::fs::read_to_string(&meta)?)
-            .with_context(|| format!("{} is malformed", meta.display()))?;
+        let record = RunRecord::read(&run)?;
+        let axes = &record.axes;
         let get = |k: &str| {
             axes.get(k)
                 .cloned()
@@ -195,6 +219,24 @@ pub fn collect(
             );
             continue;
         }
+        let config = run.join("config.toml");
+        let identity = match config.is_file() {
+            true => {
+                let resolved = provenance::resolved_config(&config)?;
+                if let Some(short) = short_of_budget(&resolved, &evals)? {
+                    if !allow_short {
+                        tracing::warn!(
+                            "{}: {short}; left out (--allow-short keeps it)",
+                            run.display()
+                        );
+                        continue;
+                    }
+                    tracing::warn!("{}: {short}; kept (--allow-short)", run.display());
+                }
+                Some(provenance::identity(&resolved))
+            }
+            false => None,
+        };
         // A run whose last evaluation diverged is refused whichever measure the table takes.
         let final_return = measure.of(&curve);
         for (what, value) in [
@@ -217,7 +259,7 @@ pub fn collect(
         // Axes other than the algorithm, task, noise and seed (an ablation's `optimizer.gamma`, say)
         // make rows of their own.
         let mut algo = get("algo")?;
-        for (k, v) in &axes {
+        for (k, v) in axes {
             if !["algo", "env", "noise", "seed"].contains(&k.as_str()) {
                 algo.push_str(&format!(" {k}={v}"));
             }
@@ -237,9 +279,47 @@ pub fn collect(
             counted_steps,
             eval_episodes,
             seconds,
+            seed_role: record.seed_role,
+            behaviour: record.behaviour,
+            identity,
         });
     }
     Ok(out)
+}
+
+/// Why a run's last evaluation is short of the budget its config sets (`train.total_steps` in
+/// `train.unit`s; BC's `imitation.bc.iterations`), or None if it is not.
+fn short_of_budget(config: &toml::Table, evals: &Path) -> Result<Option<String>> {
+    let get = |path: &[&str]| -> Option<&toml::Value> {
+        let mut v = config.get(path[0])?;
+        for p in &path[1..] {
+            v = v.get(p)?;
+        }
+        Some(v)
+    };
+    let bc = get(&["imitation", "mode"]).and_then(|m| m.as_str()) == Some("bc");
+    let (column, wanted) = if bc {
+        ("iteration", get(&["imitation", "bc", "iterations"]))
+    } else {
+        let unit = get(&["train", "unit"]).and_then(|u| u.as_str());
+        let column = match unit {
+            Some("counted_steps") => "counted_steps",
+            _ => "env_steps",
+        };
+        (column, get(&["train", "total_steps"]))
+    };
+    let Some(wanted) = wanted.and_then(|w| w.as_integer()) else {
+        return Ok(None);
+    };
+    let Ok(rows) = aeirl_train::metrics::read_columns(evals, &[column]) else {
+        return Ok(None);
+    };
+    let reached = rows.last().map_or(0.0, |r| r[0]);
+    Ok((reached < wanted as f64).then(|| {
+        format!(
+            "its last evaluation is at {reached} {column}, short of its budget of {wanted} (a run cut short, or a truncated copy)"
+        )
+    }))
 }
 
 /// The training clock at each of `evals`' env steps: the `wall_seconds` of the last `metrics.csv`
@@ -325,13 +405,10 @@ pub fn curve_panels(runs: &[RunResult], noisy: bool) -> Vec<(String, Vec<crate::
                 .into_iter()
                 .map(|(label, steps)| crate::plot::Series {
                     label,
-                    points: steps
-                        .into_iter()
-                        .map(|(s, v)| {
-                            let (m, sd) = mean_std(&v);
-                            (s as f64, m, sd)
-                        })
-                        .collect(),
+                    points: crate::plot::std_band(steps.into_iter().map(|(s, v)| {
+                        let (m, sd) = mean_std(&v);
+                        (s as f64, m, sd)
+                    })),
                 })
                 .collect();
             (task, series)
@@ -414,15 +491,9 @@ mod tests {
             r#"{"algo": "gail", "env": "hopper", "noise": "clean", "optimizer.gamma": "0.9999", "seed": "0"}"#,
             &format!("{header}0,5,1,0\n"),
         );
-        let mut runs = collect(dir.path(), XAxis::EnvSteps, FinalMeasure::Last, false).unwrap();
+        let mut runs = collect(dir.path(), &Reading::default()).unwrap();
         // A run folder given itself is read alone.
-        let alone = collect(
-            &dir.path().join("a"),
-            XAxis::EnvSteps,
-            FinalMeasure::Last,
-            false,
-        )
-        .unwrap();
+        let alone = collect(&dir.path().join("a"), &Reading::default()).unwrap();
         assert_eq!(alone, vec![runs[0].clone()]);
         // An ablation axis names its own row.
         let ablation = runs.pop().unwrap();
@@ -444,6 +515,9 @@ mod tests {
                     counted_steps: None,
                     eval_episodes: None,
                     seconds: None,
+                    seed_role: None,
+                    behaviour: None,
+                    identity: None,
                 },
                 RunResult {
                     dir: dir.path().join("b"),
@@ -458,6 +532,9 @@ mod tests {
                     counted_steps: None,
                     eval_episodes: None,
                     seconds: None,
+                    seed_role: None,
+                    behaviour: None,
+                    identity: None,
                 },
             ]
         );
@@ -477,7 +554,11 @@ mod tests {
             ]
         );
         // These runs predate step accounting: no counted-steps curves, said plainly.
-        let err = collect(dir.path(), XAxis::CountedSteps, FinalMeasure::Last, false).unwrap_err();
+        let counted = Reading {
+            x: XAxis::CountedSteps,
+            ..Reading::default()
+        };
+        let err = collect(dir.path(), &counted).unwrap_err();
         assert!(err.to_string().contains("--x env-steps"), "{err}");
     }
     #[test]
@@ -514,7 +595,13 @@ mod tests {
         let header = "env_steps,eval/return_mean,eval/return_std,iteration\n";
         let evals = |rows: &str| std::fs::write(d.join("eval.csv"), format!("{header}{rows}"));
         evals("0,10,1,0\n1000,40,1,1\n2000,20,1,2\n").unwrap();
-        let entry = |m| collect(dir.path(), XAxis::EnvSteps, m, false).map(|r| r[0].final_return);
+        let entry = |m| collect(
+                dir.path(),
+                &Reading {
+                    measure: m,
+                    ..Reading::default()
+                },
+            ).map(|r| r[0].final_return);
         assert_eq!(entry(FinalMeasure::Best).unwrap(), 40.0);
         assert_eq!(entry(FinalMeasure::MeanOfLast(2)).unwrap(), 30.0);
         // A run whose last evaluation diverged is refused under every measure, and one whose
@@ -543,10 +630,13 @@ mod tests {
             "env_steps,loss,wall_seconds\n1024,0.5,1.5\n2048,0.4,\n3072,0.3,4\n4096,0.2,5\n",
         )
         .unwrap();
-        let by_env = collect(dir.path(), XAxis::EnvSteps, FinalMeasure::Last, false).unwrap();
+        let by_env = collect(dir.path(), &Reading::default()).unwrap();
         assert_eq!(by_env[0].seconds, Some(vec![0.0, 4.0]));
-        let by_counted =
-            collect(dir.path(), XAxis::CountedSteps, FinalMeasure::Last, false).unwrap();
+        let counted = Reading {
+            x: XAxis::CountedSteps,
+            ..Reading::default()
+        };
+        let by_counted = collect(dir.path(), &counted).unwrap();
         assert_eq!(by_env[0].curve, vec![(0, 5.0), (3072, 50.0)]);
         assert_eq!(by_counted[0].curve, vec![(0, 5.0), (1000, 50.0)]);
         assert_eq!(

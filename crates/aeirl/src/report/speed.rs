@@ -35,15 +35,12 @@ pub fn wall_curve_panels(runs: &[RunResult], noisy: bool) -> Vec<(String, Vec<Se
                 .into_iter()
                 .map(|(label, steps)| Series {
                     label,
-                    points: steps
-                        .into_values()
-                        .map(|v| {
-                            let secs: Vec<f64> = v.iter().map(|p| p.0).collect();
-                            let rets: Vec<f64> = v.iter().map(|p| p.1).collect();
-                            let (m, sd) = mean_std(&rets);
-                            (mean_std(&secs).0, m, sd)
-                        })
-                        .collect(),
+                    points: crate::plot::std_band(steps.into_values().map(|v| {
+                        let secs: Vec<f64> = v.iter().map(|p| p.0).collect();
+                        let rets: Vec<f64> = v.iter().map(|p| p.1).collect();
+                        let (m, sd) = mean_std(&rets);
+                        (mean_std(&secs).0, m, sd)
+                    })),
                 })
                 .collect();
             (task, series)
@@ -186,6 +183,9 @@ mod tests {
             counted_steps: None,
             eval_episodes: Some(10),
             seconds: seconds.map(<[f64]>::to_vec),
+            seed_role: None,
+            behaviour: None,
+            identity: None,
         }
     }
 
@@ -196,6 +196,7 @@ mod tests {
             Reference {
                 random: 0.0,
                 expert: 1000.0,
+                dataset: 1000.0,
             },
         )]);
         let runs = vec![
@@ -257,6 +258,9 @@ mod tests {
         assert_eq!(task, "hopper");
         assert_eq!(series.len(), 1, "the run without a clock has no wall curve");
         assert_eq!(series[0].label, "sac");
-        assert_eq!(series[0].points, vec![(0.0, 0.0, 0.0), (50.0, 20.0, 10.0)]);
+        assert_eq!(
+            series[0].points,
+            crate::plot::std_band([(0.0, 0.0, 0.0), (50.0, 20.0, 10.0)])
+        );
     }
 }

@@ -16,11 +16,16 @@ pub fn scaled(ret: f64, random: f64, expert: f64) -> f64 {
     (ret - random) / (expert - random)
 }
 
-/// Reference returns of a task.
+/// Reference returns of a task. Scaled scores take `random` and `expert`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Reference {
+    /// The random policy's mean return.
     pub random: f64,
+    /// The expert policy's evaluation, as the runs are evaluated (its mode, the same episodes), or
+    /// the demonstrations' mean return where they name no policy that can be loaded.
     pub expert: f64,
+    /// The demonstrations' mean episode return.
+    pub dataset: f64,
 }
 
 /// A table's cells: (algo, task) -> the final returns over seeds.
@@ -84,19 +89,28 @@ pub fn markdown(cells: &Cells, refs: &BTreeMap<String, Reference>, title: &str) 
     );
     s.push_str(&"---|".repeat(tasks.len() + 1));
     s.push('\n');
-    for (name, pick) in [("Random", 0), ("Expert", 1)] {
-        s.push_str(&format!("| {name} |"));
+    let reference_row = |name: &str, pick: fn(&Reference) -> f64, scale: Option<&str>| {
+        let mut row = format!("| {name} |");
+        let mut scaled_values = Vec::new();
         for t in &tasks {
             match refs.get(t) {
-                Some(r) => s.push_str(&format!(
-                    " {:.1} |",
-                    if pick == 0 { r.random } else { r.expert }
-                )),
-                None => s.push_str(" - |"),
+                Some(r) => {
+                    row.push_str(&format!(" {:.1} |", pick(r)));
+                    scaled_values.push(scaled(pick(r), r.random, r.expert));
+                }
+                None => row.push_str(" - |"),
             }
         }
-        s.push_str(&format!(" {} |\n", if pick == 0 { "0" } else { "1" }));
-    }
+        let average = scaled_values.iter().sum::<f64>() / scaled_values.len().max(1) as f64;
+        match scale {
+            Some(fixed) => row.push_str(&format!(" {fixed} |\n")),
+            None => row.push_str(&format!(" {average:.3} |\n")),
+        }
+        row
+    };
+    s.push_str(&reference_row("Random", |r| r.random, Some("0")));
+    s.push_str(&reference_row("Expert", |r| r.expert, Some("1")));
+    s.push_str(&reference_row("Expert's dataset", |r| r.dataset, None));
     for a in &algos {
         s.push_str(&format!("| {a} |"));
         for t in &tasks {
@@ -140,7 +154,9 @@ pub fn csv_rows(cells: &Cells, refs: &BTreeMap<String, Reference>, setting: &str
         .collect()
 }
 
-/// Random-policy and demonstration returns of a task, from its config layers.
+/// A task's reference returns, from its config layers: the random policy's (10 episodes, seeds
+/// 0..9), the expert policy's that the demonstrations name, evaluated as the runs are (its mode,
+/// `train.eval_episodes` episodes from [`aeirl_train::EVAL_SEED`]), and the demonstrations' mean.
 pub fn reference(task: &str) -> Result<Reference> {
     use aeirl_core::RandomPolicy;
     use aeirl_core::rollout::collect as rollout;
@@ -158,9 +174,36 @@ pub fn reference(task: &str) -> Result<Reference> {
         .imitation
         .demonstrations(&spec, &args.config_dir(), config.seed)
         .with_context(|| format!("the expert reference of {task}"))?;
+    let dataset = mean_std(&data.episode_returns()).0;
+    // The policy the demonstrations name (`metadata/policy`, a path under the project folder).
+    let root = args.config_dir().parent().map(Path::to_path_buf);
+    let policy = root
+        .map(|r| r.join(&data.metadata.policy))
+        .filter(|p| !data.metadata.policy.is_empty() && p.exists());
+    let expert = match policy {
+        Some(path) => {
+            let (_, mut learner) = aeirl_train::load_policy(&path)
+                .with_context(|| format!("the expert policy of {task}"))?;
+            let returns = aeirl_core::sampler::evaluate(
+                env.as_mut(),
+                learner.policy(),
+                config.train.eval_episodes,
+                aeirl_train::EVAL_SEED,
+            );
+            mean_std(&returns).0
+        }
+        None => {
+            tracing::warn!(
+                "{task}: the demonstrations name no expert policy that can be loaded (`{}`); the expert's return is their mean",
+                data.metadata.policy
+            );
+            dataset
+        }
+    };
     Ok(Reference {
         random: mean_std(&random.metadata.episode_returns).0,
-        expert: mean_std(&data.episode_returns()).0,
+        expert,
+        dataset,
     })
 }
 
@@ -273,6 +316,7 @@ mod tests {
                 Reference {
                     random: 0.0,
                     expert: 100.0,
+                    dataset: 90.0,
                 },
             ),
             (
@@ -280,6 +324,7 @@ mod tests {
                 Reference {
                     random: -10.0,
                     expert: 10.0,
+                    dataset: 10.0,
                 },
             ),
         ]);
@@ -299,6 +344,9 @@ mod tests {
             "{md}"
         );
         assert!(md.contains("| Random | 0.0 | -10.0 | 0 |"), "{md}");
+        assert!(md.contains("| Expert | 100.0 | 10.0 | 1 |"), "{md}");
+        // (0.9 + 1.0) / 2
+        assert!(md.contains("| Expert's dataset | 90.0 | 10.0 | 0.950 |"), "{md}");
     }
     #[test]
     fn the_papers_own_averages_come_out_of_its_tables() {

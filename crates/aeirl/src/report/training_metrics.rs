@@ -214,6 +214,9 @@ mod tests {
             counted_steps: None,
             eval_episodes: None,
             seconds: None,
+            seed_role: None,
+            behaviour: None,
+            identity: None,
         }
     }
 

@@ -3,6 +3,7 @@
 //! `--emit slurm`, a Slurm job-array script with one array task per run.
 //!
 //! ```toml
+//! seed_role = "tuning"              # or "evaluation" (seeds 10-19 only): what the seeds are for
 //! [grid]
 //! algo = ["aeirl", "gail"]          # configs/algo/<name>.toml
 //! env = ["hopper", "swimmer"]       # configs/env/<name>.toml
@@ -16,8 +17,10 @@
 //!
 //! Each run gets `<out_dir>/<name>/` with `requested.toml` (its fully resolved config, which is all the
 //! worker command reads), the run's own `config.toml`, `metrics.csv`, `eval.csv`, checkpoints and
-//! `log.txt`. A run with a `done` marker is skipped; one with a checkpoint and no marker is resumed (its
-//! log appended to).
+//! `log.txt`, and `run.json` (its axis values and provenance: the seed role, the method, the config id
+//! and the behaviour version; see [`crate::provenance`]). A run with a `done` marker is skipped; one
+//! with a checkpoint and no marker is resumed (its log appended to); either is refused if its
+//! `run.json` says it was made as another run (another method, config or behaviour version).
 
 mod grid;
 mod runner;
@@ -29,6 +32,7 @@ pub use runner::summarize;
 use runner::{execute, prepare, resolve};
 use slurm::emit_slurm;
 
+use crate::provenance::SeedRole;
 use anyhow::{Context, Result, ensure};
 use clap::{Args, ValueEnum};
 use serde::Deserialize;
@@ -95,6 +99,9 @@ pub enum Emit {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct SweepFile {
+    /// What the sweep's seeds are for: `tuning` (choosing settings; any seed outside 10-19) or
+    /// `evaluation` (the quoted tables; seeds 10-19 only).
+    seed_role: Option<SeedRole>,
     /// Where the run folders go (default: `runs/sweeps/<file stem>`).
     out_dir: Option<PathBuf>,
     /// Where each finished run's summary (resolved config, evaluation and metrics CSVs, log; no
@@ -118,6 +125,7 @@ struct SweepFile {
 /// A sweep, read: where its runs go, where their summaries go, and the runs.
 pub struct Sweep {
     pub out_dir: PathBuf,
+    pub seed_role: SeedRole,
     pub summaries: Option<Summaries>,
     pub runs: Vec<RunSpec>,
 }
@@ -146,6 +154,12 @@ pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
         .with_context(|| format!("cannot read sweep file {}", file.display()))?;
     let sweep: SweepFile =
         toml::from_str(&text).with_context(|| format!("{} is not a sweep file", file.display()))?;
+    let Some(seed_role) = sweep.seed_role else {
+        anyhow::bail!(
+            "sweep file {}: no `seed_role`: say what its seeds are for, `seed_role = \"tuning\"` (choosing settings: any seed outside 10-19, e.g. 100-109) or `seed_role = \"evaluation\"` (the quoted tables: seeds 10-19 only)",
+            file.display()
+        );
+    };
     let mut runs = expand(&sweep.grid, &sweep.set)
         .with_context(|| format!("sweep file {}", file.display()))?;
     let stem = file.file_stem().unwrap_or_default().to_string_lossy();
@@ -168,6 +182,7 @@ pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
     }
     Ok(Sweep {
         out_dir: out,
+        seed_role,
         summaries: sweep.summaries.map(|dir| Summaries {
             dir,
             checkpoint: sweep.summary_checkpoint,
@@ -181,6 +196,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     ensure!(args.jobs >= 1, "--jobs must be at least 1");
     let Sweep {
         out_dir: out,
+        seed_role,
         summaries,
         runs,
     } = load(&args.config, args.config_dir.as_deref())?;
@@ -188,7 +204,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     if args.dry_run {
         for r in &runs {
-            resolve(r)?;
+            resolve(r, seed_role)?;
             println!("{}", r.name);
         }
         println!("{} runs into {}", runs.len(), out.display());
@@ -199,7 +215,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let mut prepared = Vec::with_capacity(runs.len());
     for r in &runs {
         let dir = out.join(&r.name);
-        prepared.push((r.name.clone(), dir.clone(), prepare(r, &dir)?));
+        prepared.push((r.name.clone(), dir.clone(), prepare(r, &dir, seed_role)?));
     }
     match args.emit {
         Some(Emit::Slurm) => emit_slurm(&out, &args.config, &prepared, summaries.as_ref()),
@@ -253,6 +269,7 @@ mod tests {
         std::fs::write(
             &file,
             concat!(
+                "seed_role = \"tuning\"\n",
                 "configs = [\"profile/budget.toml\"]\n",
                 "[grid]\nalgo = [\"gail\"]\nnoise = [\"paper\"]\n",
                 "profile = [\"none\", \"authors\"]\nseed = [0]\n",

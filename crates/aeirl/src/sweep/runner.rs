@@ -2,12 +2,14 @@
 //! `--jobs` at once, finished runs summarised.
 
 use super::{RunSpec, SUMMARY_FILES, Summaries};
+use crate::provenance::{self, RunRecord, SeedRole};
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 
-/// The run's resolved config, checked as its worker will check it.
-pub(super) fn resolve(run: &RunSpec) -> Result<aeirl_core::config::RunConfig> {
+/// The run's resolved config, checked as its worker will check it, and its seed as the sweep's
+/// seed role allows.
+pub(super) fn resolve(run: &RunSpec, role: SeedRole) -> Result<aeirl_core::config::RunConfig> {
     let config = run
         .layers
         .load()
@@ -15,21 +17,64 @@ pub(super) fn resolve(run: &RunSpec) -> Result<aeirl_core::config::RunConfig> {
     config
         .validate_imitation()
         .with_context(|| format!("run {}", run.name))?;
+    role.check(config.seed)
+        .with_context(|| format!("run {}", run.name))?;
     Ok(config)
 }
 
-/// Writes the run's resolved config into its folder; returns the worker's `aeirl` arguments.
-pub(super) fn prepare(run: &RunSpec, dir: &Path) -> Result<Vec<String>> {
-    let config = resolve(run)?;
+/// The method a run is made from: its algorithm file and the profile and sweep-wide config files
+/// layered over it (`gail+aeirl-schedule`); noise files are data, not method.
+fn method(run: &RunSpec) -> String {
+    let mut name = run.layers.algo.clone().unwrap_or_else(|| "base".into());
+    for file in &run.layers.configs {
+        let under_noise = file
+            .parent()
+            .and_then(Path::file_name)
+            .is_some_and(|p| p == "noise");
+        if !under_noise && let Some(stem) = file.file_stem() {
+            name.push('+');
+            name.push_str(&stem.to_string_lossy());
+        }
+    }
+    name
+}
+
+/// The run's `run.json`: its axes and provenance.
+fn record(run: &RunSpec, config: &aeirl_core::config::RunConfig, role: SeedRole) -> Result<RunRecord> {
+    let table: toml::Table = toml::from_str(&aeirl_core::config::to_toml(config)?)?;
+    Ok(RunRecord {
+        axes: run.axes.iter().cloned().collect(),
+        seed_role: Some(role),
+        method: Some(method(run)),
+        config_id: Some(provenance::config_id(&provenance::identity(&table))),
+        behaviour: Some(aeirl_core::BEHAVIOUR_VERSION),
+    })
+}
+
+/// Writes the run's resolved config and `run.json` into its folder; returns the worker's `aeirl`
+/// arguments. A folder that holds a started or finished run made as another run (another method,
+/// config, seed role or behaviour version) is refused, so that no run is resumed or counted under
+/// a provenance it does not have.
+pub(super) fn prepare(run: &RunSpec, dir: &Path, role: SeedRole) -> Result<Vec<String>> {
+    let config = resolve(run, role)?;
+    let record = record(run, &config, role)?;
+    let started = is_done(dir) || aeirl_train::RunDir::new(dir).has_saved_state()?;
+    if started && dir.join("run.json").is_file() {
+        let before = RunRecord::read(dir)?;
+        let differences = record.differences(&before);
+        if !differences.is_empty() {
+            bail!(
+                "run {}: {} holds a run made as another one (now vs then: {}); move that folder away to run it anew",
+                run.name,
+                dir.display(),
+                differences.join("; ")
+            );
+        }
+    }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let requested = dir.join("requested.toml");
     std::fs::write(&requested, aeirl_core::config::to_toml(&config)?)?;
-    let axes: serde_json::Map<String, serde_json::Value> = run
-        .axes
-        .iter()
-        .map(|(k, v)| (k.clone(), serde_json::Value::String(v.clone())))
-        .collect();
-    std::fs::write(dir.join("run.json"), serde_json::to_string_pretty(&axes)?)?;
+    std::fs::write(dir.join("run.json"), record.to_json(&run.axes)?)?;
     let mut args = vec![
         "train".to_string(),
         "--config".to_string(),
