@@ -90,7 +90,10 @@ fn a_sweep_runs_skips_and_resumes() {
     assert_eq!(s1["method"], "gail");
     assert_eq!(s1["behaviour"], aeirl_core::BEHAVIOUR_VERSION.to_string());
     let id = s1["config_id"].as_str().unwrap();
-    assert!(id.len() == 8 && id.chars().all(|c| c.is_ascii_hexdigit()), "{id}");
+    assert!(
+        id.len() == 8 && id.chars().all(|c| c.is_ascii_hexdigit()),
+        "{id}"
+    );
     assert_eq!(s0["config_id"], s1["config_id"]);
     assert_ne!(bc["config_id"], s1["config_id"]);
 

@@ -439,7 +439,11 @@ mod tests {
         vec![
             Series {
                 label: "aeirl".into(),
-                points: std_band(vec![(0.0, 0.0, 0.0), (5e5, 2000.0, 300.0), (1e6, 3000.0, 200.0)]),
+                points: std_band(vec![
+                    (0.0, 0.0, 0.0),
+                    (5e5, 2000.0, 300.0),
+                    (1e6, 3000.0, 200.0),
+                ]),
             },
             Series {
                 label: "gail".into(),
@@ -508,7 +512,11 @@ mod tests {
         let s = vec![
             Series {
                 label: "on-policy".into(),
-                points: std_band(vec![(0.0, 900.0, 0.0), (3.0, 1000.0, 5.0), (300.0, 3000.0, 50.0)]),
+                points: std_band(vec![
+                    (0.0, 900.0, 0.0),
+                    (3.0, 1000.0, 5.0),
+                    (300.0, 3000.0, 50.0),
+                ]),
             },
             Series {
                 label: "off-policy".into(),

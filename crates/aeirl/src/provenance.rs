@@ -98,13 +98,14 @@ impl RunRecord {
             match key.as_str() {
                 "seed_role" => {
                     record.seed_role = Some(
-                        serde_json::from_value(serde_json::Value::String(text.clone()))
-                            .map_err(|_| {
+                        serde_json::from_value(serde_json::Value::String(text.clone())).map_err(
+                            |_| {
                                 anyhow::anyhow!(
                                     "{}: seed_role `{text}` is not `tuning` or `evaluation`",
                                     file.display()
                                 )
-                            })?,
+                            },
+                        )?,
                     )
                 }
                 "method" => record.method = Some(text),

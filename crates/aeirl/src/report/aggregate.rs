@@ -114,10 +114,7 @@ pub fn probability_of_improvement(x: &Scores, y: &Scores) -> f64 {
 
 /// The IQM at each point of runs' curves (`scores[task][run][point]`, every run the same points).
 pub fn iqm_curve(scores: &[Vec<Vec<f64>>]) -> Vec<f64> {
-    let points = scores
-        .first()
-        .and_then(|t| t.first())
-        .map_or(0, Vec::len);
+    let points = scores.first().and_then(|t| t.first()).map_or(0, Vec::len);
     (0..points)
         .map(|k| {
             let at: Vec<Vec<f64>> = scores
@@ -167,11 +164,7 @@ pub fn percentile(sorted: &[f64], q: f64) -> f64 {
 
 /// Point estimates of `statistic` (a vector of values) with their 95% percentile intervals over
 /// `reps` resamples drawn by `draw`.
-fn intervals(
-    point: Vec<f64>,
-    reps: usize,
-    mut draw: impl FnMut() -> Vec<f64>,
-) -> Vec<Estimate> {
+fn intervals(point: Vec<f64>, reps: usize, mut draw: impl FnMut() -> Vec<f64>) -> Vec<Estimate> {
     let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(reps); point.len()];
     for _ in 0..reps {
         for (c, v) in columns.iter_mut().zip(draw()) {
@@ -236,7 +229,10 @@ mod tests {
         // task 1: pairs (1>1 half, 1>0, 2>1, 2>0) = 3.5/4; task 2: a tie, 0.5
         assert!((probability_of_improvement(&x, &y) - (3.5 / 4.0 + 0.5) / 2.0).abs() < 1e-12);
         assert!((probability_of_improvement(&x, &x) - 0.5).abs() < 1e-12);
-        assert_eq!(profile(&s, &[0.0, 0.6, 2.0]), vec![7.0 / 8.0, 3.0 / 8.0, 0.0]);
+        assert_eq!(
+            profile(&s, &[0.0, 0.6, 2.0]),
+            vec![7.0 / 8.0, 3.0 / 8.0, 0.0]
+        );
         let sorted = [1.0, 2.0, 3.0, 4.0, 5.0];
         assert_eq!(percentile(&sorted, 50.0), 3.0);
         assert!((percentile(&sorted, 2.5) - 1.1).abs() < 1e-12);
@@ -245,7 +241,11 @@ mod tests {
     #[test]
     fn intervals_cover_the_point_and_repeat_exactly() {
         let s: Vec<Vec<f64>> = (0..3)
-            .map(|t| (0..10).map(|r| ((t * 10 + r) as f64 * 0.37).sin()).collect())
+            .map(|t| {
+                (0..10)
+                    .map(|r| ((t * 10 + r) as f64 * 0.37).sin())
+                    .collect()
+            })
             .collect();
         let a = bootstrap(&s, aggregates, 500, &mut generator("x"));
         let b = bootstrap(&s, aggregates, 500, &mut generator("x"));

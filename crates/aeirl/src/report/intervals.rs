@@ -106,7 +106,10 @@ pub fn section(runs: &[RunResult], refs: &BTreeMap<String, Reference>, opts: &Op
     };
     for (noisy, setting) in [(false, "clean"), (true, "noisy")] {
         let mut methods: BTreeMap<String, ByTask> = BTreeMap::new();
-        for r in runs.iter().filter(|r| r.noisy == noisy && refs.contains_key(&r.task)) {
+        for r in runs
+            .iter()
+            .filter(|r| r.noisy == noisy && refs.contains_key(&r.task))
+        {
             methods
                 .entry(r.algo.clone())
                 .or_default()
@@ -133,10 +136,7 @@ pub fn section(runs: &[RunResult], refs: &BTreeMap<String, Reference>, opts: &Op
             let tasks_of = |by_task: &ByTask| -> Option<Vec<String>> {
                 match group {
                     None => Some(by_task.keys().cloned().collect()),
-                    Some(g) => g
-                        .iter()
-                        .all(|t| by_task.contains_key(t))
-                        .then(|| g.clone()),
+                    Some(g) => g.iter().all(|t| by_task.contains_key(t)).then(|| g.clone()),
                 }
             };
             let members: Vec<(&String, &ByTask, Vec<String>)> = methods
@@ -178,7 +178,11 @@ pub fn section(runs: &[RunResult], refs: &BTreeMap<String, Reference>, opts: &Op
                 out.markdown.push_str(&format!(
                     "| {method} | {} | {runs_n} | {} |\n",
                     tasks.len(),
-                    estimates.iter().map(interval).collect::<Vec<_>>().join(" | ")
+                    estimates
+                        .iter()
+                        .map(interval)
+                        .collect::<Vec<_>>()
+                        .join(" | ")
                 ));
                 let taus = taus();
                 let profile = aggregate::bootstrap(
@@ -238,11 +242,8 @@ pub fn section(runs: &[RunResult], refs: &BTreeMap<String, Reference>, opts: &Op
                             out.markdown.push_str(" - |");
                             continue;
                         }
-                        let both: Vec<String> = tx
-                            .iter()
-                            .filter(|t| ty.contains(t))
-                            .cloned()
-                            .collect();
+                        let both: Vec<String> =
+                            tx.iter().filter(|t| ty.contains(t)).cloned().collect();
                         if both.is_empty() {
                             out.markdown.push_str(" no common task |");
                             continue;
@@ -252,9 +253,7 @@ pub fn section(runs: &[RunResult], refs: &BTreeMap<String, Reference>, opts: &Op
                             &sx,
                             &sy,
                             opts.reps,
-                            &mut aggregate::generator(&format!(
-                                "{setting}/{group_name}/{x}>{y}"
-                            )),
+                            &mut aggregate::generator(&format!("{setting}/{group_name}/{x}>{y}")),
                         );
                         let count = |s: &Vec<Vec<f64>>| s.iter().map(Vec::len).sum::<usize>();
                         out.improvement.push(format!(
@@ -286,9 +285,8 @@ pub fn section(runs: &[RunResult], refs: &BTreeMap<String, Reference>, opts: &Op
                 "fraction of runs with score > tau",
             ),
         ));
-        let mut figures_md = format!(
-            "![performance profiles, {setting} demonstrations]({profile_file})\n\n"
-        );
+        let mut figures_md =
+            format!("![performance profiles, {setting} demonstrations]({profile_file})\n\n");
         if !curve_panels.is_empty() {
             let file = format!("iqm-curves-{setting}.png");
             out.figures.push((

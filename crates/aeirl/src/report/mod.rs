@@ -17,7 +17,7 @@
 //! as CSV), the tables, the curves, every figure and summary table under
 //! `<out>/analysis/` (from `aeirl analyze`), and `<out>/discussion.md`, the hand-written part.
 
-mod aggregate;
+pub mod aggregate;
 mod command;
 mod intervals;
 mod pools;

@@ -197,13 +197,25 @@ mod tests {
         assert!(check(&ok, &[]).is_ok());
         // A key task files set may differ across tasks (seeds 10 and 11 are Hopper and Ant), not
         // within one task.
-        let warm = |w: u32| format!("[imitation]\nd_steps = 10\n[imitation.bc]\nwarm_start = {w}\n");
-        let tasks = [run("aeirl", 10, eval, &warm(0)), run("aeirl", 11, eval, &warm(10))];
+        let warm =
+            |w: u32| format!("[imitation]\nd_steps = 10\n[imitation.bc]\nwarm_start = {w}\n");
+        let tasks = [
+            run("aeirl", 10, eval, &warm(0)),
+            run("aeirl", 11, eval, &warm(10)),
+        ];
         let keys = BTreeSet::from(["imitation.bc.warm_start".to_string()]);
         assert!(super::check(&tasks, &keys, &[]).is_ok());
-        let same_task = [run("aeirl", 10, eval, &warm(0)), run("aeirl", 12, eval, &warm(10))];
-        let e = super::check(&same_task, &keys, &[]).unwrap_err().to_string();
-        assert!(e.contains("`imitation.bc.warm_start` (0 in runs/aeirl-s10, 10 in runs/aeirl-s12)"), "{e}");
+        let same_task = [
+            run("aeirl", 10, eval, &warm(0)),
+            run("aeirl", 12, eval, &warm(10)),
+        ];
+        let e = super::check(&same_task, &keys, &[])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`imitation.bc.warm_start` (0 in runs/aeirl-s10, 10 in runs/aeirl-s12)"),
+            "{e}"
+        );
         // The paper's schedule and the shipped one under one name.
         let mixed = [
             run("aeirl", 10, eval, d10),
@@ -220,7 +232,10 @@ mod tests {
         // Evaluation seeds with tuning seeds (a run from before roles counts as tuning).
         let roles = [run("gail", 10, eval, d10), run("gail", 0, None, d10)];
         let e = check(&roles, &[]).unwrap_err().to_string();
-        assert!(e.contains("pools evaluation-seed runs (e.g. runs/gail-s10)"), "{e}");
+        assert!(
+            e.contains("pools evaluation-seed runs (e.g. runs/gail-s10)"),
+            "{e}"
+        );
         // Different behaviour versions.
         let mut old = run("bc", 12, eval, d10);
         old.behaviour = Some(0);
@@ -233,7 +248,10 @@ mod tests {
     #[test]
     fn tables_say_which_seeds_they_hold() {
         let set = |v: &[u64]| v.iter().copied().collect::<BTreeSet<u64>>();
-        assert_eq!(seed_list(&set(&[10, 11, 12, 13, 14, 15, 16, 17, 18, 19])), "10-19");
+        assert_eq!(
+            seed_list(&set(&[10, 11, 12, 13, 14, 15, 16, 17, 18, 19])),
+            "10-19"
+        );
         assert_eq!(seed_list(&set(&[0, 1, 2, 4])), "0-2, 4");
         let eval = Some(SeedRole::Evaluation);
         let runs: Vec<RunResult> = (10..20)

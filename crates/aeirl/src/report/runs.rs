@@ -595,13 +595,16 @@ mod tests {
         let header = "env_steps,eval/return_mean,eval/return_std,iteration\n";
         let evals = |rows: &str| std::fs::write(d.join("eval.csv"), format!("{header}{rows}"));
         evals("0,10,1,0\n1000,40,1,1\n2000,20,1,2\n").unwrap();
-        let entry = |m| collect(
+        let entry = |m| {
+            collect(
                 dir.path(),
                 &Reading {
                     measure: m,
                     ..Reading::default()
                 },
-            ).map(|r| r[0].final_return);
+            )
+            .map(|r| r[0].final_return)
+        };
         assert_eq!(entry(FinalMeasure::Best).unwrap(), 40.0);
         assert_eq!(entry(FinalMeasure::MeanOfLast(2)).unwrap(), 30.0);
         // A run whose last evaluation diverged is refused under every measure, and one whose

@@ -346,7 +346,10 @@ mod tests {
         assert!(md.contains("| Random | 0.0 | -10.0 | 0 |"), "{md}");
         assert!(md.contains("| Expert | 100.0 | 10.0 | 1 |"), "{md}");
         // (0.9 + 1.0) / 2
-        assert!(md.contains("| Expert's dataset | 90.0 | 10.0 | 0.950 |"), "{md}");
+        assert!(
+            md.contains("| Expert's dataset | 90.0 | 10.0 | 0.950 |"),
+            "{md}"
+        );
     }
     #[test]
     fn the_papers_own_averages_come_out_of_its_tables() {

@@ -40,7 +40,11 @@ fn method(run: &RunSpec) -> String {
 }
 
 /// The run's `run.json`: its axes and provenance.
-fn record(run: &RunSpec, config: &aeirl_core::config::RunConfig, role: SeedRole) -> Result<RunRecord> {
+fn record(
+    run: &RunSpec,
+    config: &aeirl_core::config::RunConfig,
+    role: SeedRole,
+) -> Result<RunRecord> {
     let table: toml::Table = toml::from_str(&aeirl_core::config::to_toml(config)?)?;
     Ok(RunRecord {
         axes: run.axes.iter().cloned().collect(),
