@@ -101,7 +101,7 @@ pub enum Emit {
 struct SweepFile {
     /// What the sweep's seeds are for: `tuning` (choosing settings; any seed outside 10-19) or
     /// `evaluation` (the quoted tables; seeds 10-19 only).
-    seed_role: Option<SeedRole>,
+    seed_role: Option<String>,
     /// Where the run folders go (default: `runs/sweeps/<file stem>`).
     out_dir: Option<PathBuf>,
     /// Where each finished run's summary (resolved config, evaluation and metrics CSVs, log; no
@@ -152,9 +152,27 @@ pub const SUMMARY_FILES: [&str; 7] = [
 pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
     let text = std::fs::read_to_string(file)
         .with_context(|| format!("cannot read sweep file {}", file.display()))?;
-    let sweep: SweepFile =
-        toml::from_str(&text).with_context(|| format!("{} is not a sweep file", file.display()))?;
-    let Some(seed_role) = sweep.seed_role else {
+    let sweep: SweepFile = toml::from_str(&text).map_err(|e| {
+        let line = e
+            .span()
+            .map(|s| format!(" (line {})", text[..s.start].matches('\n').count() + 1))
+            .unwrap_or_default();
+        anyhow::anyhow!(
+            "{} is not a sweep file{line}: {}",
+            file.display(),
+            e.message().trim()
+        )
+    })?;
+    let seed_role = match sweep.seed_role.as_deref() {
+        Some("tuning") => Some(SeedRole::Tuning),
+        Some("evaluation") => Some(SeedRole::Evaluation),
+        Some(other) => anyhow::bail!(
+            "sweep file {}: seed_role `{other}` is neither `tuning` nor `evaluation`",
+            file.display()
+        ),
+        None => None,
+    };
+    let Some(seed_role) = seed_role else {
         anyhow::bail!(
             "sweep file {}: no `seed_role`: say what its seeds are for, `seed_role = \"tuning\"` (choosing settings: any seed outside 10-19, e.g. 100-109) or `seed_role = \"evaluation\"` (the quoted tables: seeds 10-19 only)",
             file.display()
