@@ -31,6 +31,20 @@ pub struct Section {
     pub improvement: Vec<String>,
     /// (file name, figure)
     pub figures: Vec<(String, Figure)>,
+    /// Every IQM estimate, for the README's results block.
+    pub iqms: Vec<Iqm>,
+}
+
+/// One method's IQM in one setting over one task group.
+#[derive(Clone, Debug)]
+pub struct Iqm {
+    pub noisy: bool,
+    /// None: the method's own tasks; else the index of its `--task-group`.
+    pub group: Option<usize>,
+    pub method: String,
+    pub tasks: Vec<String>,
+    pub runs: usize,
+    pub estimate: Estimate,
 }
 
 /// A method's runs by task, in seed order.
@@ -103,6 +117,7 @@ pub fn section(runs: &[RunResult], refs: &BTreeMap<String, Reference>, opts: &Op
         aggregates: Vec::new(),
         improvement: Vec::new(),
         figures: Vec::new(),
+        iqms: Vec::new(),
     };
     for (noisy, setting) in [(false, "clean"), (true, "noisy")] {
         let mut methods: BTreeMap<String, ByTask> = BTreeMap::new();
@@ -126,13 +141,19 @@ pub fn section(runs: &[RunResult], refs: &BTreeMap<String, Reference>, opts: &Op
             }
         }
         // None: each method's own tasks.
-        let mut groups: Vec<Option<Vec<String>>> = vec![None];
-        groups.extend(opts.groups.iter().cloned().map(Some));
+        let mut groups: Vec<(Option<usize>, Option<Vec<String>>)> = vec![(None, None)];
+        groups.extend(
+            opts.groups
+                .iter()
+                .cloned()
+                .enumerate()
+                .map(|(i, g)| (Some(i), Some(g))),
+        );
         out.markdown
             .push_str(&format!("### {setting} demonstrations\n\n"));
         let mut profile_panels = Vec::new();
         let mut curve_panels = Vec::new();
-        for group in &groups {
+        for (group_index, group) in &groups {
             let tasks_of = |by_task: &ByTask| -> Option<Vec<String>> {
                 match group {
                     None => Some(by_task.keys().cloned().collect()),
@@ -168,6 +189,14 @@ pub fn section(runs: &[RunResult], refs: &BTreeMap<String, Reference>, opts: &Op
                     opts.reps,
                     &mut aggregate::generator(&format!("{label}/aggregates")),
                 );
+                out.iqms.push(Iqm {
+                    noisy,
+                    group: *group_index,
+                    method: (*method).clone(),
+                    tasks: tasks.clone(),
+                    runs: runs_n,
+                    estimate: estimates[0],
+                });
                 let task_text = tasks.join(" ");
                 for (metric, e) in METRICS.iter().zip(&estimates) {
                     out.aggregates.push(format!(

@@ -22,6 +22,7 @@ mod command;
 mod intervals;
 mod pools;
 mod readme;
+pub mod readme_block;
 mod runs;
 mod speed;
 mod tables;
@@ -41,7 +42,7 @@ pub use tables::{
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct ReportArgs {
@@ -105,6 +106,16 @@ pub struct ReportArgs {
     /// repeatable.
     #[arg(long, value_name = "TASKS", value_parser = intervals::parse_group)]
     pub task_group: Vec<Vec<String>>,
+    /// A Markdown file (a README) whose results block (see `report::readme_block`) is replaced by
+    /// this report's: per method, its seeds and tasks, the IQM clean and noisy with intervals (over
+    /// the first `--task-group`, or each method's tasks), and Hopper's time to `--target`.
+    #[arg(long, value_name = "FILE")]
+    pub readme: Option<PathBuf>,
+    /// Take the random, expert and dataset returns from this `references.csv` (a report's own)
+    /// instead of computing them: regenerating a report from committed summaries then needs no
+    /// environment rollouts or datasets. A task missing from it is an error.
+    #[arg(long, value_name = "FILE")]
+    pub references: Option<PathBuf>,
     /// The env steps at the end of each run that `--metric` averages over.
     #[arg(long, value_name = "ENV_STEPS", default_value_t = training_metrics::WINDOW)]
     pub metric_window: u64,
@@ -147,6 +158,61 @@ fn command_line() -> String {
     format!("aeirl {}", command::braced(&args).join(" "))
 }
 
+/// The command line without the options that say where its outputs go (`--out`, `--readme`): what
+/// a results block records, so that running it again elsewhere writes the same block.
+fn block_command() -> String {
+    let mut args = Vec::new();
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--out" | "--readme" => {
+                it.next();
+            }
+            s if s.starts_with("--out=") || s.starts_with("--readme=") => {}
+            _ => args.push(a),
+        }
+    }
+    format!("aeirl {}", command::braced(&args).join(" "))
+}
+
+/// A report's `references.csv` (`task,random,expert,expert_dataset`).
+fn read_references(file: &Path) -> Result<BTreeMap<String, Reference>> {
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
+    let mut lines = text.lines();
+    if lines.next().map(str::trim) != Some("task,random,expert,expert_dataset") {
+        bail!(
+            "{}: expected the header task,random,expert,expert_dataset (a report's references.csv)",
+            file.display()
+        );
+    }
+    let mut out = BTreeMap::new();
+    for (i, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let num = |k: usize| {
+            f.get(k)
+                .and_then(|v| v.parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+        };
+        let (Some(random), Some(expert), Some(dataset)) = (num(1), num(2), num(3)) else {
+            bail!(
+                "{} line {}: expected task,random,expert,expert_dataset with finite numbers",
+                file.display(),
+                i + 2
+            );
+        };
+        out.insert(
+            f[0].to_string(),
+            Reference {
+                random,
+                expert,
+                dataset,
+            },
+        );
+    }
+    Ok(out)
+}
+
 pub fn run(args: &ReportArgs) -> Result<()> {
     crate::link_plugins();
     let reading = Reading {
@@ -183,10 +249,27 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         )?)
     };
     let paper = args.paper.as_deref().map(read_paper).transpose()?;
+    let given = args
+        .references
+        .as_deref()
+        .map(read_references)
+        .transpose()?;
     let mut refs = BTreeMap::new();
     for task in runs.iter().map(|r| r.task.clone()) {
         if !refs.contains_key(&task) {
-            refs.insert(task.clone(), reference(&task)?);
+            let r = match &given {
+                Some(given) => *given.get(&task).with_context(|| {
+                    format!(
+                        "{} has no row for {task}",
+                        args.references
+                            .as_deref()
+                            .unwrap_or(Path::new(""))
+                            .display()
+                    )
+                })?,
+                None => reference(&task)?,
+            };
+            refs.insert(task.clone(), r);
         }
     }
     let out = args
@@ -360,6 +443,24 @@ pub fn run(args: &ReportArgs) -> Result<()> {
             args.metric_window,
         ));
         written.push("training-metrics.csv");
+    }
+    if let Some(file) = &args.readme {
+        let mut seeds = pools::seed_labels(&runs, true);
+        seeds.extend(pools::seed_labels(&runs, false));
+        let block = readme_block::block(&readme_block::Inputs {
+            command: &block_command(),
+            iqms: &aggregates.iqms,
+            group: (!args.task_group.is_empty()).then_some(0),
+            seeds: &seeds,
+            hopper: &reach_cells(&runs, &refs, false, args.target),
+            target: args.target,
+            paper: paper.as_ref(),
+        });
+        let text = std::fs::read_to_string(file)
+            .with_context(|| format!("cannot read {}", file.display()))?;
+        let new =
+            readme_block::replace(&text, &block).with_context(|| format!("{}", file.display()))?;
+        std::fs::write(file, new).with_context(|| format!("cannot write {}", file.display()))?;
     }
     let analysis = analyses(&out)?;
     if !analysis.is_empty() {

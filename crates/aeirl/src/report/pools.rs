@@ -224,7 +224,7 @@ mod tests {
         let e = check(&mixed, &[]).unwrap_err().to_string();
         assert!(
             e.contains("row `aeirl`")
-                && e.contains("`imitation.d_steps` (10 in runs/aeirl-s10, 1 in runs/aeirl-s11)")
+                && e.contains("`imitation.d_steps` (1 in runs/aeirl-s11, 10 in runs/aeirl-s10)")
                 && e.contains("--pool-despite KEY for each of imitation.d_steps"),
             "{e}"
         );
