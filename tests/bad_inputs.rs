@@ -344,6 +344,38 @@ fn report_refuses_a_malformed_paper_file_and_nan_returns_and_warns_about_skipped
         "rename without =",
     );
     assert!(line.contains("FROM=TO"), "{line}");
+    // Two runs of one row whose configs differ beyond task, data, noise and seed are two methods.
+    write_run("gail-hopper-clean-s1", "120");
+    for (seed, d_steps) in [(0, 1), (1, 10)] {
+        std::fs::write(
+            runs.join(format!("gail-hopper-clean-s{seed}/config.toml")),
+            format!("seed = {seed}\n[imitation]\nd_steps = {d_steps}\n"),
+        )
+        .unwrap();
+    }
+    let line = clean_error(
+        &aeirl(&["report", "runs", "--out", "out"], dir.path()),
+        "mixed pool",
+    );
+    assert!(
+        line.contains("row `gail` pools runs whose configs differ")
+            && line.contains("`imitation.d_steps` (1 in ")
+            && line.contains("--pool-despite"),
+        "{line}"
+    );
+    let o = aeirl(
+        &[
+            "report",
+            "runs",
+            "--out",
+            "out",
+            "--pool-despite",
+            "imitation.d_steps",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::remove_dir_all(runs.join("gail-hopper-clean-s1")).unwrap();
     // --final takes last, best or last-K, and says so for anything else.
     let line = clean_error(
         &aeirl(

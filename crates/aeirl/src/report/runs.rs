@@ -619,6 +619,52 @@ mod tests {
     }
 
     #[test]
+    fn runs_short_of_their_budget_are_left_out_unless_asked_for() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = one_run(dir.path(), "gail");
+        let header = "env_steps,eval/return_mean,eval/return_std,iteration\n";
+        std::fs::write(
+            d.join("eval.csv"),
+            format!("{header}0,10,1,0\n1000,40,1,1\n"),
+        )
+        .unwrap();
+        let budget = |total: u64| {
+            std::fs::write(
+                d.join("config.toml"),
+                format!("seed = 0\n[train]\ntotal_steps = {total}\n"),
+            )
+            .unwrap()
+        };
+        // A truncated copy: its config asks for 2000 env steps, its evaluations stop at 1000.
+        budget(2000);
+        assert!(collect(dir.path(), &Reading::default()).unwrap().is_empty());
+        let kept = collect(
+            dir.path(),
+            &Reading {
+                allow_short: true,
+                ..Reading::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(kept.len(), 1);
+        // One that reached its budget, with its config's method part read.
+        budget(1000);
+        let runs = collect(dir.path(), &Reading::default()).unwrap();
+        assert_eq!(runs.len(), 1);
+        let identity = runs[0].identity.as_ref().expect("a config.toml");
+        assert!(identity.get("seed").is_none() && identity.get("train").is_some());
+        // BC's budget is its iterations.
+        std::fs::write(
+            d.join("config.toml"),
+            "[imitation]\nmode = \"bc\"\n[imitation.bc]\niterations = 5\n",
+        )
+        .unwrap();
+        assert!(collect(dir.path(), &Reading::default()).unwrap().is_empty());
+        std::fs::write(d.join("eval.csv"), format!("{header}0,10,1,0\n0,40,1,5\n")).unwrap();
+        assert_eq!(collect(dir.path(), &Reading::default()).unwrap().len(), 1);
+    }
+
+    #[test]
     fn curves_follow_either_step_count() {
         let dir = tempfile::tempdir().unwrap();
         let d = one_run(dir.path(), "aeirl");
