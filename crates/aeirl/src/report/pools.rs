@@ -171,7 +171,12 @@ mod tests {
         RunResult {
             dir: PathBuf::from(format!("runs/{algo}-s{seed}")),
             algo: algo.into(),
-            task: if seed % 2 == 0 { "hopper" } else { "ant" }.into(),
+            task: if seed.is_multiple_of(2) {
+                "hopper"
+            } else {
+                "ant"
+            }
+            .into(),
             noisy: false,
             seed,
             final_return: 1.0,
