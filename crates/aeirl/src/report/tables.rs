@@ -207,6 +207,44 @@ pub fn reference(task: &str) -> Result<Reference> {
     })
 }
 
+/// A report's `references.csv` (`task,random,expert,expert_dataset`).
+pub fn read_references(file: &Path) -> Result<BTreeMap<String, Reference>> {
+    let text =
+        std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
+    let mut lines = text.lines();
+    if lines.next().map(str::trim) != Some("task,random,expert,expert_dataset") {
+        bail!(
+            "{}: expected the header task,random,expert,expert_dataset (a report's references.csv)",
+            file.display()
+        );
+    }
+    let mut out = BTreeMap::new();
+    for (i, line) in lines.enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let f: Vec<&str> = line.split(',').map(str::trim).collect();
+        let num = |k: usize| {
+            f.get(k)
+                .and_then(|v| v.parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+        };
+        let (Some(random), Some(expert), Some(dataset)) = (num(1), num(2), num(3)) else {
+            bail!(
+                "{} line {}: expected task,random,expert,expert_dataset with finite numbers",
+                file.display(),
+                i + 2
+            );
+        };
+        out.insert(
+            f[0].to_string(),
+            Reference {
+                random,
+                expert,
+                dataset,
+            },
+        );
+    }
+    Ok(out)
+}
+
 /// The paper's table: (setting, algo, task) -> mean return.
 pub type PaperTable = BTreeMap<(String, String, String), f64>;
 
