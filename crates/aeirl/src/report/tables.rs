@@ -390,6 +390,32 @@ mod tests {
         );
     }
     #[test]
+    fn references_read_back_from_a_reports_csv_and_bad_ones_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("references.csv");
+        std::fs::write(
+            &file,
+            "task,random,expert,expert_dataset\nhopper,13.1,3651.7,3654.4\n\n",
+        )
+        .unwrap();
+        let refs = read_references(&file).unwrap();
+        assert_eq!(
+            refs["hopper"],
+            Reference {
+                random: 13.1,
+                expert: 3651.7,
+                dataset: 3654.4
+            }
+        );
+        std::fs::write(&file, "task,mean\nhopper,1\n").unwrap();
+        let e = read_references(&file).unwrap_err().to_string();
+        assert!(e.contains("expected the header"), "{e}");
+        std::fs::write(&file, "task,random,expert,expert_dataset\nhopper,1,NaN,2\n").unwrap();
+        let e = read_references(&file).unwrap_err().to_string();
+        assert!(e.contains("line 2") && e.contains("finite"), "{e}");
+    }
+
+    #[test]
     fn the_papers_own_averages_come_out_of_its_tables() {
         let file =
             Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/results/paper-tables.csv");
