@@ -434,6 +434,14 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     }
     std::fs::write(out.join("README.md"), readme)?;
     print!("{md}");
+    // The aggregate tables too (the figures' links are for the README).
+    let mut tables: Vec<&str> = Vec::new();
+    for line in aggregates.markdown.lines().filter(|l| !l.starts_with("![")) {
+        if !(line.is_empty() && tables.last().is_none_or(|l| l.is_empty())) {
+            tables.push(line);
+        }
+    }
+    println!("## Aggregate scores\n\n{}", tables.join("\n").trim_end());
     let last = written.pop().expect("not empty");
     println!(
         "wrote {}, {} and {last}",
