@@ -407,8 +407,14 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         written.push("training-metrics.csv");
     }
     if let Some(file) = &args.readme {
-        let mut seeds = pools::seed_labels(&runs, true);
-        seeds.extend(pools::seed_labels(&runs, false));
+        // The seeds of the runs the block's IQMs are taken over (the first task group's tasks).
+        let in_group: Vec<RunResult> = runs
+            .iter()
+            .filter(|r| args.task_group.first().is_none_or(|g| g.contains(&r.task)))
+            .cloned()
+            .collect();
+        let mut seeds = pools::seed_labels(&in_group, true);
+        seeds.extend(pools::seed_labels(&in_group, false));
         let block = readme_block::block(&readme_block::Inputs {
             command: &block_command(),
             iqms: &aggregates.iqms,
