@@ -14,7 +14,7 @@
 //! Episodes end at `terminals | timeouts`. Reading validates shapes, finiteness and the task.
 
 use crate::env::EnvSpec;
-use crate::npz::{self, Array, Arrays};
+use crate::npz::{self, Array, Arrays, Data};
 use anyhow::{Context, Result, bail, ensure};
 use std::path::Path;
 
@@ -200,7 +200,7 @@ impl Dataset {
             crate::hdf5::read(path)
                 .with_context(|| format!("invalid dataset {}", path.display()))?
         } else {
-            npz::read_npz(path)?
+            npz::read_npz_keys(path, is_dataset_key)?
         };
         Self::from_arrays(&arrays, spec)
             .with_context(|| format!("invalid dataset {}", path.display()))
@@ -208,12 +208,20 @@ impl Dataset {
 
     pub fn from_arrays(a: &Arrays, spec: Option<&EnvSpec>) -> Result<Self> {
         let get = |key: &str| -> Result<&Array> {
-            a.get(key).with_context(|| {
+            let arr = a.get(key).with_context(|| {
                 format!(
                     "missing key `{key}` (found: {})",
                     a.keys().cloned().collect::<Vec<_>>().join(", ")
                 )
-            })
+            })?;
+            let declared = arr.shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
+            ensure!(
+                declared == Some(arr.len()),
+                "`{key}` declares shape {:?} but holds {} values",
+                arr.shape,
+                arr.len()
+            );
+            Ok(arr)
         };
         let obs = get("observations")?;
         ensure!(
@@ -227,7 +235,7 @@ impl Dataset {
             "it holds no transitions (`observations` has 0 rows)"
         );
         ensure!(obs_dim >= 1, "`observations` has 0 columns");
-        let matrix = |key: &str, cols: Option<usize>| -> Result<(usize, Vec<f64>)> {
+        let matrix = |key: &str, cols: Option<usize>| -> Result<(usize, &Array)> {
             let arr = get(key)?;
             ensure!(
                 arr.shape.len() == 2 && arr.shape[0] == n,
@@ -241,9 +249,13 @@ impl Dataset {
                     arr.shape[1]
                 );
             }
-            let v = arr.to_f64().with_context(|| format!("`{key}`"))?;
-            finite(key, &v, arr.shape[1])?;
-            Ok((arr.shape[1], v))
+            Ok((arr.shape[1], arr))
+        };
+        // Learning data: float32, finite once in float32 (a float64 beyond its range is not).
+        let floats = |key: &str, arr: &Array| -> Result<Vec<f32>> {
+            let v = arr.to_f32().with_context(|| format!("`{key}`"))?;
+            finite(key, &v, arr.shape.get(1).copied().unwrap_or(1))?;
+            Ok(v)
         };
         let column = |key: &str| -> Result<&Array> {
             let arr = get(key)?;
@@ -254,44 +266,65 @@ impl Dataset {
             );
             Ok(arr)
         };
-        let (_, observations) = matrix("observations", None)?;
-        let (_, next_observations) = matrix("next_observations", Some(obs_dim))?;
-        let (act_dim, actions) = matrix("actions", None)?;
-        let rewards = column("rewards")?.to_f64().context("`rewards`")?;
-        finite("rewards", &rewards, 1)?;
-        let terminals = column("terminals")?.to_bool().context("`terminals`")?;
-        let timeouts = column("timeouts")?.to_bool().context("`timeouts`")?;
-        let qpos = a
-            .contains_key("infos/qpos")
-            .then(|| matrix("infos/qpos", None))
-            .transpose()?;
-        let qvel = a
-            .contains_key("infos/qvel")
-            .then(|| matrix("infos/qvel", None))
-            .transpose()?;
+        let (_, o) = matrix("observations", None)?;
+        let observations = floats("observations", o)?;
+        let (_, o) = matrix("next_observations", Some(obs_dim))?;
+        let next_observations = floats("next_observations", o)?;
+        let (act_dim, o) = matrix("actions", None)?;
+        ensure!(act_dim >= 1, "`actions` has 0 columns");
+        let actions = floats("actions", o)?;
+        let rewards = floats("rewards", column("rewards")?)?;
+        let terminals = flags("terminals", column("terminals")?)?;
+        let timeouts = flags("timeouts", column("timeouts")?)?;
+        // Simulator states: float64, as the simulator keeps them.
+        let state = |key: &str| -> Result<Option<(usize, Vec<f64>)>> {
+            if !a.contains_key(key) {
+                return Ok(None);
+            }
+            let (cols, arr) = matrix(key, None)?;
+            let v = arr.to_f64().with_context(|| format!("`{key}`"))?;
+            finite(key, &v, cols)?;
+            Ok(Some((cols, v)))
+        };
+        let qpos = state("infos/qpos")?;
+        let qvel = state("infos/qvel")?;
 
-        let text = |key: &str| {
-            a.get(key)
-                .and_then(|x| x.as_str())
-                .unwrap_or("")
-                .to_string()
+        // Metadata is optional, but what is there must be what it says it is.
+        let text = |key: &str| -> Result<String> {
+            match a.get(key) {
+                None => Ok(String::new()),
+                Some(x) => x
+                    .as_str()
+                    .map(str::to_string)
+                    .with_context(|| format!("`{key}` is {}, not a string", x.dtype())),
+            }
         };
-        let int = |key: &str| {
-            a.get(key)
-                .and_then(|x| x.to_f64().ok())
-                .and_then(|v| v.first().copied())
-                .unwrap_or(0.0) as i64
+        let int = |key: &str| -> Result<i64> {
+            let Some(x) = a.get(key) else { return Ok(0) };
+            let v = x
+                .to_f64()
+                .ok()
+                .filter(|v| v.len() == 1 && v[0].fract() == 0.0 && v[0].abs() < 9.0e15)
+                .with_context(|| format!("`{key}` is not one integer (shape {:?})", x.shape))?;
+            Ok(v[0] as i64)
         };
+        let num_episodes = int("metadata/num_episodes")?;
+        ensure!(
+            num_episodes >= 0,
+            "`metadata/num_episodes` is {num_episodes}"
+        );
+        let episode_returns = a
+            .get("metadata/episode_returns")
+            .map(|x| x.to_f64())
+            .transpose()
+            .context("`metadata/episode_returns`")?
+            .unwrap_or_default();
         let metadata = Metadata {
-            env_id: text("metadata/env_id"),
-            policy: text("metadata/policy"),
-            seed: int("metadata/seed"),
-            num_episodes: int("metadata/num_episodes") as usize,
-            episode_returns: a
-                .get("metadata/episode_returns")
-                .map(|x| x.to_f64())
-                .transpose()?
-                .unwrap_or_default(),
+            env_id: text("metadata/env_id")?,
+            policy: text("metadata/policy")?,
+            seed: int("metadata/seed")?,
+            num_episodes: num_episodes as usize,
+            episode_returns,
         };
 
         if let Some(spec) = spec {
@@ -316,14 +349,13 @@ impl Dataset {
             );
         }
 
-        let f32s = |v: Vec<f64>| v.into_iter().map(|x| x as f32).collect::<Vec<f32>>();
         Ok(Self {
             obs_dim,
             act_dim,
-            observations: f32s(observations),
-            next_observations: f32s(next_observations),
-            actions: f32s(actions),
-            rewards: f32s(rewards),
+            observations,
+            next_observations,
+            actions,
+            rewards,
             terminals,
             timeouts,
             qpos,
@@ -333,11 +365,43 @@ impl Dataset {
     }
 }
 
-fn finite(key: &str, values: &[f64], cols: usize) -> Result<()> {
-    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+/// A flag column: booleans, or numbers that are each 0 or 1.
+fn flags(key: &str, arr: &Array) -> Result<Vec<bool>> {
+    if let Data::Bool(v) = &arr.data {
+        return Ok(v.clone());
+    }
+    let v = arr
+        .to_f64()
+        .with_context(|| format!("`{key}` is {}, not flags", arr.dtype()))?;
+    if let Some(i) = v.iter().position(|&x| x != 0.0 && x != 1.0) {
+        bail!(
+            "`{key}` holds {} at row {i}; a flag is true/false or 1/0",
+            v[i]
+        );
+    }
+    Ok(v.into_iter().map(|x| x == 1.0).collect())
+}
+
+/// Whether an archive member is one a dataset reads (the others are not decoded).
+pub fn is_dataset_key(key: &str) -> bool {
+    matches!(
+        key,
+        "observations"
+            | "next_observations"
+            | "actions"
+            | "rewards"
+            | "terminals"
+            | "timeouts"
+            | "infos/qpos"
+            | "infos/qvel"
+    ) || key.starts_with("metadata/")
+}
+
+fn finite<T: Copy + Into<f64>>(key: &str, values: &[T], cols: usize) -> Result<()> {
+    if let Some(i) = values.iter().position(|&v| !v.into().is_finite()) {
         bail!(
             "`{key}` holds a non-finite value ({}) at row {}",
-            values[i],
+            values[i].into(),
             i / cols.max(1)
         );
     }
@@ -359,7 +423,6 @@ pub fn mean_std(values: &[f64]) -> (f64, f64) {
 mod tests {
     use super::*;
     use crate::env::BoxSpace;
-    use crate::npz::Data;
 
     fn tiny() -> Dataset {
         let mut d = Dataset::new(2, 1);

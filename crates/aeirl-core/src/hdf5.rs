@@ -12,8 +12,9 @@
 //! validate them as they validate an `.npz`.
 
 use crate::npz::{Array, Arrays};
+use crate::read_budget::ReadBudget;
 use anyhow::{Context, Result, bail, ensure};
-use hdf5_pure::{AttrValue, File};
+use hdf5_pure::{AttrValue, DType, Dataset, File, Group};
 use std::path::{Path, PathBuf};
 
 /// The first bytes of every HDF5 file (at offset 0 for the files h5py and Minari write).
@@ -37,7 +38,8 @@ pub fn minari_file(path: &Path) -> PathBuf {
     }
 }
 
-/// Reads a Minari or D4RL HDF5 file (or a Minari dataset folder) into a dataset's arrays.
+/// Reads a Minari or D4RL HDF5 file (or a Minari dataset folder) into a dataset's arrays. Every
+/// dataset's declared size is bounded by the file's (see [`ReadBudget`]) before it is read.
 pub fn read(path: &Path) -> Result<Arrays> {
     let file_path = minari_file(path);
     ensure!(
@@ -45,16 +47,18 @@ pub fn read(path: &Path) -> Result<Arrays> {
         "{} is not a Minari dataset folder (no data/main_data.hdf5)",
         path.display()
     );
+    let budget = ReadBudget::for_file(&file_path)?;
     let file = File::open(&file_path)
         .map_err(|e| anyhow::anyhow!("{e}"))
         .with_context(|| format!("{} is not a readable HDF5 file", file_path.display()))?;
+    let reader = Reader { budget };
     let root = file.root();
     let datasets = root.datasets().map_err(h5)?;
     let groups = root.groups().map_err(h5)?;
     if datasets.iter().any(|d| d == "observations") {
-        read_d4rl(&file)
+        reader.d4rl(&root)
     } else if groups.iter().any(|g| g.starts_with("episode_")) {
-        read_minari(&file, path)
+        reader.minari(&root, path)
     } else {
         bail!(
             "neither a D4RL file (a root dataset `observations`) nor a Minari one (groups `episode_<id>`): found datasets [{}] and groups [{}]",
@@ -68,42 +72,317 @@ fn h5(e: hdf5_pure::Error) -> anyhow::Error {
     anyhow::anyhow!("{e}")
 }
 
-/// A dataset's shape and values as float64.
-fn floats(file: &File, path: &str) -> Result<(Vec<usize>, Vec<f64>)> {
-    let ds = file
-        .dataset(path)
-        .map_err(h5)
-        .with_context(|| format!("no dataset `{path}`"))?;
-    let shape: Vec<usize> = ds
-        .shape()
-        .map_err(h5)?
-        .iter()
-        .map(|&d| d as usize)
-        .collect();
-    let values = ds
-        .read_f64()
-        .map_err(h5)
-        .with_context(|| format!("`{path}` is not numeric"))?;
-    Ok((shape, values))
+/// Reads datasets within one file's budget.
+struct Reader {
+    budget: ReadBudget,
 }
 
-/// A boolean (or 0/1 numeric) dataset.
-fn flags(file: &File, path: &str) -> Result<Vec<bool>> {
-    let ds = file
-        .dataset(path)
-        .map_err(h5)
-        .with_context(|| format!("no dataset `{path}`"))?;
-    let values = match ds.read_u8() {
-        Ok(v) => v.into_iter().map(|x| x != 0).collect(),
-        Err(_) => ds
+impl Reader {
+    /// The dataset `name` of `group` (called `path` in messages), its shape checked against the
+    /// file's size before anything is read.
+    fn open(&self, group: &Group, name: &str, path: &str) -> Result<(Dataset, Vec<usize>)> {
+        let ds = group
+            .dataset(name)
+            .map_err(h5)
+            .with_context(|| format!("no dataset `{path}`"))?;
+        let shape = ds.shape().map_err(h5)?;
+        let item = ds.element_size().map_err(h5)?;
+        let compressed = !ds.filters().is_empty();
+        let n = self
+            .budget
+            .check(path, &shape, item, self.budget.file_bytes, compressed)?;
+        // Output buffers hold 8 bytes an element at most: bound those too.
+        self.budget
+            .check_bytes(path, n.saturating_mul(8), u64::MAX, true)?;
+        Ok((ds, shape.iter().map(|&d| d as usize).collect()))
+    }
+
+    /// A numeric dataset's shape and values as float32 (a float64 beyond float32's range becomes
+    /// infinite, which validation then names).
+    fn floats(&self, group: &Group, name: &str, path: &str) -> Result<(Vec<usize>, Vec<f32>)> {
+        let (ds, shape) = self.open(group, name, path)?;
+        let dtype = ds.dtype().map_err(h5)?;
+        ensure!(
+            matches!(
+                dtype,
+                DType::F32
+                    | DType::F64
+                    | DType::I8
+                    | DType::I16
+                    | DType::I32
+                    | DType::I64
+                    | DType::U8
+                    | DType::U16
+                    | DType::U32
+                    | DType::U64
+            ),
+            "`{path}` is {dtype}, not numbers"
+        );
+        let values = ds
             .read_f64()
             .map_err(h5)
-            .with_context(|| format!("`{path}` is not boolean"))?
-            .into_iter()
-            .map(|x| x != 0.0)
-            .collect(),
-    };
-    Ok(values)
+            .with_context(|| format!("`{path}` is unreadable"))?;
+        ensure!(
+            values.len() == shape.iter().product::<usize>(),
+            "`{path}` declares shape {shape:?} but holds {} values",
+            values.len()
+        );
+        Ok((shape, values.into_iter().map(|x| x as f32).collect()))
+    }
+
+    /// A flag dataset: numpy's bool (an enum over int8), or numbers that are each 0 or 1.
+    fn flags(&self, group: &Group, name: &str, path: &str) -> Result<Vec<bool>> {
+        let (ds, _) = self.open(group, name, path)?;
+        let dtype = ds.dtype().map_err(h5)?;
+        let one_byte = ds.element_size().map_err(h5)? == 1;
+        let values: Vec<f64> = match dtype {
+            DType::Enum(_) | DType::U8 | DType::I8 if one_byte => ds
+                .read_raw()
+                .map_err(h5)
+                .with_context(|| format!("`{path}` is unreadable"))?
+                .into_iter()
+                .map(|b| b as i8 as f64)
+                .collect(),
+            DType::F32
+            | DType::F64
+            | DType::I16
+            | DType::I32
+            | DType::I64
+            | DType::U16
+            | DType::U32
+            | DType::U64 => ds
+                .read_f64()
+                .map_err(h5)
+                .with_context(|| format!("`{path}` is unreadable"))?,
+            other => bail!("`{path}` is {other}, not flags"),
+        };
+        if let Some(i) = values.iter().position(|&x| x != 0.0 && x != 1.0) {
+            bail!(
+                "`{path}` holds {} at row {i}; a flag is true/false or 1/0",
+                values[i]
+            );
+        }
+        Ok(values.into_iter().map(|x| x == 1.0).collect())
+    }
+
+    fn d4rl(&self, root: &Group) -> Result<Arrays> {
+        let (shape, obs) = self.floats(root, "observations", "observations")?;
+        let obs_dim = columns(&shape, "observations")?;
+        let n = shape[0];
+        let (act_shape, actions) = self.floats(root, "actions", "actions")?;
+        let act_dim = columns(&act_shape, "actions")?;
+        let (reward_shape, rewards) = self.floats(root, "rewards", "rewards")?;
+        let terminals = self.flags(root, "terminals", "terminals")?;
+        let timeouts = self.flags(root, "timeouts", "timeouts")?;
+        ensure!(
+            reward_shape.len() == 1,
+            "`rewards` has shape {reward_shape:?}, expected ({n},)"
+        );
+        for (key, len) in [
+            ("actions", act_shape[0]),
+            ("rewards", rewards.len()),
+            ("terminals", terminals.len()),
+            ("timeouts", timeouts.len()),
+        ] {
+            ensure!(len == n, "`{key}` has {len} rows, `observations` {n}");
+        }
+        let next = if root
+            .datasets()
+            .map_err(h5)?
+            .iter()
+            .any(|d| d == "next_observations")
+        {
+            let (next_shape, next) = self.floats(root, "next_observations", "next_observations")?;
+            ensure!(
+                next_shape == shape,
+                "`next_observations` has shape {next_shape:?}, `observations` {shape:?}"
+            );
+            next
+        } else {
+            // Without them: the next row within an episode; at an episode's end, its own observation.
+            (0..n)
+                .flat_map(|i| {
+                    let j = if terminals[i] || timeouts[i] || i + 1 == n {
+                        i
+                    } else {
+                        i + 1
+                    };
+                    obs[j * obs_dim..(j + 1) * obs_dim].to_vec()
+                })
+                .collect()
+        };
+        let mut a = transition_arrays(
+            obs_dim,
+            act_dim,
+            [obs, next, actions, rewards],
+            terminals,
+            timeouts,
+        );
+        a.insert("metadata/policy".into(), Array::string("d4rl"));
+        Ok(a)
+    }
+
+    fn minari(&self, root: &Group, path: &Path) -> Result<Arrays> {
+        // One pass over the root's groups, each episode read through its own group: looking each
+        // dataset up from the root by path costs a scan of the root's links, quadratic overall.
+        let mut episodes: Vec<(u64, String, Group)> = Vec::new();
+        for (name, group) in root.iter_groups().map_err(h5)? {
+            let Some(id) = name.strip_prefix("episode_") else {
+                continue;
+            };
+            let id = id.parse().with_context(|| {
+                format!("group `{name}`: a Minari episode group is `episode_<number>`")
+            })?;
+            episodes.push((id, name, group));
+        }
+        ensure!(!episodes.is_empty(), "no episode groups");
+        episodes.sort_by_key(|(id, ..)| *id);
+        let progress = Progress::new(episodes.len());
+        let (mut obs, mut next, mut actions, mut rewards) = (vec![], vec![], vec![], vec![]);
+        let (mut terminals, mut timeouts) = (vec![], vec![]);
+        let (mut obs_dim, mut act_dim) = (None, None);
+        for (done, (_, g, group)) in episodes.iter().enumerate() {
+            progress.at(done);
+            let at = |k: &str| format!("{g}/{k}");
+            let (o_shape, o) = self
+                .floats(group, "observations", &at("observations"))
+                .with_context(|| format!("episode group `{g}`"))?;
+            let d = columns(&o_shape, &at("observations"))?;
+            let (a_shape, a) = self.floats(group, "actions", &at("actions"))?;
+            let ad = columns(&a_shape, &at("actions"))?;
+            let t = a_shape[0];
+            ensure!(
+                o_shape[0] == t + 1,
+                "`{}` has {} rows; Minari stores T + 1 = {} observations for {t} actions",
+                at("observations"),
+                o_shape[0],
+                t + 1
+            );
+            ensure!(
+                *obs_dim.get_or_insert(d) == d && *act_dim.get_or_insert(ad) == ad,
+                "`{g}` has other observation or action sizes than the episodes before it"
+            );
+            let (_, r) = self.floats(group, "rewards", &at("rewards"))?;
+            let term = self.flags(group, "terminations", &at("terminations"))?;
+            let mut trunc = self.flags(group, "truncations", &at("truncations"))?;
+            for (key, len) in [
+                ("rewards", r.len()),
+                ("terminations", term.len()),
+                ("truncations", trunc.len()),
+            ] {
+                ensure!(
+                    len == t,
+                    "`{}` has {len} rows, `{}` {t}",
+                    at(key),
+                    at("actions")
+                );
+            }
+            // An episode the collection stopped in the middle of still ends here.
+            if let (Some(last), Some(&ended)) = (trunc.last_mut(), term.last())
+                && !ended
+            {
+                *last = true;
+            }
+            obs.extend_from_slice(&o[..t * d]);
+            next.extend_from_slice(&o[d..]);
+            actions.extend(a);
+            rewards.extend(r);
+            terminals.extend(term);
+            timeouts.extend(trunc);
+        }
+        progress.finish();
+        let (obs_dim, act_dim) = (obs_dim.unwrap_or(0), act_dim.unwrap_or(0));
+        let mut a = transition_arrays(
+            obs_dim,
+            act_dim,
+            [obs, next, actions, rewards],
+            terminals,
+            timeouts,
+        );
+        let attrs = root.attrs().map_err(h5)?;
+        let text = |k: &str| attrs.get(k).and_then(AttrValue::as_str).map(str::to_string);
+        // The task: the env_spec attribute, or the folder's metadata.json; either, if there, must
+        // be readable.
+        let spec = match text("env_spec") {
+            Some(spec) => Some(spec),
+            None => {
+                let file = minari_file(path).with_file_name("metadata.json");
+                match std::fs::read_to_string(&file) {
+                    Err(_) => None,
+                    Ok(text) => {
+                        let meta: serde_json::Value = serde_json::from_str(&text)
+                            .with_context(|| format!("{} is not JSON", file.display()))?;
+                        meta.get("env_spec")
+                            .map(|v| {
+                                v.as_str().map(str::to_string).with_context(|| {
+                                    format!("{}: `env_spec` is not a string", file.display())
+                                })
+                            })
+                            .transpose()?
+                    }
+                }
+            }
+        };
+        if let Some(spec) = spec {
+            let spec: serde_json::Value =
+                serde_json::from_str(&spec).context("the `env_spec` is not JSON")?;
+            let id = spec
+                .get("id")
+                .and_then(|v| v.as_str())
+                .context("the `env_spec` names no task `id`")?;
+            a.insert("metadata/env_id".into(), Array::string(id));
+        }
+        let name = text("dataset_id")
+            .or_else(|| text("dataset_name"))
+            .unwrap_or_default();
+        a.insert(
+            "metadata/policy".into(),
+            Array::string(&format!("minari:{name}")),
+        );
+        a.insert(
+            "metadata/num_episodes".into(),
+            Array::scalar_i64(episodes.len() as i64),
+        );
+        Ok(a)
+    }
+}
+
+/// A progress bar for long reads, drawn only once a read has taken a few seconds.
+struct Progress {
+    bar: indicatif::ProgressBar,
+    start: std::time::Instant,
+}
+
+impl Progress {
+    fn new(len: usize) -> Self {
+        let bar = indicatif::ProgressBar::with_draw_target(
+            Some(len as u64),
+            indicatif::ProgressDrawTarget::hidden(),
+        );
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{msg:>12} [{elapsed_precise}] {wide_bar} {pos}/{len} episodes ({eta} left)",
+            )
+            .expect("a valid template"),
+        );
+        bar.set_message("reading");
+        Self {
+            bar,
+            start: std::time::Instant::now(),
+        }
+    }
+
+    fn at(&self, done: usize) {
+        if self.bar.is_hidden() && self.start.elapsed().as_secs() >= 3 {
+            self.bar
+                .set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        self.bar.set_position(done as u64);
+    }
+
+    fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
 }
 
 /// The rows of a 2-D array (a 1-D one is one column).
@@ -116,165 +395,39 @@ fn columns(shape: &[usize], key: &str) -> Result<usize> {
 }
 
 /// The transition columns of a dataset's arrays: observations, next observations, actions and
-/// rewards (row-major float64), then the terminal and timeout flags.
+/// rewards (row-major), then the terminal and timeout flags. Shapes are those of the values there
+/// are, so that a short column is a mismatch validation names.
 fn transition_arrays(
     obs_dim: usize,
     act_dim: usize,
-    [obs, next, actions, rewards]: [Vec<f64>; 4],
+    [obs, next, actions, rewards]: [Vec<f32>; 4],
     terminals: Vec<bool>,
     timeouts: Vec<bool>,
 ) -> Arrays {
-    let n = rewards.len();
+    let rows = |v: &Vec<f32>, d: usize| v.len() / d.max(1);
     Arrays::from([
-        ("observations".into(), Array::f64(vec![n, obs_dim], obs)),
+        (
+            "observations".into(),
+            Array::f32(vec![rows(&obs, obs_dim), obs_dim], obs),
+        ),
         (
             "next_observations".into(),
-            Array::f64(vec![n, obs_dim], next),
+            Array::f32(vec![rows(&next, obs_dim), obs_dim], next),
         ),
-        ("actions".into(), Array::f64(vec![n, act_dim], actions)),
-        ("rewards".into(), Array::f64(vec![n], rewards)),
-        ("terminals".into(), Array::bool(vec![n], terminals)),
-        ("timeouts".into(), Array::bool(vec![n], timeouts)),
+        (
+            "actions".into(),
+            Array::f32(vec![rows(&actions, act_dim), act_dim], actions),
+        ),
+        ("rewards".into(), Array::f32(vec![rewards.len()], rewards)),
+        (
+            "terminals".into(),
+            Array::bool(vec![terminals.len()], terminals),
+        ),
+        (
+            "timeouts".into(),
+            Array::bool(vec![timeouts.len()], timeouts),
+        ),
     ])
-}
-
-fn read_d4rl(file: &File) -> Result<Arrays> {
-    let (shape, obs) = floats(file, "observations")?;
-    let obs_dim = columns(&shape, "observations")?;
-    let n = shape[0];
-    let (act_shape, actions) = floats(file, "actions")?;
-    let act_dim = columns(&act_shape, "actions")?;
-    let (_, rewards) = floats(file, "rewards")?;
-    let terminals = flags(file, "terminals")?;
-    let timeouts = flags(file, "timeouts")?;
-    for (key, len) in [
-        ("actions", act_shape[0]),
-        ("rewards", rewards.len()),
-        ("terminals", terminals.len()),
-        ("timeouts", timeouts.len()),
-    ] {
-        ensure!(len == n, "`{key}` has {len} rows, `observations` {n}");
-    }
-    let next = match file.dataset("next_observations") {
-        Ok(_) => floats(file, "next_observations")?.1,
-        // Without them: the next row within an episode; at an episode's end, its own observation.
-        Err(_) => (0..n)
-            .flat_map(|i| {
-                let j = if terminals[i] || timeouts[i] || i + 1 == n {
-                    i
-                } else {
-                    i + 1
-                };
-                obs[j * obs_dim..(j + 1) * obs_dim].to_vec()
-            })
-            .collect(),
-    };
-    let mut a = transition_arrays(
-        obs_dim,
-        act_dim,
-        [obs, next, actions, rewards],
-        terminals,
-        timeouts,
-    );
-    a.insert("metadata/policy".into(), Array::string("d4rl"));
-    Ok(a)
-}
-
-fn read_minari(file: &File, path: &Path) -> Result<Arrays> {
-    let root = file.root();
-    let mut episodes: Vec<(u64, String)> = root
-        .groups()
-        .map_err(h5)?
-        .into_iter()
-        .filter_map(|g| Some((g.strip_prefix("episode_")?.parse().ok()?, g)))
-        .collect();
-    episodes.sort();
-    let (mut obs, mut next, mut actions, mut rewards) = (vec![], vec![], vec![], vec![]);
-    let (mut terminals, mut timeouts) = (vec![], vec![]);
-    let (mut obs_dim, mut act_dim) = (None, None);
-    for (_, g) in &episodes {
-        let at = |k: &str| format!("{g}/{k}");
-        let (o_shape, o) =
-            floats(file, &at("observations")).with_context(|| format!("episode group `{g}`"))?;
-        let d = columns(&o_shape, &at("observations"))?;
-        let (a_shape, a) = floats(file, &at("actions"))?;
-        let ad = columns(&a_shape, &at("actions"))?;
-        let t = a_shape[0];
-        ensure!(
-            o_shape[0] == t + 1,
-            "`{}` has {} rows; Minari stores T + 1 = {} observations for {t} actions",
-            at("observations"),
-            o_shape[0],
-            t + 1
-        );
-        ensure!(
-            *obs_dim.get_or_insert(d) == d && *act_dim.get_or_insert(ad) == ad,
-            "`{g}` has other observation or action sizes than the episodes before it"
-        );
-        let (_, r) = floats(file, &at("rewards"))?;
-        let term = flags(file, &at("terminations"))?;
-        let mut trunc = flags(file, &at("truncations"))?;
-        for (key, len) in [
-            ("rewards", r.len()),
-            ("terminations", term.len()),
-            ("truncations", trunc.len()),
-        ] {
-            ensure!(
-                len == t,
-                "`{}` has {len} rows, `{}` {t}",
-                at(key),
-                at("actions")
-            );
-        }
-        // An episode the collection stopped in the middle of still ends here.
-        if let (Some(last), Some(&ended)) = (trunc.last_mut(), term.last())
-            && !ended
-        {
-            *last = true;
-        }
-        obs.extend_from_slice(&o[..t * d]);
-        next.extend_from_slice(&o[d..]);
-        actions.extend(a);
-        rewards.extend(r);
-        terminals.extend(term);
-        timeouts.extend(trunc);
-    }
-    ensure!(!episodes.is_empty(), "no episode groups");
-    let (obs_dim, act_dim) = (obs_dim.unwrap_or(0), act_dim.unwrap_or(0));
-    let mut a = transition_arrays(
-        obs_dim,
-        act_dim,
-        [obs, next, actions, rewards],
-        terminals,
-        timeouts,
-    );
-    let attrs = root.attrs().map_err(h5)?;
-    let text = |k: &str| attrs.get(k).and_then(AttrValue::as_str).map(str::to_string);
-    // The task: the env_spec attribute, or the folder's metadata.json.
-    let spec = text("env_spec").or_else(|| {
-        let meta =
-            std::fs::read_to_string(minari_file(path).with_file_name("metadata.json")).ok()?;
-        let meta: serde_json::Value = serde_json::from_str(&meta).ok()?;
-        meta.get("env_spec")?.as_str().map(str::to_string)
-    });
-    if let Some(id) = spec
-        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
-        .and_then(|v| v.get("id")?.as_str().map(str::to_string))
-    {
-        a.insert("metadata/env_id".into(), Array::string(&id));
-    }
-    let name = text("dataset_id")
-        .or_else(|| text("dataset_name"))
-        .unwrap_or_default();
-    a.insert(
-        "metadata/policy".into(),
-        Array::string(&format!("minari:{name}")),
-    );
-    a.insert(
-        "metadata/num_episodes".into(),
-        Array::scalar_i64(episodes.len() as i64),
-    );
-    Ok(a)
 }
 
 /// What a Minari dataset's `metadata.json` says of the task beyond the demonstrations themselves.
@@ -302,6 +455,19 @@ pub fn write_minari(
             && dataset_id.ends_with(|c: char| c.is_ascii_digit()),
         "a Minari dataset id looks like namespace/name-v0, not `{dataset_id}`"
     );
+    // Minari keeps one observation sequence per episode, so each row's next observation must be
+    // the next row's observation; a dataset where they differ cannot be written unchanged.
+    let d = data.obs_dim;
+    for s in data.episodes() {
+        for i in s.start..s.end - 1 {
+            ensure!(
+                data.next_observations[i * d..(i + 1) * d]
+                    == data.observations[(i + 1) * d..(i + 2) * d],
+                "row {i}'s next observation is not row {}'s observation, within one episode: Minari stores one observation sequence per episode, so this dataset cannot be written as Minari without changing it",
+                i + 1
+            );
+        }
+    }
     let dir = root.join(dataset_id);
     let data_dir = dir.join("data");
     std::fs::create_dir_all(&data_dir)
@@ -329,7 +495,7 @@ pub fn write_minari(
         .value("TRUE", 1)
         .build()
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-    let (d, a) = (data.obs_dim, data.act_dim);
+    let a = data.act_dim;
     let mut builder = FileBuilder::new();
     let spans = data.episodes();
     for (i, s) in spans.iter().enumerate() {

@@ -13,6 +13,7 @@ pub mod normalize;
 pub mod npz;
 pub mod optimizer;
 pub mod policy;
+pub mod read_budget;
 pub mod registry;
 pub mod reward;
 pub mod rollout;

@@ -4,6 +4,7 @@
 //! `numpy.savez_compressed`; stored or deflated on read). Elements are kept as the dtypes datasets use
 //! (`f8`, `f4`, `i8`, `i4`, `u1`, `b1`, scalar unicode strings); narrower integers are widened.
 
+use crate::read_budget::ReadBudget;
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use std::collections::BTreeMap;
 use std::io::{Read, Seek, Write};
@@ -73,12 +74,15 @@ impl Array {
         })
     }
 
-    /// The elements as f32, from a floating dtype.
+    /// The elements as f32, from a numeric dtype (a float64 beyond float32's range becomes infinite).
     pub fn to_f32(&self) -> Result<Vec<f32>> {
         Ok(match &self.data {
             Data::F32(v) => v.clone(),
             Data::F64(v) => v.iter().map(|&x| x as f32).collect(),
-            _ => bail!("expected a float array, found {}", self.dtype()),
+            Data::I64(v) => v.iter().map(|&x| x as f32).collect(),
+            Data::I32(v) => v.iter().map(|&x| x as f32).collect(),
+            Data::U8(v) => v.iter().map(|&x| x as f32).collect(),
+            _ => bail!("expected a numeric array, found {}", self.dtype()),
         })
     }
 
@@ -139,8 +143,38 @@ impl Array {
     /// Decodes a `.npy` file of any numeric, boolean or scalar-string dtype, either byte order,
     /// C or Fortran order (read through `npyz`; the elements come back in C order).
     pub fn from_npy(bytes: &[u8]) -> Result<Self> {
+        // The declared shape's size is checked before the header reaches `npyz`, whose own
+        // arithmetic on it assumes it does not overflow.
+        let header = header_shape(bytes).transpose()?;
+        if let Some((_, shape)) = &header {
+            ReadBudget::elements("array", shape)?;
+        }
         let file = npyz::NpyFile::new(bytes).context("not a readable .npy array")?;
-        let shape: Vec<usize> = file.shape().iter().map(|&d| d as usize).collect();
+        let declared = file.shape().to_vec();
+        let descr_text = file.dtype().descr();
+        let item = match file.dtype() {
+            npyz::DType::Plain(ty) => match ty.type_char() {
+                npyz::TypeChar::UnicodeStr => ty.size_field() as u64 * 4,
+                _ => ty.size_field() as u64,
+            },
+            _ => 1,
+        };
+        // The data's size, as the header declares it, must fit in the bytes there are before any
+        // buffer is made for it (a shape can claim more elements than memory holds).
+        let n = ReadBudget::elements("array", &declared)?;
+        let need = n
+            .checked_mul(item.max(1))
+            .with_context(|| format!("shape {declared:?} of {descr_text} overflows"))?;
+        let data_bytes = bytes.len() - header.map_or(0, |(len, _)| len.min(bytes.len()));
+        ensure!(
+            need <= data_bytes as u64,
+            "shape {declared:?} of {descr_text} needs {need} bytes but the array holds {data_bytes}"
+        );
+        ensure!(
+            usize::try_from(n).is_ok(),
+            "shape {declared:?} is too large for this machine"
+        );
+        let shape: Vec<usize> = declared.iter().map(|&d| d as usize).collect();
         let fortran = file.order() == npyz::Order::Fortran;
         let npyz::DType::Plain(ty) = file.dtype() else {
             bail!(
@@ -219,6 +253,32 @@ impl Data {
     }
 }
 
+/// The length of an `.npy` header and the shape it declares (`'shape': (a, b)`), if the header is
+/// readable enough to find it; an error if a dimension is not a number that fits in 64 bits.
+fn header_shape(bytes: &[u8]) -> Option<Result<(usize, Vec<u64>)>> {
+    let len = match bytes.get(6)? {
+        1 => u16::from_le_bytes([*bytes.get(8)?, *bytes.get(9)?]) as usize + 10,
+        _ => u32::from_le_bytes(bytes.get(8..12)?.try_into().ok()?) as usize + 12,
+    };
+    let header = std::str::from_utf8(bytes.get(8..len.min(bytes.len()))?).ok()?;
+    let after = &header[header.find("'shape'")? + 7..];
+    let tuple = &after[after.find('(')? + 1..];
+    let tuple = &tuple[..tuple.find(')')?];
+    Some(
+        tuple
+            .split(',')
+            .map(str::trim)
+            .filter(|d| !d.is_empty())
+            .map(|d| {
+                d.trim_end_matches('L')
+                    .parse::<u64>()
+                    .map_err(|_| anyhow!("the header declares a dimension `{d}`, not a size"))
+            })
+            .collect::<Result<Vec<u64>>>()
+            .map(|shape| (len, shape)),
+    )
+}
+
 /// Integers of a narrower dtype, widened losslessly.
 fn widen<N, W: From<N>>(v: Vec<N>) -> Vec<W> {
     v.into_iter().map(W::from).collect()
@@ -286,23 +346,63 @@ pub fn write_npz_to<W: Write + Seek>(writer: W, arrays: &Arrays) -> Result<()> {
 
 /// Reads every array of an `.npz` archive.
 pub fn read_npz(path: &Path) -> Result<Arrays> {
+    read_npz_keys(path, |_| true)
+}
+
+/// Reads the arrays of an `.npz` archive whose names `wanted` accepts; the others are not decoded.
+/// Every size the archive declares is bounded by the file's size (see [`ReadBudget`]) before it is
+/// read.
+pub fn read_npz_keys(path: &Path, wanted: impl Fn(&str) -> bool) -> Result<Arrays> {
+    let budget = ReadBudget::for_file(path)?;
     let file =
         std::fs::File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
-    read_npz_from(file)
+    read_npz_from_with(file, &budget, wanted)
         .with_context(|| format!("{} is not a readable .npz archive", path.display()))
 }
 
-pub fn read_npz_from<R: Read + Seek>(reader: R) -> Result<Arrays> {
+pub fn read_npz_from<R: Read + Seek>(mut reader: R) -> Result<Arrays> {
+    let len = reader.seek(std::io::SeekFrom::End(0))?;
+    reader.rewind()?;
+    let budget = ReadBudget::new("the archive".into(), len, crate::read_budget::ceiling()?);
+    read_npz_from_with(reader, &budget, |_| true)
+}
+
+fn read_npz_from_with<R: Read + Seek>(
+    reader: R,
+    budget: &ReadBudget,
+    wanted: impl Fn(&str) -> bool,
+) -> Result<Arrays> {
     let mut zip = zip::ZipArchive::new(reader)?;
     let mut out = Arrays::new();
     for i in 0..zip.len() {
-        let mut entry = zip.by_index(i)?;
+        let entry = zip.by_index_raw(i)?;
         let name = entry.name().to_string();
         let Some(key) = name.strip_suffix(".npy") else {
             continue;
         };
-        let mut bytes = Vec::with_capacity(entry.size() as usize);
-        entry.read_to_end(&mut bytes)?;
+        if !wanted(key) {
+            continue;
+        }
+        let compressed = match entry.compression() {
+            zip::CompressionMethod::Stored => false,
+            zip::CompressionMethod::Deflated => true,
+            other => bail!("array `{key}` is compressed with {other:?}, not stored or deflated"),
+        };
+        let (size, stored) = (entry.size(), entry.compressed_size());
+        budget
+            .check_bytes(key, size, stored, compressed)
+            .with_context(|| format!("array `{key}`"))?;
+        drop(entry);
+        let entry = zip.by_index(i)?;
+        // Never trust the declared size further than the bound just checked: read at most one
+        // byte more, so that a member longer than it claims is an error too.
+        let mut bytes = Vec::with_capacity(size.min(1 << 26) as usize);
+        entry.take(size + 1).read_to_end(&mut bytes)?;
+        ensure!(
+            bytes.len() as u64 == size,
+            "array `{key}` holds {} bytes but its archive entry declares {size}",
+            bytes.len()
+        );
         let array = Array::from_npy(&bytes).with_context(|| format!("array `{key}`"))?;
         out.insert(key.to_string(), array);
     }
