@@ -79,6 +79,8 @@ enum BenchCommand {
     Sac(crate::bench::BenchSacArgs),
     /// burn's Adam against the fused Adam every learner uses: time of a step, same bits or not.
     Adam(crate::bench::BenchAdamArgs),
+    /// The time to read Minari datasets of growing episode counts (and the same data as .npz).
+    Datasets(crate::bench::BenchDatasetsArgs),
 }
 
 pub fn main() -> Result<()> {
@@ -118,6 +120,7 @@ pub fn main() -> Result<()> {
             BenchCommand::Train(args) => crate::bench::train(&args),
             BenchCommand::Sac(args) => crate::bench::sac(&args),
             BenchCommand::Adam(args) => crate::bench::adam(&args),
+            BenchCommand::Datasets(args) => crate::bench::datasets(&args),
             BenchCommand::Imitation(args) => crate::bench::imitation(&args),
         },
     }
