@@ -37,7 +37,11 @@ fn every_crafted_file_is_read_cleanly_and_every_valid_one_is_accepted_everywhere
     let dir = match std::env::var_os("AEIRL_CORPUS_DIR") {
         Some(keep) => {
             std::fs::create_dir_all(&keep).unwrap();
-            tempfile::Builder::new().prefix("corpus").tempdir_in(keep).unwrap().keep()
+            tempfile::Builder::new()
+                .prefix("corpus")
+                .tempdir_in(keep)
+                .unwrap()
+                .keep()
         }
         None => dir.path().to_path_buf(),
     };

@@ -1,8 +1,10 @@
-//! Runs that never lie: SIGKILL at any moment and `--resume` loses at most one iteration and logs
-//! every iteration once; one writer per run folder; a killed sweep leaves no worker behind.
+//! Runs that never lie: SIGKILL at any moment and `--resume` loses at most one iteration (an
+//! off-policy run at most 1,000 env steps) and logs every iteration once; SIGTERM loses nothing; one
+//! writer per run folder; a killed sweep leaves no worker behind.
 
 mod common;
 use common::{aeirl, config_dir};
+use std::collections::BTreeMap;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -250,4 +252,187 @@ fn a_killed_sweep_leaves_no_worker_behind() {
             "SIG{signal}: worker {pid} outlived its sweep"
         );
     }
+}
+
+/// An off-policy imitation run (AEIRL with SAC) on InvertedPendulum, small enough for a test: light
+/// checkpoints every 1,000 env steps as the off-policy profile ships them, a metrics row every 100.
+fn off_policy_args(resume: bool) -> Vec<&'static str> {
+    let mut a = vec![
+        "train",
+        "--algo",
+        "aeirl-sac",
+        "--env",
+        "inverted_pendulum",
+        "--run-dir",
+        "run",
+        "--set",
+        "optimizer.hidden=[32, 32]",
+        "--set",
+        "optimizer.learning_starts=500",
+        "--set",
+        "train.total_steps=8000",
+        "--set",
+        "train.eval_every=2000",
+        "--set",
+        "train.eval_episodes=2",
+        "--set",
+        "train.log_every=100",
+    ];
+    if resume {
+        a.push("--resume");
+    }
+    a
+}
+
+/// The env steps of the newest saved state of the run in `run`.
+fn saved_env_steps(run: &Path) -> u64 {
+    aeirl_train::checkpoint::newest(&aeirl_train::RunDir::new(run).saved_states())
+        .unwrap()
+        .map_or(0, |(_, s)| s.env_steps)
+}
+
+/// Every log of a finished run holds each row once: metrics and evaluations by iteration, and
+/// TensorBoard's scalars at the CSVs' steps with their values.
+fn each_row_once(run: &Path, total_steps: u64) {
+    let metrics = run.join("metrics.csv");
+    let steps = column(&metrics, "env_steps");
+    assert!(
+        steps.windows(2).all(|w| w[0] < w[1]) && steps.last() == Some(&(total_steps as f64)),
+        "metrics rows each once, in order: {steps:?}"
+    );
+    let evals = column(&run.join("eval.csv"), "env_steps");
+    assert!(
+        evals.windows(2).all(|w| w[0] < w[1]),
+        "each evaluation once: {evals:?}"
+    );
+    let mut expected = BTreeMap::new();
+    common::csv_scalars(&metrics, &mut expected);
+    common::csv_scalars(&run.join("eval.csv"), &mut expected);
+    let got = common::tensorboard_scalars(run);
+    for (tag, rows) in &expected {
+        let got: Vec<u64> = got[tag].iter().map(|r| r.0).collect();
+        let want: Vec<u64> = rows.iter().map(|r| r.0).collect();
+        assert_eq!(got, want, "{tag}: TensorBoard holds each step once");
+    }
+}
+
+#[test]
+fn an_off_policy_run_killed_at_random_moments_loses_at_most_1000_env_steps_each_time() {
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let metrics = run.join("metrics.csv");
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(37);
+    for i in 0..3 {
+        let mut child = spawn(&off_policy_args(i > 0), dir.path());
+        let after = rows(&metrics) + rng.random_range(5..15);
+        wait_for(&mut child, || rows(&metrics) >= after);
+        std::thread::sleep(Duration::from_millis(rng.random_range(0..400)));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let logged = column(&metrics, "env_steps").last().copied().unwrap_or(0.0) as u64;
+        let saved = saved_env_steps(&run);
+        assert!(
+            logged <= saved + 1000,
+            "kill {i}: {logged} env steps logged, {saved} saved: more than 1,000 lost"
+        );
+        assert!(
+            saved == 0 || run.join("checkpoint/replay_position.json").is_file(),
+            "kill {i}: the checkpoint holds the buffer's position"
+        );
+    }
+    let o = aeirl(&off_policy_args(true), dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    each_row_once(&run, 8000);
+}
+
+#[test]
+fn sigterm_saves_the_state_of_the_last_iteration_so_nothing_is_lost() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let metrics = run.join("metrics.csv");
+    let child = Command::new(env!("CARGO_BIN_EXE_aeirl"))
+        .args(off_policy_args(false))
+        .current_dir(dir.path())
+        .env("AEIRL_CONFIG_DIR", config_dir())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut child = child;
+    wait_for(&mut child, || rows(&metrics) >= 12);
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(128 + 15), "{err}");
+    assert!(
+        err.contains("stopped by signal 15 at env step") && err.contains("--resume"),
+        "{err}"
+    );
+    let logged = column(&metrics, "env_steps").last().copied().unwrap() as u64;
+    assert_eq!(
+        saved_env_steps(&run),
+        logged,
+        "the state of the last logged step is saved"
+    );
+    let o = aeirl(&off_policy_args(true), dir.path());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let resumed = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        resumed.contains(&format!("env_steps={logged}")) || resumed.contains("resuming"),
+        "{resumed}"
+    );
+    each_row_once(&run, 8000);
+}
+
+#[test]
+fn an_off_policy_resume_refuses_a_missing_or_damaged_replay_buffer_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let with = |total: &'static str, extra: &[&'static str]| {
+        let mut a: Vec<&str> = off_policy_args(false)
+            .into_iter()
+            .map(|x| {
+                if x == "train.total_steps=8000" {
+                    total
+                } else {
+                    x
+                }
+            })
+            .collect();
+        a.extend_from_slice(extra);
+        aeirl(&a, dir.path())
+    };
+    let o = with("train.total_steps=2000", &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A NaN in the store's observations: named, with the row.
+    let file = run.join("replay/observations.f32");
+    let good = std::fs::read(&file).unwrap();
+    let mut bad = good.clone();
+    bad[8..12].copy_from_slice(&f32::NAN.to_le_bytes());
+    std::fs::write(&file, &bad).unwrap();
+    let o = with("train.total_steps=3000", &["--resume"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("observations.f32 holds NaN at row 0") && err.contains("damaged"),
+        "{err}"
+    );
+    std::fs::write(&file, &good).unwrap();
+    // No buffer at all: refused unless asked to start from an empty one.
+    std::fs::remove_file(run.join("checkpoint/replay_position.json")).unwrap();
+    let o = with("train.total_steps=3000", &["--resume"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("holds no replay buffer") && err.contains("--empty-replay"),
+        "{err}"
+    );
+    let o = with("train.total_steps=3000", &["--resume", "--empty-replay"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(saved_env_steps(&run), 3000);
 }

@@ -3,48 +3,9 @@
 //! also after a resume that redoes iterations.
 
 mod common;
-use common::{aeirl, python_venv};
+use common::{aeirl, csv_scalars, tensorboard_scalars};
 use std::collections::BTreeMap;
 use std::path::Path;
-
-const READ: &str = r#"
-import json, sys
-from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
-acc = EventAccumulator(sys.argv[1], size_guidance={"scalars": 0})
-acc.Reload()
-print(json.dumps({t: [[e.step, e.value] for e in acc.Scalars(t)] for t in acc.Tags()["scalars"]}))
-"#;
-
-/// tag -> [(step, value)] as TensorBoard reads the run's event files.
-fn tensorboard_scalars(run: &Path) -> BTreeMap<String, Vec<(u64, f64)>> {
-    let python = python_venv("tensorboard", &["tensorboard==2.18.0"]);
-    let o = std::process::Command::new(python)
-        .args(["-c", READ])
-        .arg(run.join("tensorboard"))
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    serde_json::from_slice(&o.stdout).unwrap()
-}
-
-/// tag -> [(env step, value as float32)] of every measured column of a run's CSV log.
-fn csv_scalars(file: &Path, out: &mut BTreeMap<String, Vec<(u64, f64)>>) {
-    let text = std::fs::read_to_string(file).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let step = header.iter().position(|h| *h == "env_steps").unwrap();
-    for line in lines {
-        let fields: Vec<&str> = line.split(',').collect();
-        let at: u64 = fields[step].parse::<f64>().unwrap() as u64;
-        for (h, f) in header.iter().zip(&fields) {
-            if ["env_steps", "iteration", "counted_steps"].contains(h) || f.is_empty() {
-                continue;
-            }
-            let v = f.parse::<f64>().unwrap() as f32 as f64;
-            out.entry(h.to_string()).or_default().push((at, v));
-        }
-    }
-}
 
 fn train(dir: &Path, total: u64, resume: bool) {
     let total = format!("train.total_steps={total}");

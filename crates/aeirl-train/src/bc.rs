@@ -97,6 +97,16 @@ impl Run {
                     self.evaluate(env, &bar)?;
                     self.save_checkpoint()?;
                 }
+                if let Some(signal) = crate::stop::requested() {
+                    bar.finish_and_clear();
+                    self.save_checkpoint()?;
+                    return Err(crate::stop::Stopped {
+                        signal,
+                        env_steps: self.state.env_steps,
+                        checkpoint: self.dir.checkpoint(),
+                    }
+                    .into());
+                }
             }
         }
         bar.finish_and_clear();

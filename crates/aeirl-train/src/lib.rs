@@ -17,9 +17,11 @@ pub mod metrics;
 mod off_policy;
 pub mod progress;
 pub mod replay;
+pub mod replay_store;
 mod reward_update;
 mod run;
 pub mod run_dir;
+pub mod stop;
 pub mod tensorboard;
 pub mod trainer;
 

@@ -12,11 +12,14 @@ use std::path::Path;
 pub struct ReplayBuffer {
     capacity: usize,
     rows: Transitions,
-    /// Where the next row goes once the ring is full.
-    next: usize,
+    /// Rows pushed since the run began: push `p` lives in slot `p % capacity`.
+    pushed: u64,
+    /// `pushed` when the buffer was last written to its store.
+    saved: u64,
 }
 
-/// What `save` writes beside the arrays.
+/// What `save` wrote beside the arrays (the whole-buffer layout of checkpoints before the
+/// incremental store, [`crate::replay_store`]; still read to resume such runs).
 #[derive(Serialize, Deserialize)]
 struct Meta {
     capacity: usize,
@@ -40,8 +43,74 @@ impl ReplayBuffer {
         Self {
             capacity: capacity.max(1),
             rows: Transitions::new(obs_dim, act_dim),
-            next: 0,
+            pushed: 0,
+            saved: 0,
         }
+    }
+
+    /// A buffer holding `rows` after `pushed` pushes, all of them saved.
+    pub fn from_parts(capacity: usize, rows: Transitions, pushed: u64) -> Self {
+        Self {
+            capacity,
+            rows,
+            pushed,
+            saved: pushed,
+        }
+    }
+
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// Observation and action sizes.
+    pub fn dims(&self) -> (usize, usize) {
+        (self.rows.obs_dim, self.rows.act_dim)
+    }
+
+    pub fn stores_rewards(&self) -> bool {
+        self.rows.has_rewards()
+    }
+
+    /// The rows, by slot.
+    pub fn rows(&self) -> &Transitions {
+        &self.rows
+    }
+
+    pub fn position(&self) -> crate::replay_store::Position {
+        crate::replay_store::Position {
+            pushed: self.pushed,
+            len: self.len(),
+        }
+    }
+
+    /// The slots pushed since the last save, as ranges.
+    pub fn unsaved_slots(&self) -> Vec<std::ops::Range<usize>> {
+        let cap = self.capacity as u64;
+        let new = self.pushed - self.saved;
+        if new == 0 {
+            return vec![];
+        }
+        if new >= cap {
+            return vec![0..self.len()];
+        }
+        let (start, end) = ((self.saved % cap) as usize, (self.pushed % cap) as usize);
+        if start < end {
+            vec![start..end]
+        } else {
+            vec![start..self.capacity, 0..end]
+                .into_iter()
+                .filter(|r| !r.is_empty())
+                .collect()
+        }
+    }
+
+    pub fn mark_saved(&mut self) {
+        self.saved = self.pushed;
+    }
+
+    /// Counts every row held as unsaved (for a buffer moved into a new store).
+    pub fn mark_unsaved(&mut self) {
+        self.saved = self.pushed.saturating_sub(self.len() as u64);
     }
 
     pub fn len(&self) -> usize {
@@ -72,9 +141,10 @@ impl ReplayBuffer {
             if self.len() < self.capacity {
                 self.rows.push(row);
             } else {
-                self.rows.set(self.next, row);
-                self.next = (self.next + 1) % self.capacity;
+                self.rows
+                    .set((self.pushed % self.capacity as u64) as usize, row);
             }
+            self.pushed += 1;
         }
         Ok(())
     }
@@ -85,42 +155,10 @@ impl ReplayBuffer {
         self.rows.select(rows)
     }
 
-    /// Writes the buffer into `dir` (little-endian arrays and `replay.json`).
-    pub fn save(&self, dir: &Path) -> Result<()> {
-        let r = &self.rows;
-        let meta = Meta {
-            capacity: self.capacity,
-            obs_dim: r.obs_dim,
-            act_dim: r.act_dim,
-            len: self.len(),
-            next: self.next,
-            stored_rewards: r.has_rewards(),
-        };
-        std::fs::write(dir.join("replay.json"), serde_json::to_string(&meta)?)?;
-        let columns = [
-            &r.observations,
-            &r.actions,
-            &r.next_observations,
-            &r.rewards,
-        ];
-        for (name, v) in FLOATS.iter().zip(columns) {
-            let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_le_bytes()).collect();
-            std::fs::write(dir.join(name), bytes)?;
-        }
-        for (name, v) in [
-            ("replay_terminals.u8", &r.terminated),
-            ("replay_truncated.u8", &r.truncated),
-        ] {
-            std::fs::write(
-                dir.join(name),
-                v.iter().map(|&t| t as u8).collect::<Vec<_>>(),
-            )?;
-        }
-        Ok(())
-    }
-
-    /// Restores what [`save`](Self::save) wrote.
-    pub fn load(dir: &Path) -> Result<Self> {
+    /// Reads a whole buffer a checkpoint of the earlier layout holds (`replay.json` and its arrays),
+    /// checked: a capacity of at least one row, positions within it, arrays of the lengths it says,
+    /// values finite.
+    pub fn load_whole(dir: &Path) -> Result<Self> {
         let file = dir.join("replay.json");
         let meta: Meta = serde_json::from_str(
             &std::fs::read_to_string(&file)
@@ -128,6 +166,21 @@ impl ReplayBuffer {
         )
         .with_context(|| format!("{} is not a replay buffer's", file.display()))?;
         let (n, o, a) = (meta.len, meta.obs_dim, meta.act_dim);
+        ensure!(
+            meta.capacity >= 1,
+            "{}: capacity {}, not a buffer",
+            file.display(),
+            meta.capacity
+        );
+        ensure!(
+            n <= meta.capacity
+                && meta.next < meta.capacity
+                && (n == meta.capacity || meta.next == 0),
+            "{}: {n} rows and next slot {} do not fit a buffer of capacity {}",
+            file.display(),
+            meta.next,
+            meta.capacity
+        );
         let floats = |name: &str, len: usize| -> Result<Vec<f32>> {
             let bytes = std::fs::read(dir.join(name))
                 .with_context(|| format!("cannot read {name} in {}", dir.display()))?;
@@ -137,10 +190,18 @@ impl ReplayBuffer {
                 bytes.len(),
                 4 * len
             );
-            Ok(bytes
+            let values: Vec<f32> = bytes
                 .chunks_exact(4)
                 .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-                .collect())
+                .collect();
+            if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                anyhow::bail!(
+                    "{name} in {} holds {} (value {i}): the replay buffer is damaged",
+                    dir.display(),
+                    values[i]
+                );
+            }
+            Ok(values)
         };
         let flags = |name: &str| -> Result<Vec<bool>> {
             let flags: Vec<bool> = std::fs::read(dir.join(name))
@@ -163,17 +224,19 @@ impl ReplayBuffer {
             truncated: flags("replay_truncated.u8")?,
             ..Transitions::default()
         };
-        Ok(Self {
-            capacity: meta.capacity,
-            rows,
-            next: meta.next,
-        })
+        let pushed = if n < meta.capacity {
+            n as u64
+        } else {
+            (meta.capacity + meta.next) as u64
+        };
+        Ok(Self::from_parts(meta.capacity, rows, pushed))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::replay_store::{Position, ReplayStore};
     use rand::SeedableRng;
 
     fn rows(from: usize, n: usize, scored: bool) -> Transitions {
@@ -221,11 +284,107 @@ mod tests {
             "rewards for every row or none"
         );
         let dir = tempfile::tempdir().unwrap();
-        buf.save(dir.path()).unwrap();
-        let back = ReplayBuffer::load(dir.path()).unwrap();
+        let store = ReplayStore::for_buffer(dir.path(), &buf).unwrap();
+        assert_eq!(buf.unsaved_slots(), vec![0..5]);
+        let pos = store.write(&mut buf).unwrap();
+        assert_eq!(pos, Position { pushed: 7, len: 5 });
+        // Only the rows pushed since are written: slots 2 and 3 (pushes 7 and 8), then 4, 0 and 1.
+        buf.push(&rows(7, 2, true)).unwrap();
+        assert_eq!(buf.unsaved_slots(), vec![2..4]);
+        store.write(&mut buf).unwrap();
+        buf.push(&rows(9, 3, true)).unwrap();
+        assert_eq!(buf.unsaved_slots(), vec![4..5, 0..2]);
+        let pos = store.write(&mut buf).unwrap();
+        let back = ReplayStore::open(dir.path()).unwrap().read(pos).unwrap();
         let mut a = rand_pcg::Pcg64::seed_from_u64(1);
         let mut b = rand_pcg::Pcg64::seed_from_u64(1);
         assert_eq!(back.sample(20, &mut a), buf.sample(20, &mut b));
-        assert_eq!(back.next, buf.next);
+        assert_eq!(back.position(), buf.position());
+        // An earlier position reads the rows it held (slots past its length ignored).
+        let mut young = ReplayBuffer::new(5, 1, 1);
+        young.push(&rows(0, 3, true)).unwrap();
+        let dir2 = tempfile::tempdir().unwrap();
+        let store2 = ReplayStore::for_buffer(dir2.path(), &young).unwrap();
+        let early = store2.write(&mut young).unwrap();
+        young.push(&rows(3, 1, true)).unwrap();
+        store2.write(&mut young).unwrap();
+        assert_eq!(store2.read(early).unwrap().len(), 3);
+    }
+
+    #[test]
+    fn damaged_or_inconsistent_replay_state_is_refused_by_name() {
+        let mut buf = ReplayBuffer::new(4, 1, 1);
+        buf.push(&rows(0, 3, false)).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let store = ReplayStore::for_buffer(dir.path(), &buf).unwrap();
+        let pos = store.write(&mut buf).unwrap();
+        let err = |r: Result<ReplayBuffer>| format!("{:#}", r.err().expect("an error"));
+        let e = err(store.read(Position { pushed: 9, len: 9 }));
+        assert!(e.contains("capacity 4 holds 4"), "{e}");
+        // A NaN written into the observations.
+        let file = dir.path().join("observations.f32");
+        let mut bytes = std::fs::read(&file).unwrap();
+        bytes[4..8].copy_from_slice(&f32::NAN.to_le_bytes());
+        std::fs::write(&file, &bytes).unwrap();
+        let e = err(store.read(pos));
+        assert!(
+            e.contains("observations.f32 holds NaN at row 1") && e.contains("damaged"),
+            "{e}"
+        );
+        // A file cut short, and a flag that is not one.
+        std::fs::write(&file, &bytes[..8]).unwrap();
+        assert!(err(store.read(pos)).contains("fewer than the 12"));
+        let flags = dir.path().join("terminals.u8");
+        std::fs::write(&flags, [0u8, 7, 0, 0]).unwrap();
+        std::fs::write(&file, vec![0u8; 16]).unwrap();
+        assert!(err(store.read(pos)).contains("holds 7 at row 1, not a flag"));
+        // Another capacity than the run's, and a missing description.
+        let other = ReplayBuffer::new(8, 1, 1);
+        let e = format!(
+            "{:#}",
+            ReplayStore::for_buffer(dir.path(), &other).err().unwrap()
+        );
+        assert!(
+            e.contains("capacity: 4") && e.contains("capacity: 8"),
+            "{e}"
+        );
+        std::fs::remove_file(dir.path().join("replay.json")).unwrap();
+        let e = format!("{:#}", ReplayStore::open(dir.path()).err().unwrap());
+        assert!(e.contains("replay.json") && e.contains("missing"), "{e}");
+    }
+
+    /// Writes a buffer in the earlier whole-buffer layout.
+    fn write_whole(dir: &Path, meta: &str, n: usize) {
+        std::fs::write(dir.join("replay.json"), meta).unwrap();
+        for name in FLOATS {
+            let len = if name.contains("rewards") { 0 } else { n };
+            std::fs::write(dir.join(name), vec![0u8; 4 * len]).unwrap();
+        }
+        for name in ["replay_terminals.u8", "replay_truncated.u8"] {
+            std::fs::write(dir.join(name), vec![0u8; n]).unwrap();
+        }
+    }
+
+    #[test]
+    fn whole_buffers_of_the_earlier_layout_are_read_and_checked() {
+        let dir = tempfile::tempdir().unwrap();
+        let meta = |cap: usize, len: usize, next: usize| {
+            format!(
+                r#"{{"capacity":{cap},"obs_dim":1,"act_dim":1,"len":{len},"next":{next},"stored_rewards":false}}"#
+            )
+        };
+        write_whole(dir.path(), &meta(4, 4, 1), 4);
+        let b = ReplayBuffer::load_whole(dir.path()).unwrap();
+        assert_eq!(b.position(), Position { pushed: 5, len: 4 });
+        for (m, what) in [
+            (meta(0, 0, 0), "capacity 0"),
+            (meta(4, 4, 4), "do not fit"),
+            (meta(4, 3, 2), "do not fit"),
+            (meta(4, 6, 0), "do not fit"),
+        ] {
+            write_whole(dir.path(), &m, 4);
+            let e = format!("{:#}", ReplayBuffer::load_whole(dir.path()).err().unwrap());
+            assert!(e.contains(what), "{m}: {e}");
+        }
     }
 }

@@ -7,8 +7,9 @@ use crate::checkpoint::{self, TrainerState};
 use crate::guard::Guard;
 use crate::metrics::CsvLog;
 use crate::replay::ReplayBuffer;
+use crate::replay_store::{Position, ReplayStore};
 use crate::reward_update::PolicySamples;
-use crate::run_dir::{REPLAY_DIR, REWARD_DIR, RunDir};
+use crate::run_dir::{REWARD_DIR, RunDir};
 use crate::trainer::TrainOutcome;
 use aeirl_core::Transitions;
 use aeirl_core::config::{RunConfig, StepUnit};
@@ -162,15 +163,24 @@ impl Run {
 
     /// Saves the learner, the reward model and the trainer state into `dir`, atomically.
     pub(crate) fn save_to(&self, dir: &Path) -> Result<()> {
-        self.save(dir, false)
+        self.save(dir, None)
     }
 
-    /// The resume checkpoint: what [`save_to`](Self::save_to) writes, and the replay buffer.
-    pub(crate) fn save_checkpoint(&self) -> Result<()> {
-        self.save(&self.dir.checkpoint(), true)
+    /// The resume checkpoint: what [`save_to`](Self::save_to) writes, and the replay buffer's
+    /// position, after the rows pushed since the last checkpoint are written to its store (the
+    /// run folder's `replay/`).
+    pub(crate) fn save_checkpoint(&mut self) -> Result<()> {
+        let position = match self.replay.as_mut() {
+            Some(buffer) if !buffer.is_empty() => {
+                let store = ReplayStore::for_buffer(&self.dir.replay(), buffer)?;
+                Some(store.write(buffer)?)
+            }
+            _ => None,
+        };
+        self.save(&self.dir.checkpoint(), position)
     }
 
-    fn save(&self, dir: &Path, with_replay: bool) -> Result<()> {
+    fn save(&self, dir: &Path, replay: Option<Position>) -> Result<()> {
         checkpoint::save(dir, &self.state, |d| {
             self.learner.save(d)?;
             if let Some(r) = &self.reward {
@@ -179,11 +189,8 @@ impl Run {
                     .with_context(|| format!("cannot create {}", sub.display()))?;
                 r.save(&sub)?;
             }
-            if let (true, Some(buffer)) = (with_replay, &self.replay) {
-                let sub = d.join(REPLAY_DIR);
-                std::fs::create_dir_all(&sub)
-                    .with_context(|| format!("cannot create {}", sub.display()))?;
-                buffer.save(&sub)?;
+            if let Some(position) = replay {
+                crate::replay_store::write_position(d, position)?;
             }
             Ok(())
         })
@@ -281,6 +288,7 @@ impl Run {
             Schedule::OnPolicy { steps_per_update } => {
                 while self.state.at(unit) < total {
                     self.iteration(&mut lp, steps_per_update, expert, env)?;
+                    self.stop_if_asked(&mut lp)?;
                 }
             }
             Schedule::OffPolicy(schedule) => {
@@ -296,6 +304,7 @@ impl Run {
                 while self.state.at(unit) < total {
                     self.off_policy_iteration(&mut lp, schedule, &mut random, expert)?;
                     self.after_iteration(&mut lp, env)?;
+                    self.stop_if_asked(&mut lp)?;
                 }
             }
         }
@@ -364,6 +373,25 @@ impl Run {
         row.extend(timing.stats());
         self.log_iteration(lp, row)?;
         self.after_iteration(lp, env)
+    }
+
+    /// If a stop was asked for (SIGTERM, SIGINT; see [`crate::stop`]): the checkpoint, its metrics
+    /// row, and the [`Stopped`](crate::stop::Stopped) error that ends the run.
+    pub(crate) fn stop_if_asked(&mut self, lp: &mut LoopState) -> Result<()> {
+        let Some(signal) = crate::stop::requested() else {
+            return Ok(());
+        };
+        lp.bar.finish_and_clear();
+        if !lp.pending.is_empty() {
+            self.write_row(lp)?;
+        }
+        self.save_checkpoint()?;
+        Err(crate::stop::Stopped {
+            signal,
+            env_steps: self.state.env_steps,
+            checkpoint: self.dir.checkpoint(),
+        }
+        .into())
     }
 
     /// Evaluation, checkpoint and snapshot when they are due (and at the end).
@@ -450,8 +478,18 @@ impl Run {
         let now = self.state.at(train.cadence_unit);
         let last = self.state.at(train.unit) >= train.total_steps;
         // A row at every checkpoint too, so that a resumed run's log continues without a gap.
+        let (unit, total) = (train.unit, train.total_steps);
         if now >= lp.next_log || now >= lp.next_checkpoint || last {
             lp.next_log = next_multiple(now, train.log_every);
+            self.write_row(lp)?;
+        }
+        lp.bar.set_position(self.state.at(unit).min(total));
+        Ok(())
+    }
+
+    /// The metrics row of the iterations since the last one.
+    fn write_row(&mut self, lp: &mut LoopState) -> Result<()> {
+        {
             let mut row: BTreeMap<String, f64> = std::mem::take(&mut lp.pending)
                 .into_iter()
                 .map(|(key, (sum, n))| {
@@ -474,8 +512,6 @@ impl Run {
             lp.metrics.write(&row)?;
             lp.bar.set_prefix(format!("return {train_ret:.1}"));
         }
-        lp.bar
-            .set_position(self.state.at(train.unit).min(train.total_steps));
         Ok(())
     }
 

@@ -23,7 +23,8 @@ use std::path::{Path, PathBuf};
 
 /// The folder of the reward model inside a checkpoint.
 pub const REWARD_DIR: &str = "reward";
-/// The folder of an off-policy learner's replay buffer inside the resume checkpoint.
+/// The folder of an off-policy learner's replay buffer: in the run folder, the incremental store
+/// ([`crate::replay_store`]); inside a checkpoint of the earlier layout, a whole buffer.
 pub const REPLAY_DIR: &str = "replay";
 /// The folder of a run's policy snapshots.
 pub const SNAPSHOTS_DIR: &str = "snapshots";
@@ -66,6 +67,10 @@ impl RunDir {
     }
     pub fn tensorboard(&self) -> PathBuf {
         self.0.join("tensorboard")
+    }
+    /// The off-policy replay buffer's store (see [`crate::replay_store`]).
+    pub fn replay(&self) -> PathBuf {
+        self.0.join(REPLAY_DIR)
     }
     pub fn snapshots(&self) -> PathBuf {
         self.0.join(SNAPSHOTS_DIR)

@@ -13,6 +13,7 @@ use crate::checkpoint::{self, TrainerState};
 use crate::guard::Guard;
 use crate::metrics::CsvLog;
 use crate::replay::ReplayBuffer;
+use crate::replay_store::{self, ReplayStore};
 use crate::run::Run;
 use crate::run_dir::{REPLAY_DIR, REWARD_DIR, RunDir};
 use crate::tensorboard::EventFile;
@@ -20,9 +21,9 @@ use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::imitation::Mode;
 use aeirl_core::reward::{RewardContext, RewardModel};
-use aeirl_core::{PolicyOptimizer, Schedule};
+use aeirl_core::{EnvSpec, PolicyOptimizer, Schedule};
 use anyhow::{Context, Result, bail, ensure};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What the policy learns from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,6 +42,9 @@ pub struct TrainOptions {
     /// Continue the run in the folder from its checkpoint (else the folder must hold none).
     pub resume: bool,
     pub objective: Objective,
+    /// Resume an off-policy run whose checkpoint holds no replay buffer with an empty one (else
+    /// such a resume is refused, naming what is missing).
+    pub empty_replay: bool,
     /// Where `imitation.dataset`'s relative paths are resolved: the config folder, whose parent is
     /// the project folder (see [`imitation::resolve`]).
     pub config_dir: PathBuf,
@@ -54,6 +58,7 @@ impl TrainOptions {
             run_dir: run_dir.into(),
             resume: false,
             objective,
+            empty_replay: false,
             config_dir: PathBuf::from("configs"),
         }
     }
@@ -191,8 +196,9 @@ impl Trainer {
             if let Some(r) = reward.as_mut() {
                 r.load(&found.join(REWARD_DIR))?;
             }
-            if found.join(REPLAY_DIR).is_dir() {
-                replay = Some(ReplayBuffer::load(&found.join(REPLAY_DIR))?);
+            if let Schedule::OffPolicy(off) = schedule {
+                replay =
+                    resumed_replay(&dir, &found, &saved, &options, &spec, off.buffer_capacity)?;
             }
             state = saved;
             // An evaluation after the state was saved may have replaced `best/`: keep its return.
@@ -258,6 +264,66 @@ impl Trainer {
         run.train_policy(demonstrations.as_ref(), env.as_mut(), resume)?;
         Ok(run.finish(&spec.id))
     }
+}
+
+/// The replay buffer an off-policy run resumes with, checked against the run's capacity and
+/// sizes: the store's rows at the checkpoint's position, or a checkpoint's whole buffer (the
+/// earlier layout, moved into the store). A checkpoint past its first steps without either is
+/// refused unless `empty_replay`.
+fn resumed_replay(
+    dir: &RunDir,
+    found: &Path,
+    saved: &TrainerState,
+    options: &TrainOptions,
+    spec: &EnvSpec,
+    capacity: usize,
+) -> Result<Option<ReplayBuffer>> {
+    let dims = (spec.observation_space.dim(), spec.action_space.dim());
+    let check = |b: &ReplayBuffer, what: &str| -> Result<()> {
+        ensure!(
+            b.capacity() == capacity && b.dims() == dims,
+            "{what} holds a buffer of capacity {} with observation and action sizes {:?}, but this run's has capacity {capacity} (optimizer.buffer_capacity) and sizes {dims:?}",
+            b.capacity(),
+            b.dims()
+        );
+        Ok(())
+    };
+    if let Some(position) = replay_store::read_position(found)? {
+        let store = ReplayStore::open(&dir.replay())?;
+        let buffer = store
+            .read(position)
+            .with_context(|| format!("resuming from {}", found.display()))?;
+        check(&buffer, &dir.replay().display().to_string())?;
+        return Ok(Some(buffer));
+    }
+    let whole = found.join(REPLAY_DIR);
+    if whole.is_dir() {
+        let mut buffer = ReplayBuffer::load_whole(&whole)?;
+        check(&buffer, &whole.display().to_string())?;
+        if !buffer.is_empty() {
+            // Into the store, so that later checkpoints write only their new rows.
+            let _ = std::fs::remove_dir_all(dir.replay());
+            let store = ReplayStore::for_buffer(&dir.replay(), &buffer)?;
+            buffer.mark_unsaved();
+            store.write(&mut buffer)?;
+        }
+        return Ok(Some(buffer));
+    }
+    if saved.env_steps == 0 {
+        return Ok(None);
+    }
+    ensure!(
+        options.empty_replay,
+        "{} holds no replay buffer (no {} in it, no {}): resume with --empty-replay to continue from an empty buffer",
+        found.display(),
+        replay_store::POSITION_FILE,
+        REPLAY_DIR
+    );
+    tracing::warn!(
+        "{} holds no replay buffer: resuming with an empty one (--empty-replay)",
+        found.display()
+    );
+    Ok(None)
 }
 
 /// Refuses to resume a run with a config other than the one it trained with (its `config.toml`):

@@ -3,7 +3,8 @@
 //! - On the environment's reward it learns to walk to x = 1 and stay there.
 //! - Imitating, every minibatch is relabelled by the reward model as it is at that moment (a reward
 //!   that is its own update count), although the buffer holds rows of many earlier versions; and
-//!   the replay buffer is saved with the checkpoint, so a resumed run logs every iteration once.
+//!   the replay buffer is saved with the checkpoint (its new rows into the run's store), so a resumed
+//!   run logs every iteration once.
 
 use aeirl_core::Transitions;
 use aeirl_core::config::RunConfig;
@@ -166,12 +167,13 @@ fn an_off_policy_learner_learns_the_environment_reward_from_replay() {
     assert!(*returns.last().unwrap() > -5.0, "{returns:?}");
     let ckpt = outcome.run_dir.join("checkpoint");
     assert!(
-        ckpt.join("replay/replay.json").is_file(),
-        "the buffer is in the checkpoint"
+        ckpt.join("replay_position.json").is_file()
+            && outcome.run_dir.join("replay/replay.json").is_file(),
+        "the checkpoint records the buffer's position; the run folder's store holds its rows"
     );
     assert!(
-        !outcome.run_dir.join("best/replay").exists(),
-        "and not in best/"
+        !outcome.run_dir.join("best/replay_position.json").exists(),
+        "and best/ does not"
     );
 }
 

@@ -113,6 +113,7 @@ pub fn main() -> Result<()> {
         Command::Export(args) => crate::export::run(&args),
         Command::Analyze { what } => crate::analysis::run(&what),
         Command::Train(args) => {
+            aeirl_train::stop::catch_signals();
             crate::train::train(&args, aeirl_train::Objective::Imitation).map(|_| ())
         }
         Command::Bench { what } => match what {

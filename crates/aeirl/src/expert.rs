@@ -35,6 +35,7 @@ pub struct CollectArgs {
 pub fn run(command: &ExpertCommand) -> Result<()> {
     match command {
         ExpertCommand::Train(args) => {
+            aeirl_train::stop::catch_signals();
             crate::train::train(args, aeirl_train::Objective::Environment).map(|_| ())
         }
         ExpertCommand::Collect(args) => collect_dataset(args),

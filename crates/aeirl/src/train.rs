@@ -17,6 +17,10 @@ pub struct TrainArgs {
     /// Continue the run in the run folder from its checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// With --resume: continue an off-policy run whose checkpoint holds no replay buffer from an
+    /// empty buffer (without it, such a resume is refused).
+    #[arg(long, requires = "resume")]
+    pub empty_replay: bool,
     #[arg(long)]
     pub seed: Option<u64>,
 }
@@ -58,6 +62,7 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
         run_dir,
         resume: args.resume,
         objective,
+        empty_replay: args.empty_replay,
         config_dir: config_args.config_dir(),
     };
     Trainer::from_config(config, options)?.run()

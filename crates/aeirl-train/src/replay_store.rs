@@ -1,0 +1,287 @@
+//! The replay buffer on disk, written incrementally: one file per column in the run folder's
+//! `replay/`, each sized for the buffer's capacity (sparse until written), where every checkpoint
+//! writes only the rows pushed since the one before (push `p` lives in slot `p % capacity`). The
+//! checkpoint itself records how many rows had been pushed ([`Position`]), so a resume reads exactly
+//! the rows that checkpoint saw: rows a killed run wrote after it are past `len` (ignored) or, once
+//! the ring is full, at most the ones it overwrote since, which the resumed run overwrites again.
+
+use crate::replay::ReplayBuffer;
+use aeirl_core::Transitions;
+use anyhow::{Context, Result, bail, ensure};
+use serde::{Deserialize, Serialize};
+use std::os::unix::fs::FileExt;
+use std::path::{Path, PathBuf};
+
+/// The store's description, `replay/replay.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct StoreMeta {
+    /// The layout's version (2: incremental column files; 1 was a whole buffer in each checkpoint).
+    format: u32,
+    capacity: usize,
+    obs_dim: usize,
+    act_dim: usize,
+    stored_rewards: bool,
+}
+
+/// Where the buffer stood at a checkpoint: written in the checkpoint folder as
+/// [`POSITION_FILE`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Position {
+    /// Rows pushed since the run began.
+    pub pushed: u64,
+    /// Rows held (`min(pushed, capacity)`).
+    pub len: usize,
+}
+
+/// The checkpoint's record of its replay buffer.
+pub const POSITION_FILE: &str = "replay_position.json";
+
+const META_FILE: &str = "replay.json";
+
+/// A column: its file, values per row and bytes per value.
+struct Column {
+    file: &'static str,
+    width: usize,
+    bytes: usize,
+}
+
+pub struct ReplayStore {
+    dir: PathBuf,
+    meta: StoreMeta,
+}
+
+impl ReplayStore {
+    fn columns(&self) -> Vec<Column> {
+        let m = &self.meta;
+        let mut c = vec![
+            Column {
+                file: "observations.f32",
+                width: m.obs_dim,
+                bytes: 4,
+            },
+            Column {
+                file: "actions.f32",
+                width: m.act_dim,
+                bytes: 4,
+            },
+            Column {
+                file: "next_observations.f32",
+                width: m.obs_dim,
+                bytes: 4,
+            },
+            Column {
+                file: "terminals.u8",
+                width: 1,
+                bytes: 1,
+            },
+            Column {
+                file: "truncated.u8",
+                width: 1,
+                bytes: 1,
+            },
+        ];
+        if m.stored_rewards {
+            c.push(Column {
+                file: "rewards.f32",
+                width: 1,
+                bytes: 4,
+            });
+        }
+        c
+    }
+
+    /// Opens the store in `dir` for `buffer` (making it if there is none yet): its description must
+    /// match the buffer's capacity and sizes.
+    pub fn for_buffer(dir: &Path, buffer: &ReplayBuffer) -> Result<Self> {
+        let (obs_dim, act_dim) = buffer.dims();
+        let want = StoreMeta {
+            format: 2,
+            capacity: buffer.capacity(),
+            obs_dim,
+            act_dim,
+            stored_rewards: buffer.stores_rewards(),
+        };
+        if dir.join(META_FILE).is_file() {
+            let store = Self::open(dir)?;
+            ensure!(
+                store.meta == want,
+                "{} describes a buffer of {:?}, this run's is {want:?}",
+                dir.join(META_FILE).display(),
+                store.meta
+            );
+            return Ok(store);
+        }
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let store = Self {
+            dir: dir.to_path_buf(),
+            meta: want,
+        };
+        for c in store.columns() {
+            let path = dir.join(c.file);
+            let file = std::fs::File::create(&path)
+                .with_context(|| format!("cannot create {}", path.display()))?;
+            file.set_len((store.meta.capacity * c.width * c.bytes) as u64)
+                .with_context(|| format!("cannot size {}", path.display()))?;
+        }
+        let meta = dir.join(META_FILE);
+        std::fs::write(&meta, serde_json::to_string_pretty(&store.meta)?)
+            .with_context(|| format!("cannot write {}", meta.display()))?;
+        Ok(store)
+    }
+
+    /// The store in `dir`, as its `replay.json` describes it.
+    pub fn open(dir: &Path) -> Result<Self> {
+        let file = dir.join(META_FILE);
+        let text = std::fs::read_to_string(&file).with_context(|| {
+            format!(
+                "cannot read {}: the run's replay buffer is missing",
+                file.display()
+            )
+        })?;
+        let meta: StoreMeta = serde_json::from_str(&text)
+            .with_context(|| format!("{} is not a replay buffer's description", file.display()))?;
+        ensure!(
+            meta.format == 2,
+            "{}: replay format {}, expected 2",
+            file.display(),
+            meta.format
+        );
+        ensure!(
+            meta.capacity >= 1 && meta.obs_dim >= 1 && meta.act_dim >= 1,
+            "{}: capacity {}, obs_dim {}, act_dim {} (each must be at least 1)",
+            file.display(),
+            meta.capacity,
+            meta.obs_dim,
+            meta.act_dim
+        );
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            meta,
+        })
+    }
+
+    /// Writes the rows `buffer` pushed since its last save and returns its position.
+    pub fn write(&self, buffer: &mut ReplayBuffer) -> Result<Position> {
+        let rows = buffer.rows();
+        for c in self.columns() {
+            let path = self.dir.join(c.file);
+            let file = std::fs::OpenOptions::new()
+                .write(true)
+                .open(&path)
+                .with_context(|| format!("cannot open {}", path.display()))?;
+            for range in buffer.unsaved_slots() {
+                let bytes = column_bytes(rows, c.file, range.clone());
+                let at = (range.start * c.width * c.bytes) as u64;
+                file.write_all_at(&bytes, at)
+                    .with_context(|| format!("cannot write {}", path.display()))?;
+            }
+        }
+        buffer.mark_saved();
+        Ok(buffer.position())
+    }
+
+    /// The buffer as it stood at `pos`, checked: the position within the capacity, every file long
+    /// enough, every value finite and every flag 0 or 1.
+    pub fn read(&self, pos: Position) -> Result<ReplayBuffer> {
+        let m = &self.meta;
+        let expected_len = pos.pushed.min(m.capacity as u64) as usize;
+        ensure!(
+            pos.len == expected_len,
+            "the checkpoint's replay position says {} rows of {} pushed, but a buffer of capacity {} holds {expected_len}",
+            pos.len,
+            pos.pushed,
+            m.capacity
+        );
+        let n = pos.len;
+        let mut rows = Transitions::new(m.obs_dim, m.act_dim);
+        for c in self.columns() {
+            let path = self.dir.join(c.file);
+            let need = (n * c.width * c.bytes) as u64;
+            let have = std::fs::metadata(&path)
+                .with_context(|| format!("cannot read {}", path.display()))?
+                .len();
+            ensure!(
+                have >= need,
+                "{} holds {have} bytes, fewer than the {need} of the {n} rows the checkpoint saved",
+                path.display()
+            );
+            let file = std::fs::File::open(&path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            let mut bytes = vec![0u8; need as usize];
+            file.read_exact_at(&mut bytes, 0)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            if c.bytes == 4 {
+                let values: Vec<f32> = bytes
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                    .collect();
+                if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+                    bail!(
+                        "{} holds {} at row {}: the replay buffer is damaged",
+                        path.display(),
+                        values[i],
+                        i / c.width
+                    );
+                }
+                match c.file {
+                    "observations.f32" => rows.observations = values,
+                    "actions.f32" => rows.actions = values,
+                    "next_observations.f32" => rows.next_observations = values,
+                    _ => rows.rewards = values,
+                }
+            } else {
+                if let Some(i) = bytes.iter().position(|&b| b > 1) {
+                    bail!(
+                        "{} holds {} at row {i}, not a flag: the replay buffer is damaged",
+                        path.display(),
+                        bytes[i]
+                    );
+                }
+                let flags = bytes.into_iter().map(|b| b == 1).collect();
+                match c.file {
+                    "terminals.u8" => rows.terminated = flags,
+                    _ => rows.truncated = flags,
+                }
+            }
+        }
+        Ok(ReplayBuffer::from_parts(m.capacity, rows, pos.pushed))
+    }
+}
+
+/// The little-endian bytes of one column's `slots`.
+fn column_bytes(rows: &Transitions, file: &str, slots: std::ops::Range<usize>) -> Vec<u8> {
+    let floats = |v: &[f32], width: usize| -> Vec<u8> {
+        v[slots.start * width..slots.end * width]
+            .iter()
+            .flat_map(|x| x.to_le_bytes())
+            .collect()
+    };
+    match file {
+        "observations.f32" => floats(&rows.observations, rows.obs_dim),
+        "actions.f32" => floats(&rows.actions, rows.act_dim),
+        "next_observations.f32" => floats(&rows.next_observations, rows.obs_dim),
+        "rewards.f32" => floats(&rows.rewards, 1),
+        "terminals.u8" => rows.terminated[slots].iter().map(|&b| b as u8).collect(),
+        _ => rows.truncated[slots].iter().map(|&b| b as u8).collect(),
+    }
+}
+
+/// Reads a checkpoint's replay position.
+pub fn read_position(checkpoint: &Path) -> Result<Option<Position>> {
+    let file = checkpoint.join(POSITION_FILE);
+    if !file.is_file() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(&file)
+        .with_context(|| format!("cannot read {}", file.display()))?;
+    let pos = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not a replay position", file.display()))?;
+    Ok(Some(pos))
+}
+
+/// Writes a checkpoint's replay position.
+pub fn write_position(checkpoint: &Path, pos: Position) -> Result<()> {
+    let file = checkpoint.join(POSITION_FILE);
+    std::fs::write(&file, serde_json::to_string(&pos)?)
+        .with_context(|| format!("cannot write {}", file.display()))
+}
