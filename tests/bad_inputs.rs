@@ -269,6 +269,51 @@ fn a_resume_with_another_config_is_refused() {
 }
 
 #[test]
+fn logs_without_a_saved_state_are_never_written_over_without_fresh() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = train(dir.path(), "gail", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let run = dir.path().join("run");
+    let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+    // The saved states gone, the logs stay: neither a new run nor a resume writes over them.
+    for state in ["checkpoint", "best"] {
+        std::fs::remove_dir_all(run.join(state)).unwrap();
+    }
+    for (extra, case) in [(vec![], "a new run"), (vec!["--resume"], "a resume")] {
+        let line = clean_error(&train(dir.path(), "gail", &extra), case);
+        assert!(
+            line.contains("holds the logs of an earlier run (metrics.csv, eval.csv, tensorboard)")
+                && line.contains("--fresh"),
+            "{case}: {line}"
+        );
+        assert_eq!(
+            std::fs::read_to_string(run.join("metrics.csv")).unwrap(),
+            metrics,
+            "{case}: the log is untouched"
+        );
+    }
+    let line = clean_error(
+        &train(dir.path(), "gail", &["--fresh", "--resume"]),
+        "--fresh with --resume",
+    );
+    assert!(
+        line.contains("--fresh") && line.contains("--resume"),
+        "{line}"
+    );
+    // --fresh starts over: one event file, the old logs replaced.
+    let o = train(dir.path(), "gail", &["--fresh"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let events = std::fs::read_dir(run.join("tensorboard")).unwrap().count();
+    assert_eq!(events, 1, "no stale event file");
+    // A checkpoint is never replaced by a new run either, but --fresh does it.
+    let line = clean_error(&train(dir.path(), "gail", &[]), "over a checkpoint");
+    assert!(
+        line.contains("already holds a checkpoint") && line.contains("--fresh"),
+        "{line}"
+    );
+}
+
+#[test]
 fn report_refuses_a_malformed_paper_file_and_nan_returns_and_warns_about_skipped_runs() {
     let dir = tempfile::tempdir().unwrap();
     let runs = dir.path().join("runs");

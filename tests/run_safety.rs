@@ -308,7 +308,7 @@ fn each_row_once(run: &Path, total_steps: u64) {
     let mut expected = BTreeMap::new();
     common::csv_scalars(&metrics, &mut expected);
     common::csv_scalars(&run.join("eval.csv"), &mut expected);
-    let got = common::tensorboard_scalars(run);
+    let got = common::tensorboard_scalars(&run.join("tensorboard"));
     for (tag, rows) in &expected {
         let got: Vec<u64> = got[tag].iter().map(|r| r.0).collect();
         let want: Vec<u64> = rows.iter().map(|r| r.0).collect();

@@ -26,6 +26,7 @@ fn train_pendulum(
             },
             run_dir: Some(dir.join("run")),
             resume: false,
+            fresh: false,
             empty_replay: false,
             seed: Some(0),
         },

@@ -68,7 +68,7 @@ fn tensorboard_reads_every_logged_scalar_once_with_the_csv_value() {
     let mut expected = BTreeMap::new();
     csv_scalars(&run.join("metrics.csv"), &mut expected);
     csv_scalars(&run.join("eval.csv"), &mut expected);
-    let got = tensorboard_scalars(&run);
+    let got = tensorboard_scalars(&run.join("tensorboard"));
     assert!(
         expected.contains_key("eval/return_mean") && expected.contains_key("losses/value_loss")
     );
@@ -106,4 +106,69 @@ fn tensorboard_reads_every_logged_scalar_once_with_the_csv_value() {
     );
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!dir.path().join("off/tensorboard").exists());
+}
+
+#[test]
+fn bc_logs_its_evaluations_at_its_own_steps_and_keeps_every_point_across_a_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let bc = |iterations: &str, resume: bool| {
+        let mut args = vec![
+            "train",
+            "--algo",
+            "bc",
+            "--env",
+            "inverted_pendulum",
+            "--run-dir",
+            "run",
+            "--set",
+            iterations,
+            "--set",
+            "imitation.bc.eval_every=1000",
+            "--set",
+            "train.eval_episodes=1",
+        ];
+        if resume {
+            args.push("--resume");
+        }
+        let o = aeirl(&args, dir.path());
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    bc("imitation.bc.iterations=2000", false);
+    bc("imitation.bc.iterations=4000", true);
+    let got = tensorboard_scalars(&dir.path().join("run/tensorboard"));
+    let steps = |tag: &str| got[tag].iter().map(|r| r.0).collect::<Vec<_>>();
+    assert_eq!(steps("eval/return_mean"), vec![1000, 2000, 3000, 4000]);
+    assert_eq!(steps("loss/bc"), vec![1000, 2000, 3000, 4000]);
+}
+
+#[test]
+fn a_warm_start_logs_to_a_tensorboard_run_of_its_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = aeirl(
+        &[
+            "train",
+            "--algo",
+            "gail",
+            "--env",
+            "inverted_pendulum",
+            "--run-dir",
+            "run",
+            "--set",
+            "train.total_steps=1024",
+            "--set",
+            "imitation.bc.warm_start=2000",
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = dir.path().join("run/tensorboard");
+    let warm = tensorboard_scalars(&run.join("warm_start"));
+    let steps: Vec<u64> = warm["loss/bc"].iter().map(|r| r.0).collect();
+    assert_eq!(steps, vec![1000, 2000], "the warm start's BC steps");
+    let main = tensorboard_scalars(&run);
+    assert!(
+        !main.contains_key("loss/bc") && main.contains_key("eval/return_mean"),
+        "the run's own scalars apart: {:?}",
+        main.keys().collect::<Vec<_>>()
+    );
 }

@@ -51,6 +51,7 @@ pub fn train_pendulum_seeded(
             },
             run_dir: Some(dir.to_path_buf()),
             resume,
+            fresh: false,
             empty_replay: false,
             seed: Some(seed),
         },
@@ -113,12 +114,12 @@ acc.Reload()
 print(json.dumps({t: [[e.step, e.value] for e in acc.Scalars(t)] for t in acc.Tags()["scalars"]}))
 "#;
 
-/// tag -> [(step, value)] as TensorBoard reads the run's event files.
-pub fn tensorboard_scalars(run: &Path) -> BTreeMap<String, Vec<(u64, f64)>> {
+/// tag -> [(step, value)] as TensorBoard reads the event files in `events` (a run's `tensorboard/`).
+pub fn tensorboard_scalars(events: &Path) -> BTreeMap<String, Vec<(u64, f64)>> {
     let python = python_venv("tensorboard", &["tensorboard==2.18.0"]);
     let o = std::process::Command::new(python)
         .args(["-c", READ])
-        .arg(run.join("tensorboard"))
+        .arg(events)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

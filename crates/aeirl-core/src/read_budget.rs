@@ -32,7 +32,7 @@ impl ReadBudget {
     /// The budget of the file at `path` (its size; the ceiling from [`CEILING_VAR`]).
     pub fn for_file(path: &Path) -> Result<Self> {
         let meta =
-            std::fs::metadata(path).with_context(|| format!("cannot read {}", path.display()))?;
+            std::fs::metadata(path).with_context(|| format!("cannot open {}", path.display()))?;
         Ok(Self::new(
             path.display().to_string(),
             meta.len(),

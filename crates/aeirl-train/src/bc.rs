@@ -57,12 +57,25 @@ impl Run {
         );
         let mut sampler = RowSampler::new(rows, self.config.imitation.minibatches);
         let bc_file = self.dir.bc_log();
+        // A warm start's losses go to a TensorBoard run of their own (`tensorboard/warm_start/`):
+        // at BC steps, they would otherwise sit among the env steps of the run's own scalars, where
+        // a resume's restart marker discards those past its step.
+        let events = match (&self.events, as_algorithm) {
+            (Some(_), false) => Some(
+                crate::tensorboard::EventFile::create(
+                    &self.dir.tensorboard().join("warm_start"),
+                    None,
+                )?
+                .shared(),
+            ),
+            _ => self.events.clone(),
+        };
         let mut log = if resumed {
             CsvLog::resume(&bc_file, "bc/iteration", self.state.iteration as f64)?
         } else {
             CsvLog::open(&bc_file, false)?
         }
-        .mirrored(self.events.clone(), "bc/iteration");
+        .mirrored(events, "bc/iteration");
         let bar = crate::progress::bar(iterations as u64, "BC steps");
         bar.set_position(first as u64 - 1);
         let (start, wall_before) = (Instant::now(), self.state.wall_seconds);

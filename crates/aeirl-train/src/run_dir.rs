@@ -81,6 +81,55 @@ impl RunDir {
         vec![self.checkpoint(), self.last_good()]
     }
 
+    /// The logs an earlier run left here (metrics, evaluations, BC losses, TensorBoard events).
+    pub fn logs(&self) -> Vec<PathBuf> {
+        let tensorboard = self.tensorboard();
+        let events = std::fs::read_dir(&tensorboard).is_ok_and(|mut d| d.next().is_some());
+        [self.metrics(), self.evaluations(), self.bc_log()]
+            .into_iter()
+            .filter(|f| f.is_file())
+            .chain(events.then_some(tensorboard))
+            .collect()
+    }
+
+    /// Deletes what training writes here (saved states, best policy, snapshots, replay buffer,
+    /// logs), for a run that starts over; files others keep in the folder (a sweep's `run.json`,
+    /// `log.txt`) stay.
+    pub fn clear(&self) -> Result<()> {
+        let mut paths = vec![
+            self.best(),
+            self.snapshots(),
+            self.replay(),
+            self.tensorboard(),
+            self.metrics(),
+            self.evaluations(),
+            self.bc_log(),
+            self.config(),
+        ];
+        for state in self.saved_states().into_iter().chain([self.best()]) {
+            let name = state
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .to_string();
+            for suffix in ["old", "tmp", "replaced"] {
+                paths.push(state.with_file_name(format!("{name}.{suffix}")));
+            }
+            paths.push(state);
+        }
+        for path in paths {
+            let removed = if path.is_dir() {
+                std::fs::remove_dir_all(&path)
+            } else if path.exists() {
+                std::fs::remove_file(&path)
+            } else {
+                Ok(())
+            };
+            removed.with_context(|| format!("cannot delete {}", path.display()))?;
+        }
+        Ok(())
+    }
+
     /// Whether the run left a state to resume from.
     pub fn has_saved_state(&self) -> Result<bool> {
         Ok(checkpoint::newest(&self.saved_states())?.is_some())

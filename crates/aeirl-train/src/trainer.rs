@@ -42,6 +42,8 @@ pub struct TrainOptions {
     /// Continue the run in the folder from its checkpoint (else the folder must hold none).
     pub resume: bool,
     pub objective: Objective,
+    /// Start over: delete what an earlier run left in the folder (saved states, logs) first.
+    pub fresh: bool,
     /// Resume an off-policy run whose checkpoint holds no replay buffer with an empty one (else
     /// such a resume is refused, naming what is missing).
     pub empty_replay: bool,
@@ -58,6 +60,7 @@ impl TrainOptions {
             run_dir: run_dir.into(),
             resume: false,
             objective,
+            fresh: false,
             empty_replay: false,
             config_dir: PathBuf::from("configs"),
         }
@@ -174,18 +177,39 @@ impl Trainer {
         std::fs::create_dir_all(dir.path())
             .with_context(|| format!("cannot create {}", dir.path().display()))?;
         let _lock = dir.lock()?;
+        if options.fresh {
+            ensure!(!options.resume, "--fresh starts over: it cannot --resume");
+            dir.clear()?;
+        }
         let found = checkpoint::newest(&dir.saved_states())?;
         if !options.resume && found.is_some() {
             bail!(
-                "{} already holds a checkpoint: pass --resume to continue it, or choose another --run-dir",
+                "{} already holds a checkpoint: pass --resume to continue it, --fresh to start over (deleting it), or choose another --run-dir",
                 dir.path().display()
             );
         }
         let resume = options.resume && found.is_some();
-        if options.resume && !resume {
-            tracing::warn!(
-                "{} holds no saved state yet: starting the run afresh",
-                dir.path().display()
+        // Logs without a state to continue them: a fresh start would write over them.
+        let logs = dir.logs();
+        if !resume && !logs.is_empty() {
+            let names: Vec<String> = logs
+                .iter()
+                .map(|p| {
+                    p.file_name()
+                        .unwrap_or_default()
+                        .to_string_lossy()
+                        .to_string()
+                })
+                .collect();
+            bail!(
+                "{} holds the logs of an earlier run ({}) but no saved state to {}: pass --fresh to start over (deleting them), or choose another --run-dir",
+                dir.path().display(),
+                names.join(", "),
+                if options.resume {
+                    "resume from"
+                } else {
+                    "continue"
+                }
             );
         }
         let mut state = TrainerState::default();
@@ -217,9 +241,14 @@ impl Trainer {
         std::fs::write(dir.config(), aeirl_core::config::to_toml(&config)?)
             .with_context(|| format!("cannot write {}", dir.config().display()))?;
         let eval_file = dir.evaluations();
+        let bc = options.objective == Objective::Imitation && config.imitation.mode == Mode::Bc;
         let events = match config.train.tensorboard {
             true => Some(
-                EventFile::create(&dir.tensorboard(), resume.then_some(state.env_steps))?.shared(),
+                EventFile::create(
+                    &dir.tensorboard(),
+                    resume.then_some(if bc { state.iteration } else { state.env_steps }),
+                )?
+                .shared(),
             ),
             false => None,
         };
@@ -229,7 +258,8 @@ impl Trainer {
         } else {
             (CsvLog::open(&eval_file, false)?, Vec::new())
         };
-        let evals = evals.mirrored(events.clone(), "env_steps");
+        // BC's evaluations at its own step (gradient steps): it takes no env steps.
+        let evals = evals.mirrored(events.clone(), if bc { "iteration" } else { "env_steps" });
         let guard = Guard {
             last_good: dir.last_good(),
             checkpoint: dir.checkpoint(),

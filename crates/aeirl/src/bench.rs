@@ -204,6 +204,7 @@ fn timed_training(
             config,
             run_dir: Some(dir.join("run")),
             resume: false,
+            fresh: false,
             empty_replay: false,
             seed: Some(loaded.seed),
         },

@@ -49,6 +49,7 @@ pub fn main(algo: &str, defaults: &[&str]) -> Result<()> {
             config,
             run_dir: Some(run_dir),
             resume: false,
+            fresh: false,
             empty_replay: false,
             seed: Some(args.seed),
         },

@@ -17,6 +17,10 @@ pub struct TrainArgs {
     /// Continue the run in the run folder from its checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// Start over in the run folder: what an earlier run left there (saved states, logs) is
+    /// deleted first.
+    #[arg(long, conflicts_with = "resume")]
+    pub fresh: bool,
     /// With --resume: continue an off-policy run whose checkpoint holds no replay buffer from an
     /// empty buffer (without it, such a resume is refused).
     #[arg(long, requires = "resume")]
@@ -62,6 +66,7 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
         run_dir,
         resume: args.resume,
         objective,
+        fresh: args.fresh,
         empty_replay: args.empty_replay,
         config_dir: config_args.config_dir(),
     };

@@ -25,6 +25,7 @@ fn red_is_selected_from_config_and_learns_inverted_pendulum() {
             },
             run_dir: Some(dir.path().to_path_buf()),
             resume: false,
+            fresh: false,
             empty_replay: false,
             seed: Some(0),
         },

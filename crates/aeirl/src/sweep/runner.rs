@@ -220,9 +220,8 @@ pub(super) fn execute(
             }
             let mut args = args.clone();
             let resume = aeirl_train::RunDir::new(dir).has_saved_state()?;
-            if resume {
-                args.push("--resume".into());
-            }
+            // A run with no state to resume starts over, whatever a killed first attempt logged.
+            args.push(if resume { "--resume" } else { "--fresh" }.into());
             // A resumed run keeps the log of its earlier part.
             let log = std::fs::OpenOptions::new()
                 .create(true)

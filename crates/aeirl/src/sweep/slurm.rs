@@ -56,9 +56,10 @@ pub(super) fn emit_slurm(
         s.push_str("[ -f \"$summary/done\" ] && { echo \"$summary is done\"; exit 0; }\n");
     }
     // A resumed run appends to the log of its earlier part.
-    s.push_str("resume=()\n");
+    // One with no state to resume starts over, whatever a killed first attempt logged.
+    s.push_str("resume=(--fresh)\n");
     s.push_str(
-        "[ -f \"$dir/checkpoint/trainer.json\" ] && resume=(--resume) || : > \"$dir/log.txt\"\n",
+        "for s in checkpoint checkpoint.old .last_good .last_good.old; do [ -f \"$dir/$s/trainer.json\" ] && resume=(--resume); done\n[ \"${resume[0]}\" = --resume ] || : > \"$dir/log.txt\"\n",
     );
     // Every run's command has the same shape: its resolved config and its folder.
     let config_dir = runs.first().and_then(|(_, _, a)| {
