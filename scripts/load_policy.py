@@ -7,7 +7,8 @@
 
 The actions are the ones `aeirl` takes when it evaluates the policy: observations normalised by the
 training statistics (float64, then float32, clipped to +-obs_clip), the mean network (tanh between
-layers), clipped to the task's action bounds. As a command, it prints the actions of the
+layers), clipped to the task's action bounds; for SAC's squashed Gaussian (format
+aeirl-squashed-mlp/1), ReLU between layers and the mean squashed by tanh onto the action box. As a command, it prints the actions of the
 observations in a .npy file:
 
     python3 scripts/load_policy.py policy.safetensors observations.npy
@@ -36,13 +37,20 @@ def read_safetensors(path):
     return arrays, meta
 
 
+FORMATS = ("aeirl-gaussian-mlp/1", "aeirl-squashed-mlp/1")
+ACTIVATIONS = {"tanh": np.tanh, "relu": lambda h: np.maximum(h, 0.0)}
+
+
 def load_policy(path):
     """A function from observations to the policy's actions."""
     a, meta = read_safetensors(path)
-    if meta.get("format") != "aeirl-gaussian-mlp/1":
+    if meta.get("format") not in FORMATS:
         raise ValueError(f"{path}: not an aeirl policy (format {meta.get('format')!r})")
     layers = int(meta["layers"])
     clip = float(meta["obs_clip"])
+    between = ACTIVATIONS[meta.get("activation", "tanh")]
+    squashed = meta.get("squash") == "tanh"
+    low, high = a["action_low"], a["action_high"]
 
     def act(obs):
         x = np.asarray(obs, dtype=np.float32)
@@ -51,8 +59,12 @@ def load_policy(path):
         for i in range(layers):
             h = h @ a[f"mean.{i}.weight"] + a[f"mean.{i}.bias"]
             if i < layers - 1:
-                h = np.tanh(h)
-        return np.clip(h, a["action_low"], a["action_high"])
+                h = between(h)
+        if squashed:
+            # SAC's squashed Gaussian: tanh of the mean, onto the action box.
+            centre, half = (low + high) / 2, (high - low) / 2
+            return (centre + half * np.tanh(h)).astype(np.float32)
+        return np.clip(h, low, high)
 
     return act
 

@@ -12,5 +12,5 @@ for task in "${tasks[@]}"; do
   run=data/experts/$task
   rm -rf "$run"
   "$aeirl" expert train --env "$task" --config "configs/expert/$task.toml" --run-dir "$run" --seed 0
-  "$aeirl" expert collect --policy "$run/${FROM:-checkpoint}" --episodes 25 --out "data/$task-expert-25.npz"
+  "$aeirl" expert collect --policy "$run/${FROM:-checkpoint}" --episodes 25 --out "data/$task-expert-25.npz" --overwrite
 done

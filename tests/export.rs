@@ -1,5 +1,6 @@
-//! `aeirl export` round trip: a trained policy written as safetensors and loaded by
-//! `scripts/load_policy.py` (numpy alone, in a venv) gives the actions aeirl takes, to 1e-5.
+//! `aeirl export` round trip: a trained policy (TRPO's Gaussian, SAC's squashed Gaussian) written
+//! as safetensors and loaded by `scripts/load_policy.py` (numpy alone, in a venv) gives the actions
+//! aeirl takes, to 1e-5.
 
 mod common;
 use common::{aeirl, python_venv};
@@ -7,25 +8,41 @@ use rand::{Rng, SeedableRng};
 
 #[test]
 fn an_exported_policy_acts_in_numpy_as_it_does_in_aeirl() {
-    let dir = tempfile::tempdir().unwrap();
     // A briefly trained Hopper policy: its normaliser and weights are no longer their initial ones.
-    let o = aeirl(
-        &[
-            "expert",
-            "train",
-            "--env",
-            "hopper",
-            "--run-dir",
-            "run",
-            "--set",
-            "train.total_steps=3072",
-            "--set",
-            "train.eval_every=3072",
-            "--set",
-            "train.eval_episodes=1",
-        ],
-        dir.path(),
-    );
+    exported_policy_acts_as_in_aeirl(&[]);
+}
+
+#[test]
+fn an_exported_sac_policy_acts_in_numpy_as_it_does_in_aeirl() {
+    // SAC's squashed Gaussian (the Humanoid expert's kind), after some gradient steps.
+    exported_policy_acts_as_in_aeirl(&[
+        "--set",
+        "optimizer.kind=sac",
+        "--set",
+        "optimizer.hidden=[32, 32]",
+        "--set",
+        "optimizer.learning_starts=1000",
+    ]);
+}
+
+fn exported_policy_acts_as_in_aeirl(learner: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    let mut args = vec![
+        "expert",
+        "train",
+        "--env",
+        "hopper",
+        "--run-dir",
+        "run",
+        "--set",
+        "train.total_steps=3072",
+        "--set",
+        "train.eval_every=3072",
+        "--set",
+        "train.eval_episodes=1",
+    ];
+    args.extend_from_slice(learner);
+    let o = aeirl(&args, dir.path());
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let o = aeirl(
         &[

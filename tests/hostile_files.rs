@@ -128,13 +128,13 @@ fn consumers_accept(path: &std::path::Path) -> anyhow::Result<()> {
         action_low: &low,
         action_high: &high,
     };
-    let folder = match aeirl_core::hdf5::write_minari(&data, root.path(), "test/crafted-v0", &task)
-    {
-        Ok(folder) => folder,
-        // A dataset Minari's layout cannot hold is refused, saying why.
-        Err(e) if format!("{e:#}").contains("cannot be written as Minari") => return Ok(()),
-        Err(e) => return Err(e),
-    };
+    let folder =
+        match aeirl_core::hdf5::write_minari(&data, root.path(), "test/crafted-v0", &task, false) {
+            Ok(folder) => folder,
+            // A dataset Minari's layout cannot hold is refused, saying why.
+            Err(e) if format!("{e:#}").contains("cannot be written as Minari") => return Ok(()),
+            Err(e) => return Err(e),
+        };
     let back = Dataset::load(&folder, None)?;
     anyhow::ensure!(
         back.observations == data.observations

@@ -442,19 +442,66 @@ pub struct MinariTask<'a> {
 /// Writes `data` as the Minari dataset `dataset_id` (e.g. `aeirl/hopper/expert-v0`) under `root`
 /// (a `MINARI_DATASETS_PATH`): `<root>/<dataset_id>/data/main_data.hdf5` and `metadata.json`, in
 /// the layout minari 0.5's DataCollector writes, so that `minari.load_dataset(dataset_id)` reads it.
-/// Returns the dataset folder.
+/// The dataset is written into a folder beside and renamed into place, so a failed write leaves
+/// what was there; an existing dataset is replaced only with `overwrite`. Returns the dataset folder.
 pub fn write_minari(
     data: &crate::dataset::Dataset,
     root: &Path,
     dataset_id: &str,
     task: &MinariTask,
+    overwrite: bool,
 ) -> Result<PathBuf> {
-    use hdf5_pure::{EnumTypeBuilder, FileBuilder, make_i8_type};
     ensure!(
-        dataset_id.split('/').all(|p| !p.is_empty())
-            && dataset_id.ends_with(|c: char| c.is_ascii_digit()),
-        "a Minari dataset id looks like namespace/name-v0, not `{dataset_id}`"
+        dataset_id.split('/').all(|p| {
+            !p.is_empty()
+                && p != "."
+                && p != ".."
+                && p.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+        }) && dataset_id.ends_with(|c: char| c.is_ascii_digit()),
+        "a Minari dataset id looks like namespace/name-v0 (letters, digits, `-`, `_`, `.`; no `..`), not `{dataset_id}`"
     );
+    let dir = root.join(dataset_id);
+    ensure!(
+        overwrite || !dir.exists(),
+        "{} already holds the Minari dataset `{dataset_id}`: pass --overwrite to replace it, or choose another --dataset-id",
+        dir.display()
+    );
+    let name = dir
+        .file_name()
+        .unwrap_or_default()
+        .to_string_lossy()
+        .to_string();
+    let tmp = dir.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let written = write_minari_into(data, root, dataset_id, &tmp, task);
+    if let Err(e) = written {
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e);
+    }
+    // The old dataset moves aside until the new one is in place.
+    let old = dir.with_file_name(format!(".{name}.old{}", std::process::id()));
+    if dir.exists() {
+        std::fs::rename(&dir, &old).with_context(|| format!("cannot move {}", dir.display()))?;
+    }
+    if let Err(e) = std::fs::rename(&tmp, &dir) {
+        let _ = std::fs::rename(&old, &dir);
+        let _ = std::fs::remove_dir_all(&tmp);
+        return Err(e).with_context(|| format!("cannot write {}", dir.display()));
+    }
+    let _ = std::fs::remove_dir_all(&old);
+    Ok(dir)
+}
+
+/// [`write_minari`]'s files, into the folder `dir` (the dataset's `data/` inside it).
+fn write_minari_into(
+    data: &crate::dataset::Dataset,
+    root: &Path,
+    dataset_id: &str,
+    dir: &Path,
+    task: &MinariTask,
+) -> Result<()> {
+    use hdf5_pure::{EnumTypeBuilder, FileBuilder, make_i8_type};
     // Minari keeps one observation sequence per episode, so each row's next observation must be
     // the next row's observation; a dataset where they differ cannot be written unchanged.
     let d = data.obs_dim;
@@ -468,7 +515,6 @@ pub fn write_minari(
             );
         }
     }
-    let dir = root.join(dataset_id);
     let data_dir = dir.join("data");
     std::fs::create_dir_all(&data_dir)
         .with_context(|| format!("cannot create {}", data_dir.display()))?;
@@ -599,5 +645,5 @@ pub fn write_minari(
     let file = data_dir.join("metadata.json");
     std::fs::write(&file, serde_json::to_string_pretty(&metadata)?)
         .with_context(|| format!("cannot write {}", file.display()))?;
-    Ok(dir)
+    Ok(())
 }

@@ -322,7 +322,7 @@ pub fn write_npz(path: &Path, arrays: &Arrays) -> Result<()> {
     let result = (|| -> Result<()> {
         let file = std::fs::File::create(&tmp)
             .with_context(|| format!("cannot create {}", tmp.display()))?;
-        write_npz_to(file, arrays)?;
+        write_npz_to(file, arrays).with_context(|| format!("cannot write {}", tmp.display()))?;
         std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
     })();
     if result.is_err() {

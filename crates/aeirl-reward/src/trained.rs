@@ -4,7 +4,7 @@ use aeirl_nn::Tensor;
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::burn::optim::{GradientsParams, ModuleOptimizer};
 use aeirl_nn::params::{flat_params, norm, set_flat_params};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use std::path::Path;
 
 pub struct Trained<M: Module> {
@@ -48,20 +48,15 @@ impl<M: Module> Trained<M> {
     /// Writes `<name>.bpk` and `<name>_adam.bpk` into `dir`.
     pub fn save(&self, dir: &Path, name: &str) -> Result<()> {
         aeirl_nn::record::save(&self.module, &dir.join(format!("{name}.bpk")))?;
-        self.optimizer
-            .save(dir.join(format!("{name}_adam.bpk")))
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot save the optimiser of {name}"))
+        aeirl_nn::record::save_optimizer(&self.optimizer, &dir.join(format!("{name}_adam.bpk")))
     }
 
     pub fn load(&mut self, dir: &Path, name: &str) -> Result<()> {
         self.module =
             aeirl_nn::record::load(self.module.clone(), &dir.join(format!("{name}.bpk")))?;
         let optimizer = std::mem::replace(&mut self.optimizer, aeirl_nn::adam::adam());
-        self.optimizer = optimizer
-            .load(dir.join(format!("{name}_adam.bpk")))
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .with_context(|| format!("cannot load the optimiser of {name}"))?;
+        self.optimizer =
+            aeirl_nn::record::load_optimizer(optimizer, &dir.join(format!("{name}_adam.bpk")))?;
         self.inference = self.module.valid();
         Ok(())
     }

@@ -212,6 +212,12 @@ impl Trainer {
                 }
             );
         }
+        if options.resume && !resume {
+            tracing::warn!(
+                "{} holds no saved state yet: starting the run afresh",
+                dir.path().display()
+            );
+        }
         let mut state = TrainerState::default();
         let mut replay = None;
         if let Some((found, saved)) = found.filter(|_| resume) {

@@ -514,7 +514,7 @@ pub fn datasets(args: &BenchDatasetsArgs) -> Result<()> {
             action_high: &high,
         };
         let id = format!("bench/hopper/e{episodes}-v0");
-        let folder = aeirl_core::hdf5::write_minari(&data, dir.path(), &id, &task)?;
+        let folder = aeirl_core::hdf5::write_minari(&data, dir.path(), &id, &task, false)?;
         let npz = dir.path().join(format!("e{episodes}.npz"));
         data.save(&npz)?;
         let start = std::time::Instant::now();

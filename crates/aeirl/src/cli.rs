@@ -37,6 +37,9 @@ enum Command {
         /// The Minari dataset id (default `aeirl/<task>/expert-v0`).
         #[arg(long, requires = "export_minari")]
         dataset_id: Option<String>,
+        /// Replace the Minari dataset if it exists (else an existing one is refused).
+        #[arg(long, requires = "export_minari")]
+        overwrite: bool,
     },
     /// Train experts on the environment's reward, and collect their demonstrations.
     Expert {
@@ -98,12 +101,17 @@ pub fn main() -> Result<()> {
             env,
             export_minari,
             dataset_id,
+            overwrite,
         } => {
             let data = crate::rollout::check_dataset(&file, env.as_deref())?;
             match export_minari {
-                Some(root) => {
-                    crate::rollout::export_minari(&data, env.as_deref(), &root, dataset_id)
-                }
+                Some(root) => crate::rollout::export_minari(
+                    &data,
+                    env.as_deref(),
+                    &root,
+                    dataset_id,
+                    overwrite,
+                ),
                 None => Ok(()),
             }
         }

@@ -30,6 +30,9 @@ pub struct CollectArgs {
     pub stochastic: bool,
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace `--out` if it exists (else an existing dataset is refused).
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 pub fn run(command: &ExpertCommand) -> Result<()> {
@@ -43,6 +46,7 @@ pub fn run(command: &ExpertCommand) -> Result<()> {
 }
 
 fn collect_dataset(args: &CollectArgs) -> Result<()> {
+    crate::rollout::check_new_output(&args.out, args.overwrite)?;
     if args.episodes == 0 {
         bail!("--episodes must be at least 1");
     }

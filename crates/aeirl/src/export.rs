@@ -16,20 +16,38 @@ pub struct ExportArgs {
     /// A checkpoint folder (a run's `checkpoint/` or `best/`, or a snapshot).
     #[arg(long)]
     pub policy: PathBuf,
-    /// The file to write (`.safetensors`).
+    /// The file to write (`.safetensors`); never inside the checkpoint folder.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace `--out` if it exists (else an existing file is refused).
+    #[arg(long)]
+    pub overwrite: bool,
 }
 
 pub fn run(args: &ExportArgs) -> Result<()> {
+    check_destination(args)?;
     let (config, learner) = aeirl_train::load_policy(&args.policy)?;
     let spec = config.env.build()?.spec().clone();
     let mut export = learner.export_policy().with_context(|| {
         format!(
-            "the learner of {} cannot export its policy",
+            "the learner of {} has no policy export (`PolicyOptimizer::export_policy`): its plugin does not write its policy as plain arrays",
             args.policy.display()
         )
     })?;
+    // A diverged policy is not exported: every array must be finite.
+    for t in &export.tensors {
+        let bad = match &t.data {
+            ExportData::F32(v) => v.iter().find(|x| !x.is_finite()).map(|&x| x as f64),
+            ExportData::F64(v) => v.iter().find(|x| !x.is_finite()).copied(),
+        };
+        if let Some(bad) = bad {
+            anyhow::bail!(
+                "the policy of {} holds {bad} in `{}`: it diverged; export an earlier state (the run's best/ or a snapshot)",
+                args.policy.display(),
+                t.name
+            );
+        }
+    }
     let bounds = |v: &[f64]| ExportData::F32(v.iter().map(|&x| x as f32).collect());
     let act_dim = spec.action_space.dim();
     export.push("action_low", vec![act_dim], bounds(&spec.action_space.low));
@@ -63,15 +81,48 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         .collect::<Result<Vec<_>, safetensors::SafeTensorError>>()
         .map_err(|e| anyhow::anyhow!("{e}"))?;
     let metadata: HashMap<String, String> = export.metadata.into_iter().collect();
-    safetensors::tensor::serialize_to_file(views, Some(metadata), &args.out)
+    // Written beside, then renamed: a failed write never leaves a truncated file at `--out`.
+    let tmp = args.out.with_file_name(format!(
+        ".{}.tmp{}",
+        args.out.file_name().unwrap_or_default().to_string_lossy(),
+        std::process::id()
+    ));
+    let written = safetensors::tensor::serialize_to_file(views, Some(metadata), &tmp)
         .map_err(|e| anyhow::anyhow!("{e}"))
-        .with_context(|| format!("cannot write {}", args.out.display()))?;
+        .and_then(|()| std::fs::rename(&tmp, &args.out).map_err(anyhow::Error::from));
+    if let Err(e) = written {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e.context(format!("cannot write {}", args.out.display())));
+    }
     println!(
         "{}: {} arrays of the policy of {} ({})",
         args.out.display(),
         bytes.len(),
         args.policy.display(),
         spec.id
+    );
+    Ok(())
+}
+
+/// `--out` must not exist (unless `--overwrite`) and must not be inside the checkpoint folder.
+fn check_destination(args: &ExportArgs) -> Result<()> {
+    anyhow::ensure!(
+        args.overwrite || !args.out.exists(),
+        "{} exists: pass --overwrite to replace it, or choose another --out",
+        args.out.display()
+    );
+    let parent = match args.out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let (Ok(parent), Ok(source)) = (parent.canonicalize(), args.policy.canonicalize()) else {
+        return Ok(());
+    };
+    anyhow::ensure!(
+        !parent.starts_with(&source),
+        "{} is inside the checkpoint {} it exports: write it elsewhere",
+        args.out.display(),
+        args.policy.display()
     );
     Ok(())
 }

@@ -24,9 +24,23 @@ pub struct RolloutArgs {
     /// The dataset to write; its resolved config goes beside it as `<name>.config.toml`.
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace `--out` if it exists (else an existing dataset is refused).
+    #[arg(long)]
+    pub overwrite: bool,
+}
+
+/// Refuses to write a dataset over an existing file unless asked to.
+pub fn check_new_output(out: &Path, overwrite: bool) -> Result<()> {
+    anyhow::ensure!(
+        overwrite || !out.exists(),
+        "{} exists: pass --overwrite to replace it, or choose another --out",
+        out.display()
+    );
+    Ok(())
 }
 
 pub fn run(args: &RolloutArgs) -> Result<()> {
+    check_new_output(&args.out, args.overwrite)?;
     let mut config_args = args.config.clone();
     if let Some(seed) = args.seed {
         config_args.sets.push(format!("seed={seed}"));
@@ -87,6 +101,7 @@ pub fn export_minari(
     env: Option<&str>,
     root: &Path,
     dataset_id: Option<String>,
+    overwrite: bool,
 ) -> Result<()> {
     let task = match env {
         Some(t) => t.to_string(),
@@ -112,6 +127,7 @@ pub fn export_minari(
             action_low: &spec.action_space.low,
             action_high: &spec.action_space.high,
         },
+        overwrite,
     )?;
     println!(
         "{}: Minari dataset `{id}` ({} episodes); load it with MINARI_DATASETS_PATH={} and minari.load_dataset(\"{id}\")",

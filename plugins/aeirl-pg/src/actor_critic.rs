@@ -300,10 +300,7 @@ impl ActorCritic {
     pub fn save(&self, dir: &Path) -> Result<()> {
         aeirl_nn::record::save(&self.policy, &dir.join("policy.bpk"))?;
         aeirl_nn::record::save(&self.value, &dir.join("value.bpk"))?;
-        self.value_opt
-            .save(dir.join("value_adam.bpk"))
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .context("cannot save the value optimiser")?;
+        aeirl_nn::record::save_optimizer(&self.value_opt, &dir.join("value_adam.bpk"))?;
         let state = SavedState {
             obs_rms: self.obs_rms.clone(),
             rng: self.rng.clone(),
@@ -363,10 +360,7 @@ impl ActorCritic {
         self.value = aeirl_nn::record::load(self.value.clone(), &dir.join("value.bpk"))?;
         // Load into the optimiser as configured (learning settings such as clipping are not saved).
         let configured = std::mem::replace(&mut self.value_opt, aeirl_nn::adam::adam());
-        self.value_opt = configured
-            .load(dir.join("value_adam.bpk"))
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .context("cannot load the value optimiser")?;
+        self.value_opt = aeirl_nn::record::load_optimizer(configured, &dir.join("value_adam.bpk"))?;
         let file = dir.join("actor_critic.json");
         let text = std::fs::read_to_string(&file)
             .with_context(|| format!("cannot read {}", file.display()))?;

@@ -8,7 +8,7 @@ use aeirl_core::{EnvSpec, OptimizerConfig, Policy, PolicyOptimizer, Rollout, Sch
 use aeirl_nn::burn::grad_clipping::GradientClippingConfig;
 use aeirl_nn::burn::optim::{GradientsParams, ModuleOptimizer};
 use aeirl_nn::{Tensor, matrix, vector};
-use anyhow::{Context, Result};
+use anyhow::Result;
 use rand::seq::SliceRandom;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -275,10 +275,7 @@ impl PolicyOptimizer for Ppo {
 
     fn save(&self, dir: &Path) -> Result<()> {
         self.ac.save(dir)?;
-        self.policy_opt
-            .save(dir.join("policy_adam.bpk"))
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .context("cannot save the policy optimiser")
+        aeirl_nn::record::save_optimizer(&self.policy_opt, &dir.join("policy_adam.bpk"))
     }
 
     fn save_policy(&self, dir: &Path) -> Result<()> {
@@ -292,10 +289,8 @@ impl PolicyOptimizer for Ppo {
     fn load(&mut self, dir: &Path) -> Result<()> {
         self.ac.load(dir)?;
         let configured = std::mem::replace(&mut self.policy_opt, self.config.adam());
-        self.policy_opt = configured
-            .load(dir.join("policy_adam.bpk"))
-            .map_err(|e| anyhow::anyhow!("{e:?}"))
-            .context("cannot load the policy optimiser")?;
+        self.policy_opt =
+            aeirl_nn::record::load_optimizer(configured, &dir.join("policy_adam.bpk"))?;
         self.ac.sync();
         Ok(())
     }

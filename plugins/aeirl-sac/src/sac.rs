@@ -347,10 +347,7 @@ impl Sac {
             (&mut self.alpha_opt, "sac_temperature_adam.bpk"),
         ] {
             let fresh = std::mem::replace(opt, adam());
-            *opt = fresh
-                .load(dir.join(file))
-                .map_err(|e| anyhow::anyhow!("{e:?}"))
-                .with_context(|| format!("cannot load {}", dir.join(file).display()))?;
+            *opt = aeirl_nn::record::load_optimizer(fresh, &dir.join(file))?;
         }
         let file = dir.join("sac.json");
         let text = std::fs::read_to_string(&file)
@@ -422,6 +419,67 @@ impl PolicyOptimizer for Sac {
         Schedule::OffPolicy(self.config.schedule())
     }
 
+    /// The squashed Gaussian's mode as plain arrays, in the layout of the Gaussian policies' export
+    /// (format `aeirl-squashed-mlp/1`): an identity normaliser (`obs_mean` 0, `obs_scale` 1; SAC
+    /// normalises nothing), the mean network `mean.{i}.weight` (in, out) and `mean.{i}.bias` with
+    /// ReLU between layers (the actor's layers, its last one cut to the mean's columns), and the
+    /// log-std head's columns of that last layer (`log_std.weight`, `log_std.bias`, before the
+    /// clamp to `log_std_min`/`log_std_max`). The action is low + (high - low) (tanh(mean) + 1) / 2.
+    fn export_policy(&self) -> Option<aeirl_core::export::PolicyExport> {
+        use aeirl_core::export::{ExportData, PolicyExport};
+        let mut out = PolicyExport::default();
+        let (o, a) = (self.obs_dim, self.act_dim);
+        out.push("obs_mean", vec![o], ExportData::F64(vec![0.0; o]));
+        out.push("obs_scale", vec![o], ExportData::F64(vec![1.0; o]));
+        let layers = &self.actor_inf.net.layers;
+        for (i, layer) in layers.iter().enumerate() {
+            let w = layer.weight.val();
+            let (rows, cols) = (w.dims()[0], w.dims()[1]);
+            let w = values(w);
+            let b = match &layer.bias {
+                Some(b) => values(b.val()),
+                None => vec![0.0; cols],
+            };
+            if i + 1 < layers.len() {
+                out.push(
+                    format!("mean.{i}.weight"),
+                    vec![rows, cols],
+                    ExportData::F32(w),
+                );
+                out.push(format!("mean.{i}.bias"), vec![cols], ExportData::F32(b));
+                continue;
+            }
+            // The last layer's columns: the mean's first, then the log-std's.
+            let part = |from: usize| -> Vec<f32> {
+                (0..rows)
+                    .flat_map(|r| w[r * cols + from..r * cols + from + a].to_vec())
+                    .collect()
+            };
+            out.push(
+                format!("mean.{i}.weight"),
+                vec![rows, a],
+                ExportData::F32(part(0)),
+            );
+            out.push(
+                format!("mean.{i}.bias"),
+                vec![a],
+                ExportData::F32(b[..a].to_vec()),
+            );
+            out.push("log_std.weight", vec![rows, a], ExportData::F32(part(a)));
+            out.push("log_std.bias", vec![a], ExportData::F32(b[a..].to_vec()));
+        }
+        out.meta("format", "aeirl-squashed-mlp/1");
+        out.meta("activation", "relu");
+        out.meta("squash", "tanh");
+        out.meta("layers", layers.len());
+        out.meta("obs_dim", o);
+        out.meta("act_dim", a);
+        out.meta("obs_clip", f32::INFINITY);
+        out.meta("log_std_min", self.config.log_std_min);
+        out.meta("log_std_max", self.config.log_std_max);
+        Some(out)
+    }
+
     fn discount(&self) -> Option<f32> {
         Some(self.config.gamma)
     }
@@ -444,9 +502,7 @@ impl PolicyOptimizer for Sac {
             (&self.critic_opt, "sac_critics_adam.bpk"),
             (&self.alpha_opt, "sac_temperature_adam.bpk"),
         ] {
-            opt.save(dir.join(file))
-                .map_err(|e| anyhow::anyhow!("{e:?}"))
-                .with_context(|| format!("cannot save {}", dir.join(file).display()))?;
+            aeirl_nn::record::save_optimizer(opt, &dir.join(file))?;
         }
         let state = SavedState {
             act_rng: self.act_rng.clone(),
