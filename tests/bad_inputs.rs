@@ -114,6 +114,16 @@ const BAD_SETS: &[(&str, &str, &str)] = &[
     ("bc", "imitation.bc.iterations=0", "at least 1"),
     ("aeirl", "reward.score.hidden=[]", "at least one width"),
     ("aeirl-vae", "reward.score.latent=0", "at least 1"),
+    (
+        "aeirl-vae",
+        "reward.regularizer_weight=-0.5",
+        ">= 0, not -0.5",
+    ),
+    (
+        "gail",
+        "imitation.noise.by_task.Hopper-v4=0.1",
+        "`Hopper-v4` is not a task",
+    ),
     ("aeirl-vae", "reward.score.log_var_clamp=0", "> 0"),
     ("aeirl-exp", "reward.divergence.floor=0", "(0, 1)"),
     ("pwil", "reward.alpha=0", "> 0"),
@@ -266,6 +276,29 @@ fn a_resume_with_another_config_is_refused() {
     // And `--resume --run-dir` alone continues with the run's own config.
     let o = aeirl(&["train", "--run-dir", "run", "--resume"], dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn tsne_refuses_folders_without_a_run_and_zero_columns_before_writing() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(dir.path().join("empty")).unwrap();
+    let line = clean_error(
+        &aeirl(&["analyze", "tsne", "empty", "--out", "out"], dir.path()),
+        "an empty folder",
+    );
+    assert!(
+        line.contains("empty holds no run with a checkpoint"),
+        "{line}"
+    );
+    let line = clean_error(
+        &aeirl(
+            &["analyze", "tsne", "empty", "--columns", "0", "--out", "out"],
+            dir.path(),
+        ),
+        "--columns 0",
+    );
+    assert!(line.contains("--columns must be at least 1"), "{line}");
+    assert!(!dir.path().join("out").exists(), "nothing written");
 }
 
 #[test]

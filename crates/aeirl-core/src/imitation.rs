@@ -247,8 +247,19 @@ impl ImitationConfig {
             check::count("imitation.episodes", episodes as u64)?;
         }
         check::non_negative("imitation.noise.sigma", self.noise.sigma)?;
+        let tasks = crate::registry::kinds("env");
         for (task, sigma) in &self.noise.by_task {
-            check::non_negative(&format!("imitation.noise.by_task.{task}"), *sigma)?;
+            let key = format!("imitation.noise.by_task.{task}");
+            check::non_negative(&key, *sigma)?;
+            if !tasks.contains(task) {
+                check::fail(
+                    &key,
+                    format!(
+                        "`{task}` is not a task (a Gymnasium id, one of: {})",
+                        tasks.join(", ")
+                    ),
+                )?;
+            }
         }
         if let Some(recipe) = &self.collect {
             check::count("imitation.collect.episodes", recipe.episodes as u64)?;

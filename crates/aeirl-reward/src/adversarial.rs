@@ -186,7 +186,7 @@ impl RewardConfig for AdversarialConfig {
         }
         check::learning_rate("reward.lr", self.lr)?;
         check::non_negative("reward.normalizer_min_std", self.normalizer_min_std)?;
-        check::finite("reward.regularizer_weight", self.regularizer_weight)?;
+        check::non_negative("reward.regularizer_weight", self.regularizer_weight)?;
         let gp = self.gradient_penalty();
         check::non_negative("reward.gradient_penalty", gp)?;
         if gp > 0.0 && !self.score.has_input_gradient() {

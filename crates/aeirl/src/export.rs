@@ -35,18 +35,11 @@ pub fn run(args: &ExportArgs) -> Result<()> {
         )
     })?;
     // A diverged policy is not exported: every array must be finite.
-    for t in &export.tensors {
-        let bad = match &t.data {
-            ExportData::F32(v) => v.iter().find(|x| !x.is_finite()).map(|&x| x as f64),
-            ExportData::F64(v) => v.iter().find(|x| !x.is_finite()).copied(),
-        };
-        if let Some(bad) = bad {
-            anyhow::bail!(
-                "the policy of {} holds {bad} in `{}`: it diverged; export an earlier state (the run's best/ or a snapshot)",
-                args.policy.display(),
-                t.name
-            );
-        }
+    if let Some((name, bad)) = first_non_finite(&export) {
+        anyhow::bail!(
+            "the policy of {} holds {bad} in `{name}`: it diverged; export an earlier state (the run's best/ or a snapshot)",
+            args.policy.display()
+        );
     }
     let bounds = |v: &[f64]| ExportData::F32(v.iter().map(|&x| x as f32).collect());
     let act_dim = spec.action_space.dim();
@@ -125,4 +118,33 @@ fn check_destination(args: &ExportArgs) -> Result<()> {
         args.policy.display()
     );
     Ok(())
+}
+
+/// The first array holding a NaN or an infinity, and that value.
+fn first_non_finite(export: &aeirl_core::export::PolicyExport) -> Option<(&str, f64)> {
+    export.tensors.iter().find_map(|t| {
+        let bad = match &t.data {
+            ExportData::F32(v) => v.iter().find(|x| !x.is_finite()).map(|&x| x as f64),
+            ExportData::F64(v) => v.iter().find(|x| !x.is_finite()).copied(),
+        };
+        bad.map(|b| (t.name.as_str(), b))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_policy_with_a_nan_or_an_infinity_is_found_out() {
+        let mut export = aeirl_core::export::PolicyExport::default();
+        export.push("obs_mean", vec![2], ExportData::F64(vec![0.0, 1.0]));
+        export.push("mean.0.weight", vec![2], ExportData::F32(vec![0.5, 0.25]));
+        assert_eq!(first_non_finite(&export), None);
+        export.push("mean.0.bias", vec![2], ExportData::F32(vec![0.0, f32::NAN]));
+        export.push("log_std", vec![1], ExportData::F32(vec![f32::INFINITY]));
+        let (name, value) = first_non_finite(&export).unwrap();
+        assert_eq!(name, "mean.0.bias");
+        assert!(value.is_nan());
+    }
 }

@@ -130,9 +130,17 @@ pub fn run(args: &TsneArgs) -> Result<()> {
         args.perplexity
     );
     ensure!(
-        args.neighbours >= 1 && args.iterations >= 1,
-        "--neighbours and --iterations must be at least 1"
+        args.neighbours >= 1 && args.iterations >= 1 && args.columns >= 1,
+        "--neighbours, --iterations and --columns must be at least 1"
     );
+    // Every run is checked before anything is written.
+    for dir in &args.runs {
+        ensure!(
+            aeirl_train::checkpoint::find(&dir.join("checkpoint")).is_ok(),
+            "{} holds no run with a checkpoint (a run folder of a learned reward model)",
+            dir.display()
+        );
+    }
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut points = vec!["run,label,source,x,y".to_string()];
