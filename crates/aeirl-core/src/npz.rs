@@ -154,8 +154,8 @@ impl Array {
         let descr_text = file.dtype().descr();
         let item = match file.dtype() {
             npyz::DType::Plain(ty) => match ty.type_char() {
-                npyz::TypeChar::UnicodeStr => ty.size_field() as u64 * 4,
-                _ => ty.size_field() as u64,
+                npyz::TypeChar::UnicodeStr => ty.size_field() * 4,
+                _ => ty.size_field(),
             },
             _ => 1,
         };

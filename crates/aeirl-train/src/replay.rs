@@ -84,6 +84,8 @@ impl ReplayBuffer {
     }
 
     /// The slots pushed since the last save, as ranges.
+    // A list of ranges (one or two), not the slots of one range.
+    #[allow(clippy::single_range_in_vec_init)]
     pub fn unsaved_slots(&self) -> Vec<std::ops::Range<usize>> {
         let cap = self.capacity as u64;
         let new = self.pushed - self.saved;
