@@ -77,9 +77,16 @@ fn sigkill_at_any_moment_then_resume_loses_at_most_one_iteration_and_logs_each_o
     let run = dir.path().join("run");
     let metrics = run.join("metrics.csv");
     // Killed before its first iteration ends (nothing saved yet), then after 1, 4 and 7 logged
-    // iterations: between checkpoints, just after one, and mid-way, each time in a resumed process.
+    // iterations: between checkpoints, just after one, and mid-way, each time in a resumed process
+    // (or, with no state saved yet, one that starts over, as a sweep does: a resume would refuse to
+    // write over the first attempt's logs).
     for (i, after_rows) in [0u64, 1, 4, 7].into_iter().enumerate() {
-        let mut child = spawn(&args(i > 0), dir.path());
+        let saved = aeirl_train::RunDir::new(&run).has_saved_state().unwrap();
+        let mut a = args(saved);
+        if i > 0 && !saved {
+            a.push("--fresh");
+        }
+        let mut child = spawn(&a, dir.path());
         wait_for(&mut child, || {
             if after_rows == 0 {
                 run.join(".lock").is_file()
@@ -324,7 +331,13 @@ fn an_off_policy_run_killed_at_random_moments_loses_at_most_1000_env_steps_each_
     let metrics = run.join("metrics.csv");
     let mut rng = rand_pcg::Pcg64::seed_from_u64(37);
     for i in 0..3 {
-        let mut child = spawn(&off_policy_args(i > 0), dir.path());
+        // Resumed, or (no state saved yet) started over, as a sweep does.
+        let saved = aeirl_train::RunDir::new(&run).has_saved_state().unwrap();
+        let mut a = off_policy_args(saved);
+        if i > 0 && !saved {
+            a.push("--fresh");
+        }
+        let mut child = spawn(&a, dir.path());
         let after = rows(&metrics) + rng.random_range(5..15);
         wait_for(&mut child, || rows(&metrics) >= after);
         std::thread::sleep(Duration::from_millis(rng.random_range(0..400)));
