@@ -75,8 +75,9 @@ fn sac_learns_inverted_pendulum() {
     assert!(
         outcome
             .run_dir
-            .join("checkpoint/replay/replay.json")
+            .join("checkpoint/replay_position.json")
             .is_file()
+            && outcome.run_dir.join("replay/replay.json").is_file()
     );
 }
 
@@ -110,17 +111,22 @@ fn imitates_pendulum(algo: &str, steps: usize, dir: &std::path::Path) -> aeirl_t
     outcome
 }
 
-/// The saved replay buffer's observations, `dim` per row.
+/// The saved replay buffer's observations, `dim` per row: the rows of the run's store at the
+/// checkpoint's position.
 fn replay_observations(run: &std::path::Path, dim: usize) -> Vec<Vec<f32>> {
-    let replay = run.join("checkpoint/replay");
-    let meta = std::fs::read_to_string(replay.join("replay.json")).unwrap();
-    assert!(meta.contains(&format!("\"obs_dim\":{dim}")), "{meta}");
-    let bytes = std::fs::read(replay.join("replay_observations.f32")).unwrap();
-    let obs: Vec<f32> = bytes
-        .chunks_exact(4)
-        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-        .collect();
-    obs.chunks_exact(dim).map(<[f32]>::to_vec).collect()
+    use aeirl_train::replay_store::{ReplayStore, read_position};
+    let position = read_position(&run.join("checkpoint")).unwrap().unwrap();
+    let buffer = ReplayStore::open(&run.join("replay"))
+        .unwrap()
+        .read(position)
+        .unwrap();
+    assert_eq!(buffer.dims().0, dim);
+    buffer
+        .rows()
+        .observations
+        .chunks_exact(dim)
+        .map(<[f32]>::to_vec)
+        .collect()
 }
 
 #[test]

@@ -450,6 +450,10 @@ mod tests {
     fn truncated_data_is_an_error() {
         let bytes = Array::f64(vec![4], vec![1.0; 4]).to_npy();
         let err = Array::from_npy(&bytes[..bytes.len() - 8]).unwrap_err();
-        assert!(err.to_string().contains("truncated"), "{err}");
+        assert!(
+            err.to_string()
+                .contains("needs 32 bytes but the array holds 24"),
+            "{err}"
+        );
     }
 }
