@@ -349,8 +349,11 @@ fn an_off_policy_run_killed_at_random_moments_loses_at_most_1000_env_steps_each_
             logged <= saved + 1000,
             "kill {i}: {logged} env steps logged, {saved} saved: more than 1,000 lost"
         );
+        let newest =
+            aeirl_train::checkpoint::newest(&aeirl_train::RunDir::new(&run).saved_states())
+                .unwrap();
         assert!(
-            saved == 0 || run.join("checkpoint/replay_position.json").is_file(),
+            saved == 0 || newest.is_some_and(|(dir, _)| dir.join("replay_position.json").is_file()),
             "kill {i}: the checkpoint holds the buffer's position"
         );
     }

@@ -118,7 +118,7 @@ fn replay_observations(run: &std::path::Path, dim: usize) -> Vec<Vec<f32>> {
     let position = read_position(&run.join("checkpoint")).unwrap().unwrap();
     let buffer = ReplayStore::open(&run.join("replay"))
         .unwrap()
-        .read(position)
+        .read(position, Some(&run.join("checkpoint")))
         .unwrap();
     assert_eq!(buffer.dims().0, dim);
     buffer

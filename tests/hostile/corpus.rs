@@ -521,6 +521,34 @@ fn npz_cases(c: &mut Corpus) {
         ),
     );
     c.npz("npz-metadata-overflowing-shape", &v, Invalid("overflow"));
+    // A header of 182 bytes (a length byte past 0x7f) and one with the key in double quotes.
+    let ones = ", 1".repeat(40);
+    let long = format!("(4294967296, 4294967296{ones})");
+    let mut v = m.clone();
+    let bytes = npy("<f4", false, &long, &f32s(&d.observations));
+    assert!(bytes[8] >= 0x80, "a long header: {}", bytes[8]);
+    set(&mut v, "observations", bytes);
+    c.npz(
+        "npz-observations-long-header-overflow",
+        &v,
+        Invalid("overflow"),
+    );
+    let mut quoted = npy(
+        "<f4",
+        false,
+        "(9223372036854775808, 2)",
+        &f32s(&d.observations),
+    );
+    let text = String::from_utf8_lossy(&quoted[10..]).replace("'shape'", "\"shape\"");
+    quoted.truncate(10);
+    quoted.extend(text.as_bytes());
+    let mut v = m.clone();
+    set(&mut v, "observations", quoted);
+    c.npz(
+        "npz-observations-double-quoted-overflow",
+        &v,
+        Invalid("observations"),
+    );
 
     // Values: non-finite (also once in float32), flags that are not flags, wrong dtypes.
     for key in [

@@ -301,6 +301,11 @@ impl Dataset {
         };
         let int = |key: &str| -> Result<i64> {
             let Some(x) = a.get(key) else { return Ok(0) };
+            match &x.data {
+                Data::I64(v) if v.len() == 1 => return Ok(v[0]),
+                Data::I32(v) if v.len() == 1 => return Ok(v[0] as i64),
+                _ => {}
+            }
             let v = x
                 .to_f64()
                 .ok()

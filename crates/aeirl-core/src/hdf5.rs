@@ -51,7 +51,10 @@ pub fn read(path: &Path) -> Result<Arrays> {
     let file = File::open(&file_path)
         .map_err(|e| anyhow::anyhow!("{e}"))
         .with_context(|| format!("{} is not a readable HDF5 file", file_path.display()))?;
-    let reader = Reader { budget };
+    let reader = Reader {
+        budget,
+        declared: std::cell::Cell::new(0),
+    };
     let root = file.root();
     let datasets = root.datasets().map_err(h5)?;
     let groups = root.groups().map_err(h5)?;
@@ -72,9 +75,11 @@ fn h5(e: hdf5_pure::Error) -> anyhow::Error {
     anyhow::anyhow!("{e}")
 }
 
-/// Reads datasets within one file's budget.
+/// Reads datasets within one file's budget: each one's declared size, and all of them together.
 struct Reader {
     budget: ReadBudget,
+    /// Bytes the datasets read so far declared.
+    declared: std::cell::Cell<u64>,
 }
 
 impl Reader {
@@ -91,9 +96,18 @@ impl Reader {
         let n = self
             .budget
             .check(path, &shape, item, self.budget.file_bytes, compressed)?;
-        // Output buffers hold 8 bytes an element at most: bound those too.
+        // Output buffers hold 8 bytes an element at most: bound those too, and all the file's
+        // datasets together as one.
         self.budget
             .check_bytes(path, n.saturating_mul(8), u64::MAX, true)?;
+        let total = self.declared.get().saturating_add(n.saturating_mul(item));
+        self.declared.set(total);
+        self.budget.check_bytes(
+            &format!("{path} (with the datasets read before it)"),
+            total,
+            self.budget.file_bytes,
+            compressed,
+        )?;
         Ok((ds, shape.iter().map(|&d| d as usize).collect()))
     }
 
@@ -549,7 +563,10 @@ fn write_minari_into(
         let mut g = builder.create_group(&format!("episode_{i}"));
         g.set_attr("id", AttrValue::I64(i as i64));
         g.set_attr("total_steps", AttrValue::I64(t as i64));
-        g.set_attr("seed", AttrValue::I64(data.metadata.seed + i as i64));
+        g.set_attr(
+            "seed",
+            AttrValue::I64(data.metadata.seed.wrapping_add(i as i64)),
+        );
         let mut obs: Vec<f64> = data.observations[s.start * d..s.end * d]
             .iter()
             .map(|&x| x as f64)

@@ -256,12 +256,27 @@ impl Data {
 /// The length of an `.npy` header and the shape it declares (`'shape': (a, b)`), if the header is
 /// readable enough to find it; an error if a dimension is not a number that fits in 64 bits.
 fn header_shape(bytes: &[u8]) -> Option<Result<(usize, Vec<u64>)>> {
-    let len = match bytes.get(6)? {
-        1 => u16::from_le_bytes([*bytes.get(8)?, *bytes.get(9)?]) as usize + 10,
-        _ => u32::from_le_bytes(bytes.get(8..12)?.try_into().ok()?) as usize + 12,
+    let (start, len) = match bytes.get(6)? {
+        1 => (
+            10,
+            u16::from_le_bytes([*bytes.get(8)?, *bytes.get(9)?]) as usize,
+        ),
+        _ => (
+            12,
+            u32::from_le_bytes(bytes.get(8..12)?.try_into().ok()?) as usize,
+        ),
     };
-    let header = std::str::from_utf8(bytes.get(8..len.min(bytes.len()))?).ok()?;
-    let after = &header[header.find("'shape'")? + 7..];
+    if start + len > bytes.len() {
+        return Some(Err(anyhow!(
+            "the header claims {len} bytes but the array holds {}",
+            bytes.len()
+        )));
+    }
+    let header = String::from_utf8_lossy(&bytes[start..start + len]);
+    let key = header
+        .find("'shape'")
+        .or_else(|| header.find("\"shape\""))?;
+    let after = &header[key + 7..];
     let tuple = &after[after.find('(')? + 1..];
     let tuple = &tuple[..tuple.find(')')?];
     Some(
@@ -275,7 +290,7 @@ fn header_shape(bytes: &[u8]) -> Option<Result<(usize, Vec<u64>)>> {
                     .map_err(|_| anyhow!("the header declares a dimension `{d}`, not a size"))
             })
             .collect::<Result<Vec<u64>>>()
-            .map(|shape| (len, shape)),
+            .map(|shape| (start + len, shape)),
     )
 }
 

@@ -79,7 +79,7 @@ impl Run {
         let bar = crate::progress::bar(iterations as u64, "BC steps");
         bar.set_position(first as u64 - 1);
         let (start, wall_before) = (Instant::now(), self.state.wall_seconds);
-        let mut recent = 0.0;
+        let (mut recent, mut since) = (0.0, 0usize);
         for it in first..=iterations {
             let rows = sampler.draw(bc.batch_size, &mut rng);
             let mut obs = Vec::with_capacity(rows.len() * o);
@@ -93,14 +93,16 @@ impl Run {
                 .clone_step(&obs, &act, bc.loss, bc.lr)
                 .map_err(|e| anyhow::anyhow!("behaviour cloning step {it}: {e}"))?;
             recent += loss;
+            since += 1;
             if it % 1000 == 0 || it == iterations {
-                let n = if it % 1000 == 0 { 1000 } else { it % 1000 };
+                // The mean over the steps since the last row (fewer after a resume).
+                let mean = recent / since as f64;
                 log.write(&BTreeMap::from([
                     ("bc/iteration".into(), it as f64),
-                    ("loss/bc".into(), recent / n as f64),
+                    ("loss/bc".into(), mean),
                 ]))?;
-                bar.set_prefix(format!("loss {:.3}", recent / n as f64));
-                recent = 0.0;
+                bar.set_prefix(format!("loss {mean:.3}"));
+                (recent, since) = (0.0, 0);
             }
             bar.set_position(it as u64);
             if as_algorithm {
@@ -110,12 +112,13 @@ impl Run {
                     self.evaluate(env, &bar)?;
                     self.save_checkpoint()?;
                 }
-                if let Some(signal) = crate::stop::requested() {
+                if let (Some(signal), false) = (crate::stop::requested(), it == iterations) {
                     bar.finish_and_clear();
                     self.save_checkpoint()?;
                     return Err(crate::stop::Stopped {
                         signal,
                         env_steps: self.state.env_steps,
+                        iteration: self.state.iteration,
                         checkpoint: self.dir.checkpoint(),
                     }
                     .into());

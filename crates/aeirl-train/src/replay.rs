@@ -80,6 +80,7 @@ impl ReplayBuffer {
         crate::replay_store::Position {
             pushed: self.pushed,
             len: self.len(),
+            tail_from: self.pushed,
         }
     }
 
@@ -104,6 +105,11 @@ impl ReplayBuffer {
                 .filter(|r| !r.is_empty())
                 .collect()
         }
+    }
+
+    /// `pushed` when the buffer was last saved.
+    pub fn saved(&self) -> u64 {
+        self.saved
     }
 
     pub fn mark_saved(&mut self) {
@@ -289,7 +295,14 @@ mod tests {
         let store = ReplayStore::for_buffer(dir.path(), &buf).unwrap();
         assert_eq!(buf.unsaved_slots(), vec![0..5]);
         let pos = store.write(&mut buf).unwrap();
-        assert_eq!(pos, Position { pushed: 7, len: 5 });
+        assert_eq!(
+            pos,
+            Position {
+                pushed: 7,
+                len: 5,
+                tail_from: 7
+            }
+        );
         // Only the rows pushed since are written: slots 2 and 3 (pushes 7 and 8), then 4, 0 and 1.
         buf.push(&rows(7, 2, true)).unwrap();
         assert_eq!(buf.unsaved_slots(), vec![2..4]);
@@ -297,7 +310,10 @@ mod tests {
         buf.push(&rows(9, 3, true)).unwrap();
         assert_eq!(buf.unsaved_slots(), vec![4..5, 0..2]);
         let pos = store.write(&mut buf).unwrap();
-        let back = ReplayStore::open(dir.path()).unwrap().read(pos).unwrap();
+        let back = ReplayStore::open(dir.path())
+            .unwrap()
+            .read(pos, None)
+            .unwrap();
         let mut a = rand_pcg::Pcg64::seed_from_u64(1);
         let mut b = rand_pcg::Pcg64::seed_from_u64(1);
         assert_eq!(back.sample(20, &mut a), buf.sample(20, &mut b));
@@ -310,7 +326,58 @@ mod tests {
         let early = store2.write(&mut young).unwrap();
         young.push(&rows(3, 1, true)).unwrap();
         store2.write(&mut young).unwrap();
-        assert_eq!(store2.read(early).unwrap().len(), 3);
+        assert_eq!(store2.read(early, None).unwrap().len(), 3);
+    }
+
+    #[test]
+    fn a_resume_reads_the_checkpoints_rows_even_if_their_copy_into_the_store_was_cut_short() {
+        let mut buf = ReplayBuffer::new(5, 1, 1);
+        buf.push(&rows(0, 7, true)).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let store = ReplayStore::for_buffer(dir.path(), &buf).unwrap();
+        store.write(&mut buf).unwrap();
+        // Pushes 7-9 overwrite slots 2-4; the checkpoint holds them, the store does not yet.
+        buf.push(&rows(7, 3, true)).unwrap();
+        let ckpt = tempfile::tempdir().unwrap();
+        let pos = store.write_tail(&buf, ckpt.path()).unwrap();
+        assert_eq!(
+            pos,
+            Position {
+                pushed: 10,
+                len: 5,
+                tail_from: 7
+            }
+        );
+        // Half a copy: the new observations in the store, their actions and rewards not.
+        let obs = ReplayStore::open(dir.path()).unwrap();
+        let mut half = ReplayBuffer::new(5, 1, 1);
+        half.push(&rows(0, 10, true)).unwrap();
+        std::fs::write(
+            dir.path().join("observations.f32"),
+            half.rows()
+                .observations
+                .iter()
+                .flat_map(|x| x.to_le_bytes())
+                .collect::<Vec<_>>(),
+        )
+        .unwrap();
+        let back = obs.read(pos, Some(ckpt.path())).unwrap();
+        assert_eq!(
+            back.rows(),
+            buf.rows(),
+            "the checkpoint's rows, every column"
+        );
+        // Without the tail, the store alone holds a mix: the failure the tail prevents.
+        let mixed = obs
+            .read(
+                Position {
+                    tail_from: 10,
+                    ..pos
+                },
+                None,
+            )
+            .unwrap();
+        assert_ne!(mixed.rows(), buf.rows());
     }
 
     #[test]
@@ -321,25 +388,32 @@ mod tests {
         let store = ReplayStore::for_buffer(dir.path(), &buf).unwrap();
         let pos = store.write(&mut buf).unwrap();
         let err = |r: Result<ReplayBuffer>| format!("{:#}", r.err().expect("an error"));
-        let e = err(store.read(Position { pushed: 9, len: 9 }));
+        let e = err(store.read(
+            Position {
+                pushed: 9,
+                len: 9,
+                tail_from: 9,
+            },
+            None,
+        ));
         assert!(e.contains("capacity 4 holds 4"), "{e}");
         // A NaN written into the observations.
         let file = dir.path().join("observations.f32");
         let mut bytes = std::fs::read(&file).unwrap();
         bytes[4..8].copy_from_slice(&f32::NAN.to_le_bytes());
         std::fs::write(&file, &bytes).unwrap();
-        let e = err(store.read(pos));
+        let e = err(store.read(pos, None));
         assert!(
             e.contains("observations.f32 holds NaN at row 1") && e.contains("damaged"),
             "{e}"
         );
         // A file cut short, and a flag that is not one.
         std::fs::write(&file, &bytes[..8]).unwrap();
-        assert!(err(store.read(pos)).contains("fewer than the 12"));
+        assert!(err(store.read(pos, None)).contains("fewer than the 12"));
         let flags = dir.path().join("terminals.u8");
         std::fs::write(&flags, [0u8, 7, 0, 0]).unwrap();
         std::fs::write(&file, vec![0u8; 16]).unwrap();
-        assert!(err(store.read(pos)).contains("holds 7 at row 1, not a flag"));
+        assert!(err(store.read(pos, None)).contains("holds 7 at row 1, not a flag"));
         // Another capacity than the run's, and a missing description.
         let other = ReplayBuffer::new(8, 1, 1);
         let e = format!(
@@ -377,7 +451,14 @@ mod tests {
         };
         write_whole(dir.path(), &meta(4, 4, 1), 4);
         let b = ReplayBuffer::load_whole(dir.path()).unwrap();
-        assert_eq!(b.position(), Position { pushed: 5, len: 4 });
+        assert_eq!(
+            b.position(),
+            Position {
+                pushed: 5,
+                len: 4,
+                tail_from: 5
+            }
+        );
         for (m, what) in [
             (meta(0, 0, 0), "capacity 0"),
             (meta(4, 4, 4), "do not fit"),

@@ -1,9 +1,10 @@
 //! The replay buffer on disk, written incrementally: one file per column in the run folder's
-//! `replay/`, each sized for the buffer's capacity (sparse until written), where every checkpoint
-//! writes only the rows pushed since the one before (push `p` lives in slot `p % capacity`). The
-//! checkpoint itself records how many rows had been pushed ([`Position`]), so a resume reads exactly
-//! the rows that checkpoint saw: rows a killed run wrote after it are past `len` (ignored) or, once
-//! the ring is full, at most the ones it overwrote since, which the resumed run overwrites again.
+//! `replay/`, each sized for the buffer's capacity (sparse until written; push `p` lives in slot
+//! `p % capacity`). A checkpoint holds only the rows pushed since the one before (its
+//! `replay_tail/`) and how many rows had been pushed ([`Position`]); once it is in place, those rows
+//! are copied into the store. So the store never holds rows newer than the newest checkpoint, and a
+//! resume reads the store with the checkpoint's tail over it: exactly the rows that checkpoint saw,
+//! even if the copy was cut short (a kill, a full disk) half-way through a column.
 
 use crate::replay::ReplayBuffer;
 use aeirl_core::Transitions;
@@ -31,7 +32,14 @@ pub struct Position {
     pub pushed: u64,
     /// Rows held (`min(pushed, capacity)`).
     pub len: usize,
+    /// Pushes `tail_from..pushed` are in the checkpoint's own `replay_tail/` (see
+    /// [`ReplayStore::write_tail`]); the store's files get them only once the checkpoint is in place.
+    #[serde(default)]
+    pub tail_from: u64,
 }
+
+/// The checkpoint's copy of the rows pushed since the one before.
+pub const TAIL_DIR: &str = "replay_tail";
 
 /// The checkpoint's record of its replay buffer.
 pub const POSITION_FILE: &str = "replay_position.json";
@@ -160,7 +168,32 @@ impl ReplayStore {
         })
     }
 
-    /// Writes the rows `buffer` pushed since its last save and returns its position.
+    /// Writes the rows `buffer` pushed since its last save into the checkpoint folder `checkpoint`
+    /// (`replay_tail/`, in push order) and returns the position to record there. The store's own
+    /// files are not touched: [`write`](Self::write) copies the rows in once the checkpoint is in
+    /// place, so a store never holds rows of a checkpoint that was not saved, and a resume repairs a
+    /// copy that was cut short.
+    pub fn write_tail(&self, buffer: &ReplayBuffer, checkpoint: &Path) -> Result<Position> {
+        let dir = checkpoint.join(TAIL_DIR);
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
+        for c in self.columns() {
+            let bytes: Vec<u8> = buffer
+                .unsaved_slots()
+                .into_iter()
+                .flat_map(|range| column_bytes(buffer.rows(), c.file, range))
+                .collect();
+            let path = dir.join(c.file);
+            std::fs::write(&path, bytes)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        Ok(Position {
+            tail_from: buffer.saved(),
+            ..buffer.position()
+        })
+    }
+
+    /// Writes the rows `buffer` pushed since its last save into the store and returns its position.
     pub fn write(&self, buffer: &mut ReplayBuffer) -> Result<Position> {
         let rows = buffer.rows();
         for c in self.columns() {
@@ -180,9 +213,10 @@ impl ReplayStore {
         Ok(buffer.position())
     }
 
-    /// The buffer as it stood at `pos`, checked: the position within the capacity, every file long
-    /// enough, every value finite and every flag 0 or 1.
-    pub fn read(&self, pos: Position) -> Result<ReplayBuffer> {
+    /// The buffer as it stood at `pos`, with the rows of the checkpoint folder `checkpoint`'s tail
+    /// over the store's (if `pos` has one), checked: the position within the capacity, every file
+    /// long enough, every value finite and every flag 0 or 1.
+    pub fn read(&self, pos: Position, checkpoint: Option<&Path>) -> Result<ReplayBuffer> {
         let m = &self.meta;
         let expected_len = pos.pushed.min(m.capacity as u64) as usize;
         ensure!(
@@ -210,6 +244,26 @@ impl ReplayStore {
             let mut bytes = vec![0u8; need as usize];
             file.read_exact_at(&mut bytes, 0)
                 .with_context(|| format!("cannot read {}", path.display()))?;
+            // The checkpoint's own rows over the store's: push p in slot p % capacity.
+            let tail_rows = pos.pushed.saturating_sub(pos.tail_from);
+            if let (Some(ckpt), true) = (checkpoint, tail_rows > 0) {
+                let tail_file = ckpt.join(TAIL_DIR).join(c.file);
+                let tail = std::fs::read(&tail_file)
+                    .with_context(|| format!("cannot read {}", tail_file.display()))?;
+                let row = c.width * c.bytes;
+                ensure!(
+                    tail.len() as u64 == tail_rows * row as u64,
+                    "{} holds {} bytes, not the {tail_rows} rows its checkpoint records",
+                    tail_file.display(),
+                    tail.len()
+                );
+                for (k, chunk) in tail.chunks_exact(row).enumerate() {
+                    let slot = ((pos.tail_from + k as u64) % m.capacity as u64) as usize;
+                    if slot < n {
+                        bytes[slot * row..(slot + 1) * row].copy_from_slice(chunk);
+                    }
+                }
+            }
             if c.bytes == 4 {
                 let values: Vec<f32> = bytes
                     .chunks_exact(4)

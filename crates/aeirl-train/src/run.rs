@@ -7,7 +7,7 @@ use crate::checkpoint::{self, TrainerState};
 use crate::guard::Guard;
 use crate::metrics::CsvLog;
 use crate::replay::ReplayBuffer;
-use crate::replay_store::{Position, ReplayStore};
+use crate::replay_store::ReplayStore;
 use crate::reward_update::PolicySamples;
 use crate::run_dir::{REWARD_DIR, RunDir};
 use crate::trainer::TrainOutcome;
@@ -170,17 +170,25 @@ impl Run {
     /// position, after the rows pushed since the last checkpoint are written to its store (the
     /// run folder's `replay/`).
     pub(crate) fn save_checkpoint(&mut self) -> Result<()> {
-        let position = match self.replay.as_mut() {
+        let store = match self.replay.as_mut() {
             Some(buffer) if !buffer.is_empty() => {
-                let store = ReplayStore::for_buffer(&self.dir.replay(), buffer)?;
-                Some(store.write(buffer)?)
+                // A new store (the first checkpoint, or one deleted since) gets every row held.
+                if !self.dir.replay().join("replay.json").is_file() {
+                    buffer.mark_unsaved();
+                }
+                Some(ReplayStore::for_buffer(&self.dir.replay(), buffer)?)
             }
             _ => None,
         };
-        self.save(&self.dir.checkpoint(), position)
+        self.save(&self.dir.checkpoint(), store.as_ref())?;
+        // The checkpoint in place, its new rows go into the store.
+        if let (Some(store), Some(buffer)) = (store, self.replay.as_mut()) {
+            store.write(buffer)?;
+        }
+        Ok(())
     }
 
-    fn save(&self, dir: &Path, replay: Option<Position>) -> Result<()> {
+    fn save(&self, dir: &Path, replay: Option<&ReplayStore>) -> Result<()> {
         checkpoint::save(dir, &self.state, |d| {
             self.learner.save(d)?;
             if let Some(r) = &self.reward {
@@ -189,7 +197,8 @@ impl Run {
                     .with_context(|| format!("cannot create {}", sub.display()))?;
                 r.save(&sub)?;
             }
-            if let Some(position) = replay {
+            if let (Some(store), Some(buffer)) = (replay, &self.replay) {
+                let position = store.write_tail(buffer, d)?;
                 crate::replay_store::write_position(d, position)?;
             }
             Ok(())
@@ -381,6 +390,11 @@ impl Run {
         let Some(signal) = crate::stop::requested() else {
             return Ok(());
         };
+        let train = &self.config.train;
+        if self.state.at(train.unit) >= train.total_steps {
+            // The run is done: it ends as a finished one.
+            return Ok(());
+        }
         lp.bar.finish_and_clear();
         if !lp.pending.is_empty() {
             self.write_row(lp)?;
@@ -389,6 +403,7 @@ impl Run {
         Err(crate::stop::Stopped {
             signal,
             env_steps: self.state.env_steps,
+            iteration: self.state.iteration,
             checkpoint: self.dir.checkpoint(),
         }
         .into())

@@ -96,6 +96,19 @@ impl RunDir {
     /// logs), for a run that starts over; files others keep in the folder (a sweep's `run.json`,
     /// `log.txt`) stay.
     pub fn clear(&self) -> Result<()> {
+        // Only a folder an aeirl run wrote: its config.toml is a run's resolved config.
+        let config = std::fs::read_to_string(self.config()).ok();
+        let is_run = config
+            .as_deref()
+            .and_then(|t| t.parse::<toml::Table>().ok())
+            .is_some_and(|t| t.contains_key("train") && t.contains_key("seed"));
+        let anything = self.has_saved_state()? || !self.logs().is_empty();
+        if anything && !is_run {
+            bail!(
+                "{} does not look like an aeirl run folder (no run's config.toml): --fresh deletes a run's outputs only in a run's folder",
+                self.0.display()
+            );
+        }
         let mut paths = vec![
             self.best(),
             self.snapshots(),

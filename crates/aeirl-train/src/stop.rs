@@ -1,6 +1,7 @@
 //! Stopping a run when asked: once [`catch_signals`] is called, SIGTERM or SIGINT (Ctrl-C, a sweep
 //! stopping its workers, a Slurm time limit) makes the training loop finish the iteration under way,
-//! save a resumable checkpoint and end with [`Stopped`], so that `--resume` loses nothing.
+//! save a resumable checkpoint and end with [`Stopped`], so that `--resume` loses nothing. A second
+//! signal ends the process at once (the default action).
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicI32, Ordering};
@@ -9,6 +10,11 @@ static REQUESTED: AtomicI32 = AtomicI32::new(0);
 
 extern "C" fn on_signal(signal: libc::c_int) {
     REQUESTED.store(signal, Ordering::SeqCst);
+    // A second one ends the process at once (a Ctrl-C that did not wait for the save).
+    // SAFETY: signal() is async-signal-safe.
+    unsafe {
+        libc::signal(signal, libc::SIG_DFL);
+    }
 }
 
 /// Makes SIGTERM and SIGINT ask the training loop to stop (for the process's whole life).
@@ -39,6 +45,7 @@ pub fn request(signal: i32) {
 pub struct Stopped {
     pub signal: i32,
     pub env_steps: u64,
+    pub iteration: u64,
     /// Where the state was saved.
     pub checkpoint: PathBuf,
 }
@@ -47,9 +54,10 @@ impl std::fmt::Display for Stopped {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "stopped by signal {} at env step {}; the state is saved in {} and --resume continues from it",
+            "stopped by signal {} at env step {} (iteration {}); the state is saved in {} and --resume continues from it",
             self.signal,
             self.env_steps,
+            self.iteration,
             self.checkpoint.display()
         )
     }

@@ -325,9 +325,20 @@ fn resumed_replay(
         Ok(())
     };
     if let Some(position) = replay_store::read_position(found)? {
-        let store = ReplayStore::open(&dir.replay())?;
+        let store_meta = dir.replay().join("replay.json");
+        if !(store_meta.is_file() || position.len == 0) && options.empty_replay {
+            tracing::warn!(
+                "{} is missing: resuming with an empty replay buffer (--empty-replay)",
+                store_meta.display()
+            );
+            let _ = std::fs::remove_dir_all(dir.replay());
+            return Ok(None);
+        }
+        let store = ReplayStore::open(&dir.replay()).map_err(|e| {
+            e.context("resume with --empty-replay to continue from an empty buffer")
+        })?;
         let buffer = store
-            .read(position)
+            .read(position, Some(found))
             .with_context(|| format!("resuming from {}", found.display()))?;
         check(&buffer, &dir.replay().display().to_string())?;
         return Ok(Some(buffer));
