@@ -9,6 +9,14 @@ use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Command, Output};
 
+/// `aeirl args` in `dir`, with files limited to `limit` bytes if given.
+fn run(args: &[&str], dir: &Path, limit: Option<u64>) -> Output {
+    match limit {
+        Some(l) => limited(args, dir, l),
+        None => aeirl(args, dir),
+    }
+}
+
 /// `aeirl args` in `dir` with files limited to `limit` bytes.
 fn limited(args: &[&str], dir: &Path, limit: u64) -> Output {
     let mut command = Command::new(env!("CARGO_BIN_EXE_aeirl"));
@@ -84,10 +92,7 @@ fn replacing_a_dataset_policy_or_minari_export_on_a_full_disk_leaves_the_old_one
             "data.npz",
         ];
         args.extend_from_slice(extra);
-        match limit {
-            Some(l) => limited(&args, d, l),
-            None => aeirl(&args, d),
-        }
+        run(&args, d, limit)
     };
     let o = rollout("3", &[], None);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -109,10 +114,7 @@ fn replacing_a_dataset_policy_or_minari_export_on_a_full_disk_leaves_the_old_one
             "test/hopper/random-v0",
         ];
         args.extend_from_slice(extra);
-        match limit {
-            Some(l) => limited(&args, d, l),
-            None => aeirl(&args, d),
-        }
+        run(&args, d, limit)
     };
     let o = export(None, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -175,10 +177,7 @@ fn a_run_on_a_full_disk_keeps_its_checkpoint_and_an_export_its_old_file() {
             "train.checkpoint_every=1024",
             "--resume",
         ];
-        match limit {
-            Some(l) => limited(&args, d, l),
-            None => aeirl(&args, d),
-        }
+        run(&args, d, limit)
     };
     let o = train("train.total_steps=2048", None);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
@@ -214,10 +213,7 @@ fn a_run_on_a_full_disk_keeps_its_checkpoint_and_an_export_its_old_file() {
             "policy.safetensors",
         ];
         args.extend_from_slice(extra);
-        match limit {
-            Some(l) => limited(&args, d, l),
-            None => aeirl(&args, d),
-        }
+        run(&args, d, limit)
     };
     let o = export(None, &[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
