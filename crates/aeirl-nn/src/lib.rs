@@ -22,6 +22,10 @@ pub use tanh::tanh;
 
 pub use burn::tensor::{Device, Tensor, TensorData};
 
+/// Whether this build has gemm's AVX-512 matmul kernels (the `avx512` feature); they run only on
+/// CPUs with AVX-512F, the AVX2 ones elsewhere.
+pub const AVX512_MATMULS: bool = cfg!(feature = "avx512");
+
 /// A `[rows, cols]` tensor from row-major values.
 pub fn matrix(values: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(values, [rows, cols]), device)

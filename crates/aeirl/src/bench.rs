@@ -359,8 +359,10 @@ fn time_sac(config: &ConfigArgs, warm: u64, steps: u64) -> Result<SacTiming> {
 }
 
 /// `aeirl bench sac`: SAC's env steps per second with one gradient step each (after the warm-up),
-/// the milliseconds of a gradient step, and how much of it is per-op overhead: the same run with
-/// 4-4 hidden layers has the same ops at no arithmetic to speak of.
+/// the milliseconds of a gradient step, how much of it is per-op overhead (the same run with 4-4
+/// hidden layers has the same ops at no arithmetic to speak of), and the arithmetic rate of the
+/// gradient step beside the core's measured FMA peak ([`crate::fma_peak`]) for the vector width
+/// this build's matmuls use on this CPU.
 pub fn sac(args: &BenchSacArgs) -> Result<()> {
     let mut base = args.config.clone();
     if base.env.is_none() {
@@ -375,19 +377,37 @@ pub fn sac(args: &BenchSacArgs) -> Result<()> {
         ],
     );
     let warm = 10_000u64;
+    let peaks = crate::fma_peak::measure(0.3, 3);
+    let isa = crate::fma_peak::matmul_isa();
     println!(
-        "| task | hidden | batch | env steps/s with updates | ms per gradient step | GFLOP/s | per-op overhead ms (4-4 net) |"
+        "machine: {}; threads: {}; FMA peak of one core: {}",
+        crate::provenance::machine(),
+        std::env::var("RAYON_NUM_THREADS")
+            .unwrap_or_else(|_| "all (RAYON_NUM_THREADS unset)".into()),
+        peaks
+            .iter()
+            .map(|p| format!("{:.1} GFLOP/s ({})", p.gflops, p.isa))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| task | hidden | batch | env steps/s with updates | ms per gradient step | GFLOP/s | of the {isa} peak | per-op overhead ms (4-4 net) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     let t = time_sac(&base, warm, args.steps)?;
     let mut tiny = base.clone();
     tiny.sets.push("optimizer.hidden=[4, 4]".into());
     let overhead = time_sac(&tiny, warm, args.steps)?.ms;
     let flops = sac_macs_per_row(t.obs_dim, t.act_dim, &t.hidden) * t.batch as f64 * 2.0;
     let gflops = flops / (t.ms * 1e-3) / 1e9;
+    let of_peak = peaks
+        .iter()
+        .find(|p| p.isa == isa)
+        .map(|p| format!("{:.0}%", 100.0 * gflops / p.gflops))
+        .unwrap_or_else(|| "-".into());
     let widths: Vec<String> = t.hidden.iter().map(|w| w.to_string()).collect();
     println!(
-        "| {} | {} | {} | {:.0} | {:.2} | {gflops:.1} | {overhead:.2} |",
+        "| {} | {} | {} | {:.0} | {:.2} | {gflops:.1} | {of_peak} | {overhead:.2} |",
         t.task,
         widths.join("-"),
         t.batch,

@@ -7,6 +7,7 @@ pub mod cli;
 pub mod example;
 pub mod expert;
 pub mod export;
+pub mod fma_peak;
 pub mod logging;
 pub mod plot;
 pub mod plugins;

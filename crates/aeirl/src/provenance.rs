@@ -11,6 +11,10 @@
 //!   across tasks).
 //! - `behaviour`: [`aeirl_core::BEHAVIOUR_VERSION`] of the binary that made the run, so that a change of
 //!   results under an unchanged config (a fix with no config key) still tells the runs apart.
+//! - `machine`: the CPU the run trained on and the matmul kernels this build used on it ([`machine`];
+//!   `A, then B` for a run resumed on another).
+//!   Results are bit-identical only on one CPU kind (SIMD paths differ), so this says which runs a
+//!   rerun can match bit for bit; it does not keep runs apart.
 //!
 //! Runs from before these fields exist have the axis values only; [`RunRecord::read`] fills in what
 //! can be recomputed (`config_id`, from the run's `config.toml`) and leaves the rest unknown.
@@ -58,7 +62,7 @@ impl SeedRole {
 }
 
 /// The keys of `run.json` that are provenance, not grid axes.
-const RECORD_KEYS: [&str; 4] = ["seed_role", "method", "config_id", "behaviour"];
+const RECORD_KEYS: [&str; 5] = ["seed_role", "method", "config_id", "behaviour", "machine"];
 
 /// A run folder's `run.json`.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -71,6 +75,8 @@ pub struct RunRecord {
     pub config_id: Option<String>,
     /// None for runs from before behaviour versions (what they ran is the code of their commit).
     pub behaviour: Option<u32>,
+    /// None for runs from before machine records.
+    pub machine: Option<String>,
 }
 
 impl RunRecord {
@@ -109,6 +115,7 @@ impl RunRecord {
                     )
                 }
                 "method" => record.method = Some(text),
+                "machine" => record.machine = Some(text),
                 "config_id" => record.config_id = Some(text),
                 "behaviour" => {
                     record.behaviour = Some(text.parse().with_context(|| {
@@ -150,6 +157,9 @@ impl RunRecord {
         if let Some(b) = self.behaviour {
             map.insert("behaviour".into(), b.to_string().into());
         }
+        if let Some(m) = &self.machine {
+            map.insert("machine".into(), m.clone().into());
+        }
         Ok(serde_json::to_string_pretty(&map)?)
     }
 
@@ -178,6 +188,52 @@ impl RunRecord {
         }
         out
     }
+}
+
+/// This machine's CPU and this build's matmul kernels on it, as a run's `machine`: the CPU's model
+/// name, vendor, family and model numbers, the widest vector instructions it has (`avx512`, `avx2`
+/// or `sse`), and the kernels ([`crate::fma_peak::matmul_isa`]), e.g.
+/// `AMD EPYC (AuthenticAMD family 26 model 2), avx512, avx512 matmuls`.
+pub fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .map(|text| describe_cpu(&text))
+        .unwrap_or_else(|_| "unknown CPU".into());
+    format!("{cpu}, {} matmuls", crate::fma_peak::matmul_isa())
+}
+
+/// [`machine`]'s description of a `/proc/cpuinfo` text (its first processor).
+pub fn describe_cpu(cpuinfo: &str) -> String {
+    let first = cpuinfo.split("\n\n").next().unwrap_or("");
+    let field = |name: &str| {
+        first
+            .lines()
+            .find_map(|l| {
+                let (k, v) = l.split_once(':')?;
+                (k.trim() == name).then(|| v.trim().to_string())
+            })
+            .unwrap_or_default()
+    };
+    let flags = field("flags");
+    let has = |f: &str| flags.split_whitespace().any(|x| x == f);
+    let simd = if has("avx512f") {
+        "avx512"
+    } else if has("avx2") {
+        "avx2"
+    } else {
+        "sse"
+    };
+    let name = field("model name");
+    let name = if name.is_empty() {
+        "unknown CPU".into()
+    } else {
+        name
+    };
+    format!(
+        "{name} ({} family {} model {}), {simd}",
+        field("vendor_id"),
+        field("cpu family"),
+        field("model")
+    )
 }
 
 /// A run's `config.toml` as this build reads it: parsed into the run config and written back, so a
@@ -382,6 +438,7 @@ mod tests {
             method: Some("aeirl".into()),
             config_id: Some("0a1b2c3d".into()),
             behaviour: Some(1),
+            machine: Some("AMD EPYC (AuthenticAMD family 26 model 2), avx512".into()),
         };
         std::fs::write(dir.path().join("run.json"), record.to_json(&axes).unwrap()).unwrap();
         assert_eq!(RunRecord::read(dir.path()).unwrap(), record);
@@ -393,8 +450,8 @@ mod tests {
         .unwrap();
         let old = RunRecord::read(dir.path()).unwrap();
         assert_eq!(
-            (old.seed_role, old.behaviour, &old.config_id),
-            (None, None, &None)
+            (old.seed_role, old.behaviour, &old.config_id, &old.machine),
+            (None, None, &None, &None)
         );
         assert_eq!(old.axes["algo"], "gail");
         assert_eq!(
@@ -412,5 +469,17 @@ mod tests {
             e.contains("seed_role `testing` is not `tuning` or `evaluation`"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_cpu_is_described_by_its_name_numbers_and_widest_vectors() {
+        let info = "processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 26\nmodel\t\t: 2\nmodel name\t: AMD EPYC\nflags\t\t: fpu sse avx2 fma avx512f avx512bw\n\nprocessor\t: 1\nmodel name\t: other\n";
+        assert_eq!(
+            describe_cpu(info),
+            "AMD EPYC (AuthenticAMD family 26 model 2), avx512"
+        );
+        let no512 = info.replace(" avx512f avx512bw", "");
+        assert!(describe_cpu(&no512).ends_with("), avx2"));
+        assert!(describe_cpu("").starts_with("unknown CPU"));
     }
 }

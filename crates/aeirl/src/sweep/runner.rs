@@ -52,6 +52,7 @@ fn record(
         method: Some(method(run)),
         config_id: Some(provenance::config_id(&provenance::identity(&table))),
         behaviour: Some(aeirl_core::BEHAVIOUR_VERSION),
+        machine: Some(provenance::machine()),
     })
 }
 
@@ -61,7 +62,7 @@ fn record(
 /// a provenance it does not have.
 pub(super) fn prepare(run: &RunSpec, dir: &Path, role: SeedRole) -> Result<Vec<String>> {
     let config = resolve(run, role)?;
-    let record = record(run, &config, role)?;
+    let mut record = record(run, &config, role)?;
     let started = is_done(dir) || aeirl_train::RunDir::new(dir).has_saved_state()?;
     if started && dir.join("run.json").is_file() {
         let before = RunRecord::read(dir)?;
@@ -73,6 +74,13 @@ pub(super) fn prepare(run: &RunSpec, dir: &Path, role: SeedRole) -> Result<Vec<S
                 dir.display(),
                 differences.join("; ")
             );
+        }
+        // Resumed on another CPU: both, in order.
+        if let Some(then) = before
+            .machine
+            .filter(|m| !m.ends_with(record.machine.as_deref().unwrap_or("")))
+        {
+            record.machine = record.machine.map(|now| format!("{then}, then {now}"));
         }
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
