@@ -69,6 +69,13 @@ pub struct ImitationConfig {
     /// an indicator dimension, terminations lead into an absorbing state that loops on itself, and
     /// the learner bootstraps through it. Needs an off-policy learner (SAC).
     pub absorbing: bool,
+    /// The share of each of an off-policy learner's minibatches drawn from the demonstrations
+    /// instead of the replay buffer (HyPE's hybrid and RLPD's symmetric sampling; 0.5 is RLPD's),
+    /// scored by the reward model like the replay rows: the learner's critic then sees the expert's
+    /// state-actions from its first update. `round(share x batch)` expert rows, uniformly with
+    /// replacement. Off (0) by default; needs an off-policy learner and a reward model that scores
+    /// rows (not an episodic one such as PWIL's, whose rewards exist only for whole episodes).
+    pub expert_in_batch: f64,
     pub noise: NoiseConfig,
     pub bc: BcConfig,
 }
@@ -88,6 +95,7 @@ impl Default for ImitationConfig {
             match_exploration_noise: false,
             net_of_demonstration_noise: false,
             absorbing: false,
+            expert_in_batch: 0.0,
             noise: NoiseConfig::default(),
             bc: BcConfig::default(),
         }
@@ -243,6 +251,7 @@ impl ImitationConfig {
         check::count("imitation.d_steps", self.d_steps as u64)?;
         check::count("imitation.policy_buffer", self.policy_buffer as u64)?;
         check::count("imitation.reward_batch", self.reward_batch as u64)?;
+        check::fraction("imitation.expert_in_batch", self.expert_in_batch)?;
         if let Some(episodes) = self.episodes {
             check::count("imitation.episodes", episodes as u64)?;
         }

@@ -1,14 +1,15 @@
 //! One iteration of off-policy learning: `update_every` env steps into the replay buffer (random
 //! actions during the warm-up), then `gradient_steps` learner updates on minibatches scored by the
 //! reward model as it is now (relabelled at sample time; stored rewards only for the environment's
-//! and an episodic model's), then `d_steps` reward-model updates on buffer samples against expert
+//! and an episodic model's; with `imitation.expert_in_batch`, a share of each minibatch is expert
+//! rows, scored alike), then `d_steps` reward-model updates on buffer samples against expert
 //! rows. No per-iteration safety save: a divergence falls back to the last periodic checkpoint,
 //! which holds the buffer.
 
 use crate::reward_update::PolicySamples;
 use crate::run::{LoopState, Run};
 use aeirl_core::dataset::Dataset;
-use aeirl_core::{OffPolicy, RandomPolicy};
+use aeirl_core::{OffPolicy, RandomPolicy, Transitions};
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -60,9 +61,18 @@ impl Run {
         if !warming_up {
             let t = Instant::now();
             let mut relabelled = Vec::new();
+            let from_expert = match expert {
+                Some(_) => expert_rows(self.config.imitation.expert_in_batch, schedule.batch_size),
+                None => 0,
+            };
             for _ in 0..schedule.gradient_steps {
                 let replay = self.replay.as_ref().expect("created before the loop");
-                let mut batch = replay.sample(schedule.batch_size, &mut lp.rng);
+                let mut batch = replay.sample(schedule.batch_size - from_expert, &mut lp.rng);
+                if let (Some(data), true) = (expert, from_expert > 0) {
+                    let rows =
+                        aeirl_core::imitation::sample_rows(data.len(), from_expert, &mut lp.rng);
+                    batch.append(&Transitions::from_dataset(data, rows));
+                }
                 if self.config.imitation.absorbing {
                     aeirl_core::absorbing::flag(&mut batch);
                 }
@@ -93,4 +103,9 @@ impl Run {
         self.state.iteration += 1;
         self.log_iteration(lp, row)
     }
+}
+
+/// The expert rows of a minibatch of `batch` rows with `share` of them from the demonstrations.
+fn expert_rows(share: f64, batch: usize) -> usize {
+    ((share * batch as f64).round() as usize).min(batch)
 }

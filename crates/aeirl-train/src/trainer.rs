@@ -158,6 +158,20 @@ impl Trainer {
                 "imitation.absorbing needs an off-policy learner (e.g. --set optimizer.kind=sac): an on-policy learner ends its returns at terminations"
             );
         }
+        if config.imitation.expert_in_batch > 0.0 {
+            ensure!(
+                matches!(schedule, Schedule::OffPolicy(_)),
+                "imitation.expert_in_batch puts expert rows into an off-policy learner's minibatches: this learner is on-policy (e.g. --set optimizer.kind=sac)"
+            );
+            ensure!(
+                options.objective == Objective::Imitation && config.imitation.mode == Mode::Reward,
+                "imitation.expert_in_batch needs an imitation run with a reward model (imitation.mode = \"reward\")"
+            );
+            ensure!(
+                reward.as_mut().is_some_and(|r| r.episodic().is_none()),
+                "imitation.expert_in_batch needs a reward model that scores single rows; this one scores whole episodes (PWIL), which expert rows mixed into a minibatch are not"
+            );
+        }
         let mut env = config.build_env()?;
         let spec = env.spec().clone();
         if let Some(data) = &demonstrations {

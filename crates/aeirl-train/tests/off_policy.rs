@@ -226,3 +226,85 @@ fn every_minibatch_is_relabelled_by_the_reward_model_as_it_is_now() {
     );
     assert_eq!(outcome.state.env_steps, 8000);
 }
+
+/// A reward that marks the expert's rows: 1 for the demonstrations' action 0.5 (which neither the
+/// table's actions nor, almost surely, a uniform warm-up action is), 0 otherwise.
+struct ExpertMarker;
+
+impl RewardModel for ExpertMarker {
+    fn reward(&mut self, batch: &Transitions) -> Result<Vec<f32>> {
+        Ok((0..batch.len())
+            .map(|i| f32::from(batch.action(i)[0] == 0.5))
+            .collect())
+    }
+    fn update(&mut self, _expert: &Transitions, _policy: &Transitions) -> Result<Stats> {
+        Ok(Stats::new())
+    }
+    fn save(&self, _dir: &Path) -> Result<()> {
+        Ok(())
+    }
+    fn load(&mut self, _dir: &Path) -> Result<()> {
+        Ok(())
+    }
+}
+
+fn marked_demos() -> Dataset {
+    let mut demos = Dataset::new(1, 1);
+    for i in 0..40 {
+        let x = i as f64 * 0.05;
+        demos.push(&[x], &[0.5], 0.0, &[x + 0.05], false, i % 20 == 19, None);
+    }
+    demos
+}
+
+#[test]
+fn expert_in_batch_puts_that_share_of_expert_rows_into_every_minibatch_scored_by_the_reward_model()
+{
+    let dir = tempfile::tempdir().unwrap();
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    let mut config = config(2000);
+    config.imitation.expert_in_batch = 0.25;
+    let options = TrainOptions::new(dir.path().join("run"), Objective::Imitation);
+    Trainer::new(
+        config,
+        options,
+        learner(Some(seen.clone())),
+        Some(Box::new(ExpertMarker)),
+        Some(marked_demos()),
+    )
+    .run()
+    .unwrap();
+    let batches = seen.lock().unwrap().clone();
+    // (2000 - 1000 warm-up) / 20 = 50 update phases of 5 minibatches of 64 rows.
+    assert_eq!(batches.len(), 50 * 5);
+    for (k, rewards) in batches.iter().enumerate() {
+        assert_eq!(rewards.len(), 64, "minibatch {k}");
+        let expert = rewards.iter().filter(|&&r| r == 1.0).count();
+        assert_eq!(expert, 16, "minibatch {k}: 0.25 x 64 expert rows");
+    }
+}
+
+#[test]
+fn expert_in_batch_without_a_reward_model_is_refused_and_out_of_range_shares_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = config(2000);
+    config.imitation.expert_in_batch = 0.5;
+    let options = TrainOptions::new(dir.path().join("run"), Objective::Environment);
+    let Err(e) = Trainer::new(config, options, learner(None), None, Some(marked_demos())).run()
+    else {
+        panic!("an environment-reward run with expert_in_batch was accepted");
+    };
+    assert!(
+        format!("{e:#}").contains("imitation.expert_in_batch needs an imitation run"),
+        "{e:#}"
+    );
+    let bad = ImitationConfig {
+        expert_in_batch: 1.5,
+        ..ImitationConfig::default()
+    };
+    let e = bad.validate().unwrap_err();
+    assert!(
+        format!("{e:#}").contains("imitation.expert_in_batch"),
+        "{e:#}"
+    );
+}

@@ -65,7 +65,12 @@ pub(super) fn prepare(run: &RunSpec, dir: &Path, role: SeedRole) -> Result<Vec<S
     let mut record = record(run, &config, role)?;
     let started = is_done(dir) || aeirl_train::RunDir::new(dir).has_saved_state()?;
     if started && dir.join("run.json").is_file() {
-        let before = RunRecord::read(dir)?;
+        let mut before = RunRecord::read(dir)?;
+        // The folder's config as this build reads it (a key added since gets its default), so a
+        // new key alone does not make an unchanged run another one.
+        if let Ok(config) = provenance::resolved_config(&dir.join("requested.toml")) {
+            before.config_id = Some(provenance::config_id(&provenance::identity(&config)));
+        }
         let differences = record.differences(&before);
         if !differences.is_empty() {
             bail!(
