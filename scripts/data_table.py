@@ -6,10 +6,12 @@ import csv, json, re, subprocess, sys, tomllib
 PAPER = {"hopper": "2719.8", "walker2d": "4904.2", "halfcheetah": "1969.2", "swimmer": "142.2",
          "ant": "2646.1", "inverted_pendulum": "-", "humanoid": "5187.9"}
 # The checkpoint each dataset was collected from (default: the run's last).
-SHIPPED = {"walker2d": "best", "humanoid": "best"}
+SHIPPED = {"walker2d": "best", "humanoid": "checkpoint-1200000"}
+# The run folder under data/experts/ (default: the task's name).
+RUNS = {"humanoid": "humanoid-sac128"}
 TASKS = ["inverted_pendulum", "hopper", "walker2d", "halfcheetah", "swimmer", "ant", "humanoid"]
 for task in sys.argv[1:] or TASKS:
-    run = f"data/experts/{task}"
+    run = f"data/experts/{RUNS.get(task, task)}"
     shipped = SHIPPED.get(task, "checkpoint")
     try:
         state = json.load(open(f"{run}/{shipped}/trainer.json"))

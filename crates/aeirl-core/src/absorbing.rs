@@ -124,6 +124,7 @@ pub fn transitions(rows: &Transitions) -> Transitions {
             truncated: false,
             log_prob: row.log_prob.map(|_| 0.0),
             absorbing: Some(true),
+            demonstration: None,
         });
     }
     out
@@ -199,6 +200,7 @@ mod tests {
                 truncated,
                 log_prob: None,
                 absorbing: None,
+                demonstration: None,
             });
         }
         b

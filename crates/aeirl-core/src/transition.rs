@@ -1,5 +1,5 @@
 //! The one row type of experience: (s, a, s', reward, terminated, truncated), with an optional
-//! log pi(a|s) and an optional absorbing-state flag. Rollouts, reward models, learners and replay
+//! log pi(a|s), an optional absorbing-state flag and an optional demonstration flag. Rollouts, reward models, learners and replay
 //! buffers all read and write [`Transitions`]; a [`Dataset`] keeps its file format and converts.
 
 use crate::dataset::Dataset;
@@ -22,10 +22,13 @@ pub struct Transition<'a> {
     pub log_prob: Option<f32>,
     /// The row is an absorbing state's transition (DAC's wrapping of terminal states), if used.
     pub absorbing: Option<bool>,
+    /// The row is the expert's (a demonstration in a learner's minibatch,
+    /// `imitation.expert_in_batch`), if marked.
+    pub demonstration: Option<bool>,
 }
 
 /// Transitions as plain columns, row-major. The optional columns (`rewards`, `log_probs`,
-/// `absorbing`) are either empty or have a value for every row.
+/// `absorbing`, `demonstrations`) are either empty or have a value for every row.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Transitions {
     pub obs_dim: usize,
@@ -45,6 +48,8 @@ pub struct Transitions {
     pub log_probs: Vec<f32>,
     /// The absorbing-state flag of each row, or empty.
     pub absorbing: Vec<bool>,
+    /// Whether each row is a demonstration (the expert's) rather than the learner's own, or empty.
+    pub demonstrations: Vec<bool>,
 }
 
 impl Transitions {
@@ -107,6 +112,10 @@ impl Transitions {
         !self.absorbing.is_empty()
     }
 
+    pub fn has_demonstrations(&self) -> bool {
+        !self.demonstrations.is_empty()
+    }
+
     pub fn row(&self, i: usize) -> Transition<'_> {
         Transition {
             observation: self.observation(i),
@@ -117,6 +126,7 @@ impl Transitions {
             truncated: self.truncated[i],
             log_prob: self.log_probs.get(i).copied(),
             absorbing: self.absorbing.get(i).copied(),
+            demonstration: self.demonstrations.get(i).copied(),
         }
     }
 
@@ -132,6 +142,7 @@ impl Transitions {
         self.rewards.extend(t.reward);
         self.log_probs.extend(t.log_prob);
         self.absorbing.extend(t.absorbing);
+        self.demonstrations.extend(t.demonstration);
     }
 
     /// Overwrites row `i` (a ring buffer's oldest row, say), with the same checks as `push`.
@@ -150,6 +161,9 @@ impl Transitions {
             if let Some(v) = value {
                 column[i] = v;
             }
+        }
+        if let Some(v) = t.demonstration {
+            self.demonstrations[i] = v;
         }
         if let Some(v) = t.absorbing {
             self.absorbing[i] = v;
@@ -171,15 +185,17 @@ impl Transitions {
                 t.reward.is_some(),
                 t.log_prob.is_some(),
                 t.absorbing.is_some(),
+                t.demonstration.is_some(),
             );
             let here = (
                 self.has_rewards(),
                 self.has_log_probs(),
                 self.has_absorbing(),
+                self.has_demonstrations(),
             );
             assert_eq!(
                 has, here,
-                "a transition with other optional columns (reward, log-prob, absorbing) than the rows here"
+                "a transition with other optional columns (reward, log-prob, absorbing, demonstration) than the rows here"
             );
         }
     }
@@ -221,6 +237,7 @@ impl Transitions {
                 truncated: data.timeouts.get(i).copied().unwrap_or(false),
                 log_prob: None,
                 absorbing: None,
+                demonstration: None,
             });
         }
         b
@@ -251,6 +268,7 @@ mod tests {
             truncated: false,
             log_prob: None,
             absorbing: None,
+            demonstration: None,
         }
     }
 

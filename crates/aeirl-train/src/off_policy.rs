@@ -71,7 +71,11 @@ impl Run {
                 if let (Some(data), true) = (expert, from_expert > 0) {
                     let rows =
                         aeirl_core::imitation::sample_rows(data.len(), from_expert, &mut lp.rng);
-                    batch.append(&Transitions::from_dataset(data, rows));
+                    let mut demos = Transitions::from_dataset(data, rows);
+                    // Marked, so that a learner can tell them apart (SAC's `bc_weight`).
+                    batch.demonstrations = vec![false; batch.len()];
+                    demos.demonstrations = vec![true; demos.len()];
+                    batch.append(&demos);
                 }
                 if self.config.imitation.absorbing {
                     aeirl_core::absorbing::flag(&mut batch);

@@ -260,6 +260,7 @@ mod tests {
                 truncated: i % 4 == 1,
                 log_prob: Some(-1.0),
                 absorbing: None,
+                demonstration: None,
             });
         }
         b

@@ -50,6 +50,13 @@ pub struct SacConfig {
     pub log_std_max: f32,
     /// `flex` (default) or `ndarray`.
     pub backend: Backend,
+    /// A behaviour-cloning term in the actor's loss on the minibatch's demonstration rows
+    /// (`imitation.expert_in_batch` puts them there): this weight x the mean squared distance of the
+    /// actor's mode tanh(mu(s)) from the expert's action, both in the squashed box (TD3+BC's form;
+    /// the mode, so that it does not fight the entropy term). 0 (default) is off.
+    pub bc_weight: f32,
+    /// Gradient steps over which `bc_weight` falls linearly to 0; 0 keeps it constant.
+    pub bc_decay_steps: u64,
 }
 
 impl Default for SacConfig {
@@ -71,6 +78,8 @@ impl Default for SacConfig {
             log_std_min: -20.0,
             log_std_max: 2.0,
             backend: Backend::Flex,
+            bc_weight: 0.0,
+            bc_decay_steps: 0,
         }
     }
 }
@@ -122,6 +131,7 @@ impl OptimizerConfig for SacConfig {
         }
         check::finite("optimizer.log_std_min", self.log_std_min)?;
         check::finite("optimizer.log_std_max", self.log_std_max)?;
+        check::non_negative("optimizer.bc_weight", self.bc_weight)?;
         if self.log_std_min >= self.log_std_max {
             check::fail(
                 "optimizer.log_std_min",

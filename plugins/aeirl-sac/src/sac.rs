@@ -15,7 +15,7 @@ use aeirl_nn::burn;
 use aeirl_nn::burn::module::{Module, Param};
 use aeirl_nn::burn::optim::{GradientsParams, ModuleOptimizer};
 use aeirl_nn::params::{flat_params, norm, set_flat_params};
-use aeirl_nn::{Device, Tensor, matrix, values, vector};
+use aeirl_nn::{Device, Tensor, matrix, tanh, values, vector};
 use anyhow::{Context, Result, ensure};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -294,11 +294,21 @@ impl Sac {
         // The actor against the updated critics, whose weights take no gradient here.
         let frozen = self.critics.clone().no_grad();
         let per_row = log_prob.mul_scalar(alpha) - frozen.min_q(obs, a_pi);
-        let actor_loss = if choosing == n as f32 {
+        let mut actor_loss = if choosing == n as f32 {
             per_row.mean()
         } else {
             (per_row * vector(chooses, &dev)).sum().div_scalar(choosing)
         };
+        let bc_weight = self.bc_weight();
+        if bc_weight > 0.0 {
+            let bc = self.bc_loss(batch)?;
+            stats.insert(
+                "losses/bc_loss".into(),
+                values(bc.clone().inner())[0] as f64,
+            );
+            stats.insert("train/bc_weight".into(), bc_weight as f64);
+            actor_loss = actor_loss + bc.mul_scalar(bc_weight);
+        }
         stats.insert(
             "losses/actor_loss".into(),
             values(actor_loss.clone().inner())[0] as f64,
@@ -317,6 +327,42 @@ impl Sac {
         stats.insert("train/ent_coef".into(), alpha as f64);
         stats.insert("train/entropy".into(), -mean_log_prob);
         Ok(stats)
+    }
+
+    /// `bc_weight` at this update: falling linearly to 0 over `bc_decay_steps` gradient steps.
+    fn bc_weight(&self) -> f32 {
+        let w = self.config.bc_weight;
+        match self.config.bc_decay_steps {
+            0 => w,
+            d => w * (1.0 - self.updates as f32 / d as f32).max(0.0),
+        }
+    }
+
+    /// The behaviour-cloning term on the minibatch's demonstration rows: mean over rows and
+    /// dimensions of (tanh(mu(s)) - a_expert)^2, in the squashed box; differentiable in the actor.
+    pub fn bc_loss(&self, batch: &Transitions) -> Result<Tensor<1>> {
+        let rows: Vec<usize> = (0..batch.len())
+            .filter(|&i| batch.demonstrations.get(i).copied().unwrap_or(false))
+            .collect();
+        ensure!(
+            !rows.is_empty(),
+            "optimizer.bc_weight clones the demonstrations in SAC's minibatches, but this minibatch holds none: set imitation.expert_in_batch (e.g. 0.25)"
+        );
+        let (k, od, ad) = (rows.len(), self.obs_dim, self.act_dim);
+        let obs: Vec<f32> = rows
+            .iter()
+            .flat_map(|&i| batch.observation(i).to_vec())
+            .collect();
+        let actions: Vec<f32> = rows
+            .iter()
+            .flat_map(|&i| batch.action(i).to_vec())
+            .collect();
+        let target =
+            matrix(self.to_unit(&actions), k, ad, &self.device).clamp(-1.0 + 1e-6, 1.0 - 1e-6);
+        let (mu, _) = self
+            .actor
+            .heads(matrix(obs, k, od, &self.device), self.log_std_range());
+        Ok((tanh(mu) - target).square().mean())
     }
 
     /// target <- tau x online + (1 - tau) x target.

@@ -46,6 +46,7 @@ fn batch(rng: &mut rand_pcg::Pcg64, n: usize) -> Transitions {
             truncated: i % 7 == 0,
             log_prob: None,
             absorbing: None,
+            demonstration: None,
         });
     }
     b
@@ -364,4 +365,71 @@ fn exploring_around_the_mode_draws_the_policys_own_actions() {
     let mut same = mode.clone();
     assert_eq!(random.explore_around(&obs, &mut same, &mut noise_rng), None);
     assert_eq!(same, mode);
+}
+
+/// The mean squared distance of the actor's mode from the batch's demonstration actions, in the
+/// task's action units.
+fn mode_distance(sac: &mut Sac, b: &Transitions) -> f64 {
+    let rows: Vec<usize> = (0..b.len()).filter(|&i| b.demonstrations[i]).collect();
+    let mut total = 0.0;
+    for &i in &rows {
+        let mut a = [0.0f32; ACT];
+        sac.act(b.observation(i), true, &mut a);
+        total += a
+            .iter()
+            .zip(b.action(i))
+            .map(|(x, y)| ((x - y) as f64).powi(2))
+            .sum::<f64>();
+    }
+    total / rows.len() as f64
+}
+
+/// `optimizer.bc_weight`: the actor's mode moves onto the demonstrations' actions far faster with the
+/// term than without it from the same start and the same minibatches, the weight decays to nothing
+/// over `bc_decay_steps`, and a minibatch with no demonstration rows is refused, naming the option
+/// that puts them there.
+#[test]
+fn the_bc_term_pulls_the_mode_onto_the_demonstrations_and_decays() {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(4);
+    let mut b = batch(&mut rng, 32);
+    b.demonstrations = (0..32).map(|i| i % 2 == 0).collect();
+    let train = |config: SacConfig, steps: usize| {
+        let mut sac = Sac::new(small(config), &spec(), 5).unwrap();
+        let before = mode_distance(&mut sac, &b);
+        let mut weights = Vec::new();
+        for _ in 0..steps {
+            let stats = sac.update_batch(&b).unwrap();
+            weights.push(stats.get("train/bc_weight").copied().unwrap_or(0.0));
+        }
+        (before, mode_distance(&mut sac, &b), weights)
+    };
+    let (start, plain, _) = train(SacConfig::default(), 1500);
+    let cloning = SacConfig {
+        bc_weight: 10.0,
+        ..SacConfig::default()
+    };
+    let (start_bc, with_bc, weights) = train(cloning.clone(), 1500);
+    assert_eq!(start, start_bc, "the same initial actor");
+    println!(
+        "mode distance: start {start:.4}, plain SAC {plain:.4}, with the BC term {with_bc:.4}"
+    );
+    assert!(with_bc < 0.25 * start, "{with_bc} vs {start}");
+    assert!(with_bc < 0.5 * plain, "{with_bc} vs {plain}");
+    assert!(weights.iter().all(|&w| w == 10.0), "{weights:?}");
+
+    let decaying = SacConfig {
+        bc_decay_steps: 10,
+        ..cloning.clone()
+    };
+    let (_, _, weights) = train(decaying, 12);
+    assert!(
+        (weights[0] - 10.0).abs() < 1e-5 && (weights[5] - 5.0).abs() < 1e-5,
+        "{weights:?}"
+    );
+    assert!(weights[10..].iter().all(|&w| w == 0.0), "{weights:?}");
+
+    let mut sac = Sac::new(small(cloning), &spec(), 5).unwrap();
+    b.demonstrations = vec![false; 32];
+    let err = sac.update_batch(&b).unwrap_err().to_string();
+    assert!(err.contains("imitation.expert_in_batch"), "{err}");
 }
