@@ -76,6 +76,10 @@ pub struct ImitationConfig {
     /// replacement. Off (0) by default; needs an off-policy learner and a reward model that scores
     /// rows (not an episodic one such as PWIL's, whose rewards exist only for whole episodes).
     pub expert_in_batch: f64,
+    /// With an off-policy learner: the reward model's policy samples are drawn from the replay
+    /// buffer's newest this many rows (the learner's recent behaviour, as on-policy training sees
+    /// it) instead of the whole buffer; 0 (default) is the whole buffer.
+    pub policy_window: usize,
     pub noise: NoiseConfig,
     pub bc: BcConfig,
 }
@@ -96,6 +100,7 @@ impl Default for ImitationConfig {
             net_of_demonstration_noise: false,
             absorbing: false,
             expert_in_batch: 0.0,
+            policy_window: 0,
             noise: NoiseConfig::default(),
             bc: BcConfig::default(),
         }

@@ -97,8 +97,15 @@ impl Run {
             if let Some(data) = expert {
                 let t = Instant::now();
                 let replay = self.replay.take().expect("created before the loop");
-                let updated =
-                    self.update_reward(lp, data, PolicySamples::Replay(&replay), &mut row);
+                let updated = self.update_reward(
+                    lp,
+                    data,
+                    PolicySamples::Replay {
+                        buffer: &replay,
+                        window: self.config.imitation.policy_window,
+                    },
+                    &mut row,
+                );
                 self.replay = Some(replay);
                 updated?;
                 row.insert("time/reward_update".into(), t.elapsed().as_secs_f64());

@@ -144,6 +144,7 @@ impl ReplayBuffer {
             let row = aeirl_core::Transition {
                 log_prob: None,
                 absorbing: None,
+                demonstration: None,
                 ..rows.row(i)
             };
             if self.len() < self.capacity {
@@ -160,6 +161,23 @@ impl ReplayBuffer {
     /// `n` rows drawn uniformly (with replacement), with their stored rewards if any.
     pub fn sample(&self, n: usize, rng: &mut impl Rng) -> Transitions {
         let rows: Vec<usize> = (0..n).map(|_| rng.random_range(0..self.len())).collect();
+        self.rows.select(rows)
+    }
+
+    /// `n` rows drawn uniformly (with replacement) from the newest `window` pushed (all rows when
+    /// `window` is 0 or at least the buffer's length), with their stored rewards if any.
+    pub fn sample_recent(&self, n: usize, window: usize, rng: &mut impl Rng) -> Transitions {
+        let len = self.len();
+        if window == 0 || window >= len {
+            return self.sample(n, rng);
+        }
+        // The newest row is slot (pushed - 1) mod capacity (before the ring fills, pushed = len).
+        let newest = self.pushed - 1;
+        let rows: Vec<usize> = (0..n)
+            .map(|_| {
+                ((newest - rng.random_range(0..window) as u64) % self.capacity as u64) as usize
+            })
+            .collect();
         self.rows.select(rows)
     }
 
@@ -264,6 +282,49 @@ mod tests {
             });
         }
         b
+    }
+
+    #[test]
+    fn a_recent_window_draws_only_the_newest_rows_before_and_after_the_ring_wraps() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(1);
+        let mut buf = ReplayBuffer::new(50, 1, 1);
+        buf.push(&rows(0, 30, false)).unwrap();
+        let seen =
+            |b: &Transitions| -> Vec<f32> { (0..b.len()).map(|i| b.observation(i)[0]).collect() };
+        let before = seen(&buf.sample_recent(2000, 10, &mut rng));
+        assert!(
+            before.iter().all(|&x| (20.0..30.0).contains(&x)),
+            "{before:?}"
+        );
+        assert_eq!(
+            before
+                .iter()
+                .map(|&x| x as usize)
+                .collect::<std::collections::BTreeSet<_>>()
+                .len(),
+            10
+        );
+        // 100 pushed into 50 slots: the newest 10 are rows 90-99, wherever they sit in the ring.
+        buf.push(&rows(30, 70, false)).unwrap();
+        let after = seen(&buf.sample_recent(2000, 10, &mut rng));
+        assert!(
+            after.iter().all(|&x| (90.0..100.0).contains(&x)),
+            "{after:?}"
+        );
+        assert_eq!(
+            after
+                .iter()
+                .map(|&x| x as usize)
+                .collect::<std::collections::BTreeSet<_>>()
+                .len(),
+            10
+        );
+        // 0, or a window past the buffer, is the whole buffer.
+        let all = seen(&buf.sample_recent(2000, 0, &mut rng));
+        assert!(
+            all.iter().any(|&x| x < 60.0) && all.iter().all(|&x| x >= 50.0),
+            "{all:?}"
+        );
     }
 
     #[test]

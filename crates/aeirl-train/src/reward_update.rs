@@ -22,8 +22,11 @@ pub(crate) enum PolicySamples<'a> {
         pool: Box<Transitions>,
         epochs: RowSampler,
     },
-    /// Uniform draws from a replay buffer.
-    Replay(&'a ReplayBuffer),
+    /// Uniform draws from a replay buffer's newest `window` rows (0: all of them).
+    Replay {
+        buffer: &'a ReplayBuffer,
+        window: usize,
+    },
 }
 
 impl<'a> PolicySamples<'a> {
@@ -44,7 +47,7 @@ impl<'a> PolicySamples<'a> {
     fn is_empty(&self) -> bool {
         match self {
             Self::Recent { pool, .. } => pool.is_empty(),
-            Self::Replay(buffer) => buffer.is_empty(),
+            Self::Replay { buffer, .. } => buffer.is_empty(),
         }
     }
 
@@ -68,7 +71,7 @@ impl<'a> PolicySamples<'a> {
                 };
                 pool.select(order)
             }
-            Self::Replay(buffer) => buffer.sample(n, rng).unscored(),
+            Self::Replay { buffer, window } => buffer.sample_recent(n, *window, rng).unscored(),
         }
     }
 }

@@ -172,6 +172,10 @@ impl Trainer {
                 "imitation.expert_in_batch needs a reward model that scores single rows; this one scores whole episodes (PWIL), which expert rows mixed into a minibatch are not"
             );
         }
+        ensure!(
+            config.imitation.policy_window == 0 || matches!(schedule, Schedule::OffPolicy(_)),
+            "imitation.policy_window chooses the reward model's samples from a replay buffer: this learner is on-policy (its window is imitation.policy_buffer, in rollouts)"
+        );
         let mut env = config.build_env()?;
         let spec = env.spec().clone();
         if let Some(data) = &demonstrations {
