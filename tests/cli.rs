@@ -160,6 +160,14 @@ fn rollout_writes_a_valid_dataset_and_its_config() {
         "{}",
         stdout(&o)
     );
+    // A random pendulum always falls: every episode terminates, and the line says how long they last.
+    let data = aeirl_core::dataset::Dataset::load(&dir.path().join("data/pend.npz"), None).unwrap();
+    let steps = data.len() as f64 / 4.0;
+    assert!(
+        stdout(&o).contains(&format!("4 of 4 episodes terminate ({steps:.1} steps")),
+        "{}",
+        stdout(&o)
+    );
 
     // Same seed, same data.
     assert!(run("data/again.npz").status.success());

@@ -44,6 +44,49 @@ pub struct Dataset {
     pub metadata: Metadata,
 }
 
+/// Episode counts and sums by how the episodes end ([`Dataset::endings`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Endings {
+    /// Episodes whose last step terminates.
+    pub terminated: usize,
+    /// Their steps and returns, summed.
+    pub terminated_steps: usize,
+    pub terminated_return: f64,
+    /// The other episodes (time limit, or an unfinished tail) and their returns, summed.
+    pub other: usize,
+    pub other_return: f64,
+}
+
+impl std::fmt::Display for Endings {
+    /// "3 of 320 episodes terminate (439.0 steps, return 2353.5 on average); the other 317 average 5417.5".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mean = |sum: f64, n: usize| sum / n.max(1) as f64;
+        write!(
+            f,
+            "{} of {} episodes terminate",
+            self.terminated,
+            self.terminated + self.other
+        )?;
+        if self.terminated > 0 {
+            write!(
+                f,
+                " ({:.1} steps, return {:.1} on average)",
+                mean(self.terminated_steps as f64, self.terminated),
+                mean(self.terminated_return, self.terminated)
+            )?;
+        }
+        if self.other > 0 && self.terminated > 0 {
+            write!(
+                f,
+                "; the other {} average {:.1}",
+                self.other,
+                mean(self.other_return, self.other)
+            )?;
+        }
+        Ok(())
+    }
+}
+
 /// One episode's row range in a dataset.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EpisodeSpan {
@@ -141,6 +184,23 @@ impl Dataset {
             .iter()
             .map(|s| self.rewards[s.start..s.end].iter().map(|&r| r as f64).sum())
             .collect()
+    }
+
+    /// How the episodes end: those whose last step is a termination (a fall, on the locomotion
+    /// tasks) against those cut by the time limit or the file's end.
+    pub fn endings(&self) -> Endings {
+        let mut e = Endings::default();
+        for (span, ret) in self.episodes().iter().zip(self.episode_returns()) {
+            if self.terminals[span.end - 1] {
+                e.terminated += 1;
+                e.terminated_steps += span.end - span.start;
+                e.terminated_return += ret;
+            } else {
+                e.other += 1;
+                e.other_return += ret;
+            }
+        }
+        e
     }
 
     pub fn to_arrays(&self) -> Arrays {
@@ -428,6 +488,29 @@ pub fn mean_std(values: &[f64]) -> (f64, f64) {
 mod tests {
     use super::*;
     use crate::env::BoxSpace;
+
+    #[test]
+    fn endings_split_terminated_episodes_from_the_rest() {
+        let e = tiny().endings();
+        assert_eq!(
+            e,
+            Endings {
+                terminated: 1,
+                terminated_steps: 2,
+                terminated_return: 3.0,
+                other: 1,
+                other_return: 4.0,
+            }
+        );
+        assert_eq!(
+            e.to_string(),
+            "1 of 2 episodes terminate (2.0 steps, return 3.0 on average); the other 1 average 4.0"
+        );
+        assert_eq!(
+            Dataset::new(2, 1).endings().to_string(),
+            "0 of 0 episodes terminate"
+        );
+    }
 
     fn tiny() -> Dataset {
         let mut d = Dataset::new(2, 1);

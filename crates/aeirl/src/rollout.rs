@@ -171,5 +171,6 @@ pub fn check_dataset(file: &Path, env: Option<&str>) -> Result<Dataset> {
             ""
         }
     );
+    println!("{}", data.endings());
     Ok(data)
 }
