@@ -10,7 +10,7 @@ cargo build --release
 aeirl=target/release/aeirl
 sweeps=${SWEEPS:-core aeirl-d10 long extended walker-ant swimmer-gamma authors study/triage1 study/triage2 \
   study/triage4 study/triage7 study/triage8 study/triage9 aeirl-1m gail-schedule variants-1m vae-eq9 humanoid \
-  off-policy evaluation evaluation-gail-schedule}
+  off-policy evaluation evaluation-gail-schedule evaluation-humanoid evaluation-humanoid-gail-schedule}
 for s in $sweeps; do
   "$aeirl" sweep --config "configs/sweeps/$s.toml" --jobs "${JOBS:-2}"
 done
@@ -40,9 +40,15 @@ report_runs docs/results/long long "${paper[@]}"
 # Issue 12: the study's triages and the shipped AEIRL schedule (with GAIL on it, and the AE variants).
 report_runs docs/results/study "study/triage1 study/triage2 study/triage4 study/triage7 study/triage8 study/triage9"
 report_runs docs/results/schedule "aeirl-1m gail-schedule variants-1m vae-eq9" "${humanoid_schedule[@]}" "${paper[@]}"
-# Issue 36: the quoted tables, on the evaluation seeds 10-19 (docs/evaluation.md).
-report_runs docs/results/evaluation "evaluation evaluation-gail-schedule" "${paper[@]}" \
-  --task-group hopper,halfcheetah,walker2d,swimmer,ant
+# Issue 36: the quoted tables, on the evaluation seeds 10-19 (docs/evaluation.md). Their references are
+# pinned: the five tasks' from docs/results/schedule/references.csv (the machine of most of the five-task
+# runs), Humanoid's from its new expert, evaluated on the machine of the Humanoid runs (AMD EPYC Zen 5) by
+#   aeirl report docs/results/runs/evaluation-humanoid --out DIR    (DIR/references.csv's humanoid row).
+report_runs docs/results/evaluation \
+  "evaluation evaluation-gail-schedule evaluation-humanoid evaluation-humanoid-gail-schedule" "${paper[@]}" \
+  --task-group hopper,halfcheetah,walker2d,swimmer,ant --task-group hopper,halfcheetah,walker2d,swimmer,ant,humanoid \
+  --references docs/results/evaluation-references.csv
+  --readme README.md
 # Issue 16: off-policy AEIRL and DAC next to on-policy AEIRL (issue 12's schedule) and GAIL on their four tasks.
 report_runs docs/results/off-policy off-policy docs/results/runs/aeirl-1m/aeirl-{hopper,walker2d,halfcheetah,ant}-* \
   docs/results/runs/core/gail-{hopper,halfcheetah}-* docs/results/runs/walker-ant/gail-{walker2d,ant}-*
