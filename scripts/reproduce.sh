@@ -47,7 +47,7 @@ report_runs docs/results/schedule "aeirl-1m gail-schedule variants-1m vae-eq9" "
 report_runs docs/results/evaluation \
   "evaluation evaluation-gail-schedule evaluation-humanoid evaluation-humanoid-gail-schedule" "${paper[@]}" \
   --task-group hopper,halfcheetah,walker2d,swimmer,ant --task-group hopper,halfcheetah,walker2d,swimmer,ant,humanoid \
-  --references docs/results/evaluation-references.csv
+  --references docs/results/evaluation-references.csv \
   --readme README.md
 # Issue 16: off-policy AEIRL and DAC next to on-policy AEIRL (issue 12's schedule) and GAIL on their four tasks.
 report_runs docs/results/off-policy off-policy docs/results/runs/aeirl-1m/aeirl-{hopper,walker2d,halfcheetah,ant}-* \
