@@ -522,3 +522,71 @@ fn the_auto_encoders_input_gradient_matches_finite_differences_through_its_targe
         }
     }
 }
+
+#[test]
+fn a_target_tau_below_one_scores_with_a_polyak_average_of_the_trained_network() {
+    let expert_data = cloud(1.0, 128, 0.0);
+    let policy_data = cloud(-1.0, 128, 0.5);
+    let expert = Transitions::from_dataset(&expert_data, 0..128);
+    let policy = Transitions::from_dataset(&policy_data, 0..128);
+    for algo in ["aeirl", "gail"] {
+        // Without the running observation normaliser, which an update moves for both alike.
+        let fixed_input = "reward.normalize_observations=false";
+        let tracking = config(algo, &[fixed_input]).unwrap();
+        let lagging = config(algo, &[fixed_input, "reward.target_tau=0.1"]).unwrap();
+        let (mut a, mut b) = (
+            build(&tracking, &expert_data),
+            build(&lagging, &expert_data),
+        );
+        let before = a.reward(&policy).unwrap();
+        assert_eq!(before, b.reward(&policy).unwrap(), "{algo}: same start");
+        // One step trains both alike; the target moves a tenth of the way, so (to first order in
+        // the step) its rewards do too.
+        a.update(&expert, &policy).unwrap();
+        b.update(&expert, &policy).unwrap();
+        let (trained, target) = (a.reward(&policy).unwrap(), b.reward(&policy).unwrap());
+        let moved: f64 = trained
+            .iter()
+            .zip(&before)
+            .map(|(t, b)| (t - b).abs() as f64)
+            .sum();
+        let off: f64 = target
+            .iter()
+            .zip(&trained)
+            .zip(&before)
+            .map(|((g, t), b)| (g - (b + 0.1 * (t - b))).abs() as f64)
+            .sum();
+        assert!(
+            moved > 0.0 && off < 0.05 * moved,
+            "{algo}: moved {moved}, off a tenth by {off}"
+        );
+        // The target is checkpointed: a restored model scores as the saved one.
+        let dir = tempfile::tempdir().unwrap();
+        b.save(dir.path()).unwrap();
+        let mut c = build(&lagging, &expert_data);
+        c.load(dir.path()).unwrap();
+        assert_eq!(
+            c.reward(&policy).unwrap(),
+            target,
+            "{algo}: target restored"
+        );
+        // A checkpoint without one (written with target_tau = 1) is refused, not silently copied.
+        let plain = tempfile::tempdir().unwrap();
+        a.save(plain.path()).unwrap();
+        let err = format!("{:#}", c.load(plain.path()).unwrap_err());
+        assert!(err.contains("reward.target_tau < 1"), "{algo}: {err}");
+    }
+    for (sets, key) in [
+        (&["reward.target_tau=0"][..], "reward.target_tau"),
+        (&["reward.target_tau=1.5"][..], "reward.target_tau"),
+    ] {
+        let err = config("aeirl", sets).unwrap_err();
+        assert!(err.contains(key), "{sets:?}: {err}");
+    }
+    let err = config(
+        "wgail",
+        &["reward.target_tau=0.5", "reward.weight_clip=0.01"],
+    )
+    .unwrap_err();
+    assert!(err.contains("reward.weight_clip"), "{err}");
+}

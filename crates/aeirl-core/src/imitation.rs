@@ -4,6 +4,7 @@
 use crate::check;
 use crate::dataset::Dataset;
 use crate::env::EnvSpec;
+pub use crate::reward_shaping::RewardNormalization;
 use anyhow::{Context, Result, bail, ensure};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -80,6 +81,14 @@ pub struct ImitationConfig {
     /// buffer's newest this many rows (the learner's recent behaviour, as on-policy training sees
     /// it) instead of the whole buffer; 0 (default) is the whole buffer.
     pub policy_window: usize,
+    /// The learner's reward is the reward model's raised to this power (1, the default: as it
+    /// is). Below 1 it lifts the small rewards of rows far from the expert the most, giving the
+    /// reward more slope there (AEIRL's 1/(1+e) becomes (1+e)^-p), and keeps positive rewards
+    /// positive; it needs rewards >= 0. The reward model trains on its own form all the same.
+    pub reward_power: f64,
+    /// Running scaling of the learner's rewards ([`RewardNormalization`]): `none` (default),
+    /// `scale` (divided by their running std) or `standardize` (minus the mean, too).
+    pub reward_normalization: RewardNormalization,
     pub noise: NoiseConfig,
     pub bc: BcConfig,
 }
@@ -101,6 +110,8 @@ impl Default for ImitationConfig {
             absorbing: false,
             expert_in_batch: 0.0,
             policy_window: 0,
+            reward_power: 1.0,
+            reward_normalization: RewardNormalization::None,
             noise: NoiseConfig::default(),
             bc: BcConfig::default(),
         }
@@ -257,6 +268,7 @@ impl ImitationConfig {
         check::count("imitation.policy_buffer", self.policy_buffer as u64)?;
         check::count("imitation.reward_batch", self.reward_batch as u64)?;
         check::fraction("imitation.expert_in_batch", self.expert_in_batch)?;
+        check::positive("imitation.reward_power", self.reward_power)?;
         if let Some(episodes) = self.episodes {
             check::count("imitation.episodes", episodes as u64)?;
         }

@@ -16,6 +16,7 @@ pub mod policy;
 pub mod read_budget;
 pub mod registry;
 pub mod reward;
+pub mod reward_shaping;
 pub mod rollout;
 pub mod sampler;
 pub mod transition;

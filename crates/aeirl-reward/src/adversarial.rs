@@ -75,6 +75,12 @@ pub struct AdversarialConfig {
     /// Expert rows per pretraining step.
     #[serde(default = "default_pretrain_batch")]
     pub pretrain_batch: usize,
+    /// The rewards are scored by a Polyak-averaged copy of the score network that moves this much
+    /// of the way to the trained one after each step (a target network, as DQN's and SAC's
+    /// critics have): below 1, a minibatch relabelled now and one relabelled a few updates later
+    /// see nearly the same reward. 1 (default): the trained network itself.
+    #[serde(default = "default_one")]
+    pub target_tau: f64,
     #[serde(default)]
     pub backend: Backend,
 }
@@ -206,6 +212,17 @@ impl RewardConfig for AdversarialConfig {
         if let Some(c) = self.weight_clip {
             check::positive("reward.weight_clip", c)?;
         }
+        if !(self.target_tau > 0.0 && self.target_tau <= 1.0) {
+            check::fail(
+                "reward.target_tau",
+                format!("must lie in (0, 1], not {}", self.target_tau),
+            )?;
+        }
+        ensure!(
+            self.target_tau == 1.0 || self.weight_clip.is_none(),
+            "reward.target_tau = {} with reward.weight_clip: the averaged target of clipped weights is not supported; use one of them",
+            self.target_tau
+        );
         if self.divergence.needs_lipschitz() && gp == 0.0 && self.weight_clip.is_none() {
             bail!(
                 "reward.divergence.kind = \"{divergence}\" is unbounded without a Lipschitz constraint: set reward.gradient_penalty (e.g. 10) or reward.weight_clip (e.g. 0.01)"
@@ -235,7 +252,8 @@ impl AdversarialConfig {
             act_dim,
             discount: ctx.discount,
         };
-        let score = self.score.build(dims, &device, ctx.seed ^ 0x5c0e)?;
+        let mut score = self.score.build(dims, &device, ctx.seed ^ 0x5c0e)?;
+        score.set_target_tau(self.target_tau)?;
         Ok(Adversarial {
             score,
             divergence: clone_plugin(self.divergence.as_ref())?,

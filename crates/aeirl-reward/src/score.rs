@@ -78,6 +78,17 @@ pub trait ScoreNetwork: Send {
     /// One optimiser step on `loss` (a scalar on the training device).
     fn step(&mut self, loss: Tensor<1>, lr: f64);
 
+    /// Make [`score_inference`](Self::score_inference) a Polyak-averaged target that moves `tau`
+    /// of the way to the trained parameters after each step (`reward.target_tau`; 1 copies them).
+    /// The default supports only 1.
+    fn set_target_tau(&mut self, tau: f64) -> Result<()> {
+        anyhow::ensure!(
+            tau == 1.0,
+            "reward.target_tau = {tau}: this score network keeps no averaged target (only 1 is possible)"
+        );
+        Ok(())
+    }
+
     /// Clips every weight to [-c, c] (the original WGAN's Lipschitz constraint).
     fn clip_weights(&mut self, c: f32);
 

@@ -4,15 +4,17 @@ use aeirl_nn::Tensor;
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::burn::optim::{GradientsParams, ModuleOptimizer};
 use aeirl_nn::params::{flat_params, norm, set_flat_params};
-use anyhow::Result;
+use anyhow::{Result, ensure};
 use std::path::Path;
 
 pub struct Trained<M: Module> {
     /// On the autodiff device.
     pub module: M,
-    /// The same parameters without autodiff; refreshed after every step.
+    /// The parameters that score without autodiff, refreshed after every step: a copy of
+    /// `module`'s, or with a target rate below 1 their Polyak average.
     pub inference: M,
     optimizer: ModuleOptimizer,
+    target_tau: f64,
 }
 
 impl<M: Module> Trained<M> {
@@ -21,14 +23,37 @@ impl<M: Module> Trained<M> {
             inference: module.valid(),
             module,
             optimizer: aeirl_nn::adam::adam(),
+            target_tau: 1.0,
         }
+    }
+
+    /// After each step the inference copy moves `tau` of the way to the trained parameters
+    /// (`inference = tau x module + (1 - tau) x inference`): 1 (the default) copies them, below 1 it
+    /// is a slowly moving target network. `tau` must lie in (0, 1].
+    pub fn set_target_tau(&mut self, tau: f64) {
+        assert!(tau > 0.0 && tau <= 1.0, "target tau {tau} outside (0, 1]");
+        self.target_tau = tau;
     }
 
     /// One Adam step on `loss`.
     pub fn step(&mut self, loss: Tensor<1>, lr: f64) {
         let grads = GradientsParams::from_grads(loss.backward(), &self.module);
         self.module = self.optimizer.step(lr, self.module.clone(), grads);
-        self.inference = self.module.valid();
+        self.refresh();
+    }
+
+    fn refresh(&mut self) {
+        if self.target_tau >= 1.0 {
+            self.inference = self.module.valid();
+            return;
+        }
+        let tau = self.target_tau as f32;
+        let mixed: Vec<f32> = flat_params(&self.inference)
+            .into_iter()
+            .zip(flat_params(&self.module))
+            .map(|(old, new)| old + tau * (new - old))
+            .collect();
+        self.inference = set_flat_params(self.module.valid(), &mixed);
     }
 
     /// Clips every parameter to [-c, c].
@@ -45,9 +70,13 @@ impl<M: Module> Trained<M> {
         norm(&flat_params(&self.inference))
     }
 
-    /// Writes `<name>.bpk` and `<name>_adam.bpk` into `dir`.
+    /// Writes `<name>.bpk` and `<name>_adam.bpk` into `dir`, and with a target rate below 1 the
+    /// averaged copy as `<name>_target.bpk`.
     pub fn save(&self, dir: &Path, name: &str) -> Result<()> {
         aeirl_nn::record::save(&self.module, &dir.join(format!("{name}.bpk")))?;
+        if self.target_tau < 1.0 {
+            aeirl_nn::record::save(&self.inference, &dir.join(format!("{name}_target.bpk")))?;
+        }
         aeirl_nn::record::save_optimizer(&self.optimizer, &dir.join(format!("{name}_adam.bpk")))
     }
 
@@ -58,11 +87,20 @@ impl<M: Module> Trained<M> {
         self.optimizer =
             aeirl_nn::record::load_optimizer(optimizer, &dir.join(format!("{name}_adam.bpk")))?;
         self.inference = self.module.valid();
+        if self.target_tau < 1.0 {
+            let target = dir.join(format!("{name}_target.bpk"));
+            ensure!(
+                target.is_file(),
+                "{} is missing: this run's reward model keeps a Polyak-averaged target (reward.target_tau < 1), and the checkpoint was written without one",
+                target.display()
+            );
+            self.inference = aeirl_nn::record::load(self.inference.clone(), &target)?;
+        }
         Ok(())
     }
 }
 
-/// The `ScoreNetwork` methods that only hand over to a [`Trained`] field (`step`, `clip_weights`,
+/// The `ScoreNetwork` methods that only hand over to a [`Trained`] field (`step`, `set_target_tau`, `clip_weights`,
 /// `weight_norm`, `save`, `load`), for use inside an `impl ScoreNetwork` block:
 ///
 /// ```ignore
@@ -76,6 +114,11 @@ macro_rules! trained_network_methods {
     ($field:ident, $name:expr) => {
         fn step(&mut self, loss: $crate::__Tensor<1>, lr: f64) {
             self.$field.step(loss, lr);
+        }
+
+        fn set_target_tau(&mut self, tau: f64) -> ::anyhow::Result<()> {
+            self.$field.set_target_tau(tau);
+            Ok(())
         }
 
         fn clip_weights(&mut self, c: f32) {

@@ -19,6 +19,9 @@ pub struct TrainerState {
     /// The best mean evaluation return so far (its state is in the run's `best/` folder).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub best_return: Option<f64>,
+    /// The running statistics of the learner's rewards (`imitation.reward_normalization`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reward_stats: Option<aeirl_core::normalize::RunningMeanStd>,
 }
 
 impl TrainerState {
@@ -111,6 +114,7 @@ mod tests {
             episodes: 9,
             wall_seconds: 1.5,
             best_return: None,
+            reward_stats: None,
         };
         save(&dir, &state, |d| Ok(std::fs::write(d.join("a"), "1")?)).unwrap();
         let next = TrainerState {

@@ -2,7 +2,8 @@
 //! actions during the warm-up), then `gradient_steps` learner updates on minibatches scored by the
 //! reward model as it is now (relabelled at sample time; stored rewards only for the environment's
 //! and an episodic model's; with `imitation.expert_in_batch`, a share of each minibatch is expert
-//! rows, scored alike), then `d_steps` reward-model updates on buffer samples against expert
+//! rows, scored alike; `imitation.reward_power` and `reward_normalization` shape what the learner
+//! sees), then `d_steps` reward-model updates on buffer samples against expert
 //! rows. No per-iteration safety save: a divergence falls back to the last periodic checkpoint,
 //! which holds the buffer.
 
@@ -41,7 +42,8 @@ impl Run {
                     let rewards = episodic
                         .relabel(&r)
                         .with_context(|| format!("iteration {it}: scoring the episodes"))?;
-                    Some(self.guard.values(it, "the episodic reward", rewards)?)
+                    let rewards = self.guard.values(it, "the episodic reward", rewards)?;
+                    Some(self.for_learner(rewards)?)
                 }
                 None => None,
             },
@@ -83,7 +85,7 @@ impl Run {
                 if !batch.has_rewards() {
                     let rewards = self.score_rows(&batch, "relabelling")?;
                     relabelled.extend_from_slice(&rewards);
-                    batch.rewards = rewards;
+                    batch.rewards = self.for_learner(rewards)?;
                 }
                 let stats = self.learner.update_batch(&batch);
                 row.extend(self.guard.stats(it, "policy update", stats)?);

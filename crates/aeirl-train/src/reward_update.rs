@@ -85,6 +85,22 @@ impl Run {
         self.checked_reward(rewards, what)
     }
 
+    /// The learner's rewards from the reward model's: `imitation.reward_power` and
+    /// `reward_normalization` applied (its running statistics kept in the trainer's state).
+    pub(crate) fn for_learner(&mut self, mut rewards: Vec<f32>) -> Result<Vec<f32>> {
+        let shaping = aeirl_core::reward_shaping::RewardShaping {
+            power: self.config.imitation.reward_power,
+            normalization: self.config.imitation.reward_normalization,
+        };
+        if !shaping.is_identity() {
+            let it = self.state.iteration + 1;
+            shaping
+                .apply(&mut self.state.reward_stats, &mut rewards)
+                .with_context(|| format!("iteration {it}: the learner's reward"))?;
+        }
+        Ok(rewards)
+    }
+
     /// The learned reward of a fresh rollout (walked in order by an episodic model, else scored row
     /// by row as in [`score_rows`](Self::score_rows)), checked for NaN and infinity.
     pub(crate) fn relabel_rollout(&mut self, rollout: &Rollout) -> Result<Vec<f32>> {

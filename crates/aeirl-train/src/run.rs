@@ -459,7 +459,7 @@ impl Run {
         if self.reward.is_some() {
             let learned = self.relabel_rollout(&r)?;
             row.insert("reward/learned_mean".into(), mean(&learned));
-            r.transitions.rewards = learned;
+            r.transitions.rewards = self.for_learner(learned)?;
         } else {
             r = r.with_env_rewards();
         }

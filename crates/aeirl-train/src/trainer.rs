@@ -172,6 +172,14 @@ impl Trainer {
                 "imitation.expert_in_batch needs a reward model that scores single rows; this one scores whole episodes (PWIL), which expert rows mixed into a minibatch are not"
             );
         }
+        let shaping = aeirl_core::reward_shaping::RewardShaping {
+            power: config.imitation.reward_power,
+            normalization: config.imitation.reward_normalization,
+        };
+        ensure!(
+            shaping.is_identity() || (reward.is_some() && config.imitation.mode == Mode::Reward),
+            "imitation.reward_power and imitation.reward_normalization shape a learned reward: this run has no reward model (imitation.mode = \"reward\" with a [reward] model)"
+        );
         ensure!(
             config.imitation.policy_window == 0 || matches!(schedule, Schedule::OffPolicy(_)),
             "imitation.policy_window chooses the reward model's samples from a replay buffer: this learner is on-policy (its window is imitation.policy_buffer, in rollouts)"

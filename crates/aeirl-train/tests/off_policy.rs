@@ -308,3 +308,93 @@ fn expert_in_batch_without_a_reward_model_is_refused_and_out_of_range_shares_too
         "{e:#}"
     );
 }
+
+/// The minibatch rewards an imitation run with the `Versioned` reward hands its learner, trained to
+/// `stops` in turn (resuming after the first).
+fn learner_rewards(imitation: impl Fn(&mut ImitationConfig), stops: &[u64]) -> Vec<Vec<f32>> {
+    let mut demos = Dataset::new(1, 1);
+    for i in 0..40 {
+        let x = i as f64 * 0.05;
+        demos.push(&[x], &[1.0], 0.0, &[x + 0.1], false, i % 20 == 19, None);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let seen = Arc::new(Mutex::new(Vec::new()));
+    for (i, &total) in stops.iter().enumerate() {
+        let mut config = config(total);
+        imitation(&mut config.imitation);
+        let options = TrainOptions {
+            resume: i > 0,
+            ..TrainOptions::new(dir.path().join("run"), Objective::Imitation)
+        };
+        Trainer::new(
+            config,
+            options,
+            learner(Some(seen.clone())),
+            Some(Box::new(Versioned { version: 0 })),
+            Some(demos.clone()),
+        )
+        .run()
+        .unwrap();
+    }
+    let batches = seen.lock().unwrap().clone();
+    batches
+}
+
+#[test]
+fn the_learner_sees_the_reward_raised_to_reward_power_and_scaled_by_running_statistics() {
+    use aeirl_core::imitation::RewardNormalization;
+    // Power 0.5 alone: minibatch k of phase p (p reward updates so far) holds sqrt(p).
+    let powered = learner_rewards(|c| c.reward_power = 0.5, &[3000]);
+    assert_eq!(powered.len(), 100 * 5);
+    for (k, rewards) in powered.iter().enumerate() {
+        let want = ((k / 5) as f64).sqrt() as f32;
+        assert!(
+            rewards.iter().all(|&r| r == want),
+            "minibatch {k}: {rewards:?}"
+        );
+    }
+    // With `scale`, each is divided by the running std of all so far: same sign, another size, and
+    // a resumed run (statistics from the checkpoint) hands over exactly what an uninterrupted one does.
+    let scale = |c: &mut ImitationConfig| {
+        c.reward_power = 0.5;
+        c.reward_normalization = RewardNormalization::Scale;
+    };
+    let scaled = learner_rewards(scale, &[3000]);
+    let resumed = learner_rewards(scale, &[2000, 3000]);
+    assert_eq!(scaled, resumed, "the statistics resume with the run");
+    let last = (scaled.last().unwrap()[0], powered.last().unwrap()[0]);
+    assert!(last.0 > 0.0 && last.0 != last.1, "{last:?}");
+    // The std of sqrt(p) over phases 0..=99 (five minibatches of 64 each), computed here directly.
+    let values: Vec<f64> = (0..100).map(|p| (p as f64).sqrt()).collect();
+    let mean = values.iter().sum::<f64>() / 100.0;
+    let sd = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 100.0).sqrt();
+    assert!(
+        ((last.0 as f64) - (last.1 as f64) / sd).abs() < 1e-3,
+        "{last:?}, sd {sd}"
+    );
+}
+
+#[test]
+fn reward_shaping_without_a_reward_model_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut config = config(2000);
+    config.imitation.reward_power = 0.5;
+    let options = TrainOptions::new(dir.path().join("run"), Objective::Environment);
+    let Err(e) = Trainer::new(config, options, learner(None), None, None).run() else {
+        panic!("an environment-reward run with reward_power was accepted");
+    };
+    assert!(
+        format!("{e:#}").contains(
+            "imitation.reward_power and imitation.reward_normalization shape a learned reward"
+        ),
+        "{e:#}"
+    );
+    let bad = ImitationConfig {
+        reward_power: 0.0,
+        ..ImitationConfig::default()
+    };
+    assert!(
+        format!("{:#}", bad.validate().unwrap_err()).contains("imitation.reward_power"),
+        "zero is refused"
+    );
+}
