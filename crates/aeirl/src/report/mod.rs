@@ -78,6 +78,12 @@ pub struct ReportArgs {
     /// truncated copy of one), which are otherwise left out with a warning.
     #[arg(long)]
     pub allow_short: bool,
+    /// Read every run as it stood at this many env steps: its evaluations after it are dropped
+    /// (tables, curves, the time to `--target`), so runs of a longer budget compare with shorter
+    /// ones at theirs (on-policy AEIRL's 1M-step runs at off-policy's 300k); a run whose
+    /// evaluations end before it is left out with a warning.
+    #[arg(long, value_name = "ENV_STEPS")]
+    pub at: Option<u64>,
     /// A config key (dotted, `imitation.d_steps`), or `behaviour`, in which the runs of one row may
     /// differ; repeatable. Without it a row whose runs' resolved configs differ anywhere but the
     /// task, its demonstrations, their noise and the seed is refused, naming the keys.
@@ -182,6 +188,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         measure: args.final_measure,
         allow_nan: args.allow_nan,
         allow_short: args.allow_short,
+        at: args.at,
     };
     let mut runs = Vec::new();
     for dir in &args.runs {
@@ -358,6 +365,11 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     ));
     readme.push_str(&aggregates.markdown);
     readme.push_str("\n## Tables\n\n");
+    if let Some(at) = args.at {
+        readme.push_str(&format!(
+            "Every run as it stood at {at} env steps (`--at`): its last evaluation at or before them; later ones are left out.\n\n"
+        ));
+    }
     readme.push_str(&budget(&runs));
     readme.push_str(&md);
     readme.push_str("## Where the runs start\n\nThe first evaluation of each run, at env step 0: after any behaviour-cloning warm start (Ant, HalfCheetah and Humanoid by default), before any policy update; the part of each final score a warm start already explains.\n\n");

@@ -137,6 +137,10 @@ pub struct Reading {
     pub allow_nan: bool,
     /// Keep runs that ended short of their budget.
     pub allow_short: bool,
+    /// Read each run as it stood at this many env steps: its evaluations after it dropped (so a
+    /// longer run compares with shorter ones at their budget), a run whose evaluations end before
+    /// it left out. Runs that step no environment (BC) are as they are.
+    pub at: Option<u64>,
 }
 
 /// Reads every run folder under `dir` that has a `run.json` and an `eval.csv` (or `dir` itself, if it
@@ -150,6 +154,7 @@ pub fn collect(dir: &Path, reading: &Reading) -> Result<Vec<RunResult>> {
         measure,
         allow_nan,
         allow_short,
+        at,
     } = *reading;
     let mut out = Vec::new();
     let mut paths: Vec<PathBuf> = if dir.join("run.json").is_file() {
@@ -196,10 +201,33 @@ pub fn collect(dir: &Path, reading: &Reading) -> Result<Vec<RunResult>> {
             }
         };
         // Runs from before step accounting have no counted_steps column.
-        let counted: Option<Vec<u64>> =
+        let mut counted: Option<Vec<u64>> =
             aeirl_train::metrics::read_columns(&evals, &[XAxis::CountedSteps.column()])
                 .ok()
                 .map(|rows| rows.into_iter().map(|r| r[0] as u64).collect());
+        let mut by_env_steps = by_env_steps;
+        if let Some(at) = at {
+            let last = by_env_steps.last().expect("not empty").0;
+            if last > 0 && last < at {
+                tracing::warn!(
+                    "{}: its evaluations end at {last} env steps, before --at {at}; left out",
+                    run.display()
+                );
+                continue;
+            }
+            let keep = by_env_steps.iter().take_while(|(s, _)| *s <= at).count();
+            by_env_steps.truncate(keep);
+            if let Some(c) = counted.as_mut() {
+                c.truncate(keep);
+            }
+            if by_env_steps.is_empty() {
+                tracing::warn!(
+                    "{}: no evaluation at or before --at {at} env steps; left out",
+                    run.display()
+                );
+                continue;
+            }
+        }
         let curve = match (x, &counted) {
             (XAxis::EnvSteps, _) => by_env_steps.clone(),
             (XAxis::CountedSteps, Some(c)) if c.len() == by_env_steps.len() => c
@@ -662,6 +690,46 @@ mod tests {
         assert!(collect(dir.path(), &Reading::default()).unwrap().is_empty());
         std::fs::write(d.join("eval.csv"), format!("{header}0,10,1,0\n0,40,1,5\n")).unwrap();
         assert_eq!(collect(dir.path(), &Reading::default()).unwrap().len(), 1);
+    }
+
+    #[test]
+    fn at_reads_each_run_as_it_stood_then_and_leaves_out_runs_that_end_before() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = one_run(dir.path(), "aeirl");
+        let header = "env_steps,eval/return_mean,eval/return_std,iteration\n";
+        std::fs::write(
+            d.join("eval.csv"),
+            format!("{header}0,10,1,0\n1000,40,1,1\n2000,20,1,2\n3000,90,1,3\n"),
+        )
+        .unwrap();
+        let at = |steps: u64| {
+            collect(
+                dir.path(),
+                &Reading {
+                    at: Some(steps),
+                    ..Reading::default()
+                },
+            )
+            .unwrap()
+        };
+        // At 2500 env steps: the evaluation at 2000 is its entry; its curve stops there.
+        let runs = at(2500);
+        assert_eq!(runs.len(), 1);
+        assert_eq!(
+            (runs[0].final_return, runs[0].env_steps, runs[0].curve.len()),
+            (20.0, 2000, 3)
+        );
+        assert_eq!(
+            at(3000)[0].final_return,
+            90.0,
+            "an evaluation at the point counts"
+        );
+        // A run whose evaluations end before the point is not a run at it.
+        assert!(at(5000).is_empty());
+        assert_eq!(
+            collect(dir.path(), &Reading::default()).unwrap()[0].final_return,
+            90.0
+        );
     }
 
     #[test]
