@@ -4,6 +4,8 @@
 //! and, beside it, as SVG for papers. Text is set in DejaVu Sans, embedded in the binary (no system
 //! font needed).
 
+mod glyphs;
+
 use anyhow::{Result, anyhow};
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
@@ -33,13 +35,15 @@ const PANEL_H: u32 = 320;
 const LEGEND_ROW: u32 = 26;
 const LEGEND_ENTRY_MIN: u32 = 150;
 
+/// DejaVu Sans, embedded.
+const FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+
 /// Registers the embedded font with plotters (once per process).
 fn fonts() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
-        let bytes: &'static [u8] = include_bytes!("../assets/DejaVuSans.ttf");
         for style in [FontStyle::Normal, FontStyle::Bold] {
-            if plotters::style::register_font(FONT, style, bytes).is_err() {
+            if plotters::style::register_font(FONT, style, FONT_BYTES).is_err() {
                 tracing::warn!("the embedded font did not load; figures will have no text");
             }
         }
@@ -220,7 +224,7 @@ impl Figure {
         fonts();
         let size = self.size();
         {
-            let root = BitMapBackend::new(png, size).into_drawing_area();
+            let root = glyphs::Bearings(BitMapBackend::new(png, size)).into_drawing_area();
             self.draw(&root)
                 .map_err(|e| anyhow!("cannot draw {}: {e}", png.display()))?;
         }
