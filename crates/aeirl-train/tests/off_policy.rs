@@ -336,8 +336,7 @@ fn learner_rewards(imitation: impl Fn(&mut ImitationConfig), stops: &[u64]) -> V
         .run()
         .unwrap();
     }
-    let batches = seen.lock().unwrap().clone();
-    batches
+    seen.lock().unwrap().clone()
 }
 
 #[test]
