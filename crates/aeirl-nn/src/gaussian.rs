@@ -34,7 +34,7 @@ impl GaussianPolicy {
         self.log_std.val().dims()[0]
     }
 
-    /// log pi(a | s), summed over action dimensions: [batch].
+    /// log pi(a | s), summed over action dimensions: one value per row, `[batch]`.
     pub fn log_prob(&self, obs: Tensor<2>, actions: Tensor<2>) -> Tensor<1> {
         let mu = self.mean.forward(obs);
         log_prob(mu, self.log_std.val(), actions)

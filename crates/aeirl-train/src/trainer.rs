@@ -48,7 +48,7 @@ pub struct TrainOptions {
     /// such a resume is refused, naming what is missing).
     pub empty_replay: bool,
     /// Where `imitation.dataset`'s relative paths are resolved: the config folder, whose parent is
-    /// the project folder (see [`imitation::resolve`]).
+    /// the project folder (see [`aeirl_core::imitation::resolve`]).
     pub config_dir: PathBuf,
 }
 

@@ -30,7 +30,7 @@ pub const VARIANCE: &str = "grad/relative_variance";
 
 /// One run's (env steps, weight norm, relative gradient variance) rows.
 pub struct RunSeries {
-    /// "<task> <clean|noisy>".
+    /// "`<task> <clean|noisy>`".
     pub panel: String,
     pub algo: String,
     pub rows: Vec<[f64; 3]>,
