@@ -6,7 +6,7 @@
 //! resume reads the store with the checkpoint's tail over it: exactly the rows that checkpoint saw,
 //! even if the copy was cut short (a kill, a full disk) half-way through a column.
 
-use crate::replay::ReplayBuffer;
+use crate::replay::{Position, ReplayBuffer};
 use aeirl_core::Transitions;
 use anyhow::{Context, Result, bail, ensure};
 use serde::{Deserialize, Serialize};
@@ -22,20 +22,6 @@ struct StoreMeta {
     obs_dim: usize,
     act_dim: usize,
     stored_rewards: bool,
-}
-
-/// Where the buffer stood at a checkpoint: written in the checkpoint folder as
-/// [`POSITION_FILE`].
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Position {
-    /// Rows pushed since the run began.
-    pub pushed: u64,
-    /// Rows held (`min(pushed, capacity)`).
-    pub len: usize,
-    /// Pushes `tail_from..pushed` are in the checkpoint's own `replay_tail/` (see
-    /// [`ReplayStore::write_tail`]); the store's files get them only once the checkpoint is in place.
-    #[serde(default)]
-    pub tail_from: u64,
 }
 
 /// The checkpoint's copy of the rows pushed since the one before.
@@ -338,4 +324,175 @@ pub fn write_position(checkpoint: &Path, pos: Position) -> Result<()> {
     let file = checkpoint.join(POSITION_FILE);
     std::fs::write(&file, serde_json::to_string(&pos)?)
         .with_context(|| format!("cannot write {}", file.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::replay::tests::rows;
+    use rand::SeedableRng;
+
+    #[test]
+    fn the_ring_keeps_the_newest_rows_and_round_trips() {
+        let mut buf = ReplayBuffer::new(5, 1, 1);
+        buf.push(&rows(0, 3, true)).unwrap();
+        buf.push(&rows(3, 4, true)).unwrap();
+        assert_eq!(buf.len(), 5);
+        // Rows 0 and 1 were overwritten by 5 and 6.
+        let mut kept: Vec<f32> = buf.rows().observations.clone();
+        kept.sort_by(f32::total_cmp);
+        assert_eq!(kept, vec![2.0, 3.0, 4.0, 5.0, 6.0]);
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(0);
+        let b = buf.sample(50, &mut rng);
+        assert!(!b.has_log_probs(), "log-probs are not kept");
+        for i in 0..b.len() {
+            let x = b.observation(i)[0];
+            assert_eq!(
+                (b.action(i)[0], b.next_observation(i)[0], b.rewards[i]),
+                (-x, x + 0.5, x)
+            );
+            assert_eq!(b.terminated[i], x as usize % 4 == 3);
+            assert_eq!(b.truncated[i], x as usize % 4 == 1);
+        }
+        assert!(
+            buf.push(&rows(7, 1, false)).is_err(),
+            "rewards for every row or none"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let store = ReplayStore::for_buffer(dir.path(), &buf).unwrap();
+        assert_eq!(buf.unsaved_slots(), vec![0..5]);
+        let pos = store.write(&mut buf).unwrap();
+        assert_eq!(
+            pos,
+            Position {
+                pushed: 7,
+                len: 5,
+                tail_from: 7
+            }
+        );
+        // Only the rows pushed since are written: slots 2 and 3 (pushes 7 and 8), then 4, 0 and 1.
+        buf.push(&rows(7, 2, true)).unwrap();
+        assert_eq!(buf.unsaved_slots(), vec![2..4]);
+        store.write(&mut buf).unwrap();
+        buf.push(&rows(9, 3, true)).unwrap();
+        assert_eq!(buf.unsaved_slots(), vec![4..5, 0..2]);
+        let pos = store.write(&mut buf).unwrap();
+        let back = ReplayStore::open(dir.path())
+            .unwrap()
+            .read(pos, None)
+            .unwrap();
+        let mut a = rand_pcg::Pcg64::seed_from_u64(1);
+        let mut b = rand_pcg::Pcg64::seed_from_u64(1);
+        assert_eq!(back.sample(20, &mut a), buf.sample(20, &mut b));
+        assert_eq!(back.position(), buf.position());
+        // An earlier position reads the rows it held (slots past its length ignored).
+        let mut young = ReplayBuffer::new(5, 1, 1);
+        young.push(&rows(0, 3, true)).unwrap();
+        let dir2 = tempfile::tempdir().unwrap();
+        let store2 = ReplayStore::for_buffer(dir2.path(), &young).unwrap();
+        let early = store2.write(&mut young).unwrap();
+        young.push(&rows(3, 1, true)).unwrap();
+        store2.write(&mut young).unwrap();
+        assert_eq!(store2.read(early, None).unwrap().len(), 3);
+    }
+
+    #[test]
+    fn a_resume_reads_the_checkpoints_rows_even_if_their_copy_into_the_store_was_cut_short() {
+        let mut buf = ReplayBuffer::new(5, 1, 1);
+        buf.push(&rows(0, 7, true)).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let store = ReplayStore::for_buffer(dir.path(), &buf).unwrap();
+        store.write(&mut buf).unwrap();
+        // Pushes 7-9 overwrite slots 2-4; the checkpoint holds them, the store does not yet.
+        buf.push(&rows(7, 3, true)).unwrap();
+        let ckpt = tempfile::tempdir().unwrap();
+        let pos = store.write_tail(&buf, ckpt.path()).unwrap();
+        assert_eq!(
+            pos,
+            Position {
+                pushed: 10,
+                len: 5,
+                tail_from: 7
+            }
+        );
+        // Half a copy: the new observations in the store, their actions and rewards not.
+        let obs = ReplayStore::open(dir.path()).unwrap();
+        let mut half = ReplayBuffer::new(5, 1, 1);
+        half.push(&rows(0, 10, true)).unwrap();
+        std::fs::write(
+            dir.path().join("observations.f32"),
+            half.rows()
+                .observations
+                .iter()
+                .flat_map(|x| x.to_le_bytes())
+                .collect::<Vec<_>>(),
+        )
+        .unwrap();
+        let back = obs.read(pos, Some(ckpt.path())).unwrap();
+        assert_eq!(
+            back.rows(),
+            buf.rows(),
+            "the checkpoint's rows, every column"
+        );
+        // Without the tail, the store alone holds a mix: the failure the tail prevents.
+        let mixed = obs
+            .read(
+                Position {
+                    tail_from: 10,
+                    ..pos
+                },
+                None,
+            )
+            .unwrap();
+        assert_ne!(mixed.rows(), buf.rows());
+    }
+
+    #[test]
+    fn damaged_or_inconsistent_replay_state_is_refused_by_name() {
+        let mut buf = ReplayBuffer::new(4, 1, 1);
+        buf.push(&rows(0, 3, false)).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let store = ReplayStore::for_buffer(dir.path(), &buf).unwrap();
+        let pos = store.write(&mut buf).unwrap();
+        let err = |r: Result<ReplayBuffer>| format!("{:#}", r.err().expect("an error"));
+        let e = err(store.read(
+            Position {
+                pushed: 9,
+                len: 9,
+                tail_from: 9,
+            },
+            None,
+        ));
+        assert!(e.contains("capacity 4 holds 4"), "{e}");
+        // A NaN written into the observations.
+        let file = dir.path().join("observations.f32");
+        let mut bytes = std::fs::read(&file).unwrap();
+        bytes[4..8].copy_from_slice(&f32::NAN.to_le_bytes());
+        std::fs::write(&file, &bytes).unwrap();
+        let e = err(store.read(pos, None));
+        assert!(
+            e.contains("observations.f32 holds NaN at row 1") && e.contains("damaged"),
+            "{e}"
+        );
+        // A file cut short, and a flag that is not one.
+        std::fs::write(&file, &bytes[..8]).unwrap();
+        assert!(err(store.read(pos, None)).contains("fewer than the 12"));
+        let flags = dir.path().join("terminals.u8");
+        std::fs::write(&flags, [0u8, 7, 0, 0]).unwrap();
+        std::fs::write(&file, vec![0u8; 16]).unwrap();
+        assert!(err(store.read(pos, None)).contains("holds 7 at row 1, not a flag"));
+        // Another capacity than the run's, and a missing description.
+        let other = ReplayBuffer::new(8, 1, 1);
+        let e = format!(
+            "{:#}",
+            ReplayStore::for_buffer(dir.path(), &other).err().unwrap()
+        );
+        assert!(
+            e.contains("capacity: 4") && e.contains("capacity: 8"),
+            "{e}"
+        );
+        std::fs::remove_file(dir.path().join("replay.json")).unwrap();
+        let e = format!("{:#}", ReplayStore::open(dir.path()).err().unwrap());
+        assert!(e.contains("replay.json") && e.contains("missing"), "{e}");
+    }
 }
