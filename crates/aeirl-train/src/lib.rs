@@ -13,6 +13,7 @@ mod bc;
 pub mod checkpoint;
 pub mod collect;
 mod guard;
+mod loaded_run;
 pub mod metrics;
 mod off_policy;
 pub mod progress;
@@ -31,5 +32,6 @@ pub const EVAL_SEED: u64 = u64::MAX / 2;
 
 pub use checkpoint::TrainerState;
 pub use collect::{collect_dataset, ensure_demonstrations};
-pub use run_dir::{LoadedRun, RunDir, load_checkpoint, load_policy, load_run};
+pub use loaded_run::{LoadedRun, load_run};
+pub use run_dir::{RunDir, load_checkpoint, load_policy};
 pub use trainer::{Objective, TrainOptions, TrainOutcome, Trainer, run_name};

@@ -5,6 +5,7 @@
 pub mod actor_critic;
 pub mod cg;
 pub mod gae;
+pub mod network_config;
 pub mod ppo;
 pub mod trpo;
 pub mod value_fit;

@@ -1,7 +1,7 @@
 //! Fitting the value function: the state it reads and changes, apart from the actor-critic so the
 //! fit can run on another thread while the policy step runs.
 
-use crate::actor_critic::NetworkConfig;
+use crate::network_config::NetworkConfig;
 use aeirl_core::normalize::RunningMeanStd;
 use aeirl_nn::burn::optim::GradientsParams;
 use aeirl_nn::{Device, Mlp, matrix};
