@@ -122,14 +122,15 @@ fn consumers_accept(path: &std::path::Path) -> anyhow::Result<()> {
     }
     let root = tempfile::tempdir()?;
     let (low, high) = (vec![-1.0; data.act_dim], vec![1.0; data.act_dim]);
-    let task = aeirl_core::hdf5::MinariTask {
+    let task = aeirl_core::minari::MinariTask {
         env_id: "Crafted-v0",
         max_episode_steps: None,
         action_low: &low,
         action_high: &high,
     };
     let folder =
-        match aeirl_core::hdf5::write_minari(&data, root.path(), "test/crafted-v0", &task, false) {
+        match aeirl_core::minari::write_minari(&data, root.path(), "test/crafted-v0", &task, false)
+        {
             Ok(folder) => folder,
             // A dataset Minari's layout cannot hold is refused, saying why.
             Err(e) if format!("{e:#}").contains("cannot be written as Minari") => return Ok(()),

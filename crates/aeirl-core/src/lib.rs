@@ -9,6 +9,7 @@ pub mod env;
 pub mod export;
 pub mod hdf5;
 pub mod imitation;
+pub mod minari;
 pub mod normalize;
 pub mod npz;
 pub mod optimizer;

@@ -527,14 +527,14 @@ pub fn datasets(args: &BenchDatasetsArgs) -> Result<()> {
             }
         }
         let (low, high) = (vec![-1.0; act_dim], vec![1.0; act_dim]);
-        let task = aeirl_core::hdf5::MinariTask {
+        let task = aeirl_core::minari::MinariTask {
             env_id: "Hopper-v5",
             max_episode_steps: Some(1000),
             action_low: &low,
             action_high: &high,
         };
         let id = format!("bench/hopper/e{episodes}-v0");
-        let folder = aeirl_core::hdf5::write_minari(&data, dir.path(), &id, &task, false)?;
+        let folder = aeirl_core::minari::write_minari(&data, dir.path(), &id, &task, false)?;
         let npz = dir.path().join(format!("e{episodes}.npz"));
         data.save(&npz)?;
         let start = std::time::Instant::now();

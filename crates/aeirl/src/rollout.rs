@@ -117,11 +117,11 @@ pub fn export_minari(
         let name = spec.id.split('-').next().unwrap_or(&spec.id).to_lowercase();
         format!("aeirl/{name}/expert-v0")
     });
-    let dir = aeirl_core::hdf5::write_minari(
+    let dir = aeirl_core::minari::write_minari(
         data,
         root,
         &id,
-        &aeirl_core::hdf5::MinariTask {
+        &aeirl_core::minari::MinariTask {
             env_id: &spec.id,
             max_episode_steps: spec.max_episode_steps,
             action_low: &spec.action_space.low,
