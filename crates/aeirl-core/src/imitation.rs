@@ -261,6 +261,14 @@ impl Default for BcConfig {
 }
 
 impl ImitationConfig {
+    /// What the learner makes of a learned reward: `reward_power` and `reward_normalization`.
+    pub fn reward_shaping(&self) -> crate::reward_shaping::RewardShaping {
+        crate::reward_shaping::RewardShaping {
+            power: self.reward_power,
+            normalization: self.reward_normalization,
+        }
+    }
+
     /// Checks every value's range; failures name the key.
     pub fn validate(&self) -> Result<()> {
         check::count("imitation.g_steps", self.g_steps as u64)?;

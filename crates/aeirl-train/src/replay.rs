@@ -305,34 +305,20 @@ pub(crate) mod tests {
         buf.push(&rows(0, 30, false)).unwrap();
         let seen =
             |b: &Transitions| -> Vec<f32> { (0..b.len()).map(|i| b.observation(i)[0]).collect() };
-        let before = seen(&buf.sample_recent(2000, 10, &mut rng));
-        assert!(
-            before.iter().all(|&x| (20.0..30.0).contains(&x)),
-            "{before:?}"
-        );
-        assert_eq!(
-            before
-                .iter()
-                .map(|&x| x as usize)
-                .collect::<std::collections::BTreeSet<_>>()
-                .len(),
-            10
-        );
+        // Every draw from the window, and every row of it drawn.
+        let draws_exactly = |drawn: Vec<f32>, rows: std::ops::Range<usize>| {
+            assert!(
+                drawn.iter().all(|&x| rows.contains(&(x as usize))),
+                "{drawn:?} outside {rows:?}"
+            );
+            let distinct: std::collections::BTreeSet<usize> =
+                drawn.iter().map(|&x| x as usize).collect();
+            assert_eq!(distinct.len(), rows.len(), "{drawn:?}");
+        };
+        draws_exactly(seen(&buf.sample_recent(2000, 10, &mut rng)), 20..30);
         // 100 pushed into 50 slots: the newest 10 are rows 90-99, wherever they sit in the ring.
         buf.push(&rows(30, 70, false)).unwrap();
-        let after = seen(&buf.sample_recent(2000, 10, &mut rng));
-        assert!(
-            after.iter().all(|&x| (90.0..100.0).contains(&x)),
-            "{after:?}"
-        );
-        assert_eq!(
-            after
-                .iter()
-                .map(|&x| x as usize)
-                .collect::<std::collections::BTreeSet<_>>()
-                .len(),
-            10
-        );
+        draws_exactly(seen(&buf.sample_recent(2000, 10, &mut rng)), 90..100);
         // 0, or a window past the buffer, is the whole buffer.
         let all = seen(&buf.sample_recent(2000, 0, &mut rng));
         assert!(

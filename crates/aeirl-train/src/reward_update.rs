@@ -88,10 +88,7 @@ impl Run {
     /// The learner's rewards from the reward model's: `imitation.reward_power` and
     /// `reward_normalization` applied (its running statistics kept in the trainer's state).
     pub(crate) fn for_learner(&mut self, mut rewards: Vec<f32>) -> Result<Vec<f32>> {
-        let shaping = aeirl_core::reward_shaping::RewardShaping {
-            power: self.config.imitation.reward_power,
-            normalization: self.config.imitation.reward_normalization,
-        };
+        let shaping = self.config.imitation.reward_shaping();
         if !shaping.is_identity() {
             let it = self.state.iteration + 1;
             shaping

@@ -172,10 +172,7 @@ impl Trainer {
                 "imitation.expert_in_batch needs a reward model that scores single rows; this one scores whole episodes (PWIL), which expert rows mixed into a minibatch are not"
             );
         }
-        let shaping = aeirl_core::reward_shaping::RewardShaping {
-            power: config.imitation.reward_power,
-            normalization: config.imitation.reward_normalization,
-        };
+        let shaping = config.imitation.reward_shaping();
         ensure!(
             shaping.is_identity() || (reward.is_some() && config.imitation.mode == Mode::Reward),
             "imitation.reward_power and imitation.reward_normalization shape a learned reward: this run has no reward model (imitation.mode = \"reward\" with a [reward] model)"

@@ -141,6 +141,16 @@ impl RewardModel for Versioned {
     }
 }
 
+/// Demonstrations walking right at full speed: 40 rows, two episodes of 20.
+fn walking_demos() -> Dataset {
+    let mut demos = Dataset::new(1, 1);
+    for i in 0..40 {
+        let x = i as f64 * 0.05;
+        demos.push(&[x], &[1.0], 0.0, &[x + 0.1], false, i % 20 == 19, None);
+    }
+    demos
+}
+
 fn config(total_steps: u64) -> RunConfig {
     let imitation = ImitationConfig {
         d_steps: 1,
@@ -179,11 +189,7 @@ fn an_off_policy_learner_learns_the_environment_reward_from_replay() {
 
 #[test]
 fn every_minibatch_is_relabelled_by_the_reward_model_as_it_is_now() {
-    let mut demos = Dataset::new(1, 1);
-    for i in 0..40 {
-        let x = i as f64 * 0.05;
-        demos.push(&[x], &[1.0], 0.0, &[x + 0.1], false, i % 20 == 19, None);
-    }
+    let demos = walking_demos();
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("run");
     let seen = Arc::new(Mutex::new(Vec::new()));
@@ -312,11 +318,7 @@ fn expert_in_batch_without_a_reward_model_is_refused_and_out_of_range_shares_too
 /// The minibatch rewards an imitation run with the `Versioned` reward hands its learner, trained to
 /// `stops` in turn (resuming after the first).
 fn learner_rewards(imitation: impl Fn(&mut ImitationConfig), stops: &[u64]) -> Vec<Vec<f32>> {
-    let mut demos = Dataset::new(1, 1);
-    for i in 0..40 {
-        let x = i as f64 * 0.05;
-        demos.push(&[x], &[1.0], 0.0, &[x + 0.1], false, i % 20 == 19, None);
-    }
+    let demos = walking_demos();
     let dir = tempfile::tempdir().unwrap();
     let seen = Arc::new(Mutex::new(Vec::new()));
     for (i, &total) in stops.iter().enumerate() {
