@@ -106,8 +106,21 @@ impl Step {
         self.slices(p, g, m1, m2, first)
     }
 
+    /// The same loop 16 lanes wide: element-wise IEEE operations without FMA contraction give the
+    /// same bits at any vector width.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    fn slices_avx512(&self, p: &mut [f32], g: &[f32], m1: &mut [f32], m2: &mut [f32], first: bool) {
+        self.slices(p, g, m1, m2, first)
+    }
+
     fn apply(&self, p: &mut [f32], g: &[f32], m1: &mut [f32], m2: &mut [f32], first: bool) {
         assert!(g.len() == p.len() && m1.len() == p.len() && m2.len() == p.len());
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F, checked just above.
+            return unsafe { self.slices_avx512(p, g, m1, m2, first) };
+        }
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2, checked just above.
@@ -207,6 +220,61 @@ impl Optimizer for FusedAdam {
 
     fn to_device<const D: usize>(state: Self::State<D>, device: &Device) -> Self::State<D> {
         Adam::to_device(state, device)
+    }
+}
+
+/// Adam's state for one flat parameter buffer (all of a network's parameters in one slice, as
+/// [`dense`](crate::dense) holds them), stepped in place with [`FusedAdam`]'s arithmetic: the same
+/// f32 operations in the same order per element, one step count for the whole buffer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlatAdam {
+    /// The first and second moments, one entry per parameter.
+    pub first: Vec<f32>,
+    pub second: Vec<f32>,
+    /// Steps taken.
+    pub time: usize,
+    epsilon: f32,
+}
+
+impl FlatAdam {
+    /// Fresh moments for `len` parameters, betas 0.9 and 0.999.
+    pub fn new(len: usize, epsilon: f32) -> Self {
+        Self {
+            first: vec![0.0; len],
+            second: vec![0.0; len],
+            time: 0,
+            epsilon,
+        }
+    }
+
+    /// One step of `params` along `grads` with learning rate `lr`.
+    pub fn step(&mut self, lr: f64, params: &mut [f32], grads: &[f32]) {
+        let (b1, b2) = (0.9f32, 0.999f32);
+        let t = (self.time + 1) as i32;
+        let bias_correction2_sqrt = (1.0 - b2.powi(t)).sqrt();
+        let step = Step {
+            b1,
+            b2,
+            f1: 1.0 - b1,
+            f2: 1.0 - b2,
+            combined: bias_correction2_sqrt / (1.0 - b1.powi(t)),
+            eps: self.epsilon * bias_correction2_sqrt,
+            lr: lr as f32,
+        };
+        assert!(
+            self.first.len() == params.len(),
+            "Adam's state has {} entries for {} parameters",
+            self.first.len(),
+            params.len()
+        );
+        step.apply(
+            params,
+            grads,
+            &mut self.first,
+            &mut self.second,
+            self.time == 0,
+        );
+        self.time += 1;
     }
 }
 
@@ -341,5 +409,34 @@ mod tests {
             .from_bytes(burns.into_bytes().unwrap())
             .unwrap();
         assert_same_bits(&train(half, &mut fused, 5..10), &reference);
+    }
+
+    #[test]
+    fn flat_adam_takes_fused_adams_steps() {
+        // The same parameter stepped as one tensor by FusedAdam and as a flat buffer.
+        let device = Device::flex();
+        let values =
+            |k: usize| -> Vec<f32> { (0..30).map(|i| ((i * k % 13) as f32 - 6.0) / 7.0).collect() };
+        let fused = FusedAdam::new(1e-8);
+        let mut tensor = crate::matrix(values(5), 5, 6, &device);
+        let mut state = None;
+        let mut flat = values(5);
+        let mut adam = FlatAdam::new(30, 1e-8);
+        for step in 1..6 {
+            let grad = values(step + 2);
+            (tensor, state) = fused.step(
+                1e-2,
+                tensor,
+                crate::matrix(grad.clone(), 5, 6, &device),
+                state,
+            );
+            adam.step(1e-2, &mut flat, &grad);
+        }
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&flat), bits(&crate::values(tensor)));
+        let momentum = state.unwrap().momentum;
+        assert_eq!(adam.time, momentum.time);
+        assert_eq!(bits(&adam.first), bits(&crate::values(momentum.moment_1)));
+        assert_eq!(bits(&adam.second), bits(&crate::values(momentum.moment_2)));
     }
 }

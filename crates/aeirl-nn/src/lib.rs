@@ -8,6 +8,7 @@
 
 pub mod adam;
 pub mod backend;
+pub mod dense;
 pub mod gaussian;
 pub mod mlp;
 pub mod params;

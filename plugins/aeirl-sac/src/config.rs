@@ -48,7 +48,9 @@ pub struct SacConfig {
     /// The actor's log standard deviation is clamped to this range.
     pub log_std_min: f32,
     pub log_std_max: f32,
-    /// `flex` (default) or `ndarray`.
+    /// `flex` (default) or `ndarray`: where the networks' burn modules live (records, export,
+    /// densities); the gradient step and acting are hand-written on flat buffers
+    /// (`aeirl_nn::dense`) whichever is chosen.
     pub backend: Backend,
     /// A behaviour-cloning term in the actor's loss on the minibatch's demonstration rows
     /// (`imitation.expert_in_batch` puts them there): this weight x the mean squared distance of the

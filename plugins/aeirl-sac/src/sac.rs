@@ -5,27 +5,46 @@
 //!
 //! Actions are the environment's: the actor's squashed sample in (-1, 1) is mapped affinely onto
 //! the action box, and replay actions are mapped back before the critics see them.
+//!
+//! The step is written by hand on flat parameter buffers ([`aeirl_nn::dense`], Adam in place by
+//! [`FlatAdam`]): the graph is fixed, so it needs no autodiff tape, no allocation per step and no
+//! copies between burn's tensors and the minibatch. The burn forms of its losses
+//! ([`Sac::critic_loss`], [`Sac::actor_loss`], [`Sac::bc_loss`]) are the definitions: the tests hold
+//! the hand-written gradients to burn's autodiff of them, and those to finite differences. Records
+//! on disk are burn's, of the [`Actor`] and [`Critics`] modules.
 
 use crate::config::{EntropyCoef, SacConfig};
 use crate::networks::{Actor, Critics};
 use crate::squashed;
 use aeirl_core::{EnvSpec, Policy, PolicyOptimizer, Schedule, Stats, Transitions};
-use aeirl_nn::adam::adam;
+use aeirl_nn::adam::FlatAdam;
 use aeirl_nn::burn;
 use aeirl_nn::burn::module::{Module, Param};
-use aeirl_nn::burn::optim::{GradientsParams, ModuleOptimizer};
+use aeirl_nn::dense::{Dense, Trace};
 use aeirl_nn::params::{flat_params, norm, set_flat_params};
-use aeirl_nn::{Device, Tensor, matrix, tanh, values, vector};
+use aeirl_nn::{Device, MlpConfig, Tensor, matrix, tanh, values, vector};
 use anyhow::{Context, Result, ensure};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// The entropy temperature as a trainable parameter: log(alpha), one entry.
+const LOG_2PI: f32 = 1.837_877_1;
+const LN_2: f32 = std::f32::consts::LN_2;
+/// PyTorch's and SB3's Adam epsilon.
+const ADAM_EPSILON: f32 = 1e-8;
+
+/// The entropy temperature as a module, for its record on disk: log(alpha), one entry.
 #[derive(Module, Debug)]
 pub struct Temperature {
     pub log_alpha: Param<Tensor<1>>,
+}
+
+/// An Adam state's moments as a module, for their record on disk.
+#[derive(Module, Debug)]
+struct Moments {
+    first: Param<Tensor<1>>,
+    second: Param<Tensor<1>>,
 }
 
 /// What `save` writes beside the networks and optimisers.
@@ -34,23 +53,55 @@ struct SavedState {
     act_rng: rand_pcg::Pcg64,
     update_rng: rand_pcg::Pcg64,
     updates: u64,
+    /// The Adam step counts of the actor, the critics and the temperature.
+    adam_steps: [usize; 3],
+}
+
+/// The buffers of a gradient step, kept between steps.
+#[derive(Default)]
+struct Work {
+    /// The actor on the minibatch's observations (kept for the actor's backward pass).
+    actor: Trace,
+    /// The actor on the next observations, or on the observations being acted on.
+    other: Trace,
+    /// Q1 and Q2, on whichever input is being evaluated.
+    q: [Trace; 2],
+    eps: Vec<f32>,
+    eps_next: Vec<f32>,
+    /// The actor's squashed sample on the minibatch and its log-density per row.
+    a: Vec<f32>,
+    log_prob: Vec<f32>,
+    /// The next actions (squashed) and their log-densities.
+    a_next: Vec<f32>,
+    log_prob_next: Vec<f32>,
+    /// The critics' regression targets.
+    y: Vec<f32>,
+    d_q: [Vec<f32>; 2],
+    d_heads: Vec<f32>,
+    critic_grads: Vec<f32>,
+    actor_grads: Vec<f32>,
 }
 
 pub struct Sac {
     pub config: SacConfig,
-    /// The autodiff device the networks train on.
+    /// The plain device of the records' modules.
     device: Device,
-    pub actor: Actor,
-    /// The actor without autodiff, for acting and for the targets' next actions.
-    actor_inf: Actor,
-    pub critics: Critics,
-    /// The Polyak-averaged critics (inference device) and their parameters, flat.
-    target: Critics,
-    target_flat: Vec<f32>,
-    pub temperature: Temperature,
-    actor_opt: ModuleOptimizer,
-    critic_opt: ModuleOptimizer,
-    alpha_opt: ModuleOptimizer,
+    actor_net: Dense,
+    /// Each critic's network (Q1's parameters then Q2's in `critics`).
+    critic_net: Dense,
+    actor: Vec<f32>,
+    critics: Vec<f32>,
+    /// The Polyak-averaged critics.
+    target: Vec<f32>,
+    log_alpha: f32,
+    actor_opt: FlatAdam,
+    critic_opt: FlatAdam,
+    alpha_opt: FlatAdam,
+    /// Modules of the networks' shapes on the autodiff device, which records are read into and
+    /// written from.
+    actor_template: Actor,
+    critics_template: Critics,
+    work: Work,
     /// Exploration noise while acting, and the updates' draws: apart, so that evaluating or
     /// collecting a dataset does not change what training draws.
     act_rng: rand_pcg::Pcg64,
@@ -63,6 +114,52 @@ pub struct Sac {
     half: Vec<f32>,
     obs_dim: usize,
     act_dim: usize,
+}
+
+/// log |d tanh(u) / du| = log(1 - tanh(u)^2) = 2 (log 2 - u - softplus(-2u)), finite for every u.
+fn log_tanh_slope(u: f32) -> f32 {
+    let x = -2.0 * u;
+    let softplus = x.max(0.0) + (-x.abs()).exp().ln_1p();
+    2.0 * (LN_2 - u - softplus)
+}
+
+/// The actor's heads of row `i` of its output (rows x 2 act_dim): the mean and the clamped log
+/// standard deviation of dimension `j`, and whether the clamp let the gradient through.
+#[inline]
+fn head(out: &[f32], ad: usize, i: usize, j: usize, range: (f32, f32)) -> (f32, f32, bool) {
+    let row = &out[i * 2 * ad..(i + 1) * 2 * ad];
+    let raw = row[ad + j];
+    (
+        row[j],
+        raw.clamp(range.0, range.1),
+        raw >= range.0 && raw <= range.1,
+    )
+}
+
+/// The reparameterised samples a = tanh(mu + sigma eps) of the actor's output `out` and their
+/// log-densities, into `a` (rows x ad) and `log_prob` (rows).
+fn sample(
+    out: &[f32],
+    eps: &[f32],
+    ad: usize,
+    range: (f32, f32),
+    a: &mut Vec<f32>,
+    log_prob: &mut Vec<f32>,
+) {
+    let rows = eps.len() / ad;
+    a.resize(rows * ad, 0.0);
+    log_prob.resize(rows, 0.0);
+    for i in 0..rows {
+        let mut lp = -0.5 * ad as f32 * LOG_2PI;
+        for j in 0..ad {
+            let (mu, log_std, _) = head(out, ad, i, j, range);
+            let e = eps[i * ad + j];
+            let u = mu + log_std.exp() * e;
+            lp += -0.5 * e * e - log_std - log_tanh_slope(u);
+            a[i * ad + j] = u.tanh();
+        }
+        log_prob[i] = lp;
+    }
 }
 
 impl Sac {
@@ -86,10 +183,11 @@ impl Sac {
             .zip(&space.high)
             .map(|(l, h)| ((h - l) / 2.0) as f32)
             .collect();
-        let device = config.backend.device().autodiff();
-        let (actor, critics) = aeirl_nn::seeded(&device, seed, || {
-            let actor = Actor::new(obs_dim, act_dim, &config.hidden, &device);
-            let critics = Critics::new(obs_dim, act_dim, &config.hidden, &device);
+        let device = config.backend.device();
+        let init_device = device.clone().autodiff();
+        let (actor, critics) = aeirl_nn::seeded(&init_device, seed, || {
+            let actor = Actor::new(obs_dim, act_dim, &config.hidden, &init_device);
+            let critics = Critics::new(obs_dim, act_dim, &config.hidden, &init_device);
             // burn initialises lazily: touch every parameter now, in a fixed order.
             flat_params(&actor);
             flat_params(&critics);
@@ -99,20 +197,24 @@ impl Sac {
             EntropyCoef::Auto { initial } => initial,
             EntropyCoef::Fixed { value } => value,
         };
-        let temperature = Temperature {
-            log_alpha: Param::from_tensor(vector(vec![initial_alpha.ln()], &device)),
-        };
-        let target = critics.valid();
+        let actor_net = Dense::of(&MlpConfig::new(obs_dim, &config.hidden, 2 * act_dim));
+        let critic_net = Dense::of(&MlpConfig::new(obs_dim + act_dim, &config.hidden, 1));
+        let (actor_params, critic_params) = (flat_params(&actor), flat_params(&critics));
+        assert_eq!(actor_params.len(), actor_net.num_params());
+        assert_eq!(critic_params.len(), 2 * critic_net.num_params());
         Ok(Self {
-            target_flat: flat_params(&target),
-            target,
-            actor_inf: actor.valid(),
-            actor,
-            critics,
-            temperature,
-            actor_opt: adam(),
-            critic_opt: adam(),
-            alpha_opt: adam(),
+            actor_opt: FlatAdam::new(actor_params.len(), ADAM_EPSILON),
+            critic_opt: FlatAdam::new(critic_params.len(), ADAM_EPSILON),
+            alpha_opt: FlatAdam::new(1, ADAM_EPSILON),
+            target: critic_params.clone(),
+            actor: actor_params,
+            critics: critic_params,
+            log_alpha: initial_alpha.ln(),
+            actor_template: actor,
+            critics_template: critics,
+            actor_net,
+            critic_net,
+            work: Work::default(),
             act_rng: rand_pcg::Pcg64::seed_from_u64(seed ^ 0xac70),
             update_rng: rand_pcg::Pcg64::seed_from_u64(seed ^ 0x5ac_0bda),
             updates: 0,
@@ -130,20 +232,54 @@ impl Sac {
         (self.config.log_std_min, self.config.log_std_max)
     }
 
-    /// alpha as it stands (not tracked by autodiff).
+    /// alpha as it stands.
     pub fn alpha(&self) -> f32 {
         match self.config.ent_coef {
-            EntropyCoef::Auto { .. } => values(self.temperature.log_alpha.val().inner())[0].exp(),
+            EntropyCoef::Auto { .. } => self.log_alpha.exp(),
             EntropyCoef::Fixed { value } => value,
         }
     }
 
-    /// The inference actor's (mu, log_std) at `observations` (n, obs_dim), for acting and densities.
-    fn inference_heads(&self, observations: &[f32]) -> (Tensor<2>, Tensor<2>) {
-        let n = observations.len() / self.obs_dim;
-        let inf = self.device.clone().without_autodiff();
-        let x = matrix(observations.to_vec(), n, self.obs_dim, &inf);
-        self.actor_inf.heads(x, self.log_std_range())
+    /// The actor's parameters, flat in burn's visit order of [`Actor`].
+    pub fn actor_params(&self) -> &[f32] {
+        &self.actor
+    }
+
+    /// The critics' parameters (Q1's, then Q2's), flat in burn's visit order of [`Critics`].
+    pub fn critic_params(&self) -> &[f32] {
+        &self.critics
+    }
+
+    /// The actor as a trainable burn module on the autodiff device (`.valid()` for the plain one).
+    pub fn actor_module(&self) -> Actor {
+        set_flat_params(self.actor_template.clone(), &self.actor)
+    }
+
+    /// The critics as a trainable burn module on the autodiff device.
+    pub fn critics_module(&self) -> Critics {
+        set_flat_params(self.critics_template.clone(), &self.critics)
+    }
+
+    /// The actor's mean and clamped log standard deviation at `observations` (n x obs_dim), each
+    /// n x act_dim.
+    fn heads(&mut self, observations: &[f32]) -> (Vec<f32>, Vec<f32>) {
+        let (od, ad, range) = (self.obs_dim, self.act_dim, self.log_std_range());
+        let n = observations.len() / od;
+        let trace = &mut self.work.other;
+        trace
+            .input(&self.actor_net, n)
+            .copy_from_slice(observations);
+        self.actor_net.forward(&self.actor, trace);
+        let out = trace.output();
+        let (mut mu, mut log_std) = (Vec::with_capacity(n * ad), Vec::with_capacity(n * ad));
+        for i in 0..n {
+            for j in 0..ad {
+                let (m, s, _) = head(out, ad, i, j, range);
+                mu.push(m);
+                log_std.push(s);
+            }
+        }
+        (mu, log_std)
     }
 
     /// The environment action of the pre-squash value `u` of element `i` of a row-major batch:
@@ -165,10 +301,36 @@ impl Sac {
             .collect()
     }
 
-    fn normal(&mut self, n: usize) -> Vec<f32> {
-        (0..n)
-            .map(|_| StandardNormal.sample(&mut self.update_rng))
-            .collect()
+    fn fill_normal(rng: &mut rand_pcg::Pcg64, out: &mut Vec<f32>, n: usize) {
+        out.clear();
+        out.extend((0..n).map(|_| -> f32 { StandardNormal.sample(rng) }));
+    }
+
+    /// Q1 and Q2 of `params` (the online or the target critics) at rows (obs, unit actions), into
+    /// the work's critic traces.
+    fn critics_at(
+        net: &Dense,
+        params: &[f32],
+        q: &mut [Trace; 2],
+        obs: &[f32],
+        actions: &[f32],
+        od: usize,
+        ad: usize,
+    ) {
+        let n = obs.len() / od;
+        let half = net.num_params();
+        for (k, trace) in q.iter_mut().enumerate() {
+            let input = trace.input(net, n);
+            for ((row, o), a) in input
+                .chunks_exact_mut(od + ad)
+                .zip(obs.chunks_exact(od))
+                .zip(actions.chunks_exact(ad))
+            {
+                row[..od].copy_from_slice(o);
+                row[od..].copy_from_slice(a);
+            }
+            net.forward(&params[k * half..(k + 1) * half], trace);
+        }
     }
 
     /// The critics' regression targets reward_scale r + gamma (1 - terminated) (min target Q(s', a') -
@@ -178,36 +340,63 @@ impl Sac {
     /// its transition's action is the zero action, so a' is that action and there is no entropy
     /// term. Otherwise the absorbing state would pay alpha x the entropy of whatever the actor does
     /// there at every step forever, and ending an episode could pay more than living.
-    pub fn targets(&self, batch: &Transitions, eps: Vec<f32>, alpha: f32) -> Vec<f32> {
-        let (n, ad) = (batch.len(), self.act_dim);
-        let inf = self.device.clone().without_autodiff();
-        let next = matrix(batch.next_observations.clone(), n, self.obs_dim, &inf);
-        let (mu, log_std) = self.actor_inf.heads(next.clone(), self.log_std_range());
-        let (mut a, mut log_prob) = squashed::sample(mu, log_std, matrix(eps, n, ad, &inf));
-        let into_absorbing: Vec<usize> = (0..n)
-            .filter(|&i| {
-                batch.has_absorbing() && aeirl_core::absorbing::is_state(batch.next_observation(i))
-            })
-            .collect();
-        if !into_absorbing.is_empty() {
-            let zero_action = self.to_unit(&vec![0.0; ad]);
-            let (mut av, mut lp) = (values(a), values(log_prob));
-            for &i in &into_absorbing {
-                av[i * ad..(i + 1) * ad].copy_from_slice(&zero_action);
-                lp[i] = 0.0;
-            }
-            (a, log_prob) = (matrix(av, n, ad, &inf), vector(lp, &inf));
-        }
-        let soft = values(self.target.min_q(next, a) - log_prob.mul_scalar(alpha));
-        (0..n)
-            .map(|i| {
-                let bootstrap = if batch.terminated[i] { 0.0 } else { soft[i] };
-                self.config.reward_scale * batch.rewards[i] + self.config.gamma * bootstrap
-            })
-            .collect()
+    pub fn targets(&mut self, batch: &Transitions, eps: &[f32], alpha: f32) -> Vec<f32> {
+        self.work.eps_next.clear();
+        self.work.eps_next.extend_from_slice(eps);
+        self.compute_targets(batch, alpha);
+        self.work.y.clone()
     }
 
-    /// The critics' loss 0.5 (MSE(Q1, y) + MSE(Q2, y)) on `critics` (any device).
+    /// [`targets`](Self::targets) with the work's `eps_next`, into the work's `y`.
+    fn compute_targets(&mut self, batch: &Transitions, alpha: f32) {
+        let (n, od, ad, range) = (
+            batch.len(),
+            self.obs_dim,
+            self.act_dim,
+            self.log_std_range(),
+        );
+        let zero_action = self.to_unit(&vec![0.0; ad]);
+        let w = &mut self.work;
+        w.other
+            .input(&self.actor_net, n)
+            .copy_from_slice(&batch.next_observations);
+        self.actor_net.forward(&self.actor, &mut w.other);
+        sample(
+            w.other.output(),
+            &w.eps_next,
+            ad,
+            range,
+            &mut w.a_next,
+            &mut w.log_prob_next,
+        );
+        if batch.has_absorbing() {
+            for i in 0..n {
+                if aeirl_core::absorbing::is_state(batch.next_observation(i)) {
+                    w.a_next[i * ad..(i + 1) * ad].copy_from_slice(&zero_action);
+                    w.log_prob_next[i] = 0.0;
+                }
+            }
+        }
+        Self::critics_at(
+            &self.critic_net,
+            &self.target,
+            &mut w.q,
+            &batch.next_observations,
+            &w.a_next,
+            od,
+            ad,
+        );
+        let (q1, q2) = (w.q[0].output(), w.q[1].output());
+        w.y.clear();
+        w.y.extend((0..n).map(|i| {
+            let soft = q1[i].min(q2[i]) - alpha * w.log_prob_next[i];
+            let bootstrap = if batch.terminated[i] { 0.0 } else { soft };
+            self.config.reward_scale * batch.rewards[i] + self.config.gamma * bootstrap
+        }));
+    }
+
+    /// The critics' loss 0.5 (MSE(Q1, y) + MSE(Q2, y)) on `critics` (any device): the definition
+    /// the hand-written step's critic gradient is tested against.
     pub fn critic_loss(
         critics: &Critics,
         obs: Tensor<2>,
@@ -219,7 +408,8 @@ impl Sac {
     }
 
     /// The actor's loss mean(alpha log pi(a|s) - min Q(s, a)), a = the actor's reparameterised
-    /// sample with the draws `eps`; also log pi(a|s) per row.
+    /// sample with the draws `eps`; also log pi(a|s) per row. The definition the hand-written
+    /// step's actor gradient is tested against.
     pub fn actor_loss(
         &self,
         actor: &Actor,
@@ -234,6 +424,203 @@ impl Sac {
         (loss, log_prob)
     }
 
+    /// The behaviour-cloning term on the minibatch's demonstration rows: mean over rows and
+    /// dimensions of (tanh(mu(s)) - a_expert)^2, in the squashed box, for `actor` on `device`.
+    pub fn bc_loss(
+        &self,
+        actor: &Actor,
+        batch: &Transitions,
+        device: &Device,
+    ) -> Result<Tensor<1>> {
+        let rows = self.demonstration_rows(batch)?;
+        let (k, od, ad) = (rows.len(), self.obs_dim, self.act_dim);
+        let obs: Vec<f32> = rows
+            .iter()
+            .flat_map(|&i| batch.observation(i).to_vec())
+            .collect();
+        let target = matrix(self.bc_targets(batch, &rows), k, ad, device);
+        let (mu, _) = actor.heads(matrix(obs, k, od, device), self.log_std_range());
+        Ok((tanh(mu) - target).square().mean())
+    }
+
+    fn demonstration_rows(&self, batch: &Transitions) -> Result<Vec<usize>> {
+        let rows: Vec<usize> = (0..batch.len())
+            .filter(|&i| batch.demonstrations.get(i).copied().unwrap_or(false))
+            .collect();
+        ensure!(
+            !rows.is_empty(),
+            "optimizer.bc_weight clones the demonstrations in SAC's minibatches, but this minibatch holds none: set imitation.expert_in_batch (e.g. 0.25)"
+        );
+        Ok(rows)
+    }
+
+    /// The expert actions of `rows` in the squashed box, clamped inside it by 1e-6.
+    fn bc_targets(&self, batch: &Transitions, rows: &[usize]) -> Vec<f32> {
+        let actions: Vec<f32> = rows
+            .iter()
+            .flat_map(|&i| batch.action(i).to_vec())
+            .collect();
+        self.to_unit(&actions)
+            .into_iter()
+            .map(|a| a.clamp(-1.0 + 1e-6, 1.0 - 1e-6))
+            .collect()
+    }
+
+    /// `bc_weight` at this update: falling linearly to 0 over `bc_decay_steps` gradient steps.
+    fn bc_weight(&self) -> f32 {
+        let w = self.config.bc_weight;
+        match self.config.bc_decay_steps {
+            0 => w,
+            d => w * (1.0 - self.updates as f32 / d as f32).max(0.0),
+        }
+    }
+
+    /// The critics' loss towards the work's `y` at the minibatch's (obs, actions), and its gradient
+    /// into the work's `critic_grads`.
+    fn critic_gradient(&mut self, batch: &Transitions) -> f64 {
+        let (n, od, ad) = (batch.len(), self.obs_dim, self.act_dim);
+        let unit = self.to_unit(&batch.actions);
+        let w = &mut self.work;
+        Self::critics_at(
+            &self.critic_net,
+            &self.critics,
+            &mut w.q,
+            &batch.observations,
+            &unit,
+            od,
+            ad,
+        );
+        let half = self.critic_net.num_params();
+        w.critic_grads.resize(2 * half, 0.0);
+        let mut loss = 0.0f64;
+        for k in 0..2 {
+            let q = w.q[k].output();
+            let d = &mut w.d_q[k];
+            d.clear();
+            d.extend(q.iter().zip(&w.y).map(|(q, y)| (q - y) / n as f32));
+            loss += q
+                .iter()
+                .zip(&w.y)
+                .map(|(q, y)| ((q - y) as f64).powi(2))
+                .sum::<f64>()
+                / n as f64;
+            self.critic_net.backward(
+                &self.critics[k * half..(k + 1) * half],
+                &mut w.q[k],
+                d,
+                Some(&mut w.critic_grads[k * half..(k + 1) * half]),
+                false,
+            );
+        }
+        0.5 * loss
+    }
+
+    /// The actor's loss at the work's sample (`a`, `log_prob`, drawn with `eps` from the `actor`
+    /// trace) against the current critics, with the rows weighted by `chooses` (summing to
+    /// `choosing`) and the BC term on `bc` = (rows, their expert actions in the box, weight), and
+    /// its gradient into the work's `actor_grads`. Returns (loss, BC loss).
+    fn actor_gradient(
+        &mut self,
+        batch: &Transitions,
+        chooses: &[f32],
+        choosing: f32,
+        alpha: f32,
+        bc: Option<(&[usize], &[f32], f32)>,
+    ) -> (f64, Option<f64>) {
+        let (n, od, ad, range) = (
+            batch.len(),
+            self.obs_dim,
+            self.act_dim,
+            self.log_std_range(),
+        );
+        let w = &mut self.work;
+        Self::critics_at(
+            &self.critic_net,
+            &self.critics,
+            &mut w.q,
+            &batch.observations,
+            &w.a,
+            od,
+            ad,
+        );
+        let half = self.critic_net.num_params();
+        // d loss / d Q_k of each row: -weight / choosing on the smaller of the two.
+        let mut loss = 0.0f64;
+        {
+            let (q1, q2) = (w.q[0].output(), w.q[1].output());
+            w.d_q[0].clear();
+            w.d_q[1].clear();
+            for i in 0..n {
+                let weight = chooses[i] / choosing;
+                let first = q1[i] <= q2[i];
+                let min_q = if first { q1[i] } else { q2[i] };
+                loss += (weight * (alpha * w.log_prob[i] - min_q)) as f64;
+                w.d_q[0].push(if first { -weight } else { 0.0 });
+                w.d_q[1].push(if first { 0.0 } else { -weight });
+            }
+        }
+        // d loss / d a, through both critics' inputs (their action columns).
+        w.d_heads.clear();
+        w.d_heads.resize(n * 2 * ad, 0.0);
+        for k in 0..2 {
+            self.critic_net.backward(
+                &self.critics[k * half..(k + 1) * half],
+                &mut w.q[k],
+                &w.d_q[k],
+                None,
+                true,
+            );
+            let grad = w.q[k].input_grad();
+            for i in 0..n {
+                for j in 0..ad {
+                    // Collected in the mean's columns for now.
+                    w.d_heads[i * 2 * ad + j] += grad[i * (od + ad) + od + j];
+                }
+            }
+        }
+        // Through the squashed sample: u = mu + sigma eps, a = tanh(u), and log pi's
+        // -log_std - log(1 - tanh(u)^2), whose slope in u is 2 tanh(u).
+        let out = w.actor.output();
+        for i in 0..n {
+            let entropy_weight = alpha * chooses[i] / choosing;
+            for j in 0..ad {
+                let (_, log_std, passes) = head(out, ad, i, j, range);
+                let a = w.a[i * ad + j];
+                let d_a = w.d_heads[i * 2 * ad + j];
+                let d_u = d_a * (1.0 - a * a) + entropy_weight * 2.0 * a;
+                let d_log_std = d_u * log_std.exp() * w.eps[i * ad + j] - entropy_weight;
+                w.d_heads[i * 2 * ad + j] = d_u;
+                w.d_heads[i * 2 * ad + ad + j] = if passes { d_log_std } else { 0.0 };
+            }
+        }
+        let mut bc_loss = None;
+        if let Some((rows, targets, weight)) = bc {
+            let scale = 1.0 / (rows.len() * ad) as f32;
+            let mut total = 0.0f64;
+            for (r, &i) in rows.iter().enumerate() {
+                for j in 0..ad {
+                    let (mu, _, _) = head(out, ad, i, j, range);
+                    let m = mu.tanh();
+                    let gap = m - targets[r * ad + j];
+                    total += (gap * gap) as f64;
+                    w.d_heads[i * 2 * ad + j] += weight * scale * 2.0 * gap * (1.0 - m * m);
+                }
+            }
+            let bc = total * scale as f64;
+            loss += weight as f64 * bc;
+            bc_loss = Some(bc);
+        }
+        w.actor_grads.resize(self.actor.len(), 0.0);
+        self.actor_net.backward(
+            &self.actor,
+            &mut w.actor,
+            &w.d_heads,
+            Some(&mut w.actor_grads),
+            false,
+        );
+        (loss, bc_loss)
+    }
+
     fn gradient_step(&mut self, batch: &Transitions) -> Result<Stats> {
         ensure!(
             batch.rewards.len() == batch.len(),
@@ -241,17 +628,28 @@ impl Sac {
             batch.rewards.len(),
             batch.len()
         );
-        let (n, od, ad) = (batch.len(), self.obs_dim, self.act_dim);
-        let dev = self.device.clone();
+        let (n, ad, range) = (batch.len(), self.act_dim, self.log_std_range());
         let lr = self.config.learning_rate;
-        let eps = self.normal(n * ad);
-        let eps_next = self.normal(n * ad);
-        let obs = matrix(batch.observations.clone(), n, od, &dev);
+        Self::fill_normal(&mut self.update_rng, &mut self.work.eps, n * ad);
+        Self::fill_normal(&mut self.update_rng, &mut self.work.eps_next, n * ad);
 
         // The actor's sample on this batch: its log pi drives the temperature, and, once the
         // critics have stepped, the actor's own loss.
-        let (mu, log_std) = self.actor.heads(obs.clone(), self.log_std_range());
-        let (a_pi, log_prob) = squashed::sample(mu, log_std, matrix(eps, n, ad, &dev));
+        {
+            let w = &mut self.work;
+            w.actor
+                .input(&self.actor_net, n)
+                .copy_from_slice(&batch.observations);
+            self.actor_net.forward(&self.actor, &mut w.actor);
+            sample(
+                w.actor.output(),
+                &w.eps,
+                ad,
+                range,
+                &mut w.a,
+                &mut w.log_prob,
+            );
+        }
         let alpha = self.alpha();
         // Rows in the absorbing state have no choice of action (see `targets`): neither the
         // temperature nor the actor learns from them.
@@ -261,8 +659,9 @@ impl Sac {
         let choosing = chooses.iter().sum::<f32>();
         let any_choice = choosing > 0.0;
         let choosing = choosing.max(1.0);
-        let log_prob_values = values(log_prob.clone().inner());
-        let mean_log_prob = log_prob_values
+        let mean_log_prob = self
+            .work
+            .log_prob
             .iter()
             .zip(&chooses)
             .map(|(&x, &w)| (x * w) as f64)
@@ -270,52 +669,47 @@ impl Sac {
             / choosing as f64;
         let mut stats = Stats::new();
         if let (EntropyCoef::Auto { .. }, true) = (&self.config.ent_coef, any_choice) {
+            // loss = log_alpha x -(log pi + target entropy): its gradient is that gap's negative.
             let gap = (mean_log_prob + self.target_entropy as f64) as f32;
-            let loss = self.temperature.log_alpha.val().mul_scalar(-gap).sum();
             stats.insert(
                 "losses/ent_coef_loss".into(),
-                values(loss.clone().inner())[0] as f64,
+                (self.log_alpha * -gap) as f64,
             );
-            let grads = GradientsParams::from_grads(loss.backward(), &self.temperature);
-            self.temperature = self.alpha_opt.step(lr, self.temperature.clone(), grads);
+            let mut log_alpha = [self.log_alpha];
+            self.alpha_opt.step(lr, &mut log_alpha, &[-gap]);
+            self.log_alpha = log_alpha[0];
         }
 
-        let targets = self.targets(batch, eps_next, alpha);
-        let actions = matrix(self.to_unit(&batch.actions), n, ad, &dev);
-        let critic_loss =
-            Self::critic_loss(&self.critics, obs.clone(), actions, vector(targets, &dev));
-        stats.insert(
-            "losses/critic_loss".into(),
-            values(critic_loss.clone().inner())[0] as f64,
-        );
-        let grads = GradientsParams::from_grads(critic_loss.backward(), &self.critics);
-        self.critics = self.critic_opt.step(lr, self.critics.clone(), grads);
+        self.compute_targets(batch, alpha);
+        let critic_loss = self.critic_gradient(batch);
+        stats.insert("losses/critic_loss".into(), critic_loss);
+        self.critic_opt
+            .step(lr, &mut self.critics, &self.work.critic_grads);
 
-        // The actor against the updated critics, whose weights take no gradient here.
-        let frozen = self.critics.clone().no_grad();
-        let per_row = log_prob.mul_scalar(alpha) - frozen.min_q(obs, a_pi);
-        let mut actor_loss = if choosing == n as f32 {
-            per_row.mean()
-        } else {
-            (per_row * vector(chooses, &dev)).sum().div_scalar(choosing)
-        };
+        // The actor against the updated critics.
         let bc_weight = self.bc_weight();
-        if bc_weight > 0.0 {
-            let bc = self.bc_loss(batch)?;
-            stats.insert(
-                "losses/bc_loss".into(),
-                values(bc.clone().inner())[0] as f64,
-            );
-            stats.insert("train/bc_weight".into(), bc_weight as f64);
-            actor_loss = actor_loss + bc.mul_scalar(bc_weight);
-        }
-        stats.insert(
-            "losses/actor_loss".into(),
-            values(actor_loss.clone().inner())[0] as f64,
+        let bc = if bc_weight > 0.0 {
+            let rows = self.demonstration_rows(batch)?;
+            let targets = self.bc_targets(batch, &rows);
+            Some((rows, targets))
+        } else {
+            None
+        };
+        let (actor_loss, bc_loss) = self.actor_gradient(
+            batch,
+            &chooses,
+            choosing,
+            alpha,
+            bc.as_ref()
+                .map(|(r, t)| (r.as_slice(), t.as_slice(), bc_weight)),
         );
-        let grads = GradientsParams::from_grads(actor_loss.backward(), &self.actor);
-        self.actor = self.actor_opt.step(lr, self.actor.clone(), grads);
-        self.actor_inf = self.actor.valid();
+        if let Some(bc_loss) = bc_loss {
+            stats.insert("losses/bc_loss".into(), bc_loss);
+            stats.insert("train/bc_weight".into(), bc_weight as f64);
+        }
+        stats.insert("losses/actor_loss".into(), actor_loss);
+        self.actor_opt
+            .step(lr, &mut self.actor, &self.work.actor_grads);
 
         self.updates += 1;
         if self
@@ -329,71 +723,129 @@ impl Sac {
         Ok(stats)
     }
 
-    /// `bc_weight` at this update: falling linearly to 0 over `bc_decay_steps` gradient steps.
-    fn bc_weight(&self) -> f32 {
-        let w = self.config.bc_weight;
-        match self.config.bc_decay_steps {
-            0 => w,
-            d => w * (1.0 - self.updates as f32 / d as f32).max(0.0),
+    /// The gradients of one step's losses at the current parameters, without stepping: the
+    /// critics' towards the targets drawn with `eps_next`, and the actor's (with the BC term when
+    /// `optimizer.bc_weight` is on) against the current critics with the draws `eps`, at
+    /// temperature `alpha`. Returns (critic gradient, actor gradient), each flat like the
+    /// parameters, for the tests that hold them to burn's autodiff.
+    pub fn loss_gradients(
+        &mut self,
+        batch: &Transitions,
+        eps: &[f32],
+        eps_next: &[f32],
+        alpha: f32,
+    ) -> Result<(Vec<f32>, Vec<f32>)> {
+        let (n, ad, range) = (batch.len(), self.act_dim, self.log_std_range());
+        self.work.eps_next.clear();
+        self.work.eps_next.extend_from_slice(eps_next);
+        self.compute_targets(batch, alpha);
+        self.critic_gradient(batch);
+        {
+            let w = &mut self.work;
+            w.eps.clear();
+            w.eps.extend_from_slice(eps);
+            w.actor
+                .input(&self.actor_net, n)
+                .copy_from_slice(&batch.observations);
+            self.actor_net.forward(&self.actor, &mut w.actor);
+            sample(
+                w.actor.output(),
+                &w.eps,
+                ad,
+                range,
+                &mut w.a,
+                &mut w.log_prob,
+            );
         }
-    }
-
-    /// The behaviour-cloning term on the minibatch's demonstration rows: mean over rows and
-    /// dimensions of (tanh(mu(s)) - a_expert)^2, in the squashed box; differentiable in the actor.
-    pub fn bc_loss(&self, batch: &Transitions) -> Result<Tensor<1>> {
-        let rows: Vec<usize> = (0..batch.len())
-            .filter(|&i| batch.demonstrations.get(i).copied().unwrap_or(false))
+        let chooses: Vec<f32> = (0..n)
+            .map(|i| f32::from(!batch.absorbing.get(i).copied().unwrap_or(false)))
             .collect();
-        ensure!(
-            !rows.is_empty(),
-            "optimizer.bc_weight clones the demonstrations in SAC's minibatches, but this minibatch holds none: set imitation.expert_in_batch (e.g. 0.25)"
+        let choosing = chooses.iter().sum::<f32>().max(1.0);
+        let bc_weight = self.bc_weight();
+        let bc = if bc_weight > 0.0 {
+            let rows = self.demonstration_rows(batch)?;
+            let targets = self.bc_targets(batch, &rows);
+            Some((rows, targets))
+        } else {
+            None
+        };
+        self.actor_gradient(
+            batch,
+            &chooses,
+            choosing,
+            alpha,
+            bc.as_ref()
+                .map(|(r, t)| (r.as_slice(), t.as_slice(), bc_weight)),
         );
-        let (k, od, ad) = (rows.len(), self.obs_dim, self.act_dim);
-        let obs: Vec<f32> = rows
-            .iter()
-            .flat_map(|&i| batch.observation(i).to_vec())
-            .collect();
-        let actions: Vec<f32> = rows
-            .iter()
-            .flat_map(|&i| batch.action(i).to_vec())
-            .collect();
-        let target =
-            matrix(self.to_unit(&actions), k, ad, &self.device).clamp(-1.0 + 1e-6, 1.0 - 1e-6);
-        let (mu, _) = self
-            .actor
-            .heads(matrix(obs, k, od, &self.device), self.log_std_range());
-        Ok((tanh(mu) - target).square().mean())
+        Ok((
+            self.work.critic_grads.clone(),
+            self.work.actor_grads.clone(),
+        ))
     }
 
     /// target <- tau x online + (1 - tau) x target.
     fn polyak(&mut self) {
         let tau = self.config.tau;
-        let online = flat_params(&self.critics);
-        self.target_flat
+        self.target
             .iter_mut()
-            .zip(&online)
+            .zip(&self.critics)
             .for_each(|(t, o)| *t = tau * o + (1.0 - tau) * *t);
-        self.target = set_flat_params(self.target.clone(), &self.target_flat);
+    }
+
+    fn load_moments(adam: &mut FlatAdam, path: &Path, device: &Device) -> Result<()> {
+        let len = adam.first.len();
+        let template = Moments {
+            first: Param::from_tensor(vector(vec![0.0; len], device)),
+            second: Param::from_tensor(vector(vec![0.0; len], device)),
+        };
+        let moments = aeirl_nn::record::load(template, path)?;
+        adam.first = values(moments.first.val());
+        adam.second = values(moments.second.val());
+        Ok(())
+    }
+
+    fn save_moments(adam: &FlatAdam, path: &Path, device: &Device) -> Result<()> {
+        let moments = Moments {
+            first: Param::from_tensor(vector(adam.first.clone(), device)),
+            second: Param::from_tensor(vector(adam.second.clone(), device)),
+        };
+        aeirl_nn::record::save(&moments, path)
+    }
+
+    fn temperature(&self) -> Temperature {
+        Temperature {
+            log_alpha: Param::from_tensor(vector(vec![self.log_alpha], &self.device)),
+        }
     }
 
     fn load_state(&mut self, dir: &Path, with_training: bool) -> Result<()> {
-        self.actor = aeirl_nn::record::load(self.actor.clone(), &dir.join("sac_actor.bpk"))?;
-        self.actor_inf = self.actor.valid();
+        let actor =
+            aeirl_nn::record::load(self.actor_template.clone(), &dir.join("sac_actor.bpk"))?;
+        self.actor = flat_params(&actor);
         if !with_training {
             return Ok(());
         }
-        self.critics = aeirl_nn::record::load(self.critics.clone(), &dir.join("sac_critics.bpk"))?;
-        self.target = aeirl_nn::record::load(self.target.clone(), &dir.join("sac_target.bpk"))?;
-        self.target_flat = flat_params(&self.target);
-        self.temperature =
-            aeirl_nn::record::load(self.temperature.clone(), &dir.join("sac_temperature.bpk"))?;
+        let critics = self.critics_template.clone();
+        self.critics = flat_params(&aeirl_nn::record::load(
+            critics.clone(),
+            &dir.join("sac_critics.bpk"),
+        )?);
+        self.target = flat_params(&aeirl_nn::record::load(
+            critics,
+            &dir.join("sac_target.bpk"),
+        )?);
+        let temperature =
+            aeirl_nn::record::load(self.temperature(), &dir.join("sac_temperature.bpk"))?;
+        self.log_alpha = values(temperature.log_alpha.val())[0];
+        let device = self.device.clone();
         for (opt, file) in [
             (&mut self.actor_opt, "sac_actor_adam.bpk"),
             (&mut self.critic_opt, "sac_critics_adam.bpk"),
             (&mut self.alpha_opt, "sac_temperature_adam.bpk"),
         ] {
-            let fresh = std::mem::replace(opt, adam());
-            *opt = aeirl_nn::record::load_optimizer(fresh, &dir.join(file))?;
+            Self::load_moments(opt, &dir.join(file), &device).with_context(|| {
+                format!("{} holds no Adam moments of this SAC (checkpoints of SAC before its hand-written step do not resume)", dir.display())
+            })?;
         }
         let file = dir.join("sac.json");
         let text = std::fs::read_to_string(&file)
@@ -403,14 +855,18 @@ impl Sac {
         self.act_rng = state.act_rng;
         self.update_rng = state.update_rng;
         self.updates = state.updates;
+        [
+            self.actor_opt.time,
+            self.critic_opt.time,
+            self.alpha_opt.time,
+        ] = state.adam_steps;
         Ok(())
     }
 }
 
 impl Policy for Sac {
     fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
-        let (mu, log_std) = self.inference_heads(observations);
-        let (mu, log_std) = (values(mu), values(log_std));
+        let (mu, log_std) = self.heads(observations);
         for (i, out) in actions.iter_mut().enumerate() {
             let u = if deterministic {
                 mu[i]
@@ -430,8 +886,7 @@ impl Policy for Sac {
         actions: &mut [f32],
         rng: &mut dyn rand::RngCore,
     ) -> Option<f64> {
-        let (_, log_std) = self.inference_heads(observations);
-        let log_std = values(log_std);
+        let (_, log_std) = self.heads(observations);
         let unit = self.to_unit(actions);
         let mut sum = 0.0f64;
         for (i, out) in actions.iter_mut().enumerate() {
@@ -446,16 +901,21 @@ impl Policy for Sac {
 
     fn log_prob(&mut self, observations: &[f32], actions: &[f32]) -> Option<Vec<f32>> {
         let n = observations.len() / self.obs_dim;
-        let inf = self.device.clone().without_autodiff();
-        let (mu, log_std) = self.inference_heads(observations);
-        let unit = matrix(self.to_unit(actions), n, self.act_dim, &inf);
+        let ad = self.act_dim;
+        let (mu, log_std) = self.heads(observations);
+        let dev = self.device.clone();
+        let unit = matrix(self.to_unit(actions), n, ad, &dev);
         // The density of the environment's action: the box's scaling is a constant Jacobian.
         let log_scale: f32 = self.half.iter().map(|h| h.ln()).sum();
         Some(
-            values(squashed::log_prob(mu, log_std, unit))
-                .into_iter()
-                .map(|l| l - log_scale)
-                .collect(),
+            values(squashed::log_prob(
+                matrix(mu, n, ad, &dev),
+                matrix(log_std, n, ad, &dev),
+                unit,
+            ))
+            .into_iter()
+            .map(|l| l - log_scale)
+            .collect(),
         )
     }
 }
@@ -477,7 +937,8 @@ impl PolicyOptimizer for Sac {
         let (o, a) = (self.obs_dim, self.act_dim);
         out.push("obs_mean", vec![o], ExportData::F64(vec![0.0; o]));
         out.push("obs_scale", vec![o], ExportData::F64(vec![1.0; o]));
-        let layers = &self.actor_inf.net.layers;
+        let actor = self.actor_module().valid();
+        let layers = &actor.net.layers;
         for (i, layer) in layers.iter().enumerate() {
             let w = layer.weight.val();
             let (rows, cols) = (w.dims()[0], w.dims()[1]);
@@ -539,21 +1000,28 @@ impl PolicyOptimizer for Sac {
     }
 
     fn save(&self, dir: &Path) -> Result<()> {
-        aeirl_nn::record::save(&self.actor, &dir.join("sac_actor.bpk"))?;
-        aeirl_nn::record::save(&self.critics, &dir.join("sac_critics.bpk"))?;
-        aeirl_nn::record::save(&self.target, &dir.join("sac_target.bpk"))?;
-        aeirl_nn::record::save(&self.temperature, &dir.join("sac_temperature.bpk"))?;
+        let dev = &self.device;
+        aeirl_nn::record::save(&self.actor_module(), &dir.join("sac_actor.bpk"))?;
+        aeirl_nn::record::save(&self.critics_module(), &dir.join("sac_critics.bpk"))?;
+        let target = set_flat_params(self.critics_template.clone(), &self.target);
+        aeirl_nn::record::save(&target, &dir.join("sac_target.bpk"))?;
+        aeirl_nn::record::save(&self.temperature(), &dir.join("sac_temperature.bpk"))?;
         for (opt, file) in [
             (&self.actor_opt, "sac_actor_adam.bpk"),
             (&self.critic_opt, "sac_critics_adam.bpk"),
             (&self.alpha_opt, "sac_temperature_adam.bpk"),
         ] {
-            aeirl_nn::record::save_optimizer(opt, &dir.join(file))?;
+            Self::save_moments(opt, &dir.join(file), dev)?;
         }
         let state = SavedState {
             act_rng: self.act_rng.clone(),
             update_rng: self.update_rng.clone(),
             updates: self.updates,
+            adam_steps: [
+                self.actor_opt.time,
+                self.critic_opt.time,
+                self.alpha_opt.time,
+            ],
         };
         std::fs::write(dir.join("sac.json"), serde_json::to_string(&state)?)?;
         Ok(())
@@ -564,7 +1032,7 @@ impl PolicyOptimizer for Sac {
     }
 
     fn save_policy(&self, dir: &Path) -> Result<()> {
-        aeirl_nn::record::save(&self.actor, &dir.join("sac_actor.bpk"))
+        aeirl_nn::record::save(&self.actor_module(), &dir.join("sac_actor.bpk"))
     }
 
     fn load_policy(&mut self, dir: &Path) -> Result<()> {
@@ -573,8 +1041,8 @@ impl PolicyOptimizer for Sac {
 
     fn weight_norms(&self) -> Stats {
         let mut s = Stats::new();
-        s.insert("weights/policy".into(), norm(&flat_params(&self.actor)));
-        s.insert("weights/critics".into(), norm(&flat_params(&self.critics)));
+        s.insert("weights/policy".into(), norm(&self.actor));
+        s.insert("weights/critics".into(), norm(&self.critics));
         s
     }
 }

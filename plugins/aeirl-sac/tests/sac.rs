@@ -1,5 +1,6 @@
 //! SAC's parts against their definitions: the actor's and the critics' loss gradients against
-//! central finite differences, the temperature moving towards its target entropy, and a checkpoint
+//! central finite differences, the hand-written step's gradients and targets against burn's
+//! autodiff of those losses, the temperature moving towards its target entropy, and a checkpoint
 //! that resumes into the identical next update.
 
 use aeirl_core::{BoxSpace, EnvSpec, Policy, PolicyOptimizer, Transition, Transitions};
@@ -101,20 +102,21 @@ fn the_losses_gradients_match_finite_differences() {
 
     // The actor's loss, through the squashed sample and the (frozen) critics.
     let obs = |d: &Device| matrix(b.observations.clone(), n, OBS, d);
+    let (actor, critics) = (sac.actor_module(), sac.critics_module());
     let (loss, _) = sac.actor_loss(
-        &sac.actor,
-        &sac.critics,
+        &actor,
+        &critics,
         obs(&ad),
         matrix(eps.clone(), n, ACT, &ad),
         alpha,
     );
-    let grad = flat_grads(&sac.actor, &loss.backward());
-    let critics = sac.critics.valid();
-    check_directions("actor loss", &flat_params(&sac.actor), &grad, |theta| {
-        let actor = set_flat_params(sac.actor.valid(), theta);
+    let grad = flat_grads(&actor, &loss.backward());
+    let frozen = critics.valid();
+    check_directions("actor loss", &flat_params(&actor), &grad, |theta| {
+        let actor = set_flat_params(actor.valid(), theta);
         let (l, _) = sac.actor_loss(
             &actor,
-            &critics,
+            &frozen,
             obs(&inf),
             matrix(eps.clone(), n, ACT, &inf),
             alpha,
@@ -126,10 +128,10 @@ fn the_losses_gradients_match_finite_differences() {
     let targets: Vec<f32> = (0..n).map(|_| rng.random_range(-3.0..3.0)).collect();
     let actions = |d: &Device| matrix(b.actions.clone(), n, ACT, d);
     let t = |d: &Device| -> Tensor<1> { vector(targets.clone(), d) };
-    let loss = Sac::critic_loss(&sac.critics, obs(&ad), actions(&ad), t(&ad));
-    let grad = flat_grads(&sac.critics, &loss.backward());
-    check_directions("critic loss", &flat_params(&sac.critics), &grad, |theta| {
-        let critics = set_flat_params(sac.critics.valid(), theta);
+    let loss = Sac::critic_loss(&critics, obs(&ad), actions(&ad), t(&ad));
+    let grad = flat_grads(&critics, &loss.backward());
+    check_directions("critic loss", &flat_params(&critics), &grad, |theta| {
+        let critics = set_flat_params(critics.valid(), theta);
         values(Sac::critic_loss(
             &critics,
             obs(&inf),
@@ -141,14 +143,14 @@ fn the_losses_gradients_match_finite_differences() {
 
 #[test]
 fn the_targets_bootstrap_only_rows_that_did_not_terminate() {
-    let sac = Sac::new(small(SacConfig::default()), &spec(), 4).unwrap();
+    let mut sac = Sac::new(small(SacConfig::default()), &spec(), 4).unwrap();
     let mut rng = rand_pcg::Pcg64::seed_from_u64(6);
     let b = batch(&mut rng, 20);
     let eps = vec![0.0; 20 * ACT];
-    let y = sac.targets(&b, eps.clone(), 0.5);
+    let y = sac.targets(&b, &eps, 0.5);
     let mut scored_zero = b.clone();
     scored_zero.rewards.iter_mut().for_each(|r| *r = 0.0);
-    let soft = sac.targets(&scored_zero, eps, 0.5);
+    let soft = sac.targets(&scored_zero, &eps, 0.5);
     for i in 0..b.len() {
         if b.terminated[i] {
             assert_eq!(y[i], b.rewards[i], "row {i} terminated: no bootstrap");
@@ -169,7 +171,7 @@ fn the_targets_bootstrap_only_rows_that_did_not_terminate() {
         4,
     )
     .unwrap()
-    .targets(&b, vec![0.0; 20 * ACT], 0.5);
+    .targets(&b, &[0.0; 20 * ACT], 0.5);
     for i in 0..b.len() {
         assert!(
             (scaled[i] - (y[i] + 2.0 * b.rewards[i])).abs() < 1e-5,
@@ -206,10 +208,10 @@ fn the_absorbing_state_bootstraps_its_zero_action_without_entropy_and_trains_no_
         .filter(|&i| aeirl_core::absorbing::is_state(wrapped.next_observation(i)))
         .collect();
     assert_eq!(into.len(), 2 * 4, "4 terminations, each entered and looped");
-    let sac = Sac::new(small(SacConfig::default()), &spec(), 4).unwrap();
+    let mut sac = Sac::new(small(SacConfig::default()), &spec(), 4).unwrap();
     let n = wrapped.len();
-    let calm = sac.targets(&wrapped, vec![0.0; n * ACT], 0.5);
-    let wild = sac.targets(&wrapped, random_unit(&mut rng, n * ACT), 3.0);
+    let calm = sac.targets(&wrapped, &vec![0.0; n * ACT], 0.5);
+    let wild = sac.targets(&wrapped, &random_unit(&mut rng, n * ACT), 3.0);
     let bootstrap = calm[into[0]] - wrapped.rewards[into[0]];
     for i in 0..n {
         if into.contains(&i) {
@@ -225,16 +227,15 @@ fn the_absorbing_state_bootstraps_its_zero_action_without_entropy_and_trains_no_
     for &i in &looped {
         only.push(wrapped.row(i));
     }
-    let mut sac = sac;
     let (actor, critics, alpha) = (
-        flat_params(&sac.actor),
-        flat_params(&sac.critics),
+        sac.actor_params().to_vec(),
+        sac.critic_params().to_vec(),
         sac.alpha(),
     );
     sac.update_batch(&only).unwrap();
-    assert_eq!(flat_params(&sac.actor), actor);
+    assert_eq!(sac.actor_params(), actor);
     assert_eq!(sac.alpha(), alpha);
-    assert_ne!(flat_params(&sac.critics), critics);
+    assert_ne!(sac.critic_params(), critics);
 }
 
 #[test]
@@ -280,8 +281,8 @@ fn a_checkpoint_resumes_into_the_identical_next_update() {
     let a = sac.update_batch(&batches[5]).unwrap();
     let b = resumed.update_batch(&batches[5]).unwrap();
     assert_eq!(a, b, "the same losses");
-    assert_eq!(flat_params(&sac.actor), flat_params(&resumed.actor));
-    assert_eq!(flat_params(&sac.critics), flat_params(&resumed.critics));
+    assert_eq!(sac.actor_params(), resumed.actor_params());
+    assert_eq!(sac.critic_params(), resumed.critic_params());
     assert_eq!(sac.alpha(), resumed.alpha());
     let obs = &batches[0].observations;
     let (mut x, mut y) = (vec![0.0; 32 * ACT], vec![0.0; 32 * ACT]);
@@ -432,4 +433,99 @@ fn the_bc_term_pulls_the_mode_onto_the_demonstrations_and_decays() {
     b.demonstrations = vec![false; 32];
     let err = sac.update_batch(&b).unwrap_err().to_string();
     assert!(err.contains("imitation.expert_in_batch"), "{err}");
+}
+
+/// The hand-written step computes what burn's autodiff computes from the loss definitions: the
+/// critics' targets (min target Q of the actor's next draw, the zero action and no entropy into
+/// the absorbing state), the critics' gradient towards them, and the actor's gradient with the BC
+/// term on the demonstration rows.
+#[test]
+fn the_hand_written_gradients_are_burns_autodiff_of_the_losses() {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(21);
+    let mut real = batch(&mut rng, 24);
+    real.demonstrations = (0..24).map(|i| i % 3 == 0).collect();
+    let config = SacConfig {
+        bc_weight: 2.5,
+        ..small(SacConfig::default())
+    };
+    let mut sac = Sac::new(config, &spec(), 6).unwrap();
+    // A few steps first, so that the targets are not the critics and alpha is not 1.
+    for _ in 0..3 {
+        sac.update_batch(&real).unwrap();
+    }
+    let n = real.len();
+    let eps: Vec<f32> = (0..n * ACT).map(|_| rng.random_range(-2.0..2.0)).collect();
+    let eps_next: Vec<f32> = (0..n * ACT).map(|_| rng.random_range(-2.0..2.0)).collect();
+    let alpha = 0.37;
+    let (critic_grad, actor_grad) = sac.loss_gradients(&real, &eps, &eps_next, alpha).unwrap();
+
+    let ad = Device::flex().autodiff();
+    let inf = Device::flex();
+    // Unit-box actions: the box is [-0.4, 0.4] x [0, 2].
+    let unit: Vec<f32> = real
+        .actions
+        .chunks(2)
+        .flat_map(|a| [a[0] / 0.4, a[1] - 1.0])
+        .collect();
+
+    // The critic gradient towards the targets the step regresses on.
+    let y = sac.targets(&real, &eps_next, alpha);
+    let actor = sac.actor_module();
+    let critics = sac.critics_module();
+    let loss = Sac::critic_loss(
+        &critics,
+        matrix(real.observations.clone(), n, OBS, &ad),
+        matrix(unit.clone(), n, ACT, &ad),
+        vector(y.clone(), &ad),
+    );
+    let burn_critic = flat_grads(&critics, &loss.backward());
+    let close = |what: &str, a: &[f32], b: &[f32]| {
+        assert_eq!(a.len(), b.len(), "{what}");
+        let scale = b.iter().map(|x| x.abs()).fold(0.0f32, f32::max);
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!(
+                (x - y).abs() <= 2e-5 * scale + 1e-6,
+                "{what}[{i}]: {x} vs {y}"
+            );
+        }
+    };
+    close("critic gradient", &critic_grad, &burn_critic);
+
+    // The targets against the burn forms, with the online critics standing in for the target
+    // ones on a fresh learner (where the two are equal).
+    let mut fresh = Sac::new(small(SacConfig::default()), &spec(), 6).unwrap();
+    let y_fresh = fresh.targets(&real, &eps_next, alpha);
+    let (f_actor, f_critics) = (fresh.actor_module().valid(), fresh.critics_module().valid());
+    let (mu, log_std) = f_actor.heads(
+        matrix(real.next_observations.clone(), n, OBS, &inf),
+        (fresh.config.log_std_min, fresh.config.log_std_max),
+    );
+    let (a_f, lp_f) =
+        aeirl_sac::squashed::sample(mu, log_std, matrix(eps_next.clone(), n, ACT, &inf));
+    let q_f = values(f_critics.min_q(matrix(real.next_observations.clone(), n, OBS, &inf), a_f));
+    let lp_f = values(lp_f);
+    let expected: Vec<f32> = (0..n)
+        .map(|i| {
+            let soft = if real.terminated[i] {
+                0.0
+            } else {
+                q_f[i] - alpha * lp_f[i]
+            };
+            real.rewards[i] + fresh.config.gamma * soft
+        })
+        .collect();
+    close("targets", &y_fresh, &expected);
+
+    // The actor's gradient: the loss definition plus bc_weight x the BC term.
+    let (loss, _) = sac.actor_loss(
+        &actor,
+        &critics.valid(),
+        matrix(real.observations.clone(), n, OBS, &ad),
+        matrix(eps.clone(), n, ACT, &ad),
+        alpha,
+    );
+    let bc = sac.bc_loss(&actor, &real, &ad).unwrap();
+    let total = loss + bc.mul_scalar(2.5);
+    let burn_actor = flat_grads(&actor, &total.backward());
+    close("actor gradient", &actor_grad, &burn_actor);
 }
