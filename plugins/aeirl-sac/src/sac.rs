@@ -162,6 +162,14 @@ fn sample(
     }
 }
 
+/// 1 for the rows with a choice of action, 0 for those in the absorbing state (see
+/// [`Sac::targets`]): neither the temperature nor the actor learns from those.
+fn choices(batch: &Transitions) -> Vec<f32> {
+    (0..batch.len())
+        .map(|i| f32::from(!batch.absorbing.get(i).copied().unwrap_or(false)))
+        .collect()
+}
+
 impl Sac {
     pub fn new(config: SacConfig, spec: &EnvSpec, seed: u64) -> Result<Self> {
         let (obs_dim, act_dim) = (spec.observation_space.dim(), spec.action_space.dim());
@@ -621,6 +629,36 @@ impl Sac {
         (loss, bc_loss)
     }
 
+    /// The actor on the minibatch's observations (its trace kept for the backward pass) and its
+    /// reparameterised sample with the work's `eps`, into the work's `a` and `log_prob`.
+    fn sample_actor(&mut self, batch: &Transitions) {
+        let (ad, range) = (self.act_dim, self.log_std_range());
+        let w = &mut self.work;
+        w.actor
+            .input(&self.actor_net, batch.len())
+            .copy_from_slice(&batch.observations);
+        self.actor_net.forward(&self.actor, &mut w.actor);
+        sample(
+            w.actor.output(),
+            &w.eps,
+            ad,
+            range,
+            &mut w.a,
+            &mut w.log_prob,
+        );
+    }
+
+    /// With the BC term on (`weight` > 0): the minibatch's demonstration rows and their expert
+    /// actions in the box.
+    fn bc_rows(&self, batch: &Transitions, weight: f32) -> Result<Option<(Vec<usize>, Vec<f32>)>> {
+        if weight <= 0.0 {
+            return Ok(None);
+        }
+        let rows = self.demonstration_rows(batch)?;
+        let targets = self.bc_targets(batch, &rows);
+        Ok(Some((rows, targets)))
+    }
+
     fn gradient_step(&mut self, batch: &Transitions) -> Result<Stats> {
         ensure!(
             batch.rewards.len() == batch.len(),
@@ -628,34 +666,16 @@ impl Sac {
             batch.rewards.len(),
             batch.len()
         );
-        let (n, ad, range) = (batch.len(), self.act_dim, self.log_std_range());
+        let (n, ad) = (batch.len(), self.act_dim);
         let lr = self.config.learning_rate;
         Self::fill_normal(&mut self.update_rng, &mut self.work.eps, n * ad);
         Self::fill_normal(&mut self.update_rng, &mut self.work.eps_next, n * ad);
 
         // The actor's sample on this batch: its log pi drives the temperature, and, once the
         // critics have stepped, the actor's own loss.
-        {
-            let w = &mut self.work;
-            w.actor
-                .input(&self.actor_net, n)
-                .copy_from_slice(&batch.observations);
-            self.actor_net.forward(&self.actor, &mut w.actor);
-            sample(
-                w.actor.output(),
-                &w.eps,
-                ad,
-                range,
-                &mut w.a,
-                &mut w.log_prob,
-            );
-        }
+        self.sample_actor(batch);
         let alpha = self.alpha();
-        // Rows in the absorbing state have no choice of action (see `targets`): neither the
-        // temperature nor the actor learns from them.
-        let chooses: Vec<f32> = (0..n)
-            .map(|i| f32::from(!batch.absorbing.get(i).copied().unwrap_or(false)))
-            .collect();
+        let chooses = choices(batch);
         let choosing = chooses.iter().sum::<f32>();
         let any_choice = choosing > 0.0;
         let choosing = choosing.max(1.0);
@@ -688,13 +708,7 @@ impl Sac {
 
         // The actor against the updated critics.
         let bc_weight = self.bc_weight();
-        let bc = if bc_weight > 0.0 {
-            let rows = self.demonstration_rows(batch)?;
-            let targets = self.bc_targets(batch, &rows);
-            Some((rows, targets))
-        } else {
-            None
-        };
+        let bc = self.bc_rows(batch, bc_weight)?;
         let (actor_loss, bc_loss) = self.actor_gradient(
             batch,
             &chooses,
@@ -735,40 +749,17 @@ impl Sac {
         eps_next: &[f32],
         alpha: f32,
     ) -> Result<(Vec<f32>, Vec<f32>)> {
-        let (n, ad, range) = (batch.len(), self.act_dim, self.log_std_range());
         self.work.eps_next.clear();
         self.work.eps_next.extend_from_slice(eps_next);
         self.compute_targets(batch, alpha);
         self.critic_gradient(batch);
-        {
-            let w = &mut self.work;
-            w.eps.clear();
-            w.eps.extend_from_slice(eps);
-            w.actor
-                .input(&self.actor_net, n)
-                .copy_from_slice(&batch.observations);
-            self.actor_net.forward(&self.actor, &mut w.actor);
-            sample(
-                w.actor.output(),
-                &w.eps,
-                ad,
-                range,
-                &mut w.a,
-                &mut w.log_prob,
-            );
-        }
-        let chooses: Vec<f32> = (0..n)
-            .map(|i| f32::from(!batch.absorbing.get(i).copied().unwrap_or(false)))
-            .collect();
+        self.work.eps.clear();
+        self.work.eps.extend_from_slice(eps);
+        self.sample_actor(batch);
+        let chooses = choices(batch);
         let choosing = chooses.iter().sum::<f32>().max(1.0);
         let bc_weight = self.bc_weight();
-        let bc = if bc_weight > 0.0 {
-            let rows = self.demonstration_rows(batch)?;
-            let targets = self.bc_targets(batch, &rows);
-            Some((rows, targets))
-        } else {
-            None
-        };
+        let bc = self.bc_rows(batch, bc_weight)?;
         self.actor_gradient(
             batch,
             &chooses,
