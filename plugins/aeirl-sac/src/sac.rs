@@ -589,8 +589,8 @@ impl Sac {
         // Through the squashed sample: u = mu + sigma eps, a = tanh(u), and log pi's
         // -log_std - log(1 - tanh(u)^2), whose slope in u is 2 tanh(u).
         let out = w.actor.output();
-        for i in 0..n {
-            let entropy_weight = alpha * chooses[i] / choosing;
+        for (i, &chooses) in chooses.iter().enumerate() {
+            let entropy_weight = alpha * chooses / choosing;
             for j in 0..ad {
                 let (_, log_std, passes) = head(out, ad, i, j, range);
                 let a = w.a[i * ad + j];
