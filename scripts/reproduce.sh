@@ -33,8 +33,10 @@ shopt -s nullglob
 # AEIRL; the issue-12 schedule's aeirl and aeirl-vae join the schedule report.
 humanoid_main=(docs/results/runs/humanoid/{gail,pwil,bc,wgail,fairl,aeirl-paper}-humanoid-*)
 humanoid_schedule=(docs/results/runs/humanoid/{aeirl,aeirl-vae}-humanoid-*)
+# Their references are pinned (docs/results/main-references.csv: the experts these runs imitated; the
+# Humanoid expert and dataset in data/ have since been replaced, issue 36).
 report_runs docs/results "core aeirl-d10 extended walker-ant swimmer-gamma" "${humanoid_main[@]}" \
-  --rename aeirl-paper=aeirl "${paper[@]}"
+  --rename aeirl-paper=aeirl "${paper[@]}" --references docs/results/main-references.csv
 # AEIRL at the authors' 1e7-step budget, reported apart from the 1M-step tables.
 report_runs docs/results/long long "${paper[@]}"
 # Issue 12: the study's triages and the shipped AEIRL schedule (with GAIL on it, and the AE variants).
