@@ -362,7 +362,8 @@ fn time_sac(config: &ConfigArgs, warm: u64, steps: u64) -> Result<SacTiming> {
 /// the milliseconds of a gradient step, how much of it is per-op overhead (the same run with 4-4
 /// hidden layers has the same ops at no arithmetic to speak of), and the arithmetic rate of the
 /// gradient step beside the core's measured FMA peak ([`crate::fma_peak`]) for the vector width
-/// this build's matmuls use on this CPU.
+/// this build's matmuls use on this CPU, measured before and after the timed run (the share is of
+/// their mean).
 pub fn sac(args: &BenchSacArgs) -> Result<()> {
     let mut base = args.config.clone();
     if base.env.is_none() {
@@ -395,16 +396,26 @@ pub fn sac(args: &BenchSacArgs) -> Result<()> {
     );
     println!("|---|---|---|---|---|---|---|---|");
     let t = time_sac(&base, warm, args.steps)?;
+    // The peak again once the timed run is over: on a shared host it moves, and the share is only
+    // as good as the peak it divides by.
+    let after = crate::fma_peak::measure(0.3, 3);
     let mut tiny = base.clone();
     tiny.sets.push("optimizer.hidden=[4, 4]".into());
     let overhead = time_sac(&tiny, warm, args.steps)?.ms;
     let flops = sac_macs_per_row(t.obs_dim, t.act_dim, &t.hidden) * t.batch as f64 * 2.0;
     let gflops = flops / (t.ms * 1e-3) / 1e9;
-    let of_peak = peaks
-        .iter()
-        .find(|p| p.isa == isa)
-        .map(|p| format!("{:.0}%", 100.0 * gflops / p.gflops))
-        .unwrap_or_else(|| "-".into());
+    let peak_of =
+        |peaks: &[crate::fma_peak::Peak]| peaks.iter().find(|p| p.isa == isa).map(|p| p.gflops);
+    let of_peak = match (peak_of(&peaks), peak_of(&after)) {
+        (Some(before), Some(after)) => {
+            let mean = (before + after) / 2.0;
+            format!(
+                "{:.0}% (of {mean:.1}: {before:.1} before, {after:.1} after)",
+                100.0 * gflops / mean
+            )
+        }
+        _ => "-".into(),
+    };
     let widths: Vec<String> = t.hidden.iter().map(|w| w.to_string()).collect();
     println!(
         "| {} | {} | {} | {:.0} | {:.2} | {gflops:.1} | {of_peak} | {overhead:.2} |",
