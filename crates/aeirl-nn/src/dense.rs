@@ -174,7 +174,7 @@ impl Dense {
 
     /// The number of parameters (weights and biases).
     pub fn num_params(&self) -> usize {
-        self.sizes.windows(2).map(|w| w[0] * w[1] + w[1]).sum()
+        self.offset(self.layers())
     }
 
     /// Multiply-adds x 2 of one forward pass over `rows` rows.
@@ -183,21 +183,23 @@ impl Dense {
     }
 
     /// Layer `l`'s weight and bias within a flat buffer.
-    fn split<'p>(&self, params: &'p [f32], l: usize) -> (&'p [f32], &'p [f32]) {
-        let offset: usize = self.sizes[..l + 1]
+    /// Where layer `l`'s weight starts in a flat buffer (`l` = the number of layers: its length).
+    fn offset(&self, l: usize) -> usize {
+        self.sizes[..l + 1]
             .windows(2)
             .map(|w| w[0] * w[1] + w[1])
-            .sum();
+            .sum()
+    }
+
+    fn split<'p>(&self, params: &'p [f32], l: usize) -> (&'p [f32], &'p [f32]) {
+        let offset = self.offset(l);
         let (a, b) = (self.sizes[l], self.sizes[l + 1]);
         let w = &params[offset..offset + a * b];
         (w, &params[offset + a * b..offset + a * b + b])
     }
 
     fn split_mut<'p>(&self, params: &'p mut [f32], l: usize) -> (&'p mut [f32], &'p mut [f32]) {
-        let offset: usize = self.sizes[..l + 1]
-            .windows(2)
-            .map(|w| w[0] * w[1] + w[1])
-            .sum();
+        let offset = self.offset(l);
         let (a, b) = (self.sizes[l], self.sizes[l + 1]);
         let (w, rest) = params[offset..].split_at_mut(a * b);
         (w, &mut rest[..b])

@@ -7,8 +7,10 @@
 //! the action box, and replay actions are mapped back before the critics see them.
 //!
 //! The step is written by hand on flat parameter buffers ([`aeirl_nn::dense`], Adam in place by
-//! [`FlatAdam`]): the graph is fixed, so it needs no autodiff tape, no allocation per step and no
-//! copies between burn's tensors and the minibatch. The burn forms of its losses
+//! [`FlatAdam`]): the graph is fixed, so it needs no autodiff tape, no copies between burn's
+//! tensors and the minibatch, and no allocation in the networks' passes (their buffers live in the
+//! step's `Work`; a few per-row vectors, such as the box-mapped actions and the rows' weights, are
+//! still made each step). The burn forms of its losses
 //! ([`Sac::critic_loss`], [`Sac::actor_loss`], [`Sac::bc_loss`]) are the definitions: the tests hold
 //! the hand-written gradients to burn's autodiff of them, and those to finite differences. Records
 //! on disk are burn's, of the [`Actor`] and [`Critics`] modules.
@@ -160,6 +162,26 @@ fn sample(
         }
         log_prob[i] = lp;
     }
+}
+
+/// The actor (`net`, `params`) on `obs` into `trace` (kept for a backward pass), then its
+/// reparameterised samples with the draws `eps` into `a` and `log_prob` (see [`sample`]).
+#[allow(clippy::too_many_arguments)]
+fn actor_sample(
+    net: &Dense,
+    params: &[f32],
+    trace: &mut Trace,
+    obs: &[f32],
+    eps: &[f32],
+    range: (f32, f32),
+    a: &mut Vec<f32>,
+    log_prob: &mut Vec<f32>,
+) {
+    trace
+        .input(net, obs.len() / net.input())
+        .copy_from_slice(obs);
+    net.forward(params, trace);
+    sample(trace.output(), eps, net.output() / 2, range, a, log_prob);
 }
 
 /// 1 for the rows with a choice of action, 0 for those in the absorbing state (see
@@ -365,14 +387,12 @@ impl Sac {
         );
         let zero_action = self.to_unit(&vec![0.0; ad]);
         let w = &mut self.work;
-        w.other
-            .input(&self.actor_net, n)
-            .copy_from_slice(&batch.next_observations);
-        self.actor_net.forward(&self.actor, &mut w.other);
-        sample(
-            w.other.output(),
+        actor_sample(
+            &self.actor_net,
+            &self.actor,
+            &mut w.other,
+            &batch.next_observations,
             &w.eps_next,
-            ad,
             range,
             &mut w.a_next,
             &mut w.log_prob_next,
@@ -632,16 +652,14 @@ impl Sac {
     /// The actor on the minibatch's observations (its trace kept for the backward pass) and its
     /// reparameterised sample with the work's `eps`, into the work's `a` and `log_prob`.
     fn sample_actor(&mut self, batch: &Transitions) {
-        let (ad, range) = (self.act_dim, self.log_std_range());
+        let range = self.log_std_range();
         let w = &mut self.work;
-        w.actor
-            .input(&self.actor_net, batch.len())
-            .copy_from_slice(&batch.observations);
-        self.actor_net.forward(&self.actor, &mut w.actor);
-        sample(
-            w.actor.output(),
+        actor_sample(
+            &self.actor_net,
+            &self.actor,
+            &mut w.actor,
+            &batch.observations,
             &w.eps,
-            ad,
             range,
             &mut w.a,
             &mut w.log_prob,
