@@ -6,9 +6,9 @@
 //! ```
 
 use aeirl_core::RandomPolicy;
-use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::mean_std;
-use aeirl_core::rollout::collect;
+use aeirl_train::episodes::collect;
+use aeirl_train::settings::RunConfig;
 
 fn main() -> anyhow::Result<()> {
     aeirl::link_plugins();
@@ -26,7 +26,7 @@ fn main() -> anyhow::Result<()> {
             }
         }
     }
-    let config: RunConfig = aeirl_core::config::load(&sources)?;
+    let config: RunConfig = aeirl_train::config::load(&sources)?;
     let mut env = config.env.build()?;
     let mut policy = RandomPolicy::new(&env.spec().action_space, config.seed);
     let data = collect(

@@ -1,14 +1,16 @@
-//! aeirl's core: the traits plugins implement, the data types they share, the plugin registry and the
-//! layered config. It depends on no plugin.
+//! aeirl's core, the plugin contract: the traits plugins implement ([`Environment`], [`Policy`],
+//! [`PolicyOptimizer`], [`RewardModel`], and the score-network and divergence families of
+//! `aeirl-reward`), the data they share ([`Transitions`], [`Rollout`], datasets with their file
+//! formats), value checks, DAC's absorbing-state predicates and the plugin registry. It has no run
+//! settings, no config loader and no training loop (those are `aeirl-train`'s), and depends on no
+//! plugin.
 
 pub mod absorbing;
 pub mod check;
-pub mod config;
 pub mod dataset;
 pub mod env;
 pub mod export;
 pub mod hdf5;
-pub mod imitation;
 pub mod minari;
 pub mod normalize;
 pub mod npz;
@@ -17,15 +19,15 @@ pub mod policy;
 pub mod read_budget;
 pub mod registry;
 pub mod reward;
-pub mod reward_shaping;
-pub mod rollout;
-pub mod sampler;
+#[cfg(any(test, feature = "testing"))]
+pub mod testing;
 pub mod transition;
 pub mod vec_env;
 
 pub use env::{BoxSpace, EnvConfig, EnvSpec, Environment, SimState, Step, TimeLimit};
 pub use optimizer::{
-    CloningTarget, OffPolicy, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats,
+    CloningLoss, CloningTarget, OffPolicy, OptimizerConfig, PolicyOptimizer, Rollout, Schedule,
+    Stats,
 };
 pub use policy::{Policy, RandomPolicy};
 pub use reward::{RewardConfig, RewardContext, RewardModel};

@@ -1,7 +1,7 @@
 //! The `PolicyOptimizer` plugin family: a learner that owns its policy (and value functions), on-policy
 //! (fresh rollouts) or off-policy (minibatches of a replay buffer), as its [`Schedule`] says.
 //!
-//! The optimiser never sees the environment: the sampler ([`crate::sampler`]) asks it for actions, and
+//! The optimiser never sees the environment: the trainer's sampler asks it for actions, and
 //! hands it a [`Rollout`] whose `rewards` come from whoever trains it (the environment's reward for
 //! experts, a learned reward model for imitation). The ground truth travels along in `env_rewards`
 //! for logging only.
@@ -10,6 +10,7 @@ use crate::env::EnvSpec;
 use crate::policy::Policy;
 use crate::transition::Transitions;
 use anyhow::Result;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -162,6 +163,22 @@ pub trait PolicyOptimizer: Send {
     }
 }
 
+/// The loss behaviour cloning minimises (`imitation.bc.loss`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CloningLoss {
+    /// Negative log-likelihood of the expert action under the Gaussian policy (mean and log-std).
+    #[default]
+    Gaussian,
+    /// Squared error of the policy's mean (log-std untouched).
+    Mse,
+    /// The authors' (OpenAI baselines'): the mean squared error between the expert action and the
+    /// policy's reparameterised sample, mean + sigma * noise, over rows and dimensions; its gradient
+    /// also drives sigma towards 0.
+    #[serde(rename = "sample-mse")]
+    SampleMse,
+}
+
 /// A policy trained by supervised learning on (observation, action) pairs: behaviour cloning.
 pub trait CloningTarget {
     /// Sets the observation normaliser from the demonstrations (before the first step).
@@ -172,7 +189,7 @@ pub trait CloningTarget {
         &mut self,
         observations: &[f32],
         actions: &[f32],
-        loss: crate::imitation::BcLoss,
+        loss: CloningLoss,
         lr: f64,
     ) -> Result<f64>;
 }

@@ -283,7 +283,7 @@ fn step_all(envs: &mut [Box<dyn Environment>], actions: &[f32]) -> Vec<Outcome> 
 mod tests {
     use super::*;
     use crate::env::TimeLimit;
-    use crate::env::tests::Walk;
+    use crate::testing::Walk;
 
     fn make() -> Result<Box<dyn Environment>> {
         Ok(Box::new(TimeLimit::new(Walk::new(), 5)))

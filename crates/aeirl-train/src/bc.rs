@@ -1,12 +1,12 @@
 //! Behaviour cloning of the demonstrations: as the algorithm (`imitation.mode = "bc"`, with
 //! evaluations and checkpoints, resumable) or as a warm start before the first rollout.
 
+use crate::episodes::evaluate;
+use crate::imitation::RowSampler;
 use crate::metrics::CsvLog;
 use crate::run::Run;
 use aeirl_core::Environment;
 use aeirl_core::dataset::{Dataset, mean_std};
-use aeirl_core::imitation::RowSampler;
-use aeirl_core::sampler::evaluate;
 use anyhow::{Result, bail};
 use rand::SeedableRng;
 use std::collections::BTreeMap;

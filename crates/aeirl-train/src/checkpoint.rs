@@ -1,7 +1,7 @@
 //! Checkpoint folders, replaced atomically: a checkpoint is written to `<dir>.tmp`, then swapped in, so a
 //! run killed at any moment leaves either the old checkpoint or the new one, never half of one.
 
-use aeirl_core::config::StepUnit;
+use crate::settings::StepUnit;
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};

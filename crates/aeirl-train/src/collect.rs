@@ -2,11 +2,11 @@
 //! `[imitation.collect]` when its `imitation.dataset` is missing (a file too large to ship, built once
 //! and kept).
 
+use crate::imitation::resolve;
 use crate::run_dir::load_policy;
+use crate::settings::RunConfig;
 use aeirl_core::EnvSpec;
-use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
-use aeirl_core::imitation::resolve;
 use anyhow::{Context, Result, bail, ensure};
 use std::path::Path;
 
@@ -30,7 +30,7 @@ pub fn collect_dataset(
     }
     let mut env = config.env.build()?;
     let spec = env.spec().clone();
-    let data = aeirl_core::rollout::collect(
+    let data = crate::episodes::collect(
         env.as_mut(),
         learner.policy(),
         &policy.display().to_string(),

@@ -1,7 +1,7 @@
 //! aeirl's training library: the loop every training program shares (imitation from demonstrations,
 //! or reinforcement learning on the environment's reward), behaviour cloning, checkpoints, metrics
 //! files and the run-folder layout. It knows no command line and no plugin: parts come built from a
-//! [`RunConfig`](aeirl_core::config::RunConfig)'s plugin sections ([`Trainer::from_config`]) or from
+//! [`RunConfig`]'s plugin sections ([`Trainer::from_config`]) or from
 //! the caller ([`Trainer::new`]).
 //!
 //! ```ignore
@@ -9,19 +9,26 @@
 //! println!("final return {:?}", outcome.evaluations.last());
 //! ```
 
+pub mod absorbing;
 mod bc;
 pub mod checkpoint;
 pub mod collect;
+pub mod config;
+pub mod episodes;
 mod guard;
+pub mod imitation;
 mod loaded_run;
 pub mod metrics;
 mod off_policy;
 pub mod progress;
 pub mod replay;
 pub mod replay_store;
+pub mod reward_shaping;
 mod reward_update;
 mod run;
 pub mod run_dir;
+pub mod sampler;
+pub mod settings;
 pub mod stop;
 pub mod tensorboard;
 pub mod trainer;
@@ -34,4 +41,5 @@ pub use checkpoint::TrainerState;
 pub use collect::{collect_dataset, ensure_demonstrations};
 pub use loaded_run::{LoadedRun, load_run};
 pub use run_dir::{RunDir, load_checkpoint, load_policy};
+pub use settings::{RunConfig, StepUnit, TrainConfig, VecEnvConfig};
 pub use trainer::{Objective, TrainOptions, TrainOutcome, Trainer, run_name};

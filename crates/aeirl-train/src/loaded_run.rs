@@ -2,10 +2,10 @@
 //! and the demonstrations it trained on (collected first if its config says how and they are missing).
 
 use crate::checkpoint;
+use crate::imitation::Mode;
 use crate::run_dir::{REWARD_DIR, RunDir, load_checkpoint};
-use aeirl_core::config::RunConfig;
+use crate::settings::RunConfig;
 use aeirl_core::dataset::Dataset;
-use aeirl_core::imitation::Mode;
 use aeirl_core::reward::{RewardContext, RewardModel};
 use aeirl_core::{EnvSpec, Environment, PolicyOptimizer};
 use anyhow::{Context, Result, bail};

@@ -51,7 +51,7 @@ impl Run {
         let mut rows = r.transitions.clone();
         rows.rewards = stored.unwrap_or_default();
         if self.config.imitation.absorbing {
-            rows = aeirl_core::absorbing::transitions(&rows);
+            rows = crate::absorbing::transitions(&rows);
         }
         let replay = self.replay.as_mut().expect("created before the loop");
         replay.push(&rows)?;
@@ -71,8 +71,7 @@ impl Run {
                 let replay = self.replay.as_ref().expect("created before the loop");
                 let mut batch = replay.sample(schedule.batch_size - from_expert, &mut lp.rng);
                 if let (Some(data), true) = (expert, from_expert > 0) {
-                    let rows =
-                        aeirl_core::imitation::sample_rows(data.len(), from_expert, &mut lp.rng);
+                    let rows = crate::imitation::sample_rows(data.len(), from_expert, &mut lp.rng);
                     let mut demos = Transitions::from_dataset(data, rows);
                     // Marked, so that a learner can tell them apart (SAC's `bc_weight`).
                     batch.demonstrations = vec![false; batch.len()];

@@ -3,12 +3,12 @@
 //! training share it; they differ only in where the policy samples come from ([`PolicySamples`]).
 
 use crate::guard::Guard;
+use crate::imitation::{self, ImitationConfig, Minibatches, RowSampler};
 use crate::replay::ReplayBuffer;
 use crate::run::{Collected, LoopState, Run};
+use crate::sampler::Sampler;
 use aeirl_core::dataset::Dataset;
-use aeirl_core::imitation::{self, ImitationConfig, Minibatches, RowSampler};
 use aeirl_core::reward::{RewardModel, fill_log_probs};
-use aeirl_core::sampler::Sampler;
 use aeirl_core::{Policy, Rollout, Stats, Transitions};
 use anyhow::{Context, Result};
 use rand_distr::Distribution;

@@ -4,20 +4,21 @@
 //! `off_policy.rs`. The guard (`guard.rs`) stops the run on the first NaN or infinity.
 
 use crate::checkpoint::{self, TrainerState};
+use crate::episodes::evaluate;
 use crate::guard::Guard;
+use crate::imitation::RowSampler;
 use crate::metrics::CsvLog;
 use crate::replay::ReplayBuffer;
 use crate::replay_store::ReplayStore;
 use crate::reward_update::PolicySamples;
 use crate::run_dir::{REWARD_DIR, RunDir};
+use crate::sampler::Sampler;
+use crate::settings::{RunConfig, StepUnit};
 use crate::trainer::TrainOutcome;
 use aeirl_core::Transitions;
-use aeirl_core::config::{RunConfig, StepUnit};
 use aeirl_core::dataset::{Dataset, mean_std};
-use aeirl_core::imitation::RowSampler;
 use aeirl_core::optimizer::Rollout;
 use aeirl_core::reward::RewardModel;
-use aeirl_core::sampler::{Sampler, evaluate};
 use aeirl_core::{Environment, PolicyOptimizer, Schedule, Stats, VecEnv};
 use anyhow::{Context, Result};
 use rand::SeedableRng;

@@ -14,8 +14,9 @@
 //! ```
 
 use crate::checkpoint;
+use crate::config::ConfigSources;
+use crate::settings::RunConfig;
 use aeirl_core::PolicyOptimizer;
-use aeirl_core::config::{ConfigSources, RunConfig};
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 
@@ -216,7 +217,7 @@ fn load_learner(ckpt: &Path, policy_only: bool) -> Result<(RunConfig, Box<dyn Po
         files: vec![config_file],
         ..ConfigSources::default()
     };
-    let config: RunConfig = aeirl_core::config::load(&sources)?;
+    let config: RunConfig = crate::config::load(&sources)?;
     let Some(opt_config) = &config.optimizer else {
         bail!("the run's config has no [optimizer] section");
     };

@@ -11,15 +11,15 @@
 use crate::bc::Cloning;
 use crate::checkpoint::{self, TrainerState};
 use crate::guard::Guard;
+use crate::imitation::Mode;
 use crate::metrics::CsvLog;
 use crate::replay::ReplayBuffer;
 use crate::replay_store::{self, ReplayStore};
 use crate::run::Run;
 use crate::run_dir::{REPLAY_DIR, REWARD_DIR, RunDir};
+use crate::settings::RunConfig;
 use crate::tensorboard::EventFile;
-use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
-use aeirl_core::imitation::Mode;
 use aeirl_core::reward::{RewardContext, RewardModel};
 use aeirl_core::{EnvSpec, PolicyOptimizer, Schedule};
 use anyhow::{Context, Result, bail, ensure};
@@ -48,7 +48,7 @@ pub struct TrainOptions {
     /// such a resume is refused, naming what is missing).
     pub empty_replay: bool,
     /// Where `imitation.dataset`'s relative paths are resolved: the config folder, whose parent is
-    /// the project folder (see [`aeirl_core::imitation::resolve`]).
+    /// the project folder (see [`crate::imitation::resolve`]).
     pub config_dir: PathBuf,
 }
 
@@ -191,7 +191,7 @@ impl Trainer {
                 data.obs_dim,
                 match config.imitation.absorbing {
                     true =>
-                        " (with the absorbing-state indicator: wrap them with aeirl_core::absorbing::dataset)",
+                        " (with the absorbing-state indicator: wrap them with crate::absorbing::dataset)",
                     false => "",
                 }
             );
@@ -267,7 +267,7 @@ impl Trainer {
                 found.display()
             );
         }
-        std::fs::write(dir.config(), aeirl_core::config::to_toml(&config)?)
+        std::fs::write(dir.config(), crate::config::to_toml(&config)?)
             .with_context(|| format!("cannot write {}", dir.config().display()))?;
         let eval_file = dir.evaluations();
         let bc = options.objective == Objective::Imitation && config.imitation.mode == Mode::Bc;
@@ -407,8 +407,8 @@ fn check_resumed_config(dir: &RunDir, config: &RunConfig) -> Result<()> {
     let mut before: toml::Table = toml::from_str(&text)
         .with_context(|| format!("{} is not a config file", file.display()))?;
     // Files written before floats were tidied hold f32 values with all their f64 digits.
-    aeirl_core::config::tidy_floats(&mut before);
-    let now: toml::Table = toml::from_str(&aeirl_core::config::to_toml(config)?)?;
+    crate::config::tidy_floats(&mut before);
+    let now: toml::Table = toml::from_str(&crate::config::to_toml(config)?)?;
     let mut differ = Vec::new();
     differences("", &before, &now, &mut differ);
     // How long to train (behaviour cloning's is its iteration count) may change.

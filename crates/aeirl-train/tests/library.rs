@@ -8,11 +8,11 @@
 //! reward model's reward, never the environment's.
 
 use aeirl_core::Transitions;
-use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
-use aeirl_core::imitation::ImitationConfig;
 use aeirl_core::reward::RewardModel;
 use aeirl_core::{EnvConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
+use aeirl_train::imitation::ImitationConfig;
+use aeirl_train::settings::RunConfig;
 use aeirl_train::{Objective, TrainOptions, Trainer};
 use common::{LineConfig, column, line_run};
 
@@ -157,7 +157,7 @@ fn a_training_on_the_environment_reward_learns_through_the_library_alone() {
     // The untrained policy stands still at x = 0: about -20 per episode; walking to x = 1 at full
     // speed and stopping there scores about -4.
     let mut env = LineConfig {}.build().unwrap();
-    let untrained = aeirl_core::sampler::evaluate(env.as_mut(), learner().as_mut(), 3, 0);
+    let untrained = aeirl_train::episodes::evaluate(env.as_mut(), learner().as_mut(), 3, 0);
     assert!(untrained.iter().all(|&r| r < -15.0), "{untrained:?}");
     assert!(*returns.last().unwrap() > -6.0, "{returns:?}");
     assert_eq!(outcome.state.env_steps, 20_000);

@@ -7,11 +7,11 @@
 //!   run logs every iteration once.
 
 use aeirl_core::Transitions;
-use aeirl_core::config::RunConfig;
 use aeirl_core::dataset::Dataset;
-use aeirl_core::imitation::ImitationConfig;
 use aeirl_core::reward::RewardModel;
 use aeirl_core::{OffPolicy, Policy, PolicyOptimizer, Schedule, Stats};
+use aeirl_train::imitation::ImitationConfig;
+use aeirl_train::settings::RunConfig;
 use aeirl_train::{Objective, TrainOptions, Trainer};
 use anyhow::Result;
 use common::{LineConfig, column, line_run};
@@ -171,7 +171,7 @@ fn an_off_policy_learner_learns_the_environment_reward_from_replay() {
     println!("evaluations {returns:?}");
     // The untrained table walks left at full speed: about -91.
     let mut env = aeirl_core::EnvConfig::build(&LineConfig {}).unwrap();
-    let untrained = aeirl_core::sampler::evaluate(env.as_mut(), learner(None).as_mut(), 2, 0);
+    let untrained = aeirl_train::episodes::evaluate(env.as_mut(), learner(None).as_mut(), 2, 0);
     assert!(untrained.iter().all(|&r| r < -30.0), "{untrained:?}");
     // Walking to x = 1 and staying there scores about -3.9.
     assert!(*returns.last().unwrap() > -5.0, "{returns:?}");
@@ -343,7 +343,7 @@ fn learner_rewards(imitation: impl Fn(&mut ImitationConfig), stops: &[u64]) -> V
 
 #[test]
 fn the_learner_sees_the_reward_raised_to_reward_power_and_scaled_by_running_statistics() {
-    use aeirl_core::imitation::RewardNormalization;
+    use aeirl_train::imitation::RewardNormalization;
     // Power 0.5 alone: minibatch k of phase p (p reward updates so far) holds sqrt(p).
     let powered = learner_rewards(|c| c.reward_power = 0.5, &[3000]);
     assert_eq!(powered.len(), 100 * 5);

@@ -1,7 +1,9 @@
 //! The config layers every command reads from the command line (`--env`, `--algo`, `--config`,
 //! `--set`, `--config-dir`), and loading them.
 
-use aeirl_core::config::{ConfigSources, EnvVars, RunConfig};
+use aeirl_train::config::{ConfigSources, EnvVars};
+
+use aeirl_train::settings::RunConfig;
 use anyhow::Result;
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -37,11 +39,15 @@ pub fn default_sources() -> ConfigSources {
             prefix: "AEIRL_".into(),
             ignore: NON_CONFIG_ENV.iter().map(|s| s.to_string()).collect(),
         }),
+        unknown_kind_hint: Some(
+            "call the crate's `link()` at start-up (`aeirl::link_plugins()` links the built-in ones)"
+                .into(),
+        ),
         ..ConfigSources::in_dir(default_config_dir())
     }
 }
 
-/// The config layers a command reads (see `aeirl_core::config`).
+/// The config layers a command reads (see `aeirl_train::config`).
 #[derive(Args, Clone, Debug, Default)]
 pub struct ConfigArgs {
     /// A task: a file stem in configs/env (`hopper`) or a task id (`Hopper-v5`).
@@ -81,6 +87,6 @@ impl ConfigArgs {
 
     pub fn load(&self) -> Result<RunConfig> {
         crate::link_plugins();
-        aeirl_core::config::Layers::load(&self.sources())?.run_config()
+        aeirl_train::config::Layers::load(&self.sources())?.run_config()
     }
 }

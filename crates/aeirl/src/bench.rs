@@ -3,10 +3,10 @@
 //! each as a ratio to the bare rate divided by the frame skip.
 
 use crate::args::ConfigArgs;
-use aeirl_core::config::ConfigSources;
 use aeirl_core::{EnvConfig, Environment, VecEnv};
 use aeirl_core::{Policy, RandomPolicy};
 use aeirl_train::Objective;
+use aeirl_train::config::ConfigSources;
 use anyhow::{Context, Result, ensure};
 use clap::Args;
 use std::path::Path;
@@ -46,7 +46,7 @@ fn default_config(id: &str) -> Result<Box<dyn EnvConfig>> {
         task: Some(id.to_string()),
         ..ConfigSources::in_dir(crate::args::default_config_dir())
     };
-    Ok(aeirl_core::config::load::<aeirl_core::config::RunConfig>(&sources)?.env)
+    Ok(aeirl_train::config::load::<aeirl_train::settings::RunConfig>(&sources)?.env)
 }
 
 /// One environment with random actions; returns (env steps per second, mean episode length).

@@ -92,7 +92,7 @@ pub fn main() -> Result<()> {
     match Cli::parse().command {
         Command::Plugins => crate::plugins::list(),
         Command::Config(args) => {
-            print!("{}", aeirl_core::config::to_toml(&args.load()?)?);
+            print!("{}", aeirl_train::config::to_toml(&args.load()?)?);
             Ok(())
         }
         Command::Rollout(args) => crate::rollout::run(&args),

@@ -23,7 +23,7 @@ pub struct CollectArgs {
     #[arg(long, default_value_t = 25)]
     pub episodes: usize,
     /// Episode `i` is reset with seed `seed + i`.
-    #[arg(long, default_value_t = aeirl_core::imitation::COLLECT_SEED)]
+    #[arg(long, default_value_t = aeirl_train::imitation::COLLECT_SEED)]
     pub seed: u64,
     /// Sample actions instead of taking the policy's mode.
     #[arg(long)]

@@ -13,7 +13,7 @@ pub fn list() -> Result<()> {
         }
         println!("## {} ({})", r.kind(), r.summary);
         let mut table = (r.default_config)().map_err(|e| anyhow::anyhow!("{}: {e}", r.kind()))?;
-        aeirl_core::config::tidy_floats(&mut table);
+        aeirl_train::config::tidy_floats(&mut table);
         let mut wrapped = toml::Table::new();
         wrapped.insert(r.family.to_string(), toml::Value::Table(table));
         println!("{}", toml::to_string(&wrapped)?);

@@ -242,8 +242,8 @@ pub fn describe_cpu(cpuinfo: &str) -> String {
 pub fn resolved_config(file: &Path) -> Result<toml::Table> {
     let text =
         std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
-    if let Ok(config) = toml::from_str::<aeirl_core::config::RunConfig>(&text)
-        && let Ok(table) = aeirl_core::config::to_toml(&config)
+    if let Ok(config) = toml::from_str::<aeirl_train::settings::RunConfig>(&text)
+        && let Ok(table) = aeirl_train::config::to_toml(&config)
             .and_then(|t| toml::from_str::<toml::Table>(&t).map_err(Into::into))
     {
         return Ok(table);

@@ -3,8 +3,8 @@
 
 use crate::args::ConfigArgs;
 use aeirl_core::dataset::{Dataset, mean_std};
-use aeirl_core::rollout::collect;
 use aeirl_core::{Policy, RandomPolicy};
+use aeirl_train::episodes::collect;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -75,7 +75,7 @@ pub fn run(args: &RolloutArgs) -> Result<()> {
     bar.finish_and_clear();
     data.save(&args.out)?;
     let config_path = beside(&args.out, "config.toml");
-    std::fs::write(&config_path, aeirl_core::config::to_toml(&config)?)
+    std::fs::write(&config_path, aeirl_train::config::to_toml(&config)?)
         .with_context(|| format!("cannot write {}", config_path.display()))?;
     let (mean, std) = mean_std(&data.metadata.episode_returns);
     println!(

@@ -44,7 +44,7 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
     let own_config = args.run_dir.as_ref().map(|d| d.join("config.toml"));
     let config = match own_config.filter(|f| args.resume && alone && f.is_file()) {
         // `--resume --run-dir D` alone continues D with the config it trained with.
-        Some(file) => aeirl_core::config::Layers::load(&aeirl_core::config::ConfigSources {
+        Some(file) => aeirl_train::config::Layers::load(&aeirl_train::config::ConfigSources {
             files: vec![file],
             ..Default::default()
         })?

@@ -1,5 +1,5 @@
 //! The reward model's library part depends on core, nn and reward only: not on the command line, the
-//! training loop's plugins, or the MuJoCo build.
+//! trainer, the training loop's plugins, or the MuJoCo build.
 
 #[test]
 fn the_library_builds_without_the_cli_or_mujoco() {
@@ -31,7 +31,14 @@ fn the_library_builds_without_the_cli_or_mujoco() {
     for needed in ["aeirl-core", "aeirl-nn", "aeirl-reward"] {
         assert!(crates.contains(&needed), "{needed} missing:\n{tree}");
     }
-    for absent in ["aeirl", "aeirl-mujoco", "mujoco-rs", "aeirl-pg", "clap"] {
+    for absent in [
+        "aeirl",
+        "aeirl-train",
+        "aeirl-mujoco",
+        "mujoco-rs",
+        "aeirl-pg",
+        "clap",
+    ] {
         assert!(
             !crates.contains(&absent),
             "{absent} is a dependency:\n{tree}"

@@ -2,6 +2,7 @@
 //! sampling generator, and their records on disk.
 
 use aeirl_core::normalize::RunningMeanStd;
+use aeirl_core::optimizer::CloningLoss;
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::burn::optim::GradientsParams;
 use aeirl_nn::params::flat_params;
@@ -454,7 +455,7 @@ impl aeirl_core::CloningTarget for ActorCritic {
         &mut self,
         observations: &[f32],
         actions: &[f32],
-        loss: aeirl_core::imitation::BcLoss,
+        loss: CloningLoss,
         lr: f64,
     ) -> Result<f64> {
         let n = observations.len() / self.obs_dim;
@@ -465,11 +466,9 @@ impl aeirl_core::CloningTarget for ActorCritic {
         let x = matrix(self.normalized(observations), n, self.obs_dim, &self.device);
         let a = matrix(actions.to_vec(), n, self.act_dim, &self.device);
         let objective = match loss {
-            aeirl_core::imitation::BcLoss::Gaussian => self.policy.log_prob(x, a).mean().neg(),
-            aeirl_core::imitation::BcLoss::Mse => {
-                (self.policy.mean.forward(x) - a).square().sum_dim(1).mean()
-            }
-            aeirl_core::imitation::BcLoss::SampleMse => {
+            CloningLoss::Gaussian => self.policy.log_prob(x, a).mean().neg(),
+            CloningLoss::Mse => (self.policy.mean.forward(x) - a).square().sum_dim(1).mean(),
+            CloningLoss::SampleMse => {
                 let noise: Vec<f32> = (0..n * self.act_dim)
                     .map(|_| StandardNormal.sample(&mut self.rng))
                     .collect();

@@ -4,14 +4,14 @@
 //! every value-function minibatch when asked to; the log-std floor holds, but never above where
 //! cloning left sigma.
 
-use aeirl_core::imitation::BcLoss;
-use aeirl_core::sampler::Sampler;
+use aeirl_core::optimizer::CloningLoss;
 use aeirl_core::{CloningTarget, EnvConfig, EnvSpec, PolicyOptimizer, VecEnv};
 use aeirl_nn::params::{flat_params, set_flat_params};
 use aeirl_nn::{Init, values};
 use aeirl_pg::actor_critic::{ActorCritic, NetworkConfig};
 use aeirl_pg::ppo::{Ppo, PpoConfig};
 use aeirl_pg::trpo::{Trpo, TrpoConfig};
+use aeirl_train::sampler::Sampler;
 
 fn pendulum() -> Box<dyn EnvConfig> {
     aeirl_mujoco::link();
@@ -144,7 +144,7 @@ fn cloning_the_sampled_action_lowers_sigma_and_cloning_the_mean_does_not() {
         .map(|i| ((i * 37 % 101) as f32 / 50.0) - 1.0)
         .collect();
     let act: Vec<f32> = obs.chunks(4).map(|o| o[0].tanh()).collect();
-    for (loss, falls) in [(BcLoss::SampleMse, true), (BcLoss::Mse, false)] {
+    for (loss, falls) in [(CloningLoss::SampleMse, true), (CloningLoss::Mse, false)] {
         let mut ac = ActorCritic::new(4, 1, &NetworkConfig::default(), 3);
         let before = values(ac.policy_inf.log_std.val())[0];
         let mut first = None;
@@ -209,7 +209,8 @@ fn a_floored_log_std_stops_at_its_floor_but_never_above_a_cloned_one() {
     // Cloning the sampled action takes sigma below the floor, and the floor does not undo it.
     let mut ac = ActorCritic::new(4, 1, &config, 3);
     for _ in 0..300 {
-        ac.clone_step(&obs, &act, BcLoss::SampleMse, 3e-3).unwrap();
+        ac.clone_step(&obs, &act, CloningLoss::SampleMse, 3e-3)
+            .unwrap();
     }
     let cloned = values(ac.policy_inf.log_std.val())[0];
     assert!(cloned < -0.55, "cloning lowered the log-std to {cloned}");

@@ -1,8 +1,9 @@
 //! TRPO and PPO each lift InvertedPendulum-v5 from random (about 5) to at least 900 mean return
 //! (mode action, 10 episodes) within 100k env steps; checkpoints round-trip bit for bit.
 
-use aeirl_core::sampler::{Sampler, evaluate};
 use aeirl_core::{EnvConfig, OptimizerConfig, PolicyOptimizer, VecEnv};
+use aeirl_train::episodes::evaluate;
+use aeirl_train::sampler::Sampler;
 
 fn pendulum() -> Box<dyn EnvConfig> {
     aeirl_mujoco::link();

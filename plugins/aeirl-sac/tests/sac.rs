@@ -200,7 +200,7 @@ fn the_absorbing_state_bootstraps_its_zero_action_without_entropy_and_trains_no_
     {
         *x = 0.0;
     }
-    let mut wrapped = aeirl_core::absorbing::transitions(&real);
+    let mut wrapped = aeirl_train::absorbing::transitions(&real);
     // As a replay minibatch arrives (the buffer keeps no flags) and is flagged again.
     wrapped.absorbing.clear();
     aeirl_core::absorbing::flag(&mut wrapped);

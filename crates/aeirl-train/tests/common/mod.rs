@@ -1,9 +1,9 @@
 //! The task of the library's tests: a point on a line, x' = x + 0.1 a (a in [-1, 1]), reward
 //! -(x' - 1)^2, 20-step episodes from x in [-0.1, 0.1).
 
-use aeirl_core::config::{RunConfig, TrainConfig, VecEnvConfig};
-use aeirl_core::imitation::ImitationConfig;
 use aeirl_core::{BoxSpace, EnvConfig, EnvSpec, Environment, Step};
+use aeirl_train::imitation::ImitationConfig;
+use aeirl_train::settings::{RunConfig, TrainConfig, VecEnvConfig};
 use anyhow::Result;
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};

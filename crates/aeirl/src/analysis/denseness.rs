@@ -15,7 +15,7 @@ use crate::plot::{Series, curves};
 use aeirl_core::RandomPolicy;
 use aeirl_core::Transitions;
 use aeirl_core::dataset::{Dataset, mean_std};
-use aeirl_core::rollout::collect;
+use aeirl_train::episodes::collect;
 use anyhow::{Context, Result, bail, ensure};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -81,7 +81,7 @@ pub fn per_step_score(run: &mut TrainedRun, data: &Dataset) -> Result<f64> {
     let absorbing = run.loaded.config.imitation.absorbing;
     let wrapped;
     let data = if absorbing {
-        wrapped = aeirl_core::absorbing::dataset(data);
+        wrapped = aeirl_train::absorbing::dataset(data);
         &wrapped
     } else {
         data

@@ -15,8 +15,8 @@ pub mod tsne;
 
 use aeirl_core::Transitions;
 use aeirl_core::dataset::Dataset;
-use aeirl_core::rollout::collect;
 use aeirl_core::{Environment, Policy};
+use aeirl_train::episodes::collect;
 use anyhow::{Context, Result};
 use clap::Subcommand;
 use std::collections::BTreeMap;

@@ -159,7 +159,7 @@ pub fn csv_rows(cells: &Cells, refs: &BTreeMap<String, Reference>, setting: &str
 /// `train.eval_episodes` episodes from [`aeirl_train::EVAL_SEED`]), and the demonstrations' mean.
 pub fn reference(task: &str) -> Result<Reference> {
     use aeirl_core::RandomPolicy;
-    use aeirl_core::rollout::collect as rollout;
+    use aeirl_train::episodes::collect as rollout;
     let args = crate::args::ConfigArgs {
         env: Some(task.to_string()),
         ..Default::default()
@@ -184,7 +184,7 @@ pub fn reference(task: &str) -> Result<Reference> {
         Some(path) => {
             let (_, mut learner) = aeirl_train::load_policy(&path)
                 .with_context(|| format!("the expert policy of {task}"))?;
-            let returns = aeirl_core::sampler::evaluate(
+            let returns = aeirl_train::episodes::evaluate(
                 env.as_mut(),
                 learner.policy(),
                 config.train.eval_episodes,

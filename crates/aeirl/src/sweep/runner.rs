@@ -9,7 +9,7 @@ use std::process::{Child, Command, Stdio};
 
 /// The run's resolved config, checked as its worker will check it, and its seed as the sweep's
 /// seed role allows.
-pub(super) fn resolve(run: &RunSpec, role: SeedRole) -> Result<aeirl_core::config::RunConfig> {
+pub(super) fn resolve(run: &RunSpec, role: SeedRole) -> Result<aeirl_train::settings::RunConfig> {
     let config = run
         .layers
         .load()
@@ -42,10 +42,10 @@ fn method(run: &RunSpec) -> String {
 /// The run's `run.json`: its axes and provenance.
 fn record(
     run: &RunSpec,
-    config: &aeirl_core::config::RunConfig,
+    config: &aeirl_train::settings::RunConfig,
     role: SeedRole,
 ) -> Result<RunRecord> {
-    let table: toml::Table = toml::from_str(&aeirl_core::config::to_toml(config)?)?;
+    let table: toml::Table = toml::from_str(&aeirl_train::config::to_toml(config)?)?;
     Ok(RunRecord {
         axes: run.axes.iter().cloned().collect(),
         seed_role: Some(role),
@@ -90,7 +90,7 @@ pub(super) fn prepare(run: &RunSpec, dir: &Path, role: SeedRole) -> Result<Vec<S
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let requested = dir.join("requested.toml");
-    std::fs::write(&requested, aeirl_core::config::to_toml(&config)?)?;
+    std::fs::write(&requested, aeirl_train::config::to_toml(&config)?)?;
     std::fs::write(dir.join("run.json"), record.to_json(&run.axes)?)?;
     let mut args = vec![
         "train".to_string(),

@@ -1,10 +1,10 @@
-//! Collecting on-policy experience from a vectorised environment, and evaluating a policy.
+//! Collecting on-policy experience from a vectorised environment.
 
-use crate::env::{BoxSpace, Environment};
-use crate::optimizer::{EpisodeStat, Rollout};
-use crate::policy::Policy;
-use crate::transition::Transitions;
-use crate::vec_env::VecEnv;
+use aeirl_core::env::BoxSpace;
+use aeirl_core::optimizer::{EpisodeStat, Rollout};
+use aeirl_core::policy::Policy;
+use aeirl_core::transition::Transitions;
+use aeirl_core::vec_env::VecEnv;
 
 /// Steps a [`VecEnv`] with a policy, across updates: episodes run on from one rollout to the next.
 pub struct Sampler {
@@ -101,35 +101,68 @@ impl Sampler {
     }
 }
 
-/// Runs `episodes` episodes with the policy's mode (episode `i` reset with `seed + i`) and returns
-/// their environment returns.
-pub fn evaluate(
-    env: &mut dyn Environment,
-    policy: &mut dyn Policy,
-    episodes: usize,
-    seed: u64,
-) -> Vec<f64> {
-    let space = env.spec().action_space.clone();
-    let mut action = vec![0.0f32; space.dim()];
-    let mut returns = Vec::with_capacity(episodes);
-    for i in 0..episodes {
-        let mut obs: Vec<f32> = env
-            .reset(Some(seed + i as u64))
-            .iter()
-            .map(|&x| x as f32)
-            .collect();
-        let mut total = 0.0;
-        loop {
-            policy.act(&obs, true, &mut action);
-            space.clip(&mut action);
-            let step = env.step(&action);
-            total += step.reward;
-            if step.done() {
-                break;
-            }
-            obs = step.observation.iter().map(|&x| x as f32).collect();
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aeirl_core::optimizer::Stats;
+    use aeirl_core::policy::RandomPolicy;
+    use aeirl_core::reward::{RewardModel, relabel};
+    use anyhow::Result;
+    use std::path::Path;
+
+    /// Scores a row by its next observation's first coordinate.
+    struct NextObs;
+
+    impl RewardModel for NextObs {
+        fn reward(&mut self, batch: &Transitions) -> Result<Vec<f32>> {
+            assert!(
+                !batch.has_rewards(),
+                "a reward model is shown unscored rows"
+            );
+            Ok((0..batch.len())
+                .map(|i| batch.next_observation(i)[0])
+                .collect())
         }
-        returns.push(total);
+        fn update(&mut self, _: &Transitions, _: &Transitions) -> Result<Stats> {
+            Ok(Stats::new())
+        }
+        fn save(&self, _: &Path) -> Result<()> {
+            Ok(())
+        }
+        fn load(&mut self, _: &Path) -> Result<()> {
+            Ok(())
+        }
     }
-    returns
+
+    #[test]
+    fn a_rollout_is_relabelled_from_its_real_next_observations() {
+        // A counter task that terminates every third step: the terminal row's next observation is
+        // the real terminal one (3), not the reset (0) nor the row's own.
+        let spec = aeirl_core::testing::counter_spec();
+        let venv = VecEnv::new(
+            (0..2)
+                .map(|_| {
+                    Box::new(aeirl_core::testing::Counter::new(3))
+                        as Box<dyn aeirl_core::Environment>
+                })
+                .collect(),
+            1,
+        )
+        .unwrap();
+        let mut sampler = Sampler::new(venv, 0);
+        let mut policy = RandomPolicy::new(&spec.action_space, 0);
+        let r = sampler.collect(&mut policy, 8);
+        assert_eq!(
+            r.transitions.observations,
+            vec![0., 0., 1., 1., 2., 2., 0., 0.]
+        );
+        assert_eq!(
+            r.transitions.next_observations,
+            vec![1., 1., 2., 2., 3., 3., 1., 1.]
+        );
+        assert_eq!(r.transitions.terminated[4..6], [true, true]);
+        assert_eq!(r.episodes.len(), 2);
+        let rewards = relabel(&mut NextObs, &r, &mut policy).unwrap();
+        assert_eq!(rewards, r.transitions.next_observations);
+    }
 }

@@ -2,7 +2,7 @@
 //! scaled by running statistics (`imitation.reward_power`, `imitation.reward_normalization`). The
 //! reward model itself, its training and the logged `reward/learned_mean` stay on its own scale.
 
-use crate::normalize::RunningMeanStd;
+use aeirl_core::normalize::RunningMeanStd;
 use anyhow::{Result, bail};
 use serde::{Deserialize, Serialize};
 

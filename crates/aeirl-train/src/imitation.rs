@@ -1,10 +1,11 @@
 //! The `[imitation]` settings: which demonstrations, how much noise on them, the schedule of the
 //! adversarial loop (the paper's Algorithm 1) and behaviour cloning.
 
-use crate::check;
-use crate::dataset::Dataset;
-use crate::env::EnvSpec;
 pub use crate::reward_shaping::RewardNormalization;
+use aeirl_core::check;
+use aeirl_core::dataset::Dataset;
+use aeirl_core::env::EnvSpec;
+use aeirl_core::optimizer::CloningLoss;
 use anyhow::{Context, Result, bail, ensure};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
@@ -59,14 +60,14 @@ pub struct ImitationConfig {
     /// demonstrations are an expert's mode; the learner's samples are its mean plus noise). Needs an
     /// optimiser with Gaussian exploration: TRPO and PPO (a state-independent std, added to the
     /// actions) or SAC (its state-dependent std, added before the squashing:
-    /// [`Policy::explore_around`](crate::Policy::explore_around)).
+    /// [`Policy::explore_around`](aeirl_core::Policy::explore_around)).
     pub match_exploration_noise: bool,
     /// With `match_exploration_noise`, add only the noise that noisy demonstrations (`noise`, which
     /// carry N(0, sigma_d^2) on every action already) lack: N(0, sigma_pi^2 - sigma_d^2) per
     /// dimension ([`matched_action_noise`]), instead of all of sigma_pi. Off by default: on noisy
     /// Hopper it did not help (docs/results/discussion.md, triage 9).
     pub net_of_demonstration_noise: bool,
-    /// DAC's absorbing states for expert and policy data ([`crate::absorbing`]): observations get
+    /// DAC's absorbing states for expert and policy data ([`aeirl_core::absorbing`]): observations get
     /// an indicator dimension, terminations lead into an absorbing state that loops on itself, and
     /// the learner bootstraps through it. Needs an off-policy learner (SAC).
     pub absorbing: bool,
@@ -208,22 +209,6 @@ impl NoiseConfig {
     }
 }
 
-/// The loss behaviour cloning minimises.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum BcLoss {
-    /// Negative log-likelihood of the expert action under the Gaussian policy (mean and log-std).
-    #[default]
-    Gaussian,
-    /// Squared error of the policy's mean (log-std untouched).
-    Mse,
-    /// The authors' (OpenAI baselines'): the mean squared error between the expert action and the
-    /// policy's reparameterised sample, mean + sigma * noise, over rows and dimensions; its gradient
-    /// also drives sigma towards 0.
-    #[serde(rename = "sample-mse")]
-    SampleMse,
-}
-
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BcConfig {
@@ -234,7 +219,7 @@ pub struct BcConfig {
     pub warm_start: usize,
     pub batch_size: usize,
     pub lr: f64,
-    pub loss: BcLoss,
+    pub loss: CloningLoss,
     /// Evaluate every this many iterations in `mode = "bc"`.
     pub eval_every: usize,
     /// Train on the first this fraction of the transitions (the authors: 0.7, the rest held out).
@@ -252,7 +237,7 @@ impl Default for BcConfig {
             warm_start: 0,
             batch_size: 128,
             lr: 3e-4,
-            loss: BcLoss::Gaussian,
+            loss: CloningLoss::Gaussian,
             eval_every: 10_000,
             train_fraction: 1.0,
             fit_normalizer: true,
@@ -281,7 +266,7 @@ impl ImitationConfig {
             check::count("imitation.episodes", episodes as u64)?;
         }
         check::non_negative("imitation.noise.sigma", self.noise.sigma)?;
-        let tasks = crate::registry::kinds("env");
+        let tasks = aeirl_core::registry::kinds("env");
         for (task, sigma) in &self.noise.by_task {
             let key = format!("imitation.noise.by_task.{task}");
             check::non_negative(&key, *sigma)?;
@@ -462,7 +447,7 @@ mod tests {
                 (a + topped[0] * z) as f64
             })
             .collect();
-        let (_, sd) = crate::dataset::mean_std(&total);
+        let (_, sd) = aeirl_core::dataset::mean_std(&total);
         assert!((sd - 0.5).abs() < 0.01, "total std {sd}");
     }
 
