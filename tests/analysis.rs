@@ -67,7 +67,7 @@ fn analyses_of_a_trained_run() {
     let (_, mut trained) = aeirl_train::load_checkpoint(&run_dir.join("checkpoint")).unwrap();
     let mut env = config.env.build().unwrap();
     let mut returns = |policy: &mut dyn aeirl_core::Policy| {
-        aeirl_core::sampler::evaluate(env.as_mut(), policy, 2, 7)
+        aeirl_train::episodes::evaluate(env.as_mut(), policy, 2, 7)
     };
     assert_eq!(returns(snapshot.policy()), returns(trained.policy()));
     let metrics = csv(&run_dir.join("metrics.csv"));
@@ -148,7 +148,7 @@ fn analyses_of_a_trained_run() {
     assert!(trained.loaded.config.imitation.absorbing);
     let mut bare_env = trained.loaded.config.env.build().unwrap();
     let mut random = aeirl_core::RandomPolicy::new(&bare_env.spec().action_space.clone(), 3);
-    let bare = aeirl_core::rollout::collect(
+    let bare = aeirl_train::episodes::collect(
         bare_env.as_mut(),
         &mut random,
         "random",

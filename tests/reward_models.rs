@@ -3,10 +3,11 @@
 //! and invalid combinations are refused at config time with a message naming the keys.
 
 use aeirl_core::Transitions;
-use aeirl_core::config::{ConfigSources, RunConfig};
 use aeirl_core::dataset::Dataset;
 use aeirl_core::reward::{RewardContext, RewardModel};
 use aeirl_core::{BoxSpace, EnvSpec};
+use aeirl_train::config::ConfigSources;
+use aeirl_train::settings::RunConfig;
 
 const ALGOS: [&str; 9] = [
     "aeirl",
@@ -27,7 +28,7 @@ fn config(algo: &str, sets: &[&str]) -> Result<RunConfig, String> {
         sets: sets.iter().map(|s| s.to_string()).collect(),
         ..ConfigSources::in_dir(aeirl::args::default_config_dir())
     };
-    let config: RunConfig = aeirl_core::config::load(&sources).map_err(|e| e.to_string())?;
+    let config: RunConfig = aeirl_train::config::load(&sources).map_err(|e| e.to_string())?;
     config.validate_imitation().map_err(|e| e.to_string())?;
     Ok(config)
 }
