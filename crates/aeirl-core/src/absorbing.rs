@@ -54,6 +54,7 @@ pub struct Indicator {
 }
 
 impl Indicator {
+    /// Wraps `inner`, its spec extended by the indicator dimension (see [`spec()`]).
     pub fn new(inner: Box<dyn Environment>) -> Self {
         let spec = spec(inner.spec());
         Self { inner, spec }

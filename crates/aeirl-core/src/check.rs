@@ -21,6 +21,7 @@ impl fmt::Display for InvalidValue {
 
 impl std::error::Error for InvalidValue {}
 
+/// The outcome of a check: `Ok`, or the refused value's key and message.
 pub type Check = Result<(), InvalidValue>;
 
 /// A refusal of `key`'s value, with what it must be (a check of its own).

@@ -18,29 +18,45 @@ use crate::npz::{self, Array, Arrays, Data};
 use anyhow::{Context, Result, bail, ensure};
 use std::path::Path;
 
+/// Where a dataset came from: its `metadata/` keys (each empty or 0 when the file lacks it).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Metadata {
+    /// The task's Gymnasium id, e.g. `Hopper-v5` (empty: unknown, and not checked on load).
     pub env_id: String,
+    /// What acted: a policy's name or path.
     pub policy: String,
+    /// The reset seed of the first episode (episode `i` is reset with `seed + i`).
     pub seed: i64,
+    /// The number of episodes recorded.
     pub num_episodes: usize,
+    /// Each episode's environment return, as the recorder summed it in float64.
     pub episode_returns: Vec<f64>,
 }
 
 /// Transitions laid end to end, row-major.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Dataset {
+    /// Observation dimensions (the columns of `observations` and `next_observations`).
     pub obs_dim: usize,
+    /// Action dimensions (the columns of `actions`).
     pub act_dim: usize,
+    /// (len, obs_dim): the observation each step starts from.
     pub observations: Vec<f32>,
+    /// (len, obs_dim): the observation each step leads to (at an episode's end, its last one).
     pub next_observations: Vec<f32>,
+    /// (len, act_dim): the action of each step.
     pub actions: Vec<f32>,
+    /// The environment's reward of each step.
     pub rewards: Vec<f32>,
+    /// Whether each step ends its episode in a terminal state.
     pub terminals: Vec<bool>,
+    /// Whether each step ends its episode at the time limit (not a terminal state).
     pub timeouts: Vec<bool>,
-    /// Simulator state before each step: (nq, values) and (nv, values).
+    /// Simulator positions before each step, if recorded: `nq` and the (len, nq) values.
     pub qpos: Option<(usize, Vec<f64>)>,
+    /// Simulator velocities before each step, if recorded: `nv` and the (len, nv) values.
     pub qvel: Option<(usize, Vec<f64>)>,
+    /// Where the data came from (the `metadata/` keys).
     pub metadata: Metadata,
 }
 
@@ -49,11 +65,13 @@ pub struct Dataset {
 pub struct Endings {
     /// Episodes whose last step terminates.
     pub terminated: usize,
-    /// Their steps and returns, summed.
+    /// Their steps, summed.
     pub terminated_steps: usize,
+    /// Their returns, summed.
     pub terminated_return: f64,
-    /// The other episodes (time limit, or an unfinished tail) and their returns, summed.
+    /// The other episodes (time limit, or an unfinished tail).
     pub other: usize,
+    /// Their returns, summed.
     pub other_return: f64,
 }
 
@@ -90,11 +108,14 @@ impl std::fmt::Display for Endings {
 /// One episode's row range in a dataset.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EpisodeSpan {
+    /// The episode's first row.
     pub start: usize,
+    /// One past its last row.
     pub end: usize,
 }
 
 impl Dataset {
+    /// An empty dataset of these dimensions, without simulator states or metadata.
     pub fn new(obs_dim: usize, act_dim: usize) -> Self {
         Self {
             obs_dim,
@@ -103,10 +124,12 @@ impl Dataset {
         }
     }
 
+    /// The number of transitions (rows).
     pub fn len(&self) -> usize {
         self.rewards.len()
     }
 
+    /// Whether it holds no transitions.
     pub fn is_empty(&self) -> bool {
         self.rewards.is_empty()
     }
@@ -203,6 +226,7 @@ impl Dataset {
         e
     }
 
+    /// The dataset as the named arrays of the `.npz` format (the table above).
     pub fn to_arrays(&self) -> Arrays {
         let n = self.len();
         let mut a = Arrays::new();
@@ -248,6 +272,7 @@ impl Dataset {
         a
     }
 
+    /// Writes the dataset to `path` as this project's `.npz`, atomically.
     pub fn save(&self, path: &Path) -> Result<()> {
         npz::write_npz(path, &self.to_arrays())
     }
@@ -266,6 +291,8 @@ impl Dataset {
             .with_context(|| format!("invalid dataset {}", path.display()))
     }
 
+    /// Validates named arrays (an `.npz`'s, or what [`crate::hdf5::read`] makes of an HDF5 file) into a
+    /// dataset; with `spec`, also checks that it belongs to that task. An error names the offending key.
     pub fn from_arrays(a: &Arrays, spec: Option<&EnvSpec>) -> Result<Self> {
         let get = |key: &str| -> Result<&Array> {
             let arr = a.get(key).with_context(|| {

@@ -6,11 +6,14 @@ use serde::{Deserialize, Serialize};
 /// A box of reals with per-dimension bounds (Gymnasium's `Box` space).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BoxSpace {
+    /// The lower bound of each dimension (`-inf`: none).
     pub low: Vec<f64>,
+    /// The upper bound of each dimension (`inf`: none).
     pub high: Vec<f64>,
 }
 
 impl BoxSpace {
+    /// A box with these bounds; panics if their lengths differ.
     pub fn new(low: Vec<f64>, high: Vec<f64>) -> Self {
         assert_eq!(low.len(), high.len(), "space bounds of different lengths");
         Self { low, high }
@@ -21,6 +24,7 @@ impl BoxSpace {
         Self::new(vec![f64::NEG_INFINITY; dim], vec![f64::INFINITY; dim])
     }
 
+    /// The number of dimensions.
     pub fn dim(&self) -> usize {
         self.low.len()
     }
@@ -35,6 +39,7 @@ impl BoxSpace {
         }
     }
 
+    /// Whether `x` has [`dim`](Self::dim) entries, each within its bounds (inclusive; NaN is not).
     pub fn contains(&self, x: &[f64]) -> bool {
         x.len() == self.dim()
             && x.iter()
@@ -48,6 +53,7 @@ impl BoxSpace {
 pub struct EnvSpec {
     /// The Gymnasium id, e.g. `Hopper-v5`.
     pub id: String,
+    /// The space observations lie in (float64, as the environment returns them).
     pub observation_space: BoxSpace,
     /// Actions are float32, as in Gymnasium.
     pub action_space: BoxSpace,
@@ -58,7 +64,9 @@ pub struct EnvSpec {
 /// The result of one `step`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Step {
+    /// The observation after the action.
     pub observation: Vec<f64>,
+    /// The environment's reward for the step.
     pub reward: f64,
     /// The episode reached a terminal state of the MDP.
     pub terminated: bool,
@@ -67,6 +75,7 @@ pub struct Step {
 }
 
 impl Step {
+    /// Whether the episode ended (terminated or truncated).
     pub fn done(&self) -> bool {
         self.terminated || self.truncated
     }
@@ -75,7 +84,9 @@ impl Step {
 /// The simulator's full state, for the datasets' `infos/qpos` and `infos/qvel`.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SimState {
+    /// The generalised positions (MuJoCo's `qpos`, `nq` values).
     pub qpos: Vec<f64>,
+    /// The generalised velocities (MuJoCo's `qvel`, `nv` values).
     pub qvel: Vec<f64>,
 }
 
@@ -84,7 +95,9 @@ pub struct SimState {
 /// `reset(Some(seed))` reseeds the environment's generator, so the same seed gives the same episode;
 /// `reset(None)` continues its random stream.
 pub trait Environment: Send {
+    /// The task: its id, spaces and time limit.
     fn spec(&self) -> &EnvSpec;
+    /// Starts an episode and returns its first observation (`Some(seed)` reseeds first, see above).
     fn reset(&mut self, seed: Option<u64>) -> Vec<f64>;
     /// Applies `action` (length `action_space.dim()`); the environment does not clip it.
     fn step(&mut self, action: &[f32]) -> Step;
@@ -123,6 +136,7 @@ pub struct TimeLimit<E> {
 }
 
 impl<E: Environment> TimeLimit<E> {
+    /// Wraps `inner`, whose spec's `max_episode_steps` becomes `max_steps`.
     pub fn new(inner: E, max_steps: usize) -> Self {
         let mut spec = inner.spec().clone();
         spec.max_episode_steps = Some(max_steps);
@@ -133,6 +147,7 @@ impl<E: Environment> TimeLimit<E> {
         }
     }
 
+    /// The wrapped environment.
     pub fn inner(&self) -> &E {
         &self.inner
     }

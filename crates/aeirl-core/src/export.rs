@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 /// The arrays and metadata of an exported policy.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PolicyExport {
+    /// The named arrays.
     pub tensors: Vec<ExportTensor>,
     /// How to use the arrays (format, activation, layer count, ...), as text.
     pub metadata: BTreeMap<String, String>,
@@ -14,18 +15,25 @@ pub struct PolicyExport {
 /// One named array, row-major.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExportTensor {
+    /// The array's name, e.g. `mean.0.weight`.
     pub name: String,
+    /// Its dimensions.
     pub shape: Vec<usize>,
+    /// Its elements, row-major.
     pub data: ExportData,
 }
 
+/// An exported array's elements.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExportData {
+    /// float32 elements.
     F32(Vec<f32>),
+    /// float64 elements.
     F64(Vec<f64>),
 }
 
 impl PolicyExport {
+    /// Adds the array `name` of `shape` holding `data` (the element count is not checked).
     pub fn push(&mut self, name: impl Into<String>, shape: Vec<usize>, data: ExportData) {
         self.tensors.push(ExportTensor {
             name: name.into(),
@@ -34,6 +42,7 @@ impl PolicyExport {
         });
     }
 
+    /// Sets the metadata entry `key` to `value` as text, replacing any earlier value.
     pub fn meta(&mut self, key: &str, value: impl ToString) {
         self.metadata.insert(key.to_string(), value.to_string());
     }

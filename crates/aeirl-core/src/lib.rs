@@ -1,3 +1,4 @@
+#![warn(missing_docs)]
 //! aeirl's core, the plugin contract: the traits plugins implement ([`Environment`], [`Policy`],
 //! [`PolicyOptimizer`], [`RewardModel`], and the score-network and divergence families of
 //! `aeirl-reward`), the data they share ([`Transitions`], [`Rollout`], datasets with their file
@@ -26,8 +27,8 @@ pub mod vec_env;
 
 pub use env::{BoxSpace, EnvConfig, EnvSpec, Environment, SimState, Step, TimeLimit};
 pub use optimizer::{
-    CloningLoss, CloningTarget, OffPolicy, OptimizerConfig, PolicyOptimizer, Rollout, Schedule,
-    Stats,
+    CloningLoss, CloningTarget, Learner, OffPolicy, OffPolicyOptimizer, OnPolicyOptimizer,
+    OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats,
 };
 pub use policy::{Policy, RandomPolicy};
 pub use reward::{RewardConfig, RewardContext, RewardModel};

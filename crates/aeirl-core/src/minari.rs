@@ -10,8 +10,11 @@ use std::path::{Path, PathBuf};
 pub struct MinariTask<'a> {
     /// The Gymnasium id, e.g. `Hopper-v5`.
     pub env_id: &'a str,
+    /// The time limit, if any (the `env_spec`'s `max_episode_steps`).
     pub max_episode_steps: Option<usize>,
+    /// The lower bound of each action dimension.
     pub action_low: &'a [f64],
+    /// The upper bound of each action dimension.
     pub action_high: &'a [f64],
 }
 

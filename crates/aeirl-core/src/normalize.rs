@@ -3,10 +3,14 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The running mean and variance of each dimension of rows, and the normaliser they make.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunningMeanStd {
+    /// The mean of each dimension.
     pub mean: Vec<f64>,
+    /// The (population) variance of each dimension.
     pub var: Vec<f64>,
+    /// The rows folded in so far, plus the prior count of 1e-4.
     pub count: f64,
     /// The smallest standard deviation `normalize` divides by (0: none; OpenAI baselines' filter
     /// floors it at 0.1, i.e. sqrt(max(var, 1e-2))).
@@ -15,6 +19,7 @@ pub struct RunningMeanStd {
 }
 
 impl RunningMeanStd {
+    /// Mean 0 and variance 1 in each of `dim` dimensions, with a prior count of 1e-4 and no floor.
     pub fn new(dim: usize) -> Self {
         Self {
             mean: vec![0.0; dim],
@@ -33,6 +38,7 @@ impl RunningMeanStd {
         }
     }
 
+    /// The number of dimensions.
     pub fn dim(&self) -> usize {
         self.mean.len()
     }

@@ -13,42 +13,58 @@ use std::path::Path;
 /// An array's elements.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Data {
+    /// `float64` (`f8`).
     F64(Vec<f64>),
+    /// `float32` (`f4`).
     F32(Vec<f32>),
+    /// `int64` (`i8`; `uint32` is read into it).
     I64(Vec<i64>),
+    /// `int32` (`i4`; `int16`, `int8` and `uint16` are read into it).
     I32(Vec<i32>),
+    /// `uint8` (`u1`).
     U8(Vec<u8>),
+    /// `bool` (`b1`).
     Bool(Vec<bool>),
+    /// A scalar unicode string (`<U{n}`).
     Str(String),
 }
 
 /// A NumPy array: a shape and its elements in C order.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Array {
+    /// The dimensions (empty for a scalar).
     pub shape: Vec<usize>,
+    /// The elements, in C order.
     pub data: Data,
 }
 
 impl Array {
+    /// An array of `shape` holding `data` (not checked against each other).
     pub fn new(shape: Vec<usize>, data: Data) -> Self {
         Self { shape, data }
     }
+    /// A float64 array of `shape`.
     pub fn f64(shape: Vec<usize>, v: Vec<f64>) -> Self {
         Self::new(shape, Data::F64(v))
     }
+    /// A float32 array of `shape`.
     pub fn f32(shape: Vec<usize>, v: Vec<f32>) -> Self {
         Self::new(shape, Data::F32(v))
     }
+    /// A boolean array of `shape`.
     pub fn bool(shape: Vec<usize>, v: Vec<bool>) -> Self {
         Self::new(shape, Data::Bool(v))
     }
+    /// A scalar (shape `()`) int64.
     pub fn scalar_i64(v: i64) -> Self {
         Self::new(vec![], Data::I64(vec![v]))
     }
+    /// A scalar (shape `()`) string.
     pub fn string(s: &str) -> Self {
         Self::new(vec![], Data::Str(s.to_string()))
     }
 
+    /// numpy's name of the element type, e.g. `float64` (`str` for a string).
     pub fn dtype(&self) -> &'static str {
         match self.data {
             Data::F64(_) => "float64",
@@ -99,6 +115,7 @@ impl Array {
         })
     }
 
+    /// The string of a string array (`None` for any other dtype).
     pub fn as_str(&self) -> Option<&str> {
         match &self.data {
             Data::Str(s) => Some(s),
@@ -106,6 +123,7 @@ impl Array {
         }
     }
 
+    /// The number of elements (1 for a string).
     pub fn len(&self) -> usize {
         match &self.data {
             Data::F64(v) => v.len(),
@@ -118,6 +136,7 @@ impl Array {
         }
     }
 
+    /// Whether it has no elements.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -346,6 +365,7 @@ pub fn write_npz(path: &Path, arrays: &Arrays) -> Result<()> {
     result
 }
 
+/// Writes `arrays` as an `.npz` archive into `writer`, each a deflated `<name>.npy` member.
 pub fn write_npz_to<W: Write + Seek>(writer: W, arrays: &Arrays) -> Result<()> {
     let mut zip = zip::ZipWriter::new(writer);
     let options = zip::write::SimpleFileOptions::default()
@@ -375,6 +395,8 @@ pub fn read_npz_keys(path: &Path, wanted: impl Fn(&str) -> bool) -> Result<Array
         .with_context(|| format!("{} is not a readable .npz archive", path.display()))
 }
 
+/// Reads every array of an `.npz` archive from `reader`; every declared size is bounded by the
+/// reader's length and the [`ceiling`](crate::read_budget::ceiling) before it is read.
 pub fn read_npz_from<R: Read + Seek>(mut reader: R) -> Result<Arrays> {
     let len = reader.seek(std::io::SeekFrom::End(0))?;
     reader.rewind()?;

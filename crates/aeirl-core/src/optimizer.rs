@@ -17,7 +17,9 @@ use std::path::Path;
 /// One finished episode, as the environment scored it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EpisodeStat {
+    /// The episode's undiscounted environment return.
     pub ret: f64,
+    /// Its length in steps.
     pub len: usize,
 }
 
@@ -25,7 +27,9 @@ pub struct EpisodeStat {
 /// copy `e` at step `t`.
 #[derive(Clone, Debug, Default)]
 pub struct Rollout {
+    /// The copies stepped together (rows per step).
     pub num_envs: usize,
+    /// The steps each copy took (rows: `num_envs * steps`).
     pub steps: usize,
     /// The rows. Actions as the policy sampled them (before clipping to the bounds); each row's
     /// next observation is the following step's, or where the episode ended its last one (a
@@ -40,10 +44,12 @@ pub struct Rollout {
 }
 
 impl Rollout {
+    /// The number of rows.
     pub fn len(&self) -> usize {
         self.transitions.len()
     }
 
+    /// Whether it has no rows.
     pub fn is_empty(&self) -> bool {
         self.transitions.is_empty()
     }
@@ -74,13 +80,17 @@ impl Rollout {
 /// Named statistics of an update (`loss/value`, `kl`, ...), for logs and metrics files.
 pub type Stats = BTreeMap<String, f64>;
 
-/// How a learner wants its experience collected.
+/// How a learner wants its experience collected ([`Learner::schedule`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Schedule {
     /// A fresh rollout of (at least) `steps_per_update` env steps before each update (TRPO, PPO):
-    /// [`PolicyOptimizer::update`].
-    OnPolicy { steps_per_update: usize },
-    /// Minibatches of a replay buffer ([`PolicyOptimizer::update_batch`]), see [`OffPolicy`].
+    /// [`OnPolicyOptimizer::update`].
+    OnPolicy {
+        /// Env steps (all copies together) before each update; the trainer rounds them up to a
+        /// whole number of steps of every copy.
+        steps_per_update: usize,
+    },
+    /// Minibatches of a replay buffer ([`OffPolicyOptimizer::update_batch`]), see [`OffPolicy`].
     OffPolicy(OffPolicy),
 }
 
@@ -100,11 +110,11 @@ pub struct OffPolicy {
 }
 
 /// A learner: it owns its policy (and whatever else it learns: value functions, normalisers) and
-/// updates them from experience.
+/// updates them from experience. This is the part every learner shares; how it learns is one of two
+/// sub-traits, [`OnPolicyOptimizer`] (fresh rollouts) or [`OffPolicyOptimizer`] (replay
+/// minibatches), and a config builds a [`Learner`] that says which, so that a learner can only be
+/// driven by the schedule it was written for.
 pub trait PolicyOptimizer: Send {
-    /// The experience each update needs.
-    fn schedule(&self) -> Schedule;
-
     /// The discount factor of the return it maximises, if it has one.
     fn discount(&self) -> Option<f32> {
         None
@@ -112,20 +122,6 @@ pub trait PolicyOptimizer: Send {
 
     /// The policy it learns, to act with (sampling, evaluation, datasets).
     fn policy(&mut self) -> &mut dyn Policy;
-
-    /// An on-policy learner's update on a fresh `rollout` (whose `rewards` the trainer filled).
-    fn update(&mut self, _rollout: &Rollout) -> Result<Stats> {
-        anyhow::bail!(
-            "this learner is off-policy: it learns from replay minibatches (update_batch)"
-        )
-    }
-
-    /// An off-policy learner's gradient step on a replay minibatch, scored: each row's `rewards`
-    /// entry was computed just now (a learned reward relabels every minibatch with its latest
-    /// state); `terminated` rows have no next value, `truncated` ones do.
-    fn update_batch(&mut self, _batch: &Transitions) -> Result<Stats> {
-        anyhow::bail!("this learner is on-policy: it learns from fresh rollouts (update)")
-    }
 
     /// Writes the policy, value function, normaliser and optimiser state into `dir`.
     fn save(&self, dir: &Path) -> Result<()>;
@@ -179,6 +175,82 @@ pub enum CloningLoss {
     SampleMse,
 }
 
+/// A learner that updates on fresh rollouts of its current policy (TRPO, PPO).
+pub trait OnPolicyOptimizer: PolicyOptimizer {
+    /// Env steps (all copies together, at least) of the rollout each update takes.
+    fn steps_per_update(&self) -> usize;
+
+    /// The update on a fresh `rollout` (whose `rewards` the trainer filled).
+    fn update(&mut self, rollout: &Rollout) -> Result<Stats>;
+}
+
+/// A learner that updates on minibatches of a replay buffer (SAC and the like).
+pub trait OffPolicyOptimizer: PolicyOptimizer {
+    /// Its buffer, warm-up and update cadence.
+    fn schedule(&self) -> OffPolicy;
+
+    /// One gradient step on a replay minibatch, scored: each row's `rewards` entry was computed
+    /// just now (a learned reward relabels every minibatch with its latest state); `terminated`
+    /// rows have no next value, `truncated` ones do.
+    fn update_batch(&mut self, batch: &Transitions) -> Result<Stats>;
+}
+
+/// A built learner, of one of the two kinds. It dereferences to the shared [`PolicyOptimizer`]
+/// part (`learner.policy()`, `learner.save(dir)`).
+pub enum Learner {
+    /// Learns from fresh rollouts.
+    OnPolicy(Box<dyn OnPolicyOptimizer>),
+    /// Learns from replay minibatches.
+    OffPolicy(Box<dyn OffPolicyOptimizer>),
+}
+
+impl Learner {
+    /// An on-policy learner.
+    pub fn on_policy(learner: impl OnPolicyOptimizer + 'static) -> Self {
+        Self::OnPolicy(Box::new(learner))
+    }
+
+    /// An off-policy learner.
+    pub fn off_policy(learner: impl OffPolicyOptimizer + 'static) -> Self {
+        Self::OffPolicy(Box::new(learner))
+    }
+
+    /// The experience its updates need.
+    pub fn schedule(&self) -> Schedule {
+        match self {
+            Self::OnPolicy(l) => Schedule::OnPolicy {
+                steps_per_update: l.steps_per_update(),
+            },
+            Self::OffPolicy(l) => Schedule::OffPolicy(l.schedule()),
+        }
+    }
+
+    /// Whether it learns from a replay buffer.
+    pub fn is_off_policy(&self) -> bool {
+        matches!(self, Self::OffPolicy(_))
+    }
+}
+
+impl std::ops::Deref for Learner {
+    type Target = dyn PolicyOptimizer;
+
+    fn deref(&self) -> &Self::Target {
+        match self {
+            Self::OnPolicy(l) => l.as_ref(),
+            Self::OffPolicy(l) => l.as_ref(),
+        }
+    }
+}
+
+impl std::ops::DerefMut for Learner {
+    fn deref_mut(&mut self) -> &mut Self::Target {
+        match self {
+            Self::OnPolicy(l) => l.as_mut(),
+            Self::OffPolicy(l) => l.as_mut(),
+        }
+    }
+}
+
 /// A policy trained by supervised learning on (observation, action) pairs: behaviour cloning.
 pub trait CloningTarget {
     /// Sets the observation normaliser from the demonstrations (before the first step).
@@ -203,7 +275,7 @@ pub trait OptimizerConfig: Send + Sync + std::fmt::Debug {
     }
 
     /// Builds the optimiser (fresh networks) for a task.
-    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>>;
+    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Learner>;
 }
 
 impl crate::registry::PluginFamily for dyn OptimizerConfig {

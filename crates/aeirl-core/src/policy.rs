@@ -4,6 +4,8 @@
 use crate::env::BoxSpace;
 use rand::{Rng, SeedableRng};
 
+/// What acts: actions for batches of observations, and optionally their densities and exploration
+/// noise.
 pub trait Policy: Send {
     /// Actions for a batch of observations, (n, obs_dim) -> (n, act_dim), row-major: samples, or
     /// the distribution's mode when `deterministic`. Not clipped to the action bounds (whoever
@@ -45,6 +47,7 @@ pub struct RandomPolicy {
 }
 
 impl RandomPolicy {
+    /// Uniform in `space`'s bounds, its generator seeded with `seed`.
     pub fn new(space: &BoxSpace, seed: u64) -> Self {
         Self {
             low: space.low.iter().map(|&x| x as f32).collect(),

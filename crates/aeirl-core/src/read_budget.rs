@@ -40,6 +40,8 @@ impl ReadBudget {
         ))
     }
 
+    /// The budget of `file` (a name for the messages) of `file_bytes` bytes, with `ceiling` bytes on
+    /// one array.
     pub fn new(file: String, file_bytes: u64, ceiling: u64) -> Self {
         Self {
             file,

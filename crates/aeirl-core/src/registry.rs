@@ -18,8 +18,11 @@ pub trait PluginFamily {
 
 /// One registered plugin: its family, and how to make its default config.
 pub struct Registration {
+    /// The family's [`PluginFamily::NAME`].
     pub family: &'static str,
+    /// The family's [`PluginFamily::DESCRIPTION`].
     pub family_description: &'static str,
+    /// A few words on the plugin, for `aeirl plugins`.
     pub summary: &'static str,
     /// The default config, serialised with its `kind` tag.
     pub default_config: fn() -> Result<toml::Table, String>,

@@ -14,6 +14,7 @@ use crate::transition::Transitions;
 use anyhow::{Context, Result};
 use std::path::Path;
 
+/// A reward for imitation: scores rows and, if learned, updates from expert and policy batches.
 pub trait RewardModel: Send {
     /// The learner's reward of each row. For a learned model a function of the transition alone
     /// (Markov), so the trainer may ask again at any time (say, for rows of a replay buffer, after
@@ -113,9 +114,11 @@ pub trait Inspect {
 
 /// What a reward model is built from.
 pub struct RewardContext<'a> {
+    /// The task.
     pub spec: &'a EnvSpec,
     /// The (possibly noised) demonstrations.
     pub expert: &'a Dataset,
+    /// The run's seed, for the model's own randomness (its initialisation, say).
     pub seed: u64,
     /// The learner's discount factor, if it has one (for AIRL's potential shaping).
     pub discount: Option<f32>,
@@ -130,6 +133,7 @@ pub trait RewardConfig: Send + Sync + std::fmt::Debug {
         Ok(())
     }
 
+    /// Builds the model for `ctx`'s task and demonstrations.
     fn build(&self, ctx: &RewardContext) -> Result<Box<dyn RewardModel>>;
 }
 

@@ -19,6 +19,8 @@ impl Default for Walk {
 }
 
 impl Walk {
+    /// `Walk-v0`: x starts near 0 and moves by 0.1 times the action (in [-1, 1]); the reward is -|x|,
+    /// and there is no time limit.
     pub fn new() -> Self {
         Self {
             spec: EnvSpec {
@@ -63,6 +65,7 @@ pub struct Counter {
     end: f64,
 }
 
+/// [`Counter`]'s task: `Counter-v0`, one unbounded observation dimension, one action in [-1, 1].
 pub fn counter_spec() -> EnvSpec {
     EnvSpec {
         id: "Counter-v0".into(),
@@ -73,6 +76,7 @@ pub fn counter_spec() -> EnvSpec {
 }
 
 impl Counter {
+    /// A counter that terminates at its `end`-th step (reward 1 per step).
     pub fn new(end: usize) -> Self {
         Self {
             spec: counter_spec(),
@@ -105,7 +109,10 @@ impl Environment for Counter {
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WalkConfig {
+    /// The time limit the built walk gets ([`TimeLimit`]).
     pub max_episode_steps: usize,
+    /// For the config tests only: [`build`](EnvConfig::build) ignores it ([`Walk`] always moves
+    /// by 0.1 times the action).
     pub step_size: f64,
 }
 

@@ -7,7 +7,9 @@ use crate::dataset::Dataset;
 /// One transition, borrowed from a [`Transitions`] (or about to be pushed into one).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Transition<'a> {
+    /// The observation the action was taken at (obs_dim).
     pub observation: &'a [f32],
+    /// The action taken (act_dim).
     pub action: &'a [f32],
     /// The observation after the action: the next step's, or where the episode ended its last one
     /// (a termination's real terminal observation, a time-out's cut-off one).
@@ -31,7 +33,9 @@ pub struct Transition<'a> {
 /// `absorbing`, `demonstrations`) are either empty or have a value for every row.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Transitions {
+    /// Observation dimensions (the columns of `observations` and `next_observations`).
     pub obs_dim: usize,
+    /// Action dimensions (the columns of `actions`).
     pub act_dim: usize,
     /// (len, obs_dim).
     pub observations: Vec<f32>,
@@ -42,7 +46,10 @@ pub struct Transitions {
     /// The learner's reward of each row; empty when the rows are not scored (demonstrations: no
     /// learner sees the expert's environment reward).
     pub rewards: Vec<f32>,
+    /// Whether each row's episode ended in a terminal state (s' has no value); its length is the
+    /// row count.
     pub terminated: Vec<bool>,
+    /// Whether each row's episode was cut off without terminating (s' has a value).
     pub truncated: Vec<bool>,
     /// log pi(a | s) of each row, or empty.
     pub log_probs: Vec<f32>,
@@ -53,6 +60,7 @@ pub struct Transitions {
 }
 
 impl Transitions {
+    /// No rows, of these dimensions.
     pub fn new(obs_dim: usize, act_dim: usize) -> Self {
         Self {
             obs_dim,
@@ -75,22 +83,27 @@ impl Transitions {
         }
     }
 
+    /// The number of rows.
     pub fn len(&self) -> usize {
         self.terminated.len()
     }
 
+    /// Whether there are no rows.
     pub fn is_empty(&self) -> bool {
         self.terminated.is_empty()
     }
 
+    /// Row `row`'s observation (panics past the end).
     pub fn observation(&self, row: usize) -> &[f32] {
         &self.observations[row * self.obs_dim..(row + 1) * self.obs_dim]
     }
 
+    /// Row `row`'s action (panics past the end).
     pub fn action(&self, row: usize) -> &[f32] {
         &self.actions[row * self.act_dim..(row + 1) * self.act_dim]
     }
 
+    /// Row `row`'s next observation (panics past the end).
     pub fn next_observation(&self, row: usize) -> &[f32] {
         &self.next_observations[row * self.obs_dim..(row + 1) * self.obs_dim]
     }
@@ -100,22 +113,27 @@ impl Transitions {
         self.terminated[row] || self.truncated[row]
     }
 
+    /// Whether the rows are scored (`rewards` is filled).
     pub fn has_rewards(&self) -> bool {
         !self.rewards.is_empty()
     }
 
+    /// Whether `log_probs` is filled.
     pub fn has_log_probs(&self) -> bool {
         !self.log_probs.is_empty()
     }
 
+    /// Whether `absorbing` is filled.
     pub fn has_absorbing(&self) -> bool {
         !self.absorbing.is_empty()
     }
 
+    /// Whether `demonstrations` is filled.
     pub fn has_demonstrations(&self) -> bool {
         !self.demonstrations.is_empty()
     }
 
+    /// Row `i`, borrowed (panics past the end).
     pub fn row(&self, i: usize) -> Transition<'_> {
         Transition {
             observation: self.observation(i),

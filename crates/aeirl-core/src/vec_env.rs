@@ -22,8 +22,11 @@ const SPIN: Duration = Duration::from_micros(300);
 pub struct VecStep {
     /// The observation each copy will act on next: after an episode ends, that of the new episode.
     pub observations: Vec<Vec<f64>>,
+    /// Each copy's environment reward.
     pub rewards: Vec<f64>,
+    /// Whether each copy's episode reached a terminal state.
     pub terminated: Vec<bool>,
+    /// Whether each copy's episode was cut short (a time limit; it can coincide with `terminated`).
     pub truncated: Vec<bool>,
     /// For each copy whose episode just ended, that episode's last observation.
     pub final_observations: Vec<Option<Vec<f64>>>,
@@ -96,6 +99,7 @@ fn worker_loop(chunk: Arc<Chunk>) {
     }
 }
 
+/// N copies of one task stepped together, with auto-reset (see the module docs).
 pub struct VecEnv {
     spec: EnvSpec,
     /// Chunk 0 is stepped by the calling thread; chunk `k > 0` by `workers[k - 1]`.
@@ -162,14 +166,17 @@ impl VecEnv {
         Self::new(envs, threads)
     }
 
+    /// The number of copies.
     pub fn len(&self) -> usize {
         self.len
     }
 
+    /// Whether there are no copies (never: [`VecEnv::new`] refuses none).
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
 
+    /// The task every copy runs.
     pub fn spec(&self) -> &EnvSpec {
         &self.spec
     }

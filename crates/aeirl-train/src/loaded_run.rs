@@ -7,7 +7,7 @@ use crate::run_dir::{REWARD_DIR, RunDir, load_checkpoint};
 use crate::settings::RunConfig;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::reward::{RewardContext, RewardModel};
-use aeirl_core::{EnvSpec, Environment, PolicyOptimizer};
+use aeirl_core::{EnvSpec, Environment, Learner};
 use anyhow::{Context, Result, bail};
 use std::path::Path;
 
@@ -16,7 +16,7 @@ pub struct LoadedRun {
     pub config: RunConfig,
     pub spec: EnvSpec,
     pub env: Box<dyn Environment>,
-    pub learner: Box<dyn PolicyOptimizer>,
+    pub learner: Learner,
     pub reward: Box<dyn RewardModel>,
     pub expert: Dataset,
 }

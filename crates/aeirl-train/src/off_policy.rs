@@ -10,7 +10,7 @@
 use crate::reward_update::PolicySamples;
 use crate::run::{LoopState, Run};
 use aeirl_core::dataset::Dataset;
-use aeirl_core::{OffPolicy, RandomPolicy, Transitions};
+use aeirl_core::{Learner, OffPolicy, RandomPolicy, Transitions};
 use anyhow::{Context, Result};
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -86,7 +86,10 @@ impl Run {
                     relabelled.extend_from_slice(&rewards);
                     batch.rewards = self.for_learner(rewards)?;
                 }
-                let stats = self.learner.update_batch(&batch);
+                let Learner::OffPolicy(learner) = &mut self.learner else {
+                    unreachable!("the off-policy loop is chosen by the learner's kind")
+                };
+                let stats = learner.update_batch(&batch);
                 row.extend(self.guard.stats(it, "policy update", stats)?);
             }
             if !relabelled.is_empty() {

@@ -19,7 +19,7 @@ use aeirl_core::Transitions;
 use aeirl_core::dataset::{Dataset, mean_std};
 use aeirl_core::optimizer::Rollout;
 use aeirl_core::reward::RewardModel;
-use aeirl_core::{Environment, PolicyOptimizer, Schedule, Stats, VecEnv};
+use aeirl_core::{Environment, Learner, Schedule, Stats, VecEnv};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use std::collections::{BTreeMap, VecDeque};
@@ -31,7 +31,7 @@ pub(crate) struct Run {
     pub(crate) config: RunConfig,
     pub(crate) dir: RunDir,
     pub(crate) guard: Guard,
-    pub(crate) learner: Box<dyn PolicyOptimizer>,
+    pub(crate) learner: Learner,
     pub(crate) reward: Option<Box<dyn RewardModel>>,
     pub(crate) state: TrainerState,
     pub(crate) evals: CsvLog,
@@ -466,7 +466,10 @@ impl Run {
         }
         timing.relabel += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let stats = self.learner.update(&r);
+        let Learner::OnPolicy(learner) = &mut self.learner else {
+            unreachable!("the on-policy loop is chosen by the learner's kind")
+        };
+        let stats = learner.update(&r);
         timing.policy_update += t.elapsed().as_secs_f64();
         let stats = self.guard.stats(it, "policy update", stats)?;
         self.state.env_steps += r.len() as u64;

@@ -16,7 +16,7 @@
 use crate::checkpoint;
 use crate::config::ConfigSources;
 use crate::settings::RunConfig;
-use aeirl_core::PolicyOptimizer;
+use aeirl_core::Learner;
 use anyhow::{Context, Result, bail};
 use std::path::{Path, PathBuf};
 
@@ -190,17 +190,17 @@ impl RunDir {
 
 /// Loads the learner of a checkpoint folder (a run's `checkpoint/` or `best/`), with its run's
 /// config: everything, as a resume needs it.
-pub fn load_checkpoint(ckpt: &Path) -> Result<(RunConfig, Box<dyn PolicyOptimizer>)> {
+pub fn load_checkpoint(ckpt: &Path) -> Result<(RunConfig, Learner)> {
     load_learner(ckpt, false)
 }
 
 /// Loads the policy of a checkpoint folder or a policy snapshot (`snapshots/<steps>`), with its
 /// run's config: enough to act (evaluate, collect), not to resume.
-pub fn load_policy(ckpt: &Path) -> Result<(RunConfig, Box<dyn PolicyOptimizer>)> {
+pub fn load_policy(ckpt: &Path) -> Result<(RunConfig, Learner)> {
     load_learner(ckpt, true)
 }
 
-fn load_learner(ckpt: &Path, policy_only: bool) -> Result<(RunConfig, Box<dyn PolicyOptimizer>)> {
+fn load_learner(ckpt: &Path, policy_only: bool) -> Result<(RunConfig, Learner)> {
     let (found, _) = checkpoint::find(ckpt)?;
     // The run's config is beside a checkpoint, or one level up for a snapshot (`snapshots/<steps>`).
     let Some(config_file) = found

@@ -21,7 +21,7 @@ use crate::settings::RunConfig;
 use crate::tensorboard::EventFile;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::reward::{RewardContext, RewardModel};
-use aeirl_core::{EnvSpec, PolicyOptimizer, Schedule};
+use aeirl_core::{EnvSpec, Learner, Schedule};
 use anyhow::{Context, Result, bail, ensure};
 use std::path::{Path, PathBuf};
 
@@ -79,7 +79,7 @@ pub struct TrainOutcome {
 pub struct Trainer {
     config: RunConfig,
     options: TrainOptions,
-    learner: Box<dyn PolicyOptimizer>,
+    learner: Learner,
     reward: Option<Box<dyn RewardModel>>,
     demonstrations: Option<Dataset>,
 }
@@ -127,7 +127,7 @@ impl Trainer {
     pub fn new(
         config: RunConfig,
         options: TrainOptions,
-        learner: Box<dyn PolicyOptimizer>,
+        learner: Learner,
         reward: Option<Box<dyn RewardModel>>,
         demonstrations: Option<Dataset>,
     ) -> Self {

@@ -10,7 +10,7 @@
 use aeirl_core::Transitions;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::reward::RewardModel;
-use aeirl_core::{EnvConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
+use aeirl_core::{EnvConfig, Learner, OnPolicyOptimizer, Policy, PolicyOptimizer, Rollout, Stats};
 use aeirl_train::imitation::ImitationConfig;
 use aeirl_train::settings::RunConfig;
 use aeirl_train::{Objective, TrainOptions, Trainer};
@@ -33,14 +33,26 @@ struct Linear {
 const SIGMA: f64 = 0.3;
 
 impl PolicyOptimizer for Linear {
-    fn schedule(&self) -> Schedule {
-        Schedule::OnPolicy {
-            steps_per_update: 200,
-        }
-    }
     fn policy(&mut self) -> &mut dyn Policy {
         self
     }
+    fn save(&self, dir: &Path) -> Result<()> {
+        Ok(std::fs::write(
+            dir.join("linear.json"),
+            serde_json::to_string(self)?,
+        )?)
+    }
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        *self = serde_json::from_str(&std::fs::read_to_string(dir.join("linear.json"))?)?;
+        Ok(())
+    }
+}
+
+impl OnPolicyOptimizer for Linear {
+    fn steps_per_update(&self) -> usize {
+        200
+    }
+
     fn update(&mut self, r: &Rollout) -> Result<Stats> {
         let n = r.len() as f64;
         let baseline = r.rewards().iter().map(|&x| x as f64).sum::<f64>() / n;
@@ -59,16 +71,6 @@ impl PolicyOptimizer for Linear {
             *w += 0.5 * g;
         }
         Ok(Stats::from([("linear/bias".into(), self.w[1])]))
-    }
-    fn save(&self, dir: &Path) -> Result<()> {
-        Ok(std::fs::write(
-            dir.join("linear.json"),
-            serde_json::to_string(self)?,
-        )?)
-    }
-    fn load(&mut self, dir: &Path) -> Result<()> {
-        *self = serde_json::from_str(&std::fs::read_to_string(dir.join("linear.json"))?)?;
-        Ok(())
     }
 }
 
@@ -126,8 +128,8 @@ fn config(total_steps: u64) -> RunConfig {
     line_run(3, total_steps, 3, imitation)
 }
 
-fn learner() -> Box<Linear> {
-    Box::new(Linear {
+fn learner() -> Learner {
+    Learner::on_policy(Linear {
         w: [0.0, 0.0],
         rng: rand_pcg::Pcg64::seed_from_u64(1),
     })
@@ -157,7 +159,7 @@ fn a_training_on_the_environment_reward_learns_through_the_library_alone() {
     // The untrained policy stands still at x = 0: about -20 per episode; walking to x = 1 at full
     // speed and stopping there scores about -4.
     let mut env = LineConfig {}.build().unwrap();
-    let untrained = aeirl_train::episodes::evaluate(env.as_mut(), learner().as_mut(), 3, 0);
+    let untrained = aeirl_train::episodes::evaluate(env.as_mut(), learner().policy(), 3, 0);
     assert!(untrained.iter().all(|&r| r < -15.0), "{untrained:?}");
     assert!(*returns.last().unwrap() > -6.0, "{returns:?}");
     assert_eq!(outcome.state.env_steps, 20_000);

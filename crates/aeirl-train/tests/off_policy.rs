@@ -9,7 +9,7 @@
 use aeirl_core::Transitions;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::reward::RewardModel;
-use aeirl_core::{OffPolicy, Policy, PolicyOptimizer, Schedule, Stats};
+use aeirl_core::{Learner, OffPolicy, OffPolicyOptimizer, Policy, PolicyOptimizer, Stats};
 use aeirl_train::imitation::ImitationConfig;
 use aeirl_train::settings::RunConfig;
 use aeirl_train::{Objective, TrainOptions, Trainer};
@@ -59,17 +59,32 @@ impl Policy for QTable {
 }
 
 impl PolicyOptimizer for QTable {
-    fn schedule(&self) -> Schedule {
-        Schedule::OffPolicy(OffPolicy {
+    fn policy(&mut self) -> &mut dyn Policy {
+        self
+    }
+    fn save(&self, dir: &Path) -> Result<()> {
+        Ok(std::fs::write(
+            dir.join("q.json"),
+            serde_json::to_string(self)?,
+        )?)
+    }
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        let seen = self.seen.take();
+        *self = serde_json::from_str(&std::fs::read_to_string(dir.join("q.json"))?)?;
+        self.seen = seen;
+        Ok(())
+    }
+}
+
+impl OffPolicyOptimizer for QTable {
+    fn schedule(&self) -> OffPolicy {
+        OffPolicy {
             buffer_capacity: 20_000,
             warmup_steps: 1000,
             update_every: 20,
             gradient_steps: 5,
             batch_size: 64,
-        })
-    }
-    fn policy(&mut self) -> &mut dyn Policy {
-        self
+        }
     }
     fn update_batch(&mut self, batch: &Transitions) -> Result<Stats> {
         let rewards = &batch.rewards;
@@ -93,22 +108,10 @@ impl PolicyOptimizer for QTable {
         }
         Ok(Stats::from([("q/td_error".into(), td)]))
     }
-    fn save(&self, dir: &Path) -> Result<()> {
-        Ok(std::fs::write(
-            dir.join("q.json"),
-            serde_json::to_string(self)?,
-        )?)
-    }
-    fn load(&mut self, dir: &Path) -> Result<()> {
-        let seen = self.seen.take();
-        *self = serde_json::from_str(&std::fs::read_to_string(dir.join("q.json"))?)?;
-        self.seen = seen;
-        Ok(())
-    }
 }
 
-fn learner(seen: Option<Arc<Mutex<Vec<Vec<f32>>>>>) -> Box<QTable> {
-    Box::new(QTable {
+fn learner(seen: Option<Arc<Mutex<Vec<Vec<f32>>>>>) -> Learner {
+    Learner::off_policy(QTable {
         // Untrained, it prefers walking left.
         q: vec![[1e-3, 0.0, 0.0]; BINS],
         rng: rand_pcg::Pcg64::seed_from_u64(2),
@@ -171,7 +174,7 @@ fn an_off_policy_learner_learns_the_environment_reward_from_replay() {
     println!("evaluations {returns:?}");
     // The untrained table walks left at full speed: about -91.
     let mut env = aeirl_core::EnvConfig::build(&LineConfig {}).unwrap();
-    let untrained = aeirl_train::episodes::evaluate(env.as_mut(), learner(None).as_mut(), 2, 0);
+    let untrained = aeirl_train::episodes::evaluate(env.as_mut(), learner(None).policy(), 2, 0);
     assert!(untrained.iter().all(|&r| r < -30.0), "{untrained:?}");
     // Walking to x = 1 and staying there scores about -3.9.
     assert!(*returns.last().unwrap() > -5.0, "{returns:?}");

@@ -4,7 +4,9 @@
 
 use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
 use aeirl_core::check;
-use aeirl_core::{EnvSpec, OptimizerConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
+use aeirl_core::{
+    EnvSpec, Learner, OnPolicyOptimizer, OptimizerConfig, Policy, PolicyOptimizer, Rollout, Stats,
+};
 use aeirl_nn::burn::grad_clipping::GradientClippingConfig;
 use aeirl_nn::burn::optim::{GradientsParams, ModuleOptimizer};
 use aeirl_nn::{Tensor, matrix, vector};
@@ -108,8 +110,8 @@ impl OptimizerConfig for PpoConfig {
         self.network.validate()
     }
 
-    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
-        Ok(Box::new(self.ppo(spec, seed)?))
+    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Learner> {
+        Ok(Learner::on_policy(self.ppo(spec, seed)?))
     }
 }
 
@@ -126,12 +128,6 @@ pub struct Ppo {
 }
 
 impl PolicyOptimizer for Ppo {
-    fn schedule(&self) -> Schedule {
-        Schedule::OnPolicy {
-            steps_per_update: self.config.steps_per_update,
-        }
-    }
-
     fn discount(&self) -> Option<f32> {
         Some(self.config.gamma)
     }
@@ -142,6 +138,42 @@ impl PolicyOptimizer for Ppo {
 
     fn cloning(&mut self) -> Option<&mut dyn aeirl_core::CloningTarget> {
         Some(&mut self.ac)
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.ac.save(dir)?;
+        aeirl_nn::record::save_optimizer(&self.policy_opt, &dir.join("policy_adam.bpk"))
+    }
+
+    fn save_policy(&self, dir: &Path) -> Result<()> {
+        self.ac.save_policy(dir)
+    }
+
+    fn load_policy(&mut self, dir: &Path) -> Result<()> {
+        self.ac.load_policy(dir)
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        self.ac.load(dir)?;
+        let configured = std::mem::replace(&mut self.policy_opt, self.config.adam());
+        self.policy_opt =
+            aeirl_nn::record::load_optimizer(configured, &dir.join("policy_adam.bpk"))?;
+        self.ac.sync();
+        Ok(())
+    }
+
+    fn export_policy(&self) -> Option<aeirl_core::export::PolicyExport> {
+        Some(self.ac.export_policy())
+    }
+
+    fn weight_norms(&self) -> Stats {
+        self.ac.weight_norms()
+    }
+}
+
+impl OnPolicyOptimizer for Ppo {
+    fn steps_per_update(&self) -> usize {
+        self.config.steps_per_update
     }
 
     fn update(&mut self, r: &Rollout) -> Result<Stats> {
@@ -271,35 +303,5 @@ impl PolicyOptimizer for Ppo {
             self.ac.policy_inf.entropy().into_scalar::<f32>() as f64,
         );
         Ok(stats)
-    }
-
-    fn save(&self, dir: &Path) -> Result<()> {
-        self.ac.save(dir)?;
-        aeirl_nn::record::save_optimizer(&self.policy_opt, &dir.join("policy_adam.bpk"))
-    }
-
-    fn save_policy(&self, dir: &Path) -> Result<()> {
-        self.ac.save_policy(dir)
-    }
-
-    fn load_policy(&mut self, dir: &Path) -> Result<()> {
-        self.ac.load_policy(dir)
-    }
-
-    fn load(&mut self, dir: &Path) -> Result<()> {
-        self.ac.load(dir)?;
-        let configured = std::mem::replace(&mut self.policy_opt, self.config.adam());
-        self.policy_opt =
-            aeirl_nn::record::load_optimizer(configured, &dir.join("policy_adam.bpk"))?;
-        self.ac.sync();
-        Ok(())
-    }
-
-    fn export_policy(&self) -> Option<aeirl_core::export::PolicyExport> {
-        Some(self.ac.export_policy())
-    }
-
-    fn weight_norms(&self) -> Stats {
-        self.ac.weight_norms()
     }
 }

@@ -11,7 +11,9 @@
 use crate::actor_critic::{ActorCritic, NetworkConfig, explained_variance};
 use crate::cg::{conjugate_gradient, dot};
 use aeirl_core::check;
-use aeirl_core::{EnvSpec, OptimizerConfig, Policy, PolicyOptimizer, Rollout, Schedule, Stats};
+use aeirl_core::{
+    EnvSpec, Learner, OnPolicyOptimizer, OptimizerConfig, Policy, PolicyOptimizer, Rollout, Stats,
+};
 use aeirl_nn::gaussian::{log_prob, mean_kl};
 use aeirl_nn::params::{flat_grads, flat_params, norm, set_flat_params};
 use aeirl_nn::{Tensor, matrix, values, vector};
@@ -102,7 +104,7 @@ impl OptimizerConfig for TrpoConfig {
         self.network.validate()
     }
 
-    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
+    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Learner> {
         self.validate()?;
         let ac = ActorCritic::new(
             spec.observation_space.dim(),
@@ -110,7 +112,7 @@ impl OptimizerConfig for TrpoConfig {
             &self.network,
             seed,
         );
-        Ok(Box::new(Trpo {
+        Ok(Learner::on_policy(Trpo {
             config: self.clone(),
             ac,
         }))
@@ -382,12 +384,6 @@ impl Trpo {
 }
 
 impl PolicyOptimizer for Trpo {
-    fn schedule(&self) -> Schedule {
-        Schedule::OnPolicy {
-            steps_per_update: self.config.steps_per_update,
-        }
-    }
-
     fn discount(&self) -> Option<f32> {
         Some(self.config.gamma)
     }
@@ -398,6 +394,36 @@ impl PolicyOptimizer for Trpo {
 
     fn cloning(&mut self) -> Option<&mut dyn aeirl_core::CloningTarget> {
         Some(&mut self.ac)
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.ac.save(dir)
+    }
+
+    fn save_policy(&self, dir: &Path) -> Result<()> {
+        self.ac.save_policy(dir)
+    }
+
+    fn load_policy(&mut self, dir: &Path) -> Result<()> {
+        self.ac.load_policy(dir)
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        self.ac.load(dir)
+    }
+
+    fn export_policy(&self) -> Option<aeirl_core::export::PolicyExport> {
+        Some(self.ac.export_policy())
+    }
+
+    fn weight_norms(&self) -> Stats {
+        self.ac.weight_norms()
+    }
+}
+
+impl OnPolicyOptimizer for Trpo {
+    fn steps_per_update(&self) -> usize {
+        self.config.steps_per_update
     }
 
     fn update(&mut self, r: &Rollout) -> Result<Stats> {
@@ -439,29 +465,5 @@ impl PolicyOptimizer for Trpo {
             explained_variance(&values_before, &returns),
         );
         Ok(stats)
-    }
-
-    fn save(&self, dir: &Path) -> Result<()> {
-        self.ac.save(dir)
-    }
-
-    fn save_policy(&self, dir: &Path) -> Result<()> {
-        self.ac.save_policy(dir)
-    }
-
-    fn load_policy(&mut self, dir: &Path) -> Result<()> {
-        self.ac.load_policy(dir)
-    }
-
-    fn load(&mut self, dir: &Path) -> Result<()> {
-        self.ac.load(dir)
-    }
-
-    fn export_policy(&self) -> Option<aeirl_core::export::PolicyExport> {
-        Some(self.ac.export_policy())
-    }
-
-    fn weight_norms(&self) -> Stats {
-        self.ac.weight_norms()
     }
 }

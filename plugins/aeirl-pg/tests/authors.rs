@@ -5,7 +5,7 @@
 //! cloning left sigma.
 
 use aeirl_core::optimizer::CloningLoss;
-use aeirl_core::{CloningTarget, EnvConfig, EnvSpec, PolicyOptimizer, VecEnv};
+use aeirl_core::{CloningTarget, EnvConfig, EnvSpec, OnPolicyOptimizer, VecEnv};
 use aeirl_nn::params::{flat_params, set_flat_params};
 use aeirl_nn::{Init, values};
 use aeirl_pg::actor_critic::{ActorCritic, NetworkConfig};
@@ -33,7 +33,7 @@ fn state(ac: &ActorCritic) -> (Vec<f32>, Vec<f32>) {
 }
 
 /// Runs `updates` updates of `opt` on fresh pendulum rollouts of 512 steps.
-fn train(opt: &mut dyn PolicyOptimizer, updates: usize) {
+fn train(opt: &mut dyn OnPolicyOptimizer, updates: usize) {
     let env = pendulum();
     let mut sampler = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 3);
     for _ in 0..updates {

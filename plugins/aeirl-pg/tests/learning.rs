@@ -1,7 +1,7 @@
 //! TRPO and PPO each lift InvertedPendulum-v5 from random (about 5) to at least 900 mean return
 //! (mode action, 10 episodes) within 100k env steps; checkpoints round-trip bit for bit.
 
-use aeirl_core::{EnvConfig, OptimizerConfig, PolicyOptimizer, VecEnv};
+use aeirl_core::{EnvConfig, Learner, OnPolicyOptimizer, OptimizerConfig, VecEnv};
 use aeirl_train::episodes::evaluate;
 use aeirl_train::sampler::Sampler;
 
@@ -21,15 +21,15 @@ fn train(config: &dyn OptimizerConfig, budget: u64, target: f64) -> (u64, Vec<f6
     let env = pendulum();
     let mut eval_env = env.build().unwrap();
     let spec = eval_env.spec().clone();
-    let mut opt = config.build(&spec, 0).unwrap();
+    let Learner::OnPolicy(mut opt) = config.build(&spec, 0).unwrap() else {
+        panic!("TRPO and PPO are on-policy");
+    };
     let before = evaluate(eval_env.as_mut(), opt.policy(), 10, 10_000);
     let mut evals = vec![before.iter().sum::<f64>() / 10.0];
     let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
     let mut sampler = Sampler::new(venv, 0);
     while sampler.total_steps < budget {
-        let aeirl_core::Schedule::OnPolicy { steps_per_update } = opt.schedule() else {
-            panic!("TRPO and PPO are on-policy");
-        };
+        let steps_per_update = opt.steps_per_update();
         let rollout = sampler
             .collect(opt.policy(), steps_per_update)
             .with_env_rewards();
@@ -72,7 +72,11 @@ fn round_trip(kind: &str) {
     let env = pendulum();
     let spec = env.build().unwrap().spec().clone();
     let config = optimizer(serde_json::json!({"kind": kind, "steps_per_update": 256}));
-    let mut a = config.build(&spec, 1).unwrap();
+    let on_policy = |learner| match learner {
+        Learner::OnPolicy(learner) => learner,
+        Learner::OffPolicy(_) => panic!("{kind} is on-policy"),
+    };
+    let mut a = on_policy(config.build(&spec, 1).unwrap());
     // Change every state a checkpoint holds: one update.
     let venv = VecEnv::from_fn(1, 1, || env.build()).unwrap();
     let mut sampler = Sampler::new(venv, 0);
@@ -80,10 +84,10 @@ fn round_trip(kind: &str) {
     a.update(&rollout).unwrap();
     let dir = tempfile::tempdir().unwrap();
     a.save(dir.path()).unwrap();
-    let mut b = config.build(&spec, 99).unwrap();
+    let mut b = on_policy(config.build(&spec, 99).unwrap());
     b.load(dir.path()).unwrap();
     let obs: Vec<f32> = (0..4 * 5).map(|i| (i as f32 * 0.3).sin()).collect();
-    let act = |p: &mut Box<dyn PolicyOptimizer>, det: bool| {
+    let act = |p: &mut Box<dyn OnPolicyOptimizer>, det: bool| {
         let mut out = vec![0.0f32; 5];
         p.policy().act(&obs, det, &mut out);
         out

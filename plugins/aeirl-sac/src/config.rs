@@ -1,7 +1,7 @@
 //! SAC's settings, as the `[optimizer]` section reads them (`kind = "sac"`).
 
 use aeirl_core::check;
-use aeirl_core::{EnvSpec, OffPolicy, OptimizerConfig, PolicyOptimizer};
+use aeirl_core::{EnvSpec, Learner, OffPolicy, OptimizerConfig};
 use aeirl_nn::Backend;
 use anyhow::Result;
 use serde::{Deserialize, Serialize};
@@ -146,8 +146,8 @@ impl OptimizerConfig for SacConfig {
         Ok(())
     }
 
-    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Box<dyn PolicyOptimizer>> {
-        Ok(Box::new(self.sac(spec, seed)?))
+    fn build(&self, spec: &EnvSpec, seed: u64) -> Result<Learner> {
+        Ok(Learner::off_policy(self.sac(spec, seed)?))
     }
 }
 

@@ -18,7 +18,9 @@
 use crate::config::{EntropyCoef, SacConfig};
 use crate::networks::{Actor, Critics};
 use crate::squashed;
-use aeirl_core::{EnvSpec, Policy, PolicyOptimizer, Schedule, Stats, Transitions};
+use aeirl_core::{
+    EnvSpec, OffPolicy, OffPolicyOptimizer, Policy, PolicyOptimizer, Stats, Transitions,
+};
 use aeirl_nn::adam::FlatAdam;
 use aeirl_nn::burn;
 use aeirl_nn::burn::module::{Module, Param};
@@ -930,10 +932,6 @@ impl Policy for Sac {
 }
 
 impl PolicyOptimizer for Sac {
-    fn schedule(&self) -> Schedule {
-        Schedule::OffPolicy(self.config.schedule())
-    }
-
     /// The squashed Gaussian's mode as plain arrays, in the layout of the Gaussian policies' export
     /// (format `aeirl-squashed-mlp/1`): an identity normaliser (`obs_mean` 0, `obs_scale` 1; SAC
     /// normalises nothing), the mean network `mean.{i}.weight` (in, out) and `mean.{i}.bias` with
@@ -1004,10 +1002,6 @@ impl PolicyOptimizer for Sac {
         self
     }
 
-    fn update_batch(&mut self, batch: &Transitions) -> Result<Stats> {
-        self.gradient_step(batch)
-    }
-
     fn save(&self, dir: &Path) -> Result<()> {
         let dev = &self.device;
         aeirl_nn::record::save(&self.actor_module(), &dir.join("sac_actor.bpk"))?;
@@ -1053,5 +1047,15 @@ impl PolicyOptimizer for Sac {
         s.insert("weights/policy".into(), norm(&self.actor));
         s.insert("weights/critics".into(), norm(&self.critics));
         s
+    }
+}
+
+impl OffPolicyOptimizer for Sac {
+    fn schedule(&self) -> OffPolicy {
+        self.config.schedule()
+    }
+
+    fn update_batch(&mut self, batch: &Transitions) -> Result<Stats> {
+        self.gradient_step(batch)
     }
 }

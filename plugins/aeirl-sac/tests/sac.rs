@@ -3,7 +3,9 @@
 //! autodiff of those losses, the temperature moving towards its target entropy, and a checkpoint
 //! that resumes into the identical next update.
 
-use aeirl_core::{BoxSpace, EnvSpec, Policy, PolicyOptimizer, Transition, Transitions};
+use aeirl_core::{
+    BoxSpace, EnvSpec, OffPolicyOptimizer, Policy, PolicyOptimizer, Transition, Transitions,
+};
 use aeirl_nn::burn::module::Module;
 use aeirl_nn::params::{flat_grads, flat_params, set_flat_params};
 use aeirl_nn::{Device, Tensor, matrix, values, vector};
