@@ -3,6 +3,9 @@
 //! line that names the file, and every file or dataset they were replacing is left as it was;
 //! without the limit, the same command then succeeds (a run resumes from its intact checkpoint).
 
+// Unsafe code here: a full disk is simulated with setrlimit (a libc call).
+#![allow(unsafe_code)]
+
 mod common;
 use common::{aeirl, config_dir};
 use std::os::unix::process::CommandExt;

@@ -4,6 +4,9 @@
 //! file under 1 MB. Every file it calls valid is then accepted by what consumes datasets: the
 //! learners' transitions and the Minari writer, which reads back the same data.
 
+// Unsafe code here: the memory use is read with getrusage (a libc call).
+#![allow(unsafe_code)]
+
 mod common;
 #[path = "hostile/corpus.rs"]
 mod corpus;

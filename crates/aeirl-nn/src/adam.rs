@@ -8,6 +8,9 @@
 //! results are the same bits and its state is burn's `AdamState`: checkpoints written with either
 //! load into the other. Tensors that are not f32 go through burn's `Adam`.
 
+// Unsafe code here: the AVX-512 and AVX2 loops are `#[target_feature]` functions, called after the CPU check.
+#![allow(unsafe_code)]
+
 use burn::optim::{
     Adam, AdamConfig, AdamState, AdaptiveMomentumState, LearningRate, ModuleOptimizer, Optimizer,
 };

@@ -7,6 +7,9 @@
 //! of a burn network is a valid buffer, and
 //! [`params::set_flat_params`](crate::params::set_flat_params) turns one back into a network.
 
+// Unsafe code here: gemm's matrix product takes raw pointers and strides.
+#![allow(unsafe_code)]
+
 /// The widths of a ReLU MLP's layers, input first, output last (ReLU after every layer but the
 /// last, which is linear).
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -14,6 +14,9 @@
 //! |x| < 0.4 by the odd Taylor series to x^13, beyond by 1 - 2 / (e^{2|x|} + 1) with e^y from
 //! Cody-Waite range reduction and a degree-7 polynomial; +-1 from |x| = 9.02 on; NaN stays NaN.
 
+// Unsafe code here: the AVX2 loop is a `#[target_feature]` function, called after the CPU check.
+#![allow(unsafe_code)]
+
 use burn::tensor::{DType, Tensor, TensorData};
 
 /// Below this |x| the Taylor series is used; above, the exponential form (whose cancellation

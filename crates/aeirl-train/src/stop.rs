@@ -3,6 +3,9 @@
 //! save a resumable checkpoint and end with [`Stopped`], so that `--resume` loses nothing. A second
 //! signal ends the process at once (the default action).
 
+// Unsafe code here: installing the SIGTERM/SIGINT handler is a libc call.
+#![allow(unsafe_code)]
+
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicI32, Ordering};
 

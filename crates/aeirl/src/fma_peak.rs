@@ -4,6 +4,9 @@
 //! traffic, the best of a few repeats. On a core with two FMA pipes that is 2 x lanes x 2 FLOP a
 //! cycle; a matmul cannot pass it.
 
+// Unsafe code here: the FMA loops are `#[target_feature]` functions, called after the CPU check.
+#![allow(unsafe_code)]
+
 use std::time::Instant;
 
 /// One vector width's measured peak.

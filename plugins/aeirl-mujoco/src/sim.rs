@@ -1,6 +1,9 @@
 //! The machinery every task shares (Gymnasium's `MujocoEnv`): model loading, frame skip, reset noise,
 //! state access. A task supplies its observation, reward and termination through [`Task`].
 
+// Unsafe code here: MuJoCo's log handler is set through its C API.
+#![allow(unsafe_code)]
+
 use aeirl_core::{BoxSpace, EnvSpec, Environment, SimState, Step};
 use anyhow::{Context, Result, ensure};
 use mujoco_rs::prelude::*;

@@ -1,5 +1,8 @@
 //! The loader's tests, over a small config folder of the `Walk-v0` test task.
 
+// Unsafe code here: the environment-variable layer is tested by setting variables (unsafe in edition 2024).
+#![allow(unsafe_code)]
+
 use super::*;
 use crate::config::{tidy_floats, to_toml};
 use crate::settings::{RunConfig, VecEnvConfig};

@@ -1,6 +1,9 @@
 //! Running a sweep on this machine: each run's folder prepared, its worker process started, at most
 //! `--jobs` at once, finished runs summarised.
 
+// Unsafe code here: a worker process group and its signals are libc calls.
+#![allow(unsafe_code)]
+
 use super::{RunSpec, SUMMARY_FILES, Summaries};
 use crate::provenance::{self, RunRecord, SeedRole};
 use anyhow::{Context, Result, bail};
