@@ -86,3 +86,43 @@ fn every_example_runs_with_overrides() {
         );
     }
 }
+
+#[test]
+fn the_library_example_trains_through_the_builder() {
+    let dir = tempfile::tempdir().unwrap();
+    let config_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let out = Command::new(example("library"))
+        .current_dir(dir.path())
+        .env("AEIRL_CONFIG_DIR", &config_dir)
+        .args([
+            "inverted_pendulum",
+            "train.total_steps=6144",
+            "train.eval_every=3072",
+            "train.eval_episodes=1",
+        ])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}\n{stdout}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The evaluation before the first update, then one every 3072 env steps.
+    let evaluations: Vec<&str> = stdout
+        .lines()
+        .filter(|l| l.contains("env steps: ground-truth return"))
+        .collect();
+    assert!(evaluations.len() >= 3, "{stdout}");
+    assert!(evaluations[0].starts_with("0 env steps"), "{stdout}");
+    let run = dir.path().join("runs/examples/library");
+    for file in ["config.toml", "eval.csv", "metrics.csv", "checkpoint"] {
+        assert!(run.join(file).exists(), "{file} in the run folder");
+    }
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(config.contains("InvertedPendulum-v5"), "{config}");
+    assert!(
+        config.contains("autoencoder"),
+        "AEIRL's score network: {config}"
+    );
+}

@@ -1,12 +1,23 @@
-//! aeirl's training library: the loop every training program shares (imitation from demonstrations,
-//! or reinforcement learning on the environment's reward), behaviour cloning, checkpoints, metrics
-//! files and the run-folder layout. It knows no command line and no plugin: parts come built from a
-//! [`RunConfig`]'s plugin sections ([`Trainer::from_config`]) or from
-//! the caller ([`Trainer::new`]).
+//! aeirl's training library: what a run is (its settings and the layered config loader), the loop
+//! every training program shares (imitation from demonstrations, or reinforcement learning on the
+//! environment's reward), behaviour cloning, checkpoints, metrics files and the run-folder layout. It
+//! knows no command line and no plugin: parts come built from a [`RunConfig`]'s plugin sections, or
+//! from the caller ([`Trainer::learner`], [`Trainer::teacher`]).
 //!
-//! ```ignore
-//! let outcome = Trainer::from_config(config, TrainOptions::new("runs/hopper", Objective::Imitation))?.run()?;
+//! ```no_run
+//! use aeirl_train::config::{ConfigSources, Layers};
+//! use aeirl_train::Trainer;
+//!
+//! # fn main() -> anyhow::Result<()> {
+//! // The program links the plugins the config names (`aeirl::link_plugins()` for the built-in ones).
+//! let mut sources = ConfigSources::in_dir("configs");
+//! sources.task = Some("hopper".into());
+//! sources.algo = Some("aeirl".into());
+//! let config = Layers::load(&sources)?.run_config()?;
+//! let outcome = Trainer::new(config, "runs/hopper").imitate("configs").run()?;
 //! println!("final return {:?}", outcome.evaluations.last());
+//! # Ok(())
+//! # }
 //! ```
 
 pub mod absorbing;
@@ -42,4 +53,4 @@ pub use collect::{collect_dataset, ensure_demonstrations};
 pub use loaded_run::{LoadedRun, load_run};
 pub use run_dir::{RunDir, load_checkpoint, load_policy};
 pub use settings::{RunConfig, StepUnit, TrainConfig, VecEnvConfig};
-pub use trainer::{Objective, TrainOptions, TrainOutcome, Trainer, run_name};
+pub use trainer::{Objective, Teacher, TrainOutcome, Trainer, demonstrations, run_name};

@@ -25,134 +25,212 @@ use aeirl_core::{EnvSpec, Learner, Schedule};
 use anyhow::{Context, Result, bail, ensure};
 use std::path::{Path, PathBuf};
 
-/// What the policy learns from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Objective {
-    /// The environment's reward (experts).
+/// What the policy learns from: the one choice of a training's mode.
+pub enum Teacher {
+    /// The environment's reward (experts, reinforcement learning).
     Environment,
-    /// Demonstrations, as `[imitation]` and `[reward]` say.
-    Imitation,
+    /// A reward model learned from demonstrations (Algorithm 1 of the paper; with
+    /// `imitation.bc.warm_start`, behaviour cloning of the demonstrations first).
+    RewardModel {
+        /// The demonstrations, as the learner sees the task (noise added, absorbing states wrapped).
+        demonstrations: Dataset,
+        /// The reward model, built for the task.
+        model: Box<dyn RewardModel>,
+    },
+    /// Behaviour cloning of demonstrations (`imitation.bc`).
+    Cloning {
+        /// The demonstrations, as the learner sees the task.
+        demonstrations: Dataset,
+    },
 }
 
-/// Where and how a training runs.
-#[derive(Clone, Debug)]
-pub struct TrainOptions {
-    /// The run folder (created if missing).
-    pub run_dir: PathBuf,
-    /// Continue the run in the folder from its checkpoint (else the folder must hold none).
-    pub resume: bool,
-    pub objective: Objective,
-    /// Start over: delete what an earlier run left in the folder (saved states, logs) first.
-    pub fresh: bool,
-    /// Resume an off-policy run whose checkpoint holds no replay buffer with an empty one (else
-    /// such a resume is refused, naming what is missing).
-    pub empty_replay: bool,
-    /// Where `imitation.dataset`'s relative paths are resolved: the config folder, whose parent is
-    /// the project folder (see [`crate::imitation::resolve`]).
-    pub config_dir: PathBuf,
-}
+impl Teacher {
+    /// The teacher `[imitation]` and `[reward]` describe: the demonstrations made if missing,
+    /// loaded, checked and given their noise ([`demonstrations`]); `imitation.mode = "bc"` clones
+    /// them, else the `[reward]` model is built for the task (with `learner`'s discount).
+    /// `config_dir` resolves the dataset's relative path.
+    pub fn from_config(config: &RunConfig, learner: &Learner, config_dir: &Path) -> Result<Self> {
+        config.validate_imitation()?;
+        let (_, spec) = config.specs()?;
+        let demonstrations = demonstrations(config, config_dir)?;
+        Ok(match (&config.imitation.mode, &config.reward) {
+            (Mode::Bc, _) => Teacher::Cloning { demonstrations },
+            (Mode::Reward, Some(reward)) => {
+                let model = reward.build(&RewardContext {
+                    spec: &spec,
+                    expert: &demonstrations,
+                    seed: config.seed,
+                    discount: learner.discount(),
+                })?;
+                Teacher::RewardModel {
+                    demonstrations,
+                    model,
+                }
+            }
+            (Mode::Reward, None) => unreachable!("validate_imitation asks for a [reward] section"),
+        })
+    }
 
-impl TrainOptions {
-    /// A fresh run in `run_dir`, relative dataset paths resolved against `./configs` (the project
-    /// folder is the working directory; set `config_dir` otherwise).
-    pub fn new(run_dir: impl Into<PathBuf>, objective: Objective) -> Self {
-        Self {
-            run_dir: run_dir.into(),
-            resume: false,
-            objective,
-            fresh: false,
-            empty_replay: false,
-            config_dir: PathBuf::from("configs"),
+    /// The demonstrations it teaches from, if any.
+    pub fn demonstrations(&self) -> Option<&Dataset> {
+        match self {
+            Teacher::Environment => None,
+            Teacher::RewardModel { demonstrations, .. } | Teacher::Cloning { demonstrations } => {
+                Some(demonstrations)
+            }
         }
     }
 }
 
+/// The demonstrations of `config`'s `[imitation]` as the learner sees the task: collected first
+/// if the recipe says how and the file is missing, loaded and checked against the task, noise
+/// added (`imitation.noise`), absorbing states wrapped (`imitation.absorbing`). `config_dir`
+/// resolves a relative dataset path.
+pub fn demonstrations(config: &RunConfig, config_dir: &Path) -> Result<Dataset> {
+    crate::collect::ensure_demonstrations(config, config_dir)?;
+    let (task, _) = config.specs()?;
+    config
+        .imitation
+        .demonstrations(&task, config_dir, config.seed)
+}
+
+/// What the command line asks a training for (and names its run folder by, [`run_name`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Objective {
+    /// The environment's reward (experts): [`Teacher::Environment`].
+    Environment,
+    /// Demonstrations, as `[imitation]` and `[reward]` say: [`Teacher::from_config`].
+    Imitation,
+}
+
 /// The outcome of a training run.
 pub struct TrainOutcome {
+    /// The run folder.
     pub run_dir: PathBuf,
+    /// The trainer's state at the end (steps, iterations, wall-clock, best return).
     pub state: TrainerState,
     /// (env steps, mean evaluation return) of each evaluation, in order.
     pub evaluations: Vec<(u64, f64)>,
 }
 
-/// A training, ready to run: a config and its built parts.
+/// The teacher a [`Trainer`] will use.
+enum TeacherChoice {
+    Given(Box<Teacher>),
+    /// [`Teacher::from_config`], with the config folder that resolves the dataset's path.
+    FromConfig(PathBuf),
+}
+
+/// A training, ready to run: a config and its parts, each built from the config's plugin sections
+/// unless the caller gives its own.
+///
+/// ```ignore
+/// let outcome = Trainer::new(config, "runs/hopper")
+///     .learner(learner)                                   // optional: else built from [optimizer]
+///     .teacher(Teacher::RewardModel { demonstrations, model })  // optional: else the environment's reward
+///     .resume(true)
+///     .run()?;
+/// ```
 pub struct Trainer {
     config: RunConfig,
-    options: TrainOptions,
-    learner: Learner,
-    reward: Option<Box<dyn RewardModel>>,
-    demonstrations: Option<Dataset>,
+    run_dir: PathBuf,
+    resume: bool,
+    fresh: bool,
+    empty_replay: bool,
+    learner: Option<Learner>,
+    teacher: TeacherChoice,
 }
 
 impl Trainer {
-    /// Builds every part from the config's plugin sections: the learner from `[optimizer]`, for
-    /// imitation the demonstrations from `[imitation]` and the reward model from `[reward]`.
-    pub fn from_config(config: RunConfig, options: TrainOptions) -> Result<Self> {
-        match options.objective {
-            Objective::Imitation => config.validate_imitation()?,
-            Objective::Environment => config.validate()?,
-        }
-        let Some(opt_config) = &config.optimizer else {
-            bail!("no [optimizer] section: set one, e.g. --set optimizer.kind=trpo");
-        };
-        let (task, spec) = config.specs()?;
-        let learner = opt_config.build(&spec, config.seed)?;
-        let (demonstrations, reward) = match options.objective {
-            Objective::Environment => (None, None),
-            Objective::Imitation => {
-                crate::collect::ensure_demonstrations(&config, &options.config_dir)?;
-                let data =
-                    config
-                        .imitation
-                        .demonstrations(&task, &options.config_dir, config.seed)?;
-                let reward = match (&config.imitation.mode, &config.reward) {
-                    (Mode::Reward, Some(r)) => Some(r.build(&RewardContext {
-                        spec: &spec,
-                        expert: &data,
-                        seed: config.seed,
-                        discount: learner.discount(),
-                    })?),
-                    _ => None,
-                };
-                (Some(data), reward)
-            }
-        };
-        Ok(Self::new(config, options, learner, reward, demonstrations))
-    }
-
-    /// A training of parts built by the caller (a learner or reward model of its own, say). The
-    /// config gives the task (`env`), the schedule (`train`, `imitation`, `vec_env`) and the seed; its
-    /// plugin sections (`optimizer`, `reward`) are only recorded in the run's `config.toml`.
-    /// Imitation needs `demonstrations`; without a reward model it is behaviour cloning.
-    pub fn new(
-        config: RunConfig,
-        options: TrainOptions,
-        learner: Learner,
-        reward: Option<Box<dyn RewardModel>>,
-        demonstrations: Option<Dataset>,
-    ) -> Self {
+    /// A training of `config` into the run folder `run_dir` (created if missing): on the
+    /// environment's reward, with the learner of `[optimizer]`, unless told otherwise. The config
+    /// gives the task (`env`), the schedule (`train`, `imitation`, `vec_env`) and the seed; plugin
+    /// sections whose parts the caller gives are only recorded in the run's `config.toml`.
+    pub fn new(config: RunConfig, run_dir: impl Into<PathBuf>) -> Self {
         Self {
             config,
-            options,
-            learner,
-            reward,
-            demonstrations,
+            run_dir: run_dir.into(),
+            resume: false,
+            fresh: false,
+            empty_replay: false,
+            learner: None,
+            teacher: TeacherChoice::Given(Box::new(Teacher::Environment)),
         }
+    }
+
+    /// The learner to train (else the one `[optimizer]` builds).
+    pub fn learner(mut self, learner: Learner) -> Self {
+        self.learner = Some(learner);
+        self
+    }
+
+    /// What the policy learns from (else the environment's reward).
+    pub fn teacher(mut self, teacher: Teacher) -> Self {
+        self.teacher = TeacherChoice::Given(Box::new(teacher));
+        self
+    }
+
+    /// Imitation as `[imitation]` and `[reward]` say ([`Teacher::from_config`]), the dataset's
+    /// relative path resolved against `config_dir` (the config folder, whose parent is the project
+    /// folder; see [`crate::imitation::resolve`]).
+    pub fn imitate(mut self, config_dir: impl Into<PathBuf>) -> Self {
+        self.teacher = TeacherChoice::FromConfig(config_dir.into());
+        self
+    }
+
+    /// Continue the run in the folder from its checkpoint (else the folder must hold none).
+    pub fn resume(mut self, resume: bool) -> Self {
+        self.resume = resume;
+        self
+    }
+
+    /// Start over: delete what an earlier run left in the folder (saved states, logs) first.
+    pub fn fresh(mut self, fresh: bool) -> Self {
+        self.fresh = fresh;
+        self
+    }
+
+    /// Resume an off-policy run whose checkpoint holds no replay buffer with an empty one (else
+    /// such a resume is refused, naming what is missing).
+    pub fn empty_replay(mut self, empty_replay: bool) -> Self {
+        self.empty_replay = empty_replay;
+        self
     }
 
     /// Trains to `train.total_steps` (resuming if the options say so) and returns the outcome.
     pub fn run(self) -> Result<TrainOutcome> {
         let Trainer {
             config,
-            options,
-            mut learner,
-            mut reward,
-            demonstrations,
+            run_dir,
+            resume,
+            fresh,
+            empty_replay,
+            learner,
+            teacher,
         } = self;
+        let mut learner = match learner {
+            Some(learner) => learner,
+            None => {
+                config.validate()?;
+                let Some(opt_config) = &config.optimizer else {
+                    bail!("no [optimizer] section: set one, e.g. --set optimizer.kind=trpo");
+                };
+                let (_, spec) = config.specs()?;
+                opt_config.build(&spec, config.seed)?
+            }
+        };
+        let mut teacher = match teacher {
+            TeacherChoice::Given(teacher) => *teacher,
+            TeacherChoice::FromConfig(config_dir) => {
+                Teacher::from_config(&config, &learner, &config_dir)?
+            }
+        };
+        let options = RunOptions {
+            run_dir,
+            resume,
+            fresh,
+            empty_replay,
+        };
         let schedule = learner.schedule();
-        if options.objective == Objective::Imitation && demonstrations.is_none() {
-            bail!("an imitation run needs demonstrations");
-        }
         if config.imitation.absorbing && !matches!(schedule, Schedule::OffPolicy(_)) {
             bail!(
                 "imitation.absorbing needs an off-policy learner (e.g. --set optimizer.kind=sac): an on-policy learner ends its returns at terminations"
@@ -163,24 +241,33 @@ impl Trainer {
                 matches!(schedule, Schedule::OffPolicy(_)),
                 "imitation.expert_in_batch puts expert rows into an off-policy learner's minibatches: this learner is on-policy (e.g. --set optimizer.kind=sac)"
             );
+            let Teacher::RewardModel { model, .. } = &mut teacher else {
+                bail!(
+                    "imitation.expert_in_batch needs an imitation run with a reward model (imitation.mode = \"reward\")"
+                );
+            };
             ensure!(
-                options.objective == Objective::Imitation && config.imitation.mode == Mode::Reward,
-                "imitation.expert_in_batch needs an imitation run with a reward model (imitation.mode = \"reward\")"
-            );
-            ensure!(
-                reward.as_mut().is_some_and(|r| r.episodic().is_none()),
+                model.episodic().is_none(),
                 "imitation.expert_in_batch needs a reward model that scores single rows; this one scores whole episodes (PWIL), which expert rows mixed into a minibatch are not"
             );
         }
         let shaping = config.imitation.reward_shaping();
         ensure!(
-            shaping.is_identity() || (reward.is_some() && config.imitation.mode == Mode::Reward),
+            shaping.is_identity() || matches!(teacher, Teacher::RewardModel { .. }),
             "imitation.reward_power and imitation.reward_normalization shape a learned reward: this run has no reward model (imitation.mode = \"reward\" with a [reward] model)"
         );
         ensure!(
             config.imitation.policy_window == 0 || matches!(schedule, Schedule::OffPolicy(_)),
             "imitation.policy_window chooses the reward model's samples from a replay buffer: this learner is on-policy (its window is imitation.policy_buffer, in rollouts)"
         );
+        let (mut reward, demonstrations, cloning) = match teacher {
+            Teacher::Environment => (None, None, false),
+            Teacher::RewardModel {
+                demonstrations,
+                model,
+            } => (Some(model), Some(demonstrations), false),
+            Teacher::Cloning { demonstrations } => (None, Some(demonstrations), true),
+        };
         let mut env = config.build_env()?;
         let spec = env.spec().clone();
         if let Some(data) = &demonstrations {
@@ -270,7 +357,7 @@ impl Trainer {
         std::fs::write(dir.config(), crate::config::to_toml(&config)?)
             .with_context(|| format!("cannot write {}", dir.config().display()))?;
         let eval_file = dir.evaluations();
-        let bc = options.objective == Objective::Imitation && config.imitation.mode == Mode::Bc;
+        let bc = cloning;
         let events = match config.train.tensorboard {
             true => Some(
                 EventFile::create(
@@ -308,7 +395,7 @@ impl Trainer {
         };
         if let Some(data) = &demonstrations {
             let bc = run.config.imitation.bc.clone();
-            if run.config.imitation.mode == Mode::Bc {
+            if cloning {
                 let how = Cloning::Algorithm { resumed: resume };
                 run.behaviour_cloning(data, env.as_mut(), bc.iterations, how)?;
                 return Ok(run.finish(&spec.id));
@@ -325,6 +412,14 @@ impl Trainer {
     }
 }
 
+/// Where and how a training runs (the [`Trainer`]'s settings).
+struct RunOptions {
+    run_dir: PathBuf,
+    resume: bool,
+    fresh: bool,
+    empty_replay: bool,
+}
+
 /// The replay buffer an off-policy run resumes with, checked against the run's capacity and
 /// sizes: the store's rows at the checkpoint's position, or a checkpoint's whole buffer (the
 /// earlier layout, moved into the store). A checkpoint past its first steps without either is
@@ -333,7 +428,7 @@ fn resumed_replay(
     dir: &RunDir,
     found: &Path,
     saved: &TrainerState,
-    options: &TrainOptions,
+    options: &RunOptions,
     spec: &EnvSpec,
     capacity: usize,
 ) -> Result<Option<ReplayBuffer>> {

@@ -13,7 +13,7 @@ use aeirl_core::reward::RewardModel;
 use aeirl_core::{EnvConfig, Learner, OnPolicyOptimizer, Policy, PolicyOptimizer, Rollout, Stats};
 use aeirl_train::imitation::ImitationConfig;
 use aeirl_train::settings::RunConfig;
-use aeirl_train::{Objective, TrainOptions, Trainer};
+use aeirl_train::{Teacher, Trainer};
 use common::{LineConfig, column, line_run};
 
 mod common;
@@ -150,8 +150,8 @@ fn weights(run_dir: &Path) -> [f64; 2] {
 #[test]
 fn a_training_on_the_environment_reward_learns_through_the_library_alone() {
     let dir = tempfile::tempdir().unwrap();
-    let options = TrainOptions::new(dir.path().join("run"), Objective::Environment);
-    let outcome = Trainer::new(config(20_000), options, learner(), None, None)
+    let outcome = Trainer::new(config(20_000), dir.path().join("run"))
+        .learner(learner())
         .run()
         .unwrap();
     let returns: Vec<f64> = outcome.evaluations.iter().map(|e| e.1).collect();
@@ -180,20 +180,16 @@ fn imitation_hands_the_learner_the_reward_models_reward_and_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let run_dir = dir.path().join("run");
     let train = |total: u64, resume: bool| {
-        let options = TrainOptions {
-            resume,
-            ..TrainOptions::new(&run_dir, Objective::Imitation)
-        };
-        let reward: Box<dyn RewardModel> = Box::new(Target { updates: 0 });
-        Trainer::new(
-            config(total),
-            options,
-            learner(),
-            Some(reward),
-            Some(demos.clone()),
-        )
-        .run()
-        .unwrap()
+        let model: Box<dyn RewardModel> = Box::new(Target { updates: 0 });
+        Trainer::new(config(total), &run_dir)
+            .learner(learner())
+            .teacher(Teacher::RewardModel {
+                demonstrations: demos.clone(),
+                model,
+            })
+            .resume(resume)
+            .run()
+            .unwrap()
     };
     train(8_000, false);
     let outcome = train(16_000, true);

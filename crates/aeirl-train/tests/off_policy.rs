@@ -12,7 +12,7 @@ use aeirl_core::reward::RewardModel;
 use aeirl_core::{Learner, OffPolicy, OffPolicyOptimizer, Policy, PolicyOptimizer, Stats};
 use aeirl_train::imitation::ImitationConfig;
 use aeirl_train::settings::RunConfig;
-use aeirl_train::{Objective, TrainOptions, Trainer};
+use aeirl_train::{Teacher, Trainer};
 use anyhow::Result;
 use common::{LineConfig, column, line_run};
 use rand::{Rng, SeedableRng};
@@ -166,8 +166,8 @@ fn config(total_steps: u64) -> RunConfig {
 #[test]
 fn an_off_policy_learner_learns_the_environment_reward_from_replay() {
     let dir = tempfile::tempdir().unwrap();
-    let options = TrainOptions::new(dir.path().join("run"), Objective::Environment);
-    let outcome = Trainer::new(config(10_000), options, learner(None), None, None)
+    let outcome = Trainer::new(config(10_000), dir.path().join("run"))
+        .learner(learner(None))
         .run()
         .unwrap();
     let returns: Vec<f64> = outcome.evaluations.iter().map(|e| e.1).collect();
@@ -197,21 +197,16 @@ fn every_minibatch_is_relabelled_by_the_reward_model_as_it_is_now() {
     let run_dir = dir.path().join("run");
     let seen = Arc::new(Mutex::new(Vec::new()));
     let train = |total: u64, resume: bool| {
-        let options = TrainOptions {
-            resume,
-            ..TrainOptions::new(&run_dir, Objective::Imitation)
-        };
-        let reward: Box<dyn RewardModel> = Box::new(Versioned { version: 0 });
-        let learner = learner(Some(seen.clone()));
-        Trainer::new(
-            config(total),
-            options,
-            learner,
-            Some(reward),
-            Some(demos.clone()),
-        )
-        .run()
-        .unwrap()
+        let model: Box<dyn RewardModel> = Box::new(Versioned { version: 0 });
+        Trainer::new(config(total), &run_dir)
+            .learner(learner(Some(seen.clone())))
+            .teacher(Teacher::RewardModel {
+                demonstrations: demos.clone(),
+                model,
+            })
+            .resume(resume)
+            .run()
+            .unwrap()
     };
     train(4000, false);
     let outcome = train(8000, true);
@@ -273,16 +268,14 @@ fn expert_in_batch_puts_that_share_of_expert_rows_into_every_minibatch_scored_by
     let seen = Arc::new(Mutex::new(Vec::new()));
     let mut config = config(2000);
     config.imitation.expert_in_batch = 0.25;
-    let options = TrainOptions::new(dir.path().join("run"), Objective::Imitation);
-    Trainer::new(
-        config,
-        options,
-        learner(Some(seen.clone())),
-        Some(Box::new(ExpertMarker)),
-        Some(marked_demos()),
-    )
-    .run()
-    .unwrap();
+    Trainer::new(config, dir.path().join("run"))
+        .learner(learner(Some(seen.clone())))
+        .teacher(Teacher::RewardModel {
+            demonstrations: marked_demos(),
+            model: Box::new(ExpertMarker),
+        })
+        .run()
+        .unwrap();
     let batches = seen.lock().unwrap().clone();
     // (2000 - 1000 warm-up) / 20 = 50 update phases of 5 minibatches of 64 rows.
     assert_eq!(batches.len(), 50 * 5);
@@ -298,8 +291,13 @@ fn expert_in_batch_without_a_reward_model_is_refused_and_out_of_range_shares_too
     let dir = tempfile::tempdir().unwrap();
     let mut config = config(2000);
     config.imitation.expert_in_batch = 0.5;
-    let options = TrainOptions::new(dir.path().join("run"), Objective::Environment);
-    let Err(e) = Trainer::new(config, options, learner(None), None, Some(marked_demos())).run()
+    let cloning = Teacher::Cloning {
+        demonstrations: marked_demos(),
+    };
+    let Err(e) = Trainer::new(config, dir.path().join("run"))
+        .learner(learner(None))
+        .teacher(cloning)
+        .run()
     else {
         panic!("an environment-reward run with expert_in_batch was accepted");
     };
@@ -327,19 +325,15 @@ fn learner_rewards(imitation: impl Fn(&mut ImitationConfig), stops: &[u64]) -> V
     for (i, &total) in stops.iter().enumerate() {
         let mut config = config(total);
         imitation(&mut config.imitation);
-        let options = TrainOptions {
-            resume: i > 0,
-            ..TrainOptions::new(dir.path().join("run"), Objective::Imitation)
-        };
-        Trainer::new(
-            config,
-            options,
-            learner(Some(seen.clone())),
-            Some(Box::new(Versioned { version: 0 })),
-            Some(demos.clone()),
-        )
-        .run()
-        .unwrap();
+        Trainer::new(config, dir.path().join("run"))
+            .learner(learner(Some(seen.clone())))
+            .teacher(Teacher::RewardModel {
+                demonstrations: demos.clone(),
+                model: Box::new(Versioned { version: 0 }),
+            })
+            .resume(i > 0)
+            .run()
+            .unwrap();
     }
     seen.lock().unwrap().clone()
 }
@@ -383,8 +377,10 @@ fn reward_shaping_without_a_reward_model_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let mut config = config(2000);
     config.imitation.reward_power = 0.5;
-    let options = TrainOptions::new(dir.path().join("run"), Objective::Environment);
-    let Err(e) = Trainer::new(config, options, learner(None), None, None).run() else {
+    let Err(e) = Trainer::new(config, dir.path().join("run"))
+        .learner(learner(None))
+        .run()
+    else {
         panic!("an environment-reward run with reward_power was accepted");
     };
     assert!(

@@ -2,7 +2,7 @@
 //! the layered config, the default run folder); the loop itself is `aeirl_train`'s.
 
 use crate::args::ConfigArgs;
-use aeirl_train::{Objective, TrainOptions, TrainOutcome, Trainer};
+use aeirl_train::{Objective, TrainOutcome, Trainer};
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
@@ -62,13 +62,13 @@ pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
                 .join(format!("{name}-{task}-s{}", config.seed))
         }
     };
-    let options = TrainOptions {
-        run_dir,
-        resume: args.resume,
-        objective,
-        fresh: args.fresh,
-        empty_replay: args.empty_replay,
-        config_dir: config_args.config_dir(),
-    };
-    Trainer::from_config(config, options)?.run()
+    let trainer = Trainer::new(config, run_dir)
+        .resume(args.resume)
+        .fresh(args.fresh)
+        .empty_replay(args.empty_replay);
+    match objective {
+        Objective::Environment => trainer,
+        Objective::Imitation => trainer.imitate(config_args.config_dir()),
+    }
+    .run()
 }
