@@ -28,9 +28,7 @@ pub fn load_run(dir: &Path, config_dir: &Path) -> Result<LoadedRun> {
     let (config, learner) = load_checkpoint(&run.checkpoint())
         .with_context(|| format!("cannot load the run in {}", dir.display()))?;
     let (found, _) = checkpoint::find(&run.checkpoint())?;
-    let task_env = config.env.build()?;
-    let task = task_env.spec().clone();
-    let env = config.wrap_env(task_env);
+    let env = config.build_env()?;
     let spec = env.spec().clone();
     let Some(reward_config) = &config.reward else {
         bail!(
@@ -44,10 +42,7 @@ pub fn load_run(dir: &Path, config_dir: &Path) -> Result<LoadedRun> {
             dir.display()
         );
     }
-    crate::collect::ensure_demonstrations(&config, config_dir)?;
-    let expert = config
-        .imitation
-        .demonstrations(&task, config_dir, config.seed)?;
+    let expert = crate::demonstrations(&config, config_dir)?;
     let mut reward = reward_config.build(&RewardContext {
         spec: &spec,
         expert: &expert,

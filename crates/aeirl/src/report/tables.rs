@@ -169,10 +169,7 @@ pub fn reference(task: &str) -> Result<Reference> {
     let spec = env.spec().clone();
     let mut policy = RandomPolicy::new(&spec.action_space, 0);
     let random = rollout(env.as_mut(), &mut policy, "random", false, 10, 0, |_, _| {});
-    aeirl_train::ensure_demonstrations(&config, &args.config_dir())?;
-    let data = config
-        .imitation
-        .demonstrations(&spec, &args.config_dir(), config.seed)
+    let data = aeirl_train::demonstrations(&config, &args.config_dir())
         .with_context(|| format!("the expert reference of {task}"))?;
     let dataset = mean_std(&data.episode_returns()).0;
     // The policy the demonstrations name (`metadata/policy`, a path under the project folder).
