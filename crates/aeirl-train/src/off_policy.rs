@@ -7,7 +7,7 @@
 //! rows. No per-iteration safety save: a divergence falls back to the last periodic checkpoint,
 //! which holds the buffer.
 
-use crate::reward_update::PolicySamples;
+use crate::reward_learner::{PolicySamples, RewardUpdate};
 use crate::run::{LoopState, Run};
 use aeirl_core::dataset::Dataset;
 use aeirl_core::{Learner, OffPolicy, RandomPolicy, Transitions};
@@ -98,20 +98,27 @@ impl Run {
                 row.insert("reward/learned_mean".into(), mean);
             }
             row.insert("time/policy_update".into(), t.elapsed().as_secs_f64());
-            if let Some(data) = expert {
+            if let (Some(data), Some(model), Some(expert_rows), Some(replay)) = (
+                expert,
+                self.reward.as_deref_mut(),
+                lp.expert_rows.as_mut(),
+                self.replay.as_ref(),
+            ) {
                 let t = Instant::now();
-                let replay = self.replay.take().expect("created before the loop");
-                let updated = self.update_reward(
-                    lp,
-                    data,
-                    PolicySamples::Replay {
-                        buffer: &replay,
-                        window: self.config.imitation.policy_window,
-                    },
-                    &mut row,
-                );
-                self.replay = Some(replay);
-                updated?;
+                let samples = PolicySamples::Replay {
+                    buffer: replay,
+                    window: self.config.imitation.policy_window,
+                };
+                RewardUpdate {
+                    model,
+                    expert_rows,
+                    rng: &mut lp.rng,
+                    imitation: &self.config.imitation,
+                    guard: &self.guard,
+                    iteration: self.state.iteration + 1,
+                    demo_sigma: lp.demo_sigma,
+                }
+                .run(data, samples, self.learner.policy(), &mut row)?;
                 row.insert("time/reward_update".into(), t.elapsed().as_secs_f64());
             }
         }

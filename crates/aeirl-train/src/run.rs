@@ -10,11 +10,10 @@ use crate::imitation::RowSampler;
 use crate::metrics::CsvLog;
 use crate::replay::ReplayBuffer;
 use crate::replay_store::ReplayStore;
-use crate::reward_update::PolicySamples;
+use crate::reward_learner::{self, PolicySamples, RewardUpdate};
 use crate::run_dir::{REWARD_DIR, RunDir};
-use crate::sampler::Sampler;
+use crate::sampler::{Collected, Sampler};
 use crate::settings::{RunConfig, StepUnit};
-use crate::trainer::TrainOutcome;
 use aeirl_core::Transitions;
 use aeirl_core::dataset::{Dataset, mean_std};
 use aeirl_core::optimizer::Rollout;
@@ -23,8 +22,18 @@ use aeirl_core::{Environment, Learner, Schedule, Stats, VecEnv};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use std::collections::{BTreeMap, VecDeque};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// The outcome of a training run.
+pub struct TrainOutcome {
+    /// The run folder.
+    pub run_dir: PathBuf,
+    /// The trainer's state at the end (steps, iterations, wall-clock, best return).
+    pub state: TrainerState,
+    /// (env steps, mean evaluation return) of each evaluation, in order.
+    pub evaluations: Vec<(u64, f64)>,
+}
 
 /// A training in progress.
 pub(crate) struct Run {
@@ -68,30 +77,6 @@ pub(crate) struct LoopState {
     pub(crate) bar: indicatif::ProgressBar,
     pub(crate) start: Instant,
     pub(crate) wall_before: f64,
-}
-
-/// A rollout and the seconds its collection took, in all and inside `env.step`.
-pub(crate) struct Collected {
-    pub(crate) rollout: Rollout,
-    pub(crate) sampling: f64,
-    pub(crate) env: f64,
-}
-
-impl Collected {
-    /// Collects at least `steps` rows with `policy`, timed.
-    pub(crate) fn collect(
-        sampler: &mut Sampler,
-        policy: &mut dyn aeirl_core::Policy,
-        steps: usize,
-    ) -> Self {
-        let (t, env_before) = (Instant::now(), sampler.env_seconds);
-        let rollout = sampler.collect(policy, steps);
-        Self {
-            rollout,
-            sampling: t.elapsed().as_secs_f64(),
-            env: sampler.env_seconds - env_before,
-        }
-    }
 }
 
 /// Seconds spent in each phase of one iteration (metrics columns `time/*`). The reward update can
@@ -212,6 +197,29 @@ impl Run {
         let dir = self.dir.snapshot(self.state.env_steps);
         std::fs::create_dir_all(dir.parent().expect("has a parent"))?;
         checkpoint::save(&dir, &self.state, |d| self.learner.save_policy(d))
+    }
+
+    /// The learned reward of `rows` (see [`reward_learner::score`]); an error without a reward model.
+    pub(crate) fn score_rows(&mut self, rows: &Transitions, what: &str) -> Result<Vec<f32>> {
+        let model = self
+            .reward
+            .as_deref_mut()
+            .context("scoring needs a reward model")?;
+        let it = self.state.iteration + 1;
+        reward_learner::score(model, rows, self.learner.policy(), &self.guard, it, what)
+    }
+
+    /// The learner's rewards from the reward model's: `imitation.reward_power` and
+    /// `reward_normalization` applied (its running statistics kept in the trainer's state).
+    pub(crate) fn for_learner(&mut self, mut rewards: Vec<f32>) -> Result<Vec<f32>> {
+        let shaping = self.config.imitation.reward_shaping();
+        if !shaping.is_identity() {
+            let it = self.state.iteration + 1;
+            shaping
+                .apply(&mut self.state.reward_stats, &mut rewards)
+                .with_context(|| format!("iteration {it}: the learner's reward"))?;
+        }
+        Ok(rewards)
     }
 
     /// The reward model's learning from the demonstrations alone, before the adversarial loop.
@@ -359,15 +367,30 @@ impl Run {
         if let Some(r) = &rollout {
             self.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
         }
-        if let Some(data) = expert {
+        if let (Some(data), Some(model), Some(expert_rows)) =
+            (expert, self.reward.as_deref_mut(), lp.expert_rows.as_mut())
+        {
             let samples = PolicySamples::recent(&lp.recent_policy);
-            let last = self.state.at(self.config.train.unit) >= self.config.train.total_steps;
-            if !last && self.reward_update_overlaps() {
+            let train = &self.config.train;
+            let last = self.state.at(train.unit) >= train.total_steps;
+            let policy = self.learner.policy();
+            let overlap = !last && reward_learner::overlaps(model, &self.config.imitation, policy);
+            let update = RewardUpdate {
+                model,
+                expert_rows,
+                rng: &mut lp.rng,
+                imitation: &self.config.imitation,
+                guard: &self.guard,
+                iteration: self.state.iteration + 1,
+                demo_sigma: lp.demo_sigma,
+            };
+            if overlap {
                 // The next iteration's first rollout is collected while the reward model trains.
-                let (next, seconds) = self.update_reward_while_collecting(
-                    lp,
+                let (next, seconds) = update.run_while_collecting(
                     data,
                     samples,
+                    policy,
+                    &mut lp.sampler,
                     steps_per_update,
                     &mut row,
                 )?;
@@ -375,7 +398,7 @@ impl Run {
                 timing.reward_update += seconds;
             } else {
                 let t = Instant::now();
-                self.update_reward(lp, data, samples, &mut row)?;
+                update.run(data, samples, policy, &mut row)?;
                 timing.reward_update += t.elapsed().as_secs_f64();
             }
         }
@@ -457,8 +480,10 @@ impl Run {
         timing.env += collected.env;
         let mut r = collected.rollout;
         let t = Instant::now();
-        if self.reward.is_some() {
-            let learned = self.relabel_rollout(&r)?;
+        if let Some(model) = self.reward.as_deref_mut() {
+            let it = self.state.iteration + 1;
+            let policy = self.learner.policy();
+            let learned = reward_learner::relabel(model, &r, policy, &self.guard, it)?;
             row.insert("reward/learned_mean".into(), mean(&learned));
             r.transitions.rewards = self.for_learner(learned)?;
         } else {

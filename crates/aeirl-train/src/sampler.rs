@@ -5,6 +5,7 @@ use aeirl_core::optimizer::{EpisodeStat, Rollout};
 use aeirl_core::policy::Policy;
 use aeirl_core::transition::Transitions;
 use aeirl_core::vec_env::VecEnv;
+use std::time::Instant;
 
 /// Steps a [`VecEnv`] with a policy, across updates: episodes run on from one rollout to the next.
 pub struct Sampler {
@@ -97,6 +98,26 @@ impl Sampler {
             transitions: t,
             env_rewards,
             episodes,
+        }
+    }
+}
+
+/// A rollout and the seconds its collection took, in all and inside `env.step`.
+pub(crate) struct Collected {
+    pub(crate) rollout: Rollout,
+    pub(crate) sampling: f64,
+    pub(crate) env: f64,
+}
+
+impl Collected {
+    /// Collects at least `steps` rows with `policy`, timed.
+    pub(crate) fn collect(sampler: &mut Sampler, policy: &mut dyn Policy, steps: usize) -> Self {
+        let (t, env_before) = (Instant::now(), sampler.env_seconds);
+        let rollout = sampler.collect(policy, steps);
+        Self {
+            rollout,
+            sampling: t.elapsed().as_secs_f64(),
+            env: sampler.env_seconds - env_before,
         }
     }
 }

@@ -15,7 +15,7 @@ use crate::imitation::Mode;
 use crate::metrics::CsvLog;
 use crate::replay::ReplayBuffer;
 use crate::replay_store::{self, ReplayStore};
-use crate::run::Run;
+use crate::run::{Run, TrainOutcome};
 use crate::run_dir::{REPLAY_DIR, REWARD_DIR, RunDir};
 use crate::settings::RunConfig;
 use crate::tensorboard::EventFile;
@@ -101,16 +101,6 @@ pub enum Objective {
     Environment,
     /// Demonstrations, as `[imitation]` and `[reward]` say: [`Teacher::from_config`].
     Imitation,
-}
-
-/// The outcome of a training run.
-pub struct TrainOutcome {
-    /// The run folder.
-    pub run_dir: PathBuf,
-    /// The trainer's state at the end (steps, iterations, wall-clock, best return).
-    pub state: TrainerState,
-    /// (env steps, mean evaluation return) of each evaluation, in order.
-    pub evaluations: Vec<(u64, f64)>,
 }
 
 /// The teacher a [`Trainer`] will use.

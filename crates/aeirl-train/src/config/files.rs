@@ -2,7 +2,6 @@
 //! file of a config folder.
 
 use super::error::{ConfigError, one_line};
-use super::layers::Layer;
 use figment::providers::Serialized;
 use std::path::{Path, PathBuf};
 
@@ -10,7 +9,7 @@ use std::path::{Path, PathBuf};
 /// with its own includes, in order, then the file itself, so that the file overrides what it includes.
 /// `configs/algo/aeirl.toml` includes `../profile/aeirl-schedule.toml`, the schedule every AE variant
 /// shares.
-pub(super) fn file_layers(path: &Path) -> Result<Vec<Layer>, ConfigError> {
+pub(super) fn file_layers(path: &Path) -> Result<Vec<FileLayer>, ConfigError> {
     let mut layers = Vec::new();
     collect_file_layers(path, &mut Vec::new(), &mut layers)?;
     Ok(layers)
@@ -19,7 +18,7 @@ pub(super) fn file_layers(path: &Path) -> Result<Vec<Layer>, ConfigError> {
 fn collect_file_layers(
     path: &Path,
     including: &mut Vec<PathBuf>,
-    layers: &mut Vec<Layer>,
+    layers: &mut Vec<FileLayer>,
 ) -> Result<(), ConfigError> {
     let mut file = FileLayer::read(path)?;
     let error = |message: String| ConfigError {
@@ -58,7 +57,7 @@ fn collect_file_layers(
         collect_file_layers(&target, including, layers)?;
     }
     including.pop();
-    layers.push(Layer::File(file));
+    layers.push(file);
     Ok(())
 }
 

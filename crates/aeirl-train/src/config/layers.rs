@@ -65,7 +65,7 @@ impl Layers {
     pub fn load(sources: &ConfigSources) -> Result<Self, ConfigError> {
         let dir = sources.config_dir.as_deref();
         let mut layers = match dir {
-            Some(dir) => file_layers(&dir.join("base.toml"))?,
+            Some(dir) => files(&dir.join("base.toml"))?,
             None => Vec::new(),
         };
         if let Some(task) = &sources.task {
@@ -74,7 +74,7 @@ impl Layers {
                 None => None,
             };
             layers.extend(match file {
-                Some(file) => file_layers(&file)?,
+                Some(file) => files(&file)?,
                 None => vec![Layer::Task(Serialized::default(
                     "env",
                     toml::Value::Table(toml::Table::from_iter([(
@@ -98,10 +98,10 @@ impl Layers {
                     stems(&dir.join("algo")).join(", ")
                 )));
             }
-            layers.extend(file_layers(&file)?);
+            layers.extend(files(&file)?);
         }
         for file in &sources.files {
-            layers.extend(file_layers(file)?);
+            layers.extend(files(file)?);
         }
         if let Some(vars) = &sources.env {
             let ignore: Vec<&str> = vars.ignore.iter().map(String::as_str).collect();
@@ -252,7 +252,7 @@ pub fn load<T: DeserializeOwned>(sources: &ConfigSources) -> Result<T, ConfigErr
 }
 
 /// One `--set` override, named after itself in error messages.
-pub(super) struct SetOverride {
+struct SetOverride {
     raw: String,
     inner: Serialized<toml::Value>,
 }
@@ -269,8 +269,13 @@ impl figment::Provider for SetOverride {
     }
 }
 
+/// A file's layers ([`file_layers`]) as merge layers.
+fn files(path: &std::path::Path) -> Result<Vec<Layer>, ConfigError> {
+    Ok(file_layers(path)?.into_iter().map(Layer::File).collect())
+}
+
 /// One config layer, in merge order.
-pub(super) enum Layer {
+enum Layer {
     File(FileLayer),
     /// A task given as a bare id: `env.kind`.
     Task(Serialized<toml::Value>),

@@ -1,12 +1,11 @@
-//! The reward model's side of an iteration: scoring rows for the learner (relabelling), and the
+//! The reward model's side of an iteration (the trainer's reward learner): scoring rows for the learner (relabelling), and the
 //! `d_steps` adversarial updates on policy samples against as many expert rows. On- and off-policy
 //! training share it; they differ only in where the policy samples come from ([`PolicySamples`]).
 
 use crate::guard::Guard;
 use crate::imitation::{self, ImitationConfig, Minibatches, RowSampler};
 use crate::replay::ReplayBuffer;
-use crate::run::{Collected, LoopState, Run};
-use crate::sampler::Sampler;
+use crate::sampler::{Collected, Sampler};
 use aeirl_core::dataset::Dataset;
 use aeirl_core::reward::{RewardModel, fill_log_probs};
 use aeirl_core::{Policy, Rollout, Stats, Transitions};
@@ -76,58 +75,84 @@ impl<'a> PolicySamples<'a> {
     }
 }
 
-impl Run {
-    /// The learned reward of `rows` (log pi(a|s) under the current policy filled in if the model
-    /// reads it), checked for NaN and infinity.
-    pub(crate) fn score_rows(&mut self, rows: &Transitions, what: &str) -> Result<Vec<f32>> {
-        let model = self.reward.as_mut().expect("scoring needs a reward model");
-        let rewards = aeirl_core::reward::score(model.as_mut(), rows, self.learner.policy());
-        self.checked_reward(rewards, what)
-    }
+/// The learned reward of `rows` (log pi(a|s) under `policy` filled in if the model reads it),
+/// checked for NaN and infinity (`what` names the scoring in an error at `iteration`).
+pub(crate) fn score(
+    model: &mut dyn RewardModel,
+    rows: &Transitions,
+    policy: &mut dyn Policy,
+    guard: &Guard,
+    iteration: u64,
+    what: &str,
+) -> Result<Vec<f32>> {
+    let rewards = aeirl_core::reward::score(model, rows, policy);
+    checked(guard, iteration, rewards, what)
+}
 
-    /// The learner's rewards from the reward model's: `imitation.reward_power` and
-    /// `reward_normalization` applied (its running statistics kept in the trainer's state).
-    pub(crate) fn for_learner(&mut self, mut rewards: Vec<f32>) -> Result<Vec<f32>> {
-        let shaping = self.config.imitation.reward_shaping();
-        if !shaping.is_identity() {
-            let it = self.state.iteration + 1;
-            shaping
-                .apply(&mut self.state.reward_stats, &mut rewards)
-                .with_context(|| format!("iteration {it}: the learner's reward"))?;
-        }
-        Ok(rewards)
-    }
+/// The learned reward of a fresh rollout (walked in order by an episodic model, else scored row
+/// by row as in [`score`]), checked for NaN and infinity.
+pub(crate) fn relabel(
+    model: &mut dyn RewardModel,
+    rollout: &Rollout,
+    policy: &mut dyn Policy,
+    guard: &Guard,
+    iteration: u64,
+) -> Result<Vec<f32>> {
+    let rewards = aeirl_core::reward::relabel(model, rollout, policy);
+    checked(guard, iteration, rewards, "relabelling")
+}
 
-    /// The learned reward of a fresh rollout (walked in order by an episodic model, else scored row
-    /// by row as in [`score_rows`](Self::score_rows)), checked for NaN and infinity.
-    pub(crate) fn relabel_rollout(&mut self, rollout: &Rollout) -> Result<Vec<f32>> {
-        let model = self
-            .reward
-            .as_mut()
-            .expect("relabelling needs a reward model");
-        let rewards = aeirl_core::reward::relabel(model.as_mut(), rollout, self.learner.policy());
-        self.checked_reward(rewards, "relabelling")
-    }
+/// `rewards`, or the error of `what` at `iteration`: the scoring's own, or the divergence guard's
+/// at the first value that is not finite.
+fn checked(
+    guard: &Guard,
+    iteration: u64,
+    rewards: Result<Vec<f32>>,
+    what: &str,
+) -> Result<Vec<f32>> {
+    let rewards = rewards.with_context(|| format!("iteration {iteration}: {what}"))?;
+    guard.values(iteration, "the learned reward", rewards)
+}
 
-    /// `rewards`, or the error of `what` at this iteration: the scoring's own, or the divergence
-    /// guard's at the first value that is not finite.
-    fn checked_reward(&self, rewards: Result<Vec<f32>>, what: &str) -> Result<Vec<f32>> {
-        let it = self.state.iteration + 1;
-        let rewards = rewards.with_context(|| format!("iteration {it}: {what}"))?;
-        self.guard.values(it, "the learned reward", rewards)
-    }
+/// Whether [`RewardUpdate::run_while_collecting`] can run: the reward model trains without the
+/// policy (no log pi(a|s), and any matched noise is the policy's state-independent std, read
+/// before the update), so the two touch disjoint state.
+pub(crate) fn overlaps(
+    model: &dyn RewardModel,
+    imitation: &ImitationConfig,
+    policy: &mut dyn Policy,
+) -> bool {
+    let noise_needs_policy =
+        imitation.match_exploration_noise && policy.exploration_std().is_none();
+    !noise_needs_policy && model.is_learned() && !model.needs_log_probs()
+}
 
-    /// The reward model's `d_steps` updates, each on policy samples against as many expert rows
-    /// (whose actions get the policy's exploration noise when matching is on).
-    pub(crate) fn update_reward(
-        &mut self,
-        lp: &mut LoopState,
+/// One reward update (`imitation.d_steps` steps), with everything it reads besides the learner's
+/// policy, which each call takes explicitly.
+pub(crate) struct RewardUpdate<'a> {
+    pub(crate) model: &'a mut dyn RewardModel,
+    /// The expert rows' sampler.
+    pub(crate) expert_rows: &'a mut RowSampler,
+    pub(crate) rng: &'a mut rand_pcg::Pcg64,
+    pub(crate) imitation: &'a ImitationConfig,
+    pub(crate) guard: &'a Guard,
+    /// The iteration (1-based), for the guard's message.
+    pub(crate) iteration: u64,
+    /// The noise the demonstrations' actions already carry, if matching counts it.
+    pub(crate) demo_sigma: f64,
+}
+
+impl<'a> RewardUpdate<'a> {
+    /// The `d_steps` updates, each on policy samples against as many expert rows (whose actions
+    /// get the policy's exploration noise when matching is on).
+    pub(crate) fn run(
+        self,
         data: &Dataset,
         samples: PolicySamples<'_>,
+        policy: &mut dyn Policy,
         row: &mut BTreeMap<String, f64>,
     ) -> Result<()> {
-        let noise = self.expert_noise(lp.demo_sigma, samples.is_empty(), row)?;
-        let (Some(steps), policy, _) = self.reward_steps(lp, noise) else {
+        let Some(steps) = self.steps(samples.is_empty(), policy, row)? else {
             return Ok(());
         };
         let needs_policy =
@@ -136,56 +161,21 @@ impl Run {
         Ok(())
     }
 
-    /// The reward update's `d_steps` (None when there is none to do: `noise` None, no model or no
-    /// expert rows), borrowed apart from the learner's policy and the sampler, which come with it.
-    fn reward_steps<'a>(
-        &'a mut self,
-        lp: &'a mut LoopState,
-        noise: Option<ExpertNoise>,
-    ) -> (Option<RewardSteps<'a>>, &'a mut dyn Policy, &'a mut Sampler) {
-        let steps = match (noise, self.reward.as_mut(), lp.expert_rows.as_mut()) {
-            (Some(exploration), Some(model), Some(expert_rows)) => Some(RewardSteps {
-                model: model.as_mut(),
-                expert_rows,
-                rng: &mut lp.rng,
-                imitation: &self.config.imitation,
-                guard: &self.guard,
-                iteration: self.state.iteration + 1,
-                exploration,
-            }),
-            _ => None,
-        };
-        (steps, self.learner.policy(), &mut lp.sampler)
-    }
-
-    /// Whether [`update_reward_while_collecting`](Self::update_reward_while_collecting) can run:
-    /// the reward model trains without the policy (no log pi(a|s), and any matched noise is the
-    /// policy's state-independent std, read before the update), so the two touch disjoint state.
-    pub(crate) fn reward_update_overlaps(&mut self) -> bool {
-        let noise_needs_policy = self.config.imitation.match_exploration_noise
-            && self.learner.policy().exploration_std().is_none();
-        !noise_needs_policy
-            && self
-                .reward
-                .as_ref()
-                .is_some_and(|m| m.is_learned() && !m.needs_log_probs())
-    }
-
-    /// [`update_reward`](Self::update_reward) on a second thread while this one collects the next
-    /// rollout (of `steps` rows) with the updated policy: the reward update reads no policy and the
+    /// [`run`](Self::run) on a second thread while this one collects the next rollout (of
+    /// `steps` rows) with the updated policy: the reward update reads no policy and the
     /// collection no reward model, and each keeps its own random stream, so the results are the
     /// bits of running them one after the other, in less time. The rollout is for the next
     /// iteration's first update; the seconds are the reward update's own.
-    pub(crate) fn update_reward_while_collecting(
-        &mut self,
-        lp: &mut LoopState,
+    pub(crate) fn run_while_collecting(
+        self,
         data: &Dataset,
         samples: PolicySamples<'_>,
+        policy: &mut dyn Policy,
+        sampler: &mut Sampler,
         steps: usize,
         row: &mut BTreeMap<String, f64>,
     ) -> Result<(Collected, f64)> {
-        let noise = self.expert_noise(lp.demo_sigma, samples.is_empty(), row)?;
-        let (update, policy, sampler) = self.reward_steps(lp, noise);
+        let update = self.steps(samples.is_empty(), policy, row)?;
         let (collected, update) = std::thread::scope(|scope| {
             let reward = update.map(|u| {
                 scope.spawn(move || {
@@ -206,31 +196,42 @@ impl Run {
         Ok((collected, seconds))
     }
 
-    /// The noise for the expert's actions in the reward update (logged into `row`), or None when
-    /// there is no update to do (a fixed reward, or no policy samples yet).
-    fn expert_noise(
-        &mut self,
-        demo_sigma: f64,
+    /// The update's steps, with the noise for the expert's actions (logged into `row`), or None
+    /// when there is no update to do (a fixed reward, or no policy samples yet).
+    fn steps(
+        self,
         no_samples: bool,
+        policy: &mut dyn Policy,
         row: &mut BTreeMap<String, f64>,
-    ) -> Result<Option<ExpertNoise>> {
-        let learned = self.reward.as_ref().is_some_and(|m| m.is_learned());
-        if !learned || no_samples {
+    ) -> Result<Option<RewardSteps<'a>>> {
+        if !self.model.is_learned() || no_samples {
             return Ok(None);
         }
-        if !self.config.imitation.match_exploration_noise {
-            return Ok(Some(ExpertNoise::None));
-        }
-        // A policy without a state-independent std (SAC) adds its own noise in each update.
-        let Some(policy_std) = self.learner.policy().exploration_std() else {
-            return Ok(Some(ExpertNoise::Policy));
+        let exploration = if !self.imitation.match_exploration_noise {
+            ExpertNoise::None
+        } else {
+            // A policy without a state-independent std (SAC) adds its own noise in each update.
+            match policy.exploration_std() {
+                None => ExpertNoise::Policy,
+                Some(policy_std) => {
+                    let std = imitation::matched_action_noise(&policy_std, self.demo_sigma);
+                    row.insert(
+                        "reward/expert_action_noise".into(),
+                        std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
+                    );
+                    ExpertNoise::Fixed(std)
+                }
+            }
         };
-        let std = imitation::matched_action_noise(&policy_std, demo_sigma);
-        row.insert(
-            "reward/expert_action_noise".into(),
-            std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
-        );
-        Ok(Some(ExpertNoise::Fixed(std)))
+        Ok(Some(RewardSteps {
+            model: self.model,
+            expert_rows: self.expert_rows,
+            rng: self.rng,
+            imitation: self.imitation,
+            guard: self.guard,
+            iteration: self.iteration,
+            exploration,
+        }))
     }
 }
 
