@@ -110,11 +110,11 @@ impl Run {
                 self.state.wall_seconds = wall_before + start.elapsed().as_secs_f64();
                 if it % bc.eval_every.max(1) == 0 || it == iterations {
                     self.evaluate(env, &bar)?;
-                    self.save_checkpoint()?;
+                    self.save_checkpoint(None)?;
                 }
                 if let (Some(signal), false) = (crate::stop::requested(), it == iterations) {
                     bar.finish_and_clear();
-                    self.save_checkpoint()?;
+                    self.save_checkpoint(None)?;
                     return Err(crate::stop::Stopped {
                         signal,
                         env_steps: self.state.env_steps,

@@ -7,69 +7,102 @@
 //! rows. No per-iteration safety save: a divergence falls back to the last periodic checkpoint,
 //! which holds the buffer.
 
+use crate::replay::ReplayBuffer;
 use crate::reward_learner::{PolicySamples, RewardUpdate};
-use crate::run::{LoopState, Run};
+use crate::run::{LoopState, Row, Run, Timing, mean};
 use aeirl_core::dataset::Dataset;
-use aeirl_core::{Learner, OffPolicy, RandomPolicy, Transitions};
+use aeirl_core::{Learner, OffPolicy as OffPolicySchedule, RandomPolicy, Transitions};
 use anyhow::{Context, Result};
-use std::collections::BTreeMap;
 use std::time::Instant;
 
-impl Run {
-    pub(crate) fn off_policy_iteration(
+/// The off-policy strategy: the learner's schedule, the replay buffer and the warm-up policy.
+pub(crate) struct OffPolicy {
+    schedule: OffPolicySchedule,
+    replay: ReplayBuffer,
+    random: RandomPolicy,
+}
+
+impl OffPolicy {
+    /// The strategy of a learner with `schedule`, over `replay` (a resumed run's, else a new one
+    /// for rows of `dims`); warm-up actions drawn from `random`.
+    pub(crate) fn new(
+        schedule: OffPolicySchedule,
+        replay: Option<ReplayBuffer>,
+        dims: (usize, usize),
+        random: RandomPolicy,
+    ) -> Self {
+        let replay =
+            replay.unwrap_or_else(|| ReplayBuffer::new(schedule.buffer_capacity, dims.0, dims.1));
+        Self {
+            schedule,
+            replay,
+            random,
+        }
+    }
+
+    /// The replay buffer, which the run's checkpoints save.
+    pub(crate) fn replay(&mut self) -> &mut ReplayBuffer {
+        &mut self.replay
+    }
+
+    /// One iteration: `update_every` env steps into the buffer, then (after the warm-up) the
+    /// learner's `gradient_steps` and the reward model's update; returns the metrics row.
+    pub(crate) fn iteration(
         &mut self,
+        run: &mut Run,
         lp: &mut LoopState,
-        schedule: OffPolicy,
-        random: &mut RandomPolicy,
         expert: Option<&Dataset>,
-    ) -> Result<()> {
-        let it = self.state.iteration + 1;
-        let mut row: BTreeMap<String, f64> = BTreeMap::new();
-        let t = Instant::now();
-        let warming_up = self.state.env_steps < schedule.warmup_steps as u64;
+    ) -> Result<Row> {
+        let schedule = self.schedule;
+        let mut timing = Timing::default();
+        let it = run.state.iteration + 1;
+        let mut row = Row::new();
+        let (t, env_before) = (Instant::now(), lp.sampler.env_seconds);
+        let warming_up = run.state.env_steps < schedule.warmup_steps as u64;
         let r = if warming_up {
-            lp.sampler.collect(random, schedule.update_every)
+            lp.sampler.collect(&mut self.random, schedule.update_every)
         } else {
             lp.sampler
-                .collect(self.learner.policy(), schedule.update_every)
+                .collect(run.learner.policy(), schedule.update_every)
         };
-        row.insert("time/sampling".into(), t.elapsed().as_secs_f64());
+        timing.sampling = t.elapsed().as_secs_f64();
+        timing.env = lp.sampler.env_seconds - env_before;
         // Rewards that cannot be recomputed later are stored with the rows.
-        let stored = match self.reward.as_mut() {
+        let stored = match run.reward.as_mut() {
             None => Some(r.env_rewards.clone()),
             Some(model) => match model.episodic() {
                 Some(episodic) => {
                     let rewards = episodic
                         .relabel(&r)
                         .with_context(|| format!("iteration {it}: scoring the episodes"))?;
-                    let rewards = self.guard.values(it, "the episodic reward", rewards)?;
-                    Some(self.for_learner(rewards)?)
+                    let rewards = run.guard.values(it, "the episodic reward", rewards)?;
+                    Some(run.for_learner(rewards)?)
                 }
                 None => None,
             },
         };
         let mut rows = r.transitions.clone();
         rows.rewards = stored.unwrap_or_default();
-        if self.config.imitation.absorbing {
+        if run.config.imitation.absorbing {
             rows = crate::absorbing::transitions(&rows);
         }
-        let replay = self.replay.as_mut().expect("created before the loop");
-        replay.push(&rows)?;
-        self.state.env_steps += r.len() as u64;
-        self.state.episodes += r.episodes.len() as u64;
-        self.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
+        self.replay.push(&rows)?;
+        run.state.env_steps += r.len() as u64;
+        run.state.episodes += r.episodes.len() as u64;
+        run.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
         lp.recent_returns.extend(r.episodes.iter().map(|e| e.ret));
 
         if !warming_up {
             let t = Instant::now();
             let mut relabelled = Vec::new();
             let from_expert = match expert {
-                Some(_) => expert_rows(self.config.imitation.expert_in_batch, schedule.batch_size),
+                Some(_) => expert_rows(run.config.imitation.expert_in_batch, schedule.batch_size),
                 None => 0,
             };
             for _ in 0..schedule.gradient_steps {
-                let replay = self.replay.as_ref().expect("created before the loop");
-                let mut batch = replay.sample(schedule.batch_size - from_expert, &mut lp.rng);
+                let mut batch = self
+                    .replay
+                    .sample(schedule.batch_size - from_expert, &mut lp.rng);
                 if let (Some(data), true) = (expert, from_expert > 0) {
                     let rows = crate::imitation::sample_rows(data.len(), from_expert, &mut lp.rng);
                     let mut demos = Transitions::from_dataset(data, rows);
@@ -78,52 +111,49 @@ impl Run {
                     demos.demonstrations = vec![true; demos.len()];
                     batch.append(&demos);
                 }
-                if self.config.imitation.absorbing {
+                if run.config.imitation.absorbing {
                     aeirl_core::absorbing::flag(&mut batch);
                 }
                 if !batch.has_rewards() {
-                    let rewards = self.score_rows(&batch, "relabelling")?;
+                    let t = Instant::now();
+                    let rewards = run.score_rows(&batch, "relabelling")?;
                     relabelled.extend_from_slice(&rewards);
-                    batch.rewards = self.for_learner(rewards)?;
+                    batch.rewards = run.for_learner(rewards)?;
+                    timing.relabel += t.elapsed().as_secs_f64();
                 }
-                let Learner::OffPolicy(learner) = &mut self.learner else {
+                let Learner::OffPolicy(learner) = &mut run.learner else {
                     unreachable!("the off-policy loop is chosen by the learner's kind")
                 };
                 let stats = learner.update_batch(&batch);
-                row.extend(self.guard.stats(it, "policy update", stats)?);
+                row.extend(run.guard.stats(it, "policy update", stats)?);
             }
             if !relabelled.is_empty() {
-                let mean =
-                    relabelled.iter().map(|&x| x as f64).sum::<f64>() / relabelled.len() as f64;
-                row.insert("reward/learned_mean".into(), mean);
+                row.insert("reward/learned_mean".into(), mean(&relabelled));
             }
-            row.insert("time/policy_update".into(), t.elapsed().as_secs_f64());
-            if let (Some(data), Some(model), Some(expert_rows), Some(replay)) = (
-                expert,
-                self.reward.as_deref_mut(),
-                lp.expert_rows.as_mut(),
-                self.replay.as_ref(),
-            ) {
+            timing.policy_update = t.elapsed().as_secs_f64() - timing.relabel;
+            if let (Some(data), Some(model), Some(expert_rows)) =
+                (expert, run.reward.as_deref_mut(), lp.expert_rows.as_mut())
+            {
                 let t = Instant::now();
                 let samples = PolicySamples::Replay {
-                    buffer: replay,
-                    window: self.config.imitation.policy_window,
+                    buffer: &self.replay,
+                    window: run.config.imitation.policy_window,
                 };
                 RewardUpdate {
                     model,
                     expert_rows,
                     rng: &mut lp.rng,
-                    imitation: &self.config.imitation,
-                    guard: &self.guard,
-                    iteration: self.state.iteration + 1,
+                    imitation: &run.config.imitation,
+                    guard: &run.guard,
+                    iteration: run.state.iteration + 1,
                     demo_sigma: lp.demo_sigma,
                 }
-                .run(data, samples, self.learner.policy(), &mut row)?;
-                row.insert("time/reward_update".into(), t.elapsed().as_secs_f64());
+                .run(data, samples, run.learner.policy(), &mut row)?;
+                timing.reward_update = t.elapsed().as_secs_f64();
             }
         }
-        self.state.iteration += 1;
-        self.log_iteration(lp, row)
+        row.extend(timing.stats());
+        Ok(row)
     }
 }
 

@@ -1,7 +1,8 @@
-//! A training in progress: the loop behind [`Trainer::run`](crate::Trainer::run). Each on-policy
-//! iteration takes `g_steps` x (collect, relabel, learn), then the reward model's `d_steps` updates,
-//! the metrics row, and evaluation, checkpoint and snapshot when due; an off-policy iteration is in
-//! `off_policy.rs`. The guard (`guard.rs`) stops the run on the first NaN or infinity.
+//! A training in progress: the parts behind [`Trainer::run`](crate::Trainer::run) (learner,
+//! reward model, state, logs, run folder) and what every iteration shares: evaluation, checkpoints
+//! (with an off-policy strategy's replay buffer), snapshots, the metrics row, the stop on a signal.
+//! The loop is `drive.rs`'s, over the strategies of `on_policy.rs` and `off_policy.rs`; the guard
+//! (`guard.rs`) stops the run on the first NaN or infinity.
 
 use crate::checkpoint::{self, TrainerState};
 use crate::episodes::evaluate;
@@ -10,15 +11,14 @@ use crate::imitation::RowSampler;
 use crate::metrics::CsvLog;
 use crate::replay::ReplayBuffer;
 use crate::replay_store::ReplayStore;
-use crate::reward_learner::{self, PolicySamples, RewardUpdate};
+use crate::reward_learner;
 use crate::run_dir::{REWARD_DIR, RunDir};
 use crate::sampler::{Collected, Sampler};
 use crate::settings::{RunConfig, StepUnit};
 use aeirl_core::Transitions;
 use aeirl_core::dataset::{Dataset, mean_std};
-use aeirl_core::optimizer::Rollout;
 use aeirl_core::reward::RewardModel;
-use aeirl_core::{Environment, Learner, Schedule, Stats, VecEnv};
+use aeirl_core::{Environment, Learner, Stats, VecEnv};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use std::collections::{BTreeMap, VecDeque};
@@ -35,6 +35,9 @@ pub struct TrainOutcome {
     pub evaluations: Vec<(u64, f64)>,
 }
 
+/// One iteration's metrics row (column -> value).
+pub(crate) type Row = BTreeMap<String, f64>;
+
 /// A training in progress.
 pub(crate) struct Run {
     pub(crate) config: RunConfig,
@@ -45,10 +48,6 @@ pub(crate) struct Run {
     pub(crate) state: TrainerState,
     pub(crate) evals: CsvLog,
     pub(crate) evaluations: Vec<(u64, f64)>,
-    /// How the learner wants its experience.
-    pub(crate) schedule: Schedule,
-    /// An off-policy learner's replay buffer (saved with the checkpoint, not with `best/`).
-    pub(crate) replay: Option<ReplayBuffer>,
     /// The run's TensorBoard event file (`train.tensorboard`), which every log mirrors its rows to.
     pub(crate) events: Option<crate::tensorboard::SharedEvents>,
 }
@@ -83,18 +82,20 @@ pub(crate) struct LoopState {
 /// run beside the next iteration's first collection (`update_reward_while_collecting`), so the
 /// phases may add up to more than the wall clock.
 #[derive(Default)]
-struct Timing {
+pub(crate) struct Timing {
     /// Collecting rollouts, of which `env` inside the environment's step.
-    sampling: f64,
-    env: f64,
-    relabel: f64,
-    policy_update: f64,
-    reward_update: f64,
-    safety_save: f64,
+    pub(crate) sampling: f64,
+    pub(crate) env: f64,
+    /// Scoring rows with the reward model (and shaping them for the learner).
+    pub(crate) relabel: f64,
+    pub(crate) policy_update: f64,
+    pub(crate) reward_update: f64,
+    pub(crate) safety_save: f64,
 }
 
 impl Timing {
-    fn stats(&self) -> Stats {
+    /// The `time/*` columns: both schedules log all six.
+    pub(crate) fn stats(&self) -> Stats {
         Stats::from([
             ("time/sampling".into(), self.sampling),
             ("time/env".into(), self.env),
@@ -155,8 +156,8 @@ impl Run {
     /// The resume checkpoint: what [`save_to`](Self::save_to) writes, and the replay buffer's
     /// position, after the rows pushed since the last checkpoint are written to its store (the
     /// run folder's `replay/`).
-    pub(crate) fn save_checkpoint(&mut self) -> Result<()> {
-        let store = match self.replay.as_mut() {
+    pub(crate) fn save_checkpoint(&mut self, mut replay: Option<&mut ReplayBuffer>) -> Result<()> {
+        let store = match replay.as_deref_mut() {
             Some(buffer) if !buffer.is_empty() => {
                 // A new store (the first checkpoint, or one deleted since) gets every row held.
                 if !self.dir.replay().join("replay.json").is_file() {
@@ -166,15 +167,18 @@ impl Run {
             }
             _ => None,
         };
-        self.save(&self.dir.checkpoint(), store.as_ref())?;
+        let tail = store.as_ref().zip(replay.as_deref());
+        self.save(&self.dir.checkpoint(), tail)?;
         // The checkpoint in place, its new rows go into the store.
-        if let (Some(store), Some(buffer)) = (store, self.replay.as_mut()) {
+        if let (Some(store), Some(buffer)) = (store, replay) {
             store.write(buffer)?;
         }
         Ok(())
     }
 
-    fn save(&self, dir: &Path, replay: Option<&ReplayStore>) -> Result<()> {
+    /// The saved state into `dir`; with `replay`, the buffer's rows not yet in its store (the
+    /// tail) and its position.
+    fn save(&self, dir: &Path, replay: Option<(&ReplayStore, &ReplayBuffer)>) -> Result<()> {
         checkpoint::save(dir, &self.state, |d| {
             self.learner.save(d)?;
             if let Some(r) = &self.reward {
@@ -183,7 +187,7 @@ impl Run {
                     .with_context(|| format!("cannot create {}", sub.display()))?;
                 r.save(&sub)?;
             }
-            if let (Some(store), Some(buffer)) = (replay, &self.replay) {
+            if let Some((store, buffer)) = replay {
                 let position = store.write_tail(buffer, d)?;
                 crate::replay_store::write_position(d, position)?;
             }
@@ -193,7 +197,7 @@ impl Run {
 
     /// Saves the policy alone (no value function, optimiser state or reward model) as a snapshot
     /// at the current env steps.
-    fn snapshot(&self) -> Result<()> {
+    pub(crate) fn snapshot(&self) -> Result<()> {
         let dir = self.dir.snapshot(self.state.env_steps);
         std::fs::create_dir_all(dir.parent().expect("has a parent"))?;
         checkpoint::save(&dir, &self.state, |d| self.learner.save_policy(d))
@@ -239,13 +243,14 @@ impl Run {
         Ok(())
     }
 
-    /// The main loop: on the environment's reward (`expert` None) or on the reward model's.
-    pub(crate) fn train_policy(
-        &mut self,
+    /// What the loop carries from one iteration to the next, as it starts (`resumed`: continuing
+    /// the metrics log of a checkpoint).
+    pub(crate) fn loop_state(
+        &self,
         expert: Option<&Dataset>,
-        env: &mut dyn Environment,
+        env: &dyn Environment,
         resumed: bool,
-    ) -> Result<()> {
+    ) -> Result<LoopState> {
         let config = &self.config;
         let venv = VecEnv::from_fn(config.vec_env.num_envs, config.vec_env.threads, || {
             config.build_env()
@@ -270,7 +275,7 @@ impl Run {
         let bar = crate::progress::bar(train.total_steps, unit_label(train.unit));
         bar.set_position(self.state.at(train.unit).min(train.total_steps));
         let now = self.state.at(train.cadence_unit);
-        let mut lp = LoopState {
+        Ok(LoopState {
             sampler: Sampler::new(venv, sample_seed),
             metrics,
             rng: rand_pcg::Pcg64::seed_from_u64(
@@ -289,128 +294,16 @@ impl Run {
             bar,
             start: Instant::now(),
             wall_before: self.state.wall_seconds,
-        };
-        let imitating = expert.is_some() && self.reward.is_some();
-        // The evaluation before any update, unless a resumed run (from a state saved before its
-        // first update) has logged it already.
-        let evaluated_at_start = self.evaluations.iter().any(|&(steps, _)| steps == 0);
-        if imitating && self.state.env_steps == 0 && !evaluated_at_start {
-            self.evaluate(env, &lp.bar)?;
-        }
-        lp.start = Instant::now();
-        if self.config.train.snapshot_every > 0 && self.state.env_steps == 0 {
-            self.snapshot()?;
-        }
-        let (unit, total) = (self.config.train.unit, self.config.train.total_steps);
-        match self.schedule {
-            Schedule::OnPolicy { steps_per_update } => {
-                while self.state.at(unit) < total {
-                    self.iteration(&mut lp, steps_per_update, expert, env)?;
-                    self.stop_if_asked(&mut lp)?;
-                }
-            }
-            Schedule::OffPolicy(schedule) => {
-                let spec = env.spec().clone();
-                let (o, a) = (spec.observation_space.dim(), spec.action_space.dim());
-                self.replay
-                    .get_or_insert_with(|| ReplayBuffer::new(schedule.buffer_capacity, o, a));
-                // Warm-up actions, seeded apart from a resumed run's earlier ones.
-                let mut random = aeirl_core::RandomPolicy::new(
-                    &spec.action_space,
-                    self.config.seed ^ 0x7a4d ^ self.state.iteration.wrapping_mul(7919),
-                );
-                while self.state.at(unit) < total {
-                    self.off_policy_iteration(&mut lp, schedule, &mut random, expert)?;
-                    self.after_iteration(&mut lp, env)?;
-                    self.stop_if_asked(&mut lp)?;
-                }
-            }
-        }
-        lp.bar.finish_and_clear();
-        let _ = std::fs::remove_dir_all(&self.guard.last_good);
-        Ok(())
-    }
-
-    /// One iteration: `g_steps` x (collect, relabel, learn), then the reward model's updates, the
-    /// metrics row, and evaluation, checkpoint and snapshot when they are due.
-    fn iteration(
-        &mut self,
-        lp: &mut LoopState,
-        steps_per_update: usize,
-        expert: Option<&Dataset>,
-        env: &mut dyn Environment,
-    ) -> Result<()> {
-        let imitating = expert.is_some() && self.reward.is_some();
-        let g_steps = if imitating {
-            self.config.imitation.g_steps
-        } else {
-            1
-        };
-        let mut timing = Timing::default();
-        let t = Instant::now();
-        // The state this iteration starts from, promoted to the checkpoint if it diverges.
-        self.save_to(&self.guard.last_good)?;
-        timing.safety_save += t.elapsed().as_secs_f64();
-        let mut row: BTreeMap<String, f64> = BTreeMap::new();
-        let mut rollout = None;
-        for _ in 0..g_steps {
-            let r = self.collect_and_learn(lp, steps_per_update, &mut row, &mut timing)?;
-            if imitating {
-                lp.recent_policy.push_back(r.transitions.clone().unscored());
-                if lp.recent_policy.len() > self.config.imitation.policy_buffer {
-                    lp.recent_policy.pop_front();
-                }
-            }
-            rollout = Some(r);
-        }
-        // The authors' counter: the lengths of the episodes that ended in the last rollout.
-        if let Some(r) = &rollout {
-            self.state.counted_steps += r.episodes.iter().map(|e| e.len as u64).sum::<u64>();
-        }
-        if let (Some(data), Some(model), Some(expert_rows)) =
-            (expert, self.reward.as_deref_mut(), lp.expert_rows.as_mut())
-        {
-            let samples = PolicySamples::recent(&lp.recent_policy);
-            let train = &self.config.train;
-            let last = self.state.at(train.unit) >= train.total_steps;
-            let policy = self.learner.policy();
-            let overlap = !last && reward_learner::overlaps(model, &self.config.imitation, policy);
-            let update = RewardUpdate {
-                model,
-                expert_rows,
-                rng: &mut lp.rng,
-                imitation: &self.config.imitation,
-                guard: &self.guard,
-                iteration: self.state.iteration + 1,
-                demo_sigma: lp.demo_sigma,
-            };
-            if overlap {
-                // The next iteration's first rollout is collected while the reward model trains.
-                let (next, seconds) = update.run_while_collecting(
-                    data,
-                    samples,
-                    policy,
-                    &mut lp.sampler,
-                    steps_per_update,
-                    &mut row,
-                )?;
-                lp.next_rollout = Some(next);
-                timing.reward_update += seconds;
-            } else {
-                let t = Instant::now();
-                update.run(data, samples, policy, &mut row)?;
-                timing.reward_update += t.elapsed().as_secs_f64();
-            }
-        }
-        self.state.iteration += 1;
-        row.extend(timing.stats());
-        self.log_iteration(lp, row)?;
-        self.after_iteration(lp, env)
+        })
     }
 
     /// If a stop was asked for (SIGTERM, SIGINT; see [`crate::stop`]): the checkpoint, its metrics
     /// row, and the [`Stopped`](crate::stop::Stopped) error that ends the run.
-    pub(crate) fn stop_if_asked(&mut self, lp: &mut LoopState) -> Result<()> {
+    pub(crate) fn stop_if_asked(
+        &mut self,
+        lp: &mut LoopState,
+        replay: Option<&mut ReplayBuffer>,
+    ) -> Result<()> {
         let Some(signal) = crate::stop::requested() else {
             return Ok(());
         };
@@ -423,7 +316,7 @@ impl Run {
         if !lp.pending.is_empty() {
             self.write_row(lp)?;
         }
-        self.save_checkpoint()?;
+        self.save_checkpoint(replay)?;
         Err(crate::stop::Stopped {
             signal,
             env_steps: self.state.env_steps,
@@ -438,6 +331,7 @@ impl Run {
         &mut self,
         lp: &mut LoopState,
         env: &mut dyn Environment,
+        replay: Option<&mut ReplayBuffer>,
     ) -> Result<()> {
         let train = &self.config.train;
         let last = self.state.at(train.unit) >= train.total_steps;
@@ -453,55 +347,13 @@ impl Run {
         }
         if now >= lp.next_checkpoint || last {
             lp.next_checkpoint = next_multiple(now, ckpt_every);
-            self.save_checkpoint()?;
+            self.save_checkpoint(replay)?;
         }
         if snap_every > 0 && (now >= lp.next_snapshot || last) {
             lp.next_snapshot = next_multiple(now, snap_every);
             self.snapshot()?;
         }
         Ok(())
-    }
-
-    /// One policy update: collects a rollout, relabels it with the reward model (if any), and
-    /// updates the learner on it.
-    fn collect_and_learn(
-        &mut self,
-        lp: &mut LoopState,
-        steps_per_update: usize,
-        row: &mut BTreeMap<String, f64>,
-        timing: &mut Timing,
-    ) -> Result<Rollout> {
-        let it = self.state.iteration + 1;
-        let collected = match lp.next_rollout.take() {
-            Some(c) => c,
-            None => Collected::collect(&mut lp.sampler, self.learner.policy(), steps_per_update),
-        };
-        timing.sampling += collected.sampling;
-        timing.env += collected.env;
-        let mut r = collected.rollout;
-        let t = Instant::now();
-        if let Some(model) = self.reward.as_deref_mut() {
-            let it = self.state.iteration + 1;
-            let policy = self.learner.policy();
-            let learned = reward_learner::relabel(model, &r, policy, &self.guard, it)?;
-            row.insert("reward/learned_mean".into(), mean(&learned));
-            r.transitions.rewards = self.for_learner(learned)?;
-        } else {
-            r = r.with_env_rewards();
-        }
-        timing.relabel += t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let Learner::OnPolicy(learner) = &mut self.learner else {
-            unreachable!("the on-policy loop is chosen by the learner's kind")
-        };
-        let stats = learner.update(&r);
-        timing.policy_update += t.elapsed().as_secs_f64();
-        let stats = self.guard.stats(it, "policy update", stats)?;
-        self.state.env_steps += r.len() as u64;
-        self.state.episodes += r.episodes.len() as u64;
-        lp.recent_returns.extend(r.episodes.iter().map(|e| e.ret));
-        row.extend(stats);
-        Ok(r)
     }
 
     /// Writes the iteration's metrics row and moves the progress bar.
@@ -590,6 +442,7 @@ fn next_multiple(now: u64, every: u64) -> u64 {
     (now / every + 1) * every
 }
 
-fn mean(v: &[f32]) -> f64 {
+/// The mean of `v` (0 for none).
+pub(crate) fn mean(v: &[f32]) -> f64 {
     v.iter().map(|&x| x as f64).sum::<f64>() / v.len().max(1) as f64
 }

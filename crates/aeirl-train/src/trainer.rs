@@ -379,8 +379,6 @@ impl Trainer {
             state,
             evals,
             evaluations,
-            schedule,
-            replay,
             events,
         };
         if let Some(data) = &demonstrations {
@@ -397,7 +395,13 @@ impl Trainer {
                 run.pretrain_reward(data)?;
             }
         }
-        run.train_policy(demonstrations.as_ref(), env.as_mut(), resume)?;
+        crate::drive::train_policy(
+            &mut run,
+            demonstrations.as_ref(),
+            env.as_mut(),
+            resume,
+            replay,
+        )?;
         Ok(run.finish(&spec.id))
     }
 }
