@@ -11,7 +11,8 @@ use aeirl_train::Trainer;
 use aeirl_train::config::{ConfigSources, Layers};
 
 fn main() -> anyhow::Result<()> {
-    aeirl::link_plugins(); // the built-in tasks, learners and reward models
+    // The program's plugin crates: the built-in tasks, learners and reward models.
+    aeirl::plugins::install(&aeirl::builtin_plugins())?;
     let configs = std::env::var("AEIRL_CONFIG_DIR").unwrap_or_else(|_| "configs".into());
     let mut args = std::env::args().skip(1);
     let mut sources = ConfigSources::in_dir(&configs);

@@ -11,7 +11,7 @@ use aeirl_train::episodes::collect;
 use aeirl_train::settings::RunConfig;
 
 fn main() -> anyhow::Result<()> {
-    aeirl::link_plugins();
+    aeirl::plugins::install(&aeirl::builtin_plugins())?;
     let mut sources = aeirl::args::default_sources();
     let mut args = std::env::args().skip(1);
     while let Some(flag) = args.next() {

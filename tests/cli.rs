@@ -68,6 +68,24 @@ fn an_unknown_kind_lists_the_valid_kinds() {
     for id in TASKS {
         assert!(line.contains(&format!("`{id}`")), "lists {id}: {line}");
     }
+    // A kind of a plugin the program does not have: the error names the program's plugin list.
+    for plugin in aeirl::builtin_plugins() {
+        assert!(line.contains(&plugin.to_string()), "names {plugin}: {line}");
+    }
+    assert!(line.contains("aeirl::main_with"), "says how a crate joins: {line}");
+}
+
+#[test]
+fn plugins_names_the_crate_of_each_kind() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = aeirl(&["plugins"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("## Hopper-v5 ("), "{out}");
+    let hopper = out.lines().find(|l| l.starts_with("## Hopper-v5 (")).unwrap();
+    assert!(hopper.ends_with("; crate `aeirl_mujoco`)"), "{hopper}");
+    let trpo = out.lines().find(|l| l.starts_with("## trpo (")).unwrap();
+    assert!(trpo.ends_with("; crate `aeirl_pg`)"), "{trpo}");
 }
 
 #[test]

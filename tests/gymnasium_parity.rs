@@ -25,7 +25,7 @@ fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
 }
 
 fn replay(id: &str) {
-    aeirl_mujoco::link();
+    aeirl_core::registry::check_plugins(&[aeirl_mujoco::plugin()]).unwrap();
     let arrays = fixture(id);
     let get = |k: String| arrays.get(&k).unwrap_or_else(|| panic!("{id}: no key {k}"));
     let episodes = get("n_episodes".into()).to_f64().unwrap()[0] as usize;

@@ -22,7 +22,7 @@ const ALGOS: [&str; 9] = [
 ];
 
 fn config(algo: &str, sets: &[&str]) -> Result<RunConfig, String> {
-    aeirl::link_plugins();
+    aeirl::plugins::install(&aeirl::builtin_plugins()).unwrap();
     let sources = ConfigSources {
         algo: Some(algo.into()),
         sets: sets.iter().map(|s| s.to_string()).collect(),
@@ -140,7 +140,6 @@ fn airl_scores_f_net_of_the_policy_log_density_and_trains_the_logistic_loss_on_i
 
 #[test]
 fn airl_shaping_takes_the_learners_discount_unless_one_is_set() {
-    aeirl::link_plugins();
     let expert = cloud(1.0, 16, 0.0);
     let build_with = |sets: &[&str], discount: Option<f32>| {
         config("airl", sets)

@@ -137,6 +137,7 @@ aeirl_core::inventory::submit! {
             let config: Box<dyn RewardConfig> = toml::from_str(DEFAULT).map_err(|e| e.to_string())?;
             config_table(&config)
         },
+        module: module_path!(),
     }
 }
 

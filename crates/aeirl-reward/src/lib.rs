@@ -21,5 +21,5 @@ pub use trained::Trained;
 #[doc(hidden)]
 pub use aeirl_nn::Tensor as __Tensor;
 
-/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
-pub fn link() {}
+// `plugin()`: this crate in a program's plugin list.
+aeirl_core::plugin!();

@@ -9,7 +9,8 @@
 //! use aeirl_train::Trainer;
 //!
 //! # fn main() -> anyhow::Result<()> {
-//! // The program links the plugins the config names (`aeirl::link_plugins()` for the built-in ones).
+//! // The program names the plugin crates the config uses (`aeirl::builtin_plugins()` names the
+//! // repository's), which keeps their registrations in it.
 //! let mut sources = ConfigSources::in_dir("configs");
 //! sources.task = Some("hopper".into());
 //! sources.algo = Some("aeirl".into());

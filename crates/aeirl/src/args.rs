@@ -39,10 +39,10 @@ pub fn default_sources() -> ConfigSources {
             prefix: "AEIRL_".into(),
             ignore: NON_CONFIG_ENV.iter().map(|s| s.to_string()).collect(),
         }),
-        unknown_kind_hint: Some(
-            "call the crate's `link()` at start-up (`aeirl::link_plugins()` links the built-in ones)"
-                .into(),
-        ),
+        unknown_kind_hint: Some(format!(
+            "this program's plugin crates are {}; another crate joins them with its `plugin()` in the list the program gives `aeirl::main_with`",
+            crate::plugins::names(&crate::plugins::installed())
+        )),
         ..ConfigSources::in_dir(default_config_dir())
     }
 }
@@ -86,7 +86,6 @@ impl ConfigArgs {
     }
 
     pub fn load(&self) -> Result<RunConfig> {
-        crate::link_plugins();
         aeirl_train::config::Layers::load(&self.sources())?.run_config()
     }
 }

@@ -4,6 +4,7 @@ use crate::args::ConfigArgs;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 #[derive(Parser)]
 #[command(
@@ -86,10 +87,27 @@ enum BenchCommand {
     Datasets(crate::bench::BenchDatasetsArgs),
 }
 
-pub fn main() -> Result<()> {
+/// The `aeirl` command line with `plugins` as its plugin list: parses the arguments, runs the
+/// command, and turns an error into one line on stderr and exit code 2 (a run stopped by a signal:
+/// where its state was saved, and 128 + the signal's number).
+pub fn main_with(plugins: &[aeirl_core::registry::Plugin]) -> ExitCode {
+    let outcome = crate::plugins::install(plugins).and_then(|()| run(Cli::parse().command));
+    match outcome {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            if let Some(stopped) = error.downcast_ref::<aeirl_train::stop::Stopped>() {
+                eprintln!("{stopped}");
+                return ExitCode::from(u8::try_from(128 + stopped.signal).unwrap_or(u8::MAX));
+            }
+            eprintln!("error: {error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(command: Command) -> Result<()> {
     crate::logging::init();
-    crate::link_plugins();
-    match Cli::parse().command {
+    match command {
         Command::Plugins => crate::plugins::list(),
         Command::Config(args) => {
             print!("{}", aeirl_train::config::to_toml(&args.load()?)?);

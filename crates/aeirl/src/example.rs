@@ -23,7 +23,7 @@ struct ExampleArgs {
 /// Trains `algo` (a file stem of `configs/algo`) with `defaults` under the command line's overrides.
 pub fn main(algo: &str, defaults: &[&str]) -> Result<()> {
     crate::logging::init();
-    crate::link_plugins();
+    crate::plugins::install(&crate::builtin_plugins())?;
     let args = ExampleArgs::parse_from(std::env::args());
     let mut config = args.config;
     config.algo = Some(algo.to_string());

@@ -1,4 +1,5 @@
-//! The `aeirl` facade: links every plugin crate and implements the command line.
+//! The `aeirl` command line as a library: its commands, and [`main_with`], the program that runs
+//! them with a given plugin list ([`builtin_plugins`] for the `aeirl` binary).
 
 pub mod analysis;
 pub mod args;
@@ -17,13 +18,5 @@ pub mod rollout;
 pub mod sweep;
 pub mod train;
 
-/// Names every plugin crate this binary links, so that their registrations are kept.
-pub fn link_plugins() {
-    aeirl_mujoco::link();
-    aeirl_pg::link();
-    aeirl_reward::link();
-    aeirl_ae::link();
-    aeirl_discriminator::link();
-    aeirl_pwil::link();
-    aeirl_sac::link();
-}
+pub use cli::main_with;
+pub use plugins::builtin_plugins;

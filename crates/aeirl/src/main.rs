@@ -1,13 +1,5 @@
-//! The `aeirl` command. All the work is in the library; errors reach the user as one line.
+//! The `aeirl` command: the command line with the built-in plugins. All the work is in the library.
 
-fn main() {
-    if let Err(error) = aeirl::cli::main() {
-        // A run stopped by a signal saved its state: say where, and exit as the signal asked.
-        if let Some(stopped) = error.downcast_ref::<aeirl_train::stop::Stopped>() {
-            eprintln!("{stopped}");
-            std::process::exit(128 + stopped.signal);
-        }
-        eprintln!("error: {error:#}");
-        std::process::exit(2);
-    }
+fn main() -> std::process::ExitCode {
+    aeirl::main_with(&aeirl::builtin_plugins())
 }

@@ -31,7 +31,6 @@ pub struct TrainArgs {
 
 /// Loads the layered config of `args` and trains it.
 pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
-    crate::link_plugins();
     let mut config_args = args.config.clone();
     if let Some(seed) = args.seed {
         config_args.sets.push(format!("seed={seed}"));

@@ -17,8 +17,8 @@ use anyhow::{Result, ensure};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Call from a binary so that the linker keeps this crate's registration.
-pub fn link() {}
+// `plugin()`: this crate in a program's plugin list.
+aeirl_core::plugin!();
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

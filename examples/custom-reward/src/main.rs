@@ -1,13 +1,11 @@
-//! The `aeirl` command line with this crate's reward model linked in:
+//! The `aeirl` command line with this crate's reward model in its plugin list:
 //!
 //! ```sh
 //! cargo run --release -p custom-reward -- train --env hopper --config examples/custom-reward/red.toml
 //! ```
 
-fn main() {
-    custom_reward::link();
-    if let Err(e) = aeirl::cli::main() {
-        eprintln!("error: {e:#}");
-        std::process::exit(2);
-    }
+fn main() -> std::process::ExitCode {
+    let mut plugins = aeirl::builtin_plugins();
+    plugins.push(custom_reward::plugin());
+    aeirl::main_with(&plugins)
 }

@@ -8,7 +8,9 @@ use std::path::PathBuf;
 
 #[test]
 fn red_is_selected_from_config_and_learns_inverted_pendulum() {
-    custom_reward::link();
+    let mut plugins = aeirl::builtin_plugins();
+    plugins.push(custom_reward::plugin());
+    aeirl::plugins::install(&plugins).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let red = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("red.toml");
     let outcome = train(

@@ -16,8 +16,8 @@ pub use autoencoder::AutoEncoderConfig;
 pub use divergences::{AeExponential, AeSigmoid, AeWasserstein};
 pub use vae::VaeConfig;
 
-/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
-pub fn link() {}
+// `plugin()`: this crate in a program's plugin list.
+aeirl_core::plugin!();
 
 /// How the squared reconstruction differences are reduced over dimensions.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]

@@ -14,5 +14,5 @@ pub mod mlp;
 pub use divergences::{Airl, ForwardKl, Logistic, Wasserstein};
 pub use mlp::{MlpDiscriminatorConfig, ShapingConfig};
 
-/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
-pub fn link() {}
+// `plugin()`: this crate in a program's plugin list.
+aeirl_core::plugin!();

@@ -16,8 +16,8 @@ pub use tasks::{
 /// The MuJoCo version the tasks are verified against.
 pub const MUJOCO_VERSION: &str = "3.17.0";
 
-/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
-pub fn link() {}
+// `plugin()`: this crate in a program's plugin list.
+aeirl_core::plugin!();
 
 /// The text of a bundled Gymnasium model file (`hopper.xml`, `walker2d_v5.xml`, ...), e.g. as a
 /// starting point for a modified model given with `xml_file`.

@@ -13,5 +13,5 @@ pub mod value_fit;
 pub use ppo::PpoConfig;
 pub use trpo::TrpoConfig;
 
-/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
-pub fn link() {}
+// `plugin()`: this crate in a program's plugin list.
+aeirl_core::plugin!();

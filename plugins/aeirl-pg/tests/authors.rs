@@ -14,7 +14,7 @@ use aeirl_pg::trpo::{Trpo, TrpoConfig};
 use aeirl_train::sampler::Sampler;
 
 fn pendulum() -> Box<dyn EnvConfig> {
-    aeirl_mujoco::link();
+    aeirl_core::registry::check_plugins(&[aeirl_mujoco::plugin()]).unwrap();
     serde_json::from_value(serde_json::json!({"kind": "InvertedPendulum-v5"})).unwrap()
 }
 

@@ -6,12 +6,12 @@ use aeirl_train::episodes::evaluate;
 use aeirl_train::sampler::Sampler;
 
 fn pendulum() -> Box<dyn EnvConfig> {
-    aeirl_mujoco::link();
+    aeirl_core::registry::check_plugins(&[aeirl_mujoco::plugin()]).unwrap();
     serde_json::from_value(serde_json::json!({"kind": "InvertedPendulum-v5"})).unwrap()
 }
 
 fn optimizer(value: serde_json::Value) -> Box<dyn OptimizerConfig> {
-    aeirl_pg::link();
+    aeirl_core::registry::check_plugins(&[aeirl_pg::plugin()]).unwrap();
     serde_json::from_value(value).unwrap()
 }
 

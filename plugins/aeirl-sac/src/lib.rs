@@ -12,5 +12,5 @@ pub mod squashed;
 pub use config::SacConfig;
 pub use sac::Sac;
 
-/// Call from a binary to make sure the linker keeps this crate's plugin registrations.
-pub fn link() {}
+// `plugin()`: this crate in a program's plugin list.
+aeirl_core::plugin!();

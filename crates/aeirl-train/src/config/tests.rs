@@ -240,7 +240,7 @@ fn errors_name_the_key_and_the_file() {
         let mut s = sources(dir.path());
         s.files = vec![user.clone()];
         s.sets = sets.iter().map(|x| x.to_string()).collect();
-        s.unknown_kind_hint = Some("link it with `my_plugin::link()`".into());
+        s.unknown_kind_hint = Some("add `my_plugin::plugin()` to the list".into());
         load::<RunConfig>(&s).unwrap_err()
     };
     let e = err("[env]\nstep_sise = 1.0\n", &[]);
@@ -263,7 +263,7 @@ fn errors_name_the_key_and_the_file() {
     );
     assert!(
         e.message
-            .ends_with("the program must link its crate: link it with `my_plugin::link()`"),
+            .ends_with("the program must link its crate: add `my_plugin::plugin()` to the list"),
         "the caller's hint: {e}"
     );
 

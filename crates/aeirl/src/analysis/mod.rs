@@ -33,7 +33,6 @@ pub enum AnalyzeCommand {
 }
 
 pub fn run(command: &AnalyzeCommand) -> Result<()> {
-    crate::link_plugins();
     match command {
         AnalyzeCommand::Tsne(args) => latent::run(args),
         AnalyzeCommand::Denseness(args) => denseness::run(args),

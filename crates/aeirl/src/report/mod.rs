@@ -182,7 +182,6 @@ fn block_command() -> String {
 }
 
 pub fn run(args: &ReportArgs) -> Result<()> {
-    crate::link_plugins();
     let reading = Reading {
         x: args.x,
         measure: args.final_measure,

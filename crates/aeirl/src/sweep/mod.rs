@@ -210,7 +210,6 @@ pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
 }
 
 pub fn run(args: &SweepArgs) -> Result<()> {
-    crate::link_plugins();
     ensure!(args.jobs >= 1, "--jobs must be at least 1");
     let Sweep {
         out_dir: out,
