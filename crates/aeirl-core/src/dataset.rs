@@ -153,7 +153,8 @@ impl Dataset {
         self.metadata.episode_returns.truncate(episodes);
     }
 
-    /// Appends one transition.
+    /// Appends one transition. Panics if `state`'s widths differ from the first row's (rows of
+    /// one task have one width).
     #[allow(clippy::too_many_arguments)]
     pub fn push(
         &mut self,
@@ -174,10 +175,10 @@ impl Dataset {
         self.timeouts.push(timeout);
         if let Some((qpos, qvel)) = state {
             let (nq, q) = self.qpos.get_or_insert_with(|| (qpos.len(), Vec::new()));
-            debug_assert_eq!(*nq, qpos.len());
+            assert_eq!(*nq, qpos.len(), "qpos width differs from the first row's");
             q.extend_from_slice(qpos);
             let (nv, v) = self.qvel.get_or_insert_with(|| (qvel.len(), Vec::new()));
-            debug_assert_eq!(*nv, qvel.len());
+            assert_eq!(*nv, qvel.len(), "qvel width differs from the first row's");
             v.extend_from_slice(qvel);
         }
     }

@@ -1,19 +1,14 @@
 //! Core is the plugin contract: it has no config loader (figment), and no plugin depends on the
 //! trainer or the command line, so a plugin builds against the contract alone.
 
-/// The crates of `package`'s normal dependency tree (one per line of `cargo tree`).
-fn tree(package: &str) -> Vec<String> {
+/// The crates of `package`'s normal dependency tree (one per line of `cargo tree`), with its
+/// default features (`no_default_features`: without them).
+fn tree_of(package: &str, no_default_features: bool) -> Vec<String> {
+    let features = no_default_features.then_some("--no-default-features");
     let out = std::process::Command::new(env!("CARGO"))
-        .args([
-            "tree",
-            "--offline",
-            "-p",
-            package,
-            "-e",
-            "normal",
-            "--prefix",
-            "none",
-        ])
+        .args(["tree", "--offline", "-p", package])
+        .args(features)
+        .args(["-e", "normal", "--prefix", "none"])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("cargo runs");
@@ -26,6 +21,11 @@ fn tree(package: &str) -> Vec<String> {
         .lines()
         .filter_map(|l| l.split_whitespace().next().map(str::to_owned))
         .collect()
+}
+
+/// [`tree_of`] with the default features.
+fn tree(package: &str) -> Vec<String> {
+    tree_of(package, false)
 }
 
 #[test]
@@ -62,5 +62,28 @@ fn no_plugin_depends_on_the_trainer_or_the_cli() {
                 "{plugin} depends on {absent}"
             );
         }
+    }
+}
+
+/// A third-party reward model (`examples/custom-reward`): its library part depends on core, nn and
+/// reward only, not on the command line, the trainer, the learners or the MuJoCo build.
+#[test]
+fn a_third_party_plugin_builds_against_the_contract_alone() {
+    let crates = tree_of("custom-reward", true);
+    for needed in ["aeirl-core", "aeirl-nn", "aeirl-reward"] {
+        assert!(crates.iter().any(|c| c == needed), "{needed}: {crates:?}");
+    }
+    for absent in [
+        "aeirl",
+        "aeirl-train",
+        "aeirl-mujoco",
+        "mujoco-rs",
+        "aeirl-pg",
+        "clap",
+    ] {
+        assert!(
+            !crates.iter().any(|c| c == absent),
+            "custom-reward depends on {absent}"
+        );
     }
 }

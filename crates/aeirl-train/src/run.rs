@@ -79,7 +79,7 @@ pub(crate) struct LoopState {
 }
 
 /// Seconds spent in each phase of one iteration (metrics columns `time/*`). The reward update can
-/// run beside the next iteration's first collection (`update_reward_while_collecting`), so the
+/// run beside the next iteration's first collection (`RewardUpdate::run_while_collecting`), so the
 /// phases may add up to more than the wall clock.
 #[derive(Default)]
 pub(crate) struct Timing {

@@ -50,14 +50,25 @@ impl Teacher {
     /// them, else the `[reward]` model is built for the task (with `learner`'s discount).
     /// `config_dir` resolves the dataset's relative path.
     pub fn from_config(config: &RunConfig, learner: &Learner, config_dir: &Path) -> Result<Self> {
+        let (task, spec) = config.specs()?;
+        Self::for_task(config, learner, (&task, &spec), config_dir)
+    }
+
+    /// [`Teacher::from_config`] for the task and the learner's view of it (`specs`, as
+    /// [`RunConfig::specs`] gives them).
+    fn for_task(
+        config: &RunConfig,
+        learner: &Learner,
+        (task, spec): (&EnvSpec, &EnvSpec),
+        config_dir: &Path,
+    ) -> Result<Self> {
         config.validate_imitation()?;
-        let (_, spec) = config.specs()?;
-        let demonstrations = demonstrations(config, config_dir)?;
+        let demonstrations = demonstrations_for(config, task, config_dir)?;
         Ok(match (&config.imitation.mode, &config.reward) {
             (Mode::Bc, _) => Teacher::Cloning { demonstrations },
             (Mode::Reward, Some(reward)) => {
                 let model = reward.build(&RewardContext {
-                    spec: &spec,
+                    spec,
                     expert: &demonstrations,
                     seed: config.seed,
                     discount: learner.discount(),
@@ -87,11 +98,15 @@ impl Teacher {
 /// added (`imitation.noise`), absorbing states wrapped (`imitation.absorbing`). `config_dir`
 /// resolves a relative dataset path.
 pub fn demonstrations(config: &RunConfig, config_dir: &Path) -> Result<Dataset> {
+    demonstrations_for(config, &config.specs()?.0, config_dir)
+}
+
+/// [`demonstrations`] for `task`, the config's task as [`RunConfig::specs`] gives it.
+fn demonstrations_for(config: &RunConfig, task: &EnvSpec, config_dir: &Path) -> Result<Dataset> {
     crate::collect::ensure_demonstrations(config, config_dir)?;
-    let (task, _) = config.specs()?;
     config
         .imitation
-        .demonstrations(&task, config_dir, config.seed)
+        .demonstrations(task, config_dir, config.seed)
 }
 
 /// What the command line asks a training for (and names its run folder by, [`run_name`]).
@@ -197,21 +212,23 @@ impl Trainer {
             learner,
             teacher,
         } = self;
+        if learner.is_none() {
+            config.validate()?;
+        }
+        let (task, spec) = config.specs()?;
         let mut learner = match learner {
             Some(learner) => learner,
             None => {
-                config.validate()?;
                 let Some(opt_config) = &config.optimizer else {
                     bail!("no [optimizer] section: set one, e.g. --set optimizer.kind=trpo");
                 };
-                let (_, spec) = config.specs()?;
                 opt_config.build(&spec, config.seed)?
             }
         };
         let mut teacher = match teacher {
             TeacherChoice::Given(teacher) => *teacher,
             TeacherChoice::FromConfig(config_dir) => {
-                Teacher::from_config(&config, &learner, &config_dir)?
+                Teacher::for_task(&config, &learner, (&task, &spec), &config_dir)?
             }
         };
         let options = RunOptions {
