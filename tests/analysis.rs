@@ -3,7 +3,7 @@
 //! policy and expert latents, the learned reward ranks the trained policy's level above the
 //! untrained one's, stability curves come from the metrics, and misuse fails with a clear message.
 
-use aeirl::analysis::{denseness, latent, stability};
+use aeirl_lab::analysis::{denseness, latent, stability};
 mod common;
 use aeirl_train::TrainOutcome;
 use std::path::{Path, PathBuf};
@@ -144,7 +144,7 @@ fn analyses_of_a_trained_run() {
         "train.eval_episodes=1",
     ];
     common::train_pendulum("gail-sac", &dac, sac.map(String::from).to_vec(), false).unwrap();
-    let mut trained = aeirl::analysis::load_run(&dac).unwrap();
+    let mut trained = aeirl_lab::analysis::load_run(&dac).unwrap();
     assert!(trained.loaded.config.imitation.absorbing);
     let mut bare_env = trained.loaded.config.env.build().unwrap();
     let mut random = aeirl_core::RandomPolicy::new(&bare_env.spec().action_space.clone(), 3);

@@ -72,7 +72,10 @@ fn an_unknown_kind_lists_the_valid_kinds() {
     for plugin in aeirl::builtin_plugins() {
         assert!(line.contains(&plugin.to_string()), "names {plugin}: {line}");
     }
-    assert!(line.contains("aeirl::main_with"), "says how a crate joins: {line}");
+    assert!(
+        line.contains("aeirl::main_with"),
+        "says how a crate joins: {line}"
+    );
 }
 
 #[test]
@@ -82,7 +85,10 @@ fn plugins_names_the_crate_of_each_kind() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     assert!(out.contains("## Hopper-v5 ("), "{out}");
-    let hopper = out.lines().find(|l| l.starts_with("## Hopper-v5 (")).unwrap();
+    let hopper = out
+        .lines()
+        .find(|l| l.starts_with("## Hopper-v5 ("))
+        .unwrap();
     assert!(hopper.ends_with("; crate `aeirl_mujoco`)"), "{hopper}");
     let trpo = out.lines().find(|l| l.starts_with("## trpo (")).unwrap();
     assert!(trpo.ends_with("; crate `aeirl_pg`)"), "{trpo}");

@@ -3,7 +3,7 @@
 //! text unchanged, byte for byte.
 
 mod common;
-use aeirl::report::readme_block;
+use aeirl_lab::report::readme_block;
 use std::path::Path;
 
 #[test]

@@ -5,7 +5,7 @@
 //! resamples differ by.
 
 mod common;
-use aeirl::report::aggregate;
+use aeirl_lab::report::aggregate;
 
 /// rliable 1.2.0 and what it imports, at versions that work together.
 const RLIABLE: [&str; 9] = [

@@ -161,7 +161,10 @@ mod tests {
             crate_name: "no_such_plugin",
         }];
         let error = check_plugins(&listed).unwrap_err();
-        assert!(error.contains("`no_such_plugin` registered no plugin"), "{error}");
+        assert!(
+            error.contains("`no_such_plugin` registered no plugin"),
+            "{error}"
+        );
         assert!(check_plugins(&[]).is_ok());
     }
 

@@ -27,6 +27,22 @@ pub use burn::tensor::{Device, Tensor, TensorData};
 /// CPUs with AVX-512F, the AVX2 ones elsewhere.
 pub const AVX512_MATMULS: bool = cfg!(feature = "avx512");
 
+/// Which matmul kernels this build runs on this CPU (`avx512`, `avx2` or `scalar`): gemm's
+/// AVX-512 ones need both the `avx512` build feature and the CPU's AVX-512F.
+pub fn matmul_isa() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if AVX512_MATMULS && std::arch::is_x86_feature_detected!("avx512f") {
+            return "avx512";
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            return "avx2";
+        }
+    }
+    "scalar"
+}
+
 /// A `[rows, cols]` tensor from row-major values.
 pub fn matrix(values: Vec<f32>, rows: usize, cols: usize, device: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(values, [rows, cols]), device)

@@ -1,49 +1,27 @@
 //! The config layers every command reads from the command line (`--env`, `--algo`, `--config`,
 //! `--set`, `--config-dir`), and loading them.
 
-use aeirl_train::config::{ConfigSources, EnvVars};
+use aeirl_train::config::ConfigSources;
 
 use aeirl_train::settings::RunConfig;
 use anyhow::Result;
 use clap::Args;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-/// `AEIRL_*` variables that are the program's own settings, not config keys (logging, the config
-/// folder, and the MuJoCo build's).
-const NON_CONFIG_ENV: [&str; 6] = [
-    "LOG",
-    "CONFIG_DIR",
-    "MUJOCO_WHEEL",
-    "GYMNASIUM_WHEEL",
-    "PYTHON",
-    "PKG_CONFIG_DIR",
-];
-
-/// The config folder when `--config-dir` is not given: `$AEIRL_CONFIG_DIR`, else `./configs`, else
-/// this repository's `configs/` (for a binary run from elsewhere).
+/// The config folder when `--config-dir` is not given ([`aeirl_train::config::default_dir`]).
 pub fn default_config_dir() -> PathBuf {
-    if let Some(dir) = std::env::var_os("AEIRL_CONFIG_DIR") {
-        return dir.into();
-    }
-    let local = PathBuf::from("configs");
-    if local.join("base.toml").is_file() {
-        return local;
-    }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
+    aeirl_train::config::default_dir()
 }
 
-/// The command line's config sources: the default config folder and `AEIRL_*` variables.
+/// The command line's config sources ([`ConfigSources::standard`]), whose error for an unknown
+/// `kind` names the program's plugin list.
 pub fn default_sources() -> ConfigSources {
     ConfigSources {
-        env: Some(EnvVars {
-            prefix: "AEIRL_".into(),
-            ignore: NON_CONFIG_ENV.iter().map(|s| s.to_string()).collect(),
-        }),
         unknown_kind_hint: Some(format!(
             "this program's plugin crates are {}; another crate joins them with its `plugin()` in the list the program gives `aeirl::main_with`",
             crate::plugins::names(&crate::plugins::installed())
         )),
-        ..ConfigSources::in_dir(default_config_dir())
+        ..ConfigSources::standard()
     }
 }
 
@@ -86,6 +64,6 @@ impl ConfigArgs {
     }
 
     pub fn load(&self) -> Result<RunConfig> {
-        aeirl_train::config::Layers::load(&self.sources())?.run_config()
+        self.sources().load()
     }
 }

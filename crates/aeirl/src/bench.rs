@@ -379,10 +379,10 @@ pub fn sac(args: &BenchSacArgs) -> Result<()> {
     );
     let warm = 10_000u64;
     let peaks = crate::fma_peak::measure(0.3, 3);
-    let isa = crate::fma_peak::matmul_isa();
+    let isa = aeirl_nn::matmul_isa();
     println!(
         "machine: {}; threads: {}; FMA peak of one core: {}",
-        crate::provenance::machine(),
+        aeirl_lab::provenance::machine(),
         std::env::var("RAYON_NUM_THREADS")
             .unwrap_or_else(|_| "all (RAYON_NUM_THREADS unset)".into()),
         peaks

@@ -53,15 +53,15 @@ enum Command {
     /// (`scripts/load_policy.py` loads it with numpy).
     Export(crate::export::ExportArgs),
     /// The paper's tables (Markdown, CSV) and scaled scores from a folder of runs.
-    Report(crate::report::ReportArgs),
+    Report(aeirl_lab::report::ReportArgs),
     /// The paper's analyses of trained runs: t-SNE of the reward's latent space, reward denseness,
     /// training stability.
     Analyze {
         #[command(subcommand)]
-        what: crate::analysis::AnalyzeCommand,
+        what: aeirl_lab::analysis::AnalyzeCommand,
     },
     /// Run a grid of training runs (worker processes, resumable), or write a Slurm array script.
-    Sweep(crate::sweep::SweepArgs),
+    Sweep(aeirl_lab::sweep::SweepArgs),
     /// Benchmarks.
     Bench {
         #[command(subcommand)]
@@ -134,10 +134,10 @@ fn run(command: Command) -> Result<()> {
             }
         }
         Command::Expert { what } => crate::expert::run(&what),
-        Command::Sweep(args) => crate::sweep::run(&args),
-        Command::Report(args) => crate::report::run(&args),
+        Command::Sweep(args) => aeirl_lab::sweep::run(&args),
+        Command::Report(args) => aeirl_lab::report::run(&args),
         Command::Export(args) => crate::export::run(&args),
-        Command::Analyze { what } => crate::analysis::run(&what),
+        Command::Analyze { what } => aeirl_lab::analysis::run(&what),
         Command::Train(args) => {
             aeirl_train::stop::catch_signals();
             crate::train::train(&args, aeirl_train::Objective::Imitation).map(|_| ())
@@ -150,5 +150,83 @@ fn run(command: Command) -> Result<()> {
             BenchCommand::Datasets(args) => crate::bench::datasets(&args),
             BenchCommand::Imitation(args) => crate::bench::imitation(&args),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use aeirl_lab::analysis::{AnalyzeCommand, denseness, latent, stability};
+    use aeirl_lab::{report, sweep};
+
+    fn parse(args: &[&str]) -> Command {
+        Cli::try_parse_from(std::iter::once("aeirl").chain(args.iter().copied()))
+            .unwrap()
+            .command
+    }
+
+    /// The lab's options are the library's (`Default`) and the command line's (clap's defaults):
+    /// the two agree, so a program that builds them and one that parses them run the same thing.
+    #[test]
+    fn the_command_lines_defaults_are_the_labs() {
+        let Command::Report(parsed) = parse(&["report", "runs"]) else {
+            panic!("report")
+        };
+        let built = report::ReportArgs {
+            runs: vec!["runs".into()],
+            ..Default::default()
+        };
+        assert_eq!(format!("{parsed:?}"), format!("{built:?}"));
+
+        let Command::Sweep(parsed) = parse(&["sweep", "--config", "s.toml"]) else {
+            panic!("sweep")
+        };
+        let built = sweep::SweepArgs {
+            config: "s.toml".into(),
+            ..Default::default()
+        };
+        assert_eq!(format!("{parsed:?}"), format!("{built:?}"));
+
+        let Command::Analyze { what } = parse(&["analyze", "tsne", "r", "--out", "o"]) else {
+            panic!("tsne")
+        };
+        let AnalyzeCommand::Tsne(parsed) = what else {
+            panic!("tsne")
+        };
+        let built = latent::TsneArgs {
+            runs: vec!["r".into()],
+            out: "o".into(),
+            ..Default::default()
+        };
+        assert_eq!(format!("{parsed:?}"), format!("{built:?}"));
+
+        let what = parse(&["analyze", "denseness", "--levels", "l", "r", "--out", "o"]);
+        let Command::Analyze {
+            what: AnalyzeCommand::Denseness(parsed),
+        } = what
+        else {
+            panic!("denseness")
+        };
+        let built = denseness::DensenessArgs {
+            levels: "l".into(),
+            rewards: vec!["r".into()],
+            out: "o".into(),
+            ..Default::default()
+        };
+        assert_eq!(format!("{parsed:?}"), format!("{built:?}"));
+
+        let what = parse(&["analyze", "stability", "r", "--out", "o"]);
+        let Command::Analyze {
+            what: AnalyzeCommand::Stability(parsed),
+        } = what
+        else {
+            panic!("stability")
+        };
+        let built = stability::StabilityArgs {
+            runs: "r".into(),
+            out: "o".into(),
+            ..Default::default()
+        };
+        assert_eq!(format!("{parsed:?}"), format!("{built:?}"));
     }
 }

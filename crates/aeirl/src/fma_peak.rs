@@ -39,22 +39,6 @@ pub fn measure(seconds: f64, repeats: usize) -> Vec<Peak> {
     out
 }
 
-/// Which matmul kernels this build runs on this CPU: gemm's AVX-512 ones need both the `avx512`
-/// build feature and the CPU's AVX-512F.
-pub fn matmul_isa() -> &'static str {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if aeirl_nn::AVX512_MATMULS && std::arch::is_x86_feature_detected!("avx512f") {
-            return "avx512";
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            return "avx2";
-        }
-    }
-    "scalar"
-}
-
 fn best(
     isa: &'static str,
     lanes: u64,

@@ -1,7 +1,6 @@
 //! The `aeirl` command line as a library: its commands, and [`main_with`], the program that runs
 //! them with a given plugin list ([`builtin_plugins`] for the `aeirl` binary).
 
-pub mod analysis;
 pub mod args;
 pub mod bench;
 pub mod cli;
@@ -10,12 +9,8 @@ pub mod expert;
 pub mod export;
 pub mod fma_peak;
 pub mod logging;
-pub mod plot;
 pub mod plugins;
-pub mod provenance;
-pub mod report;
 pub mod rollout;
-pub mod sweep;
 pub mod train;
 
 pub use cli::main_with;

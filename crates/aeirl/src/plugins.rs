@@ -69,7 +69,12 @@ pub fn list() -> Result<()> {
             family = r.family;
             println!("# family `{}`: {}\n", r.family, r.family_description);
         }
-        println!("## {} ({}; crate `{}`)", r.kind(), r.summary, r.crate_name());
+        println!(
+            "## {} ({}; crate `{}`)",
+            r.kind(),
+            r.summary,
+            r.crate_name()
+        );
         let mut table = (r.default_config)().map_err(|e| anyhow!("{}: {e}", r.kind()))?;
         aeirl_train::config::tidy_floats(&mut table);
         let mut wrapped = toml::Table::new();

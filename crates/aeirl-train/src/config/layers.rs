@@ -42,6 +42,30 @@ pub struct EnvVars {
     pub ignore: Vec<String>,
 }
 
+/// `AEIRL_*` variables that are the aeirl programs' own settings, not config keys (logging, the
+/// config folder, and the MuJoCo build's).
+const PROGRAM_VARIABLES: [&str; 6] = [
+    "LOG",
+    "CONFIG_DIR",
+    "MUJOCO_WHEEL",
+    "GYMNASIUM_WHEEL",
+    "PYTHON",
+    "PKG_CONFIG_DIR",
+];
+
+/// The config folder of the aeirl programs when none is given: `$AEIRL_CONFIG_DIR`, else
+/// `./configs`, else this repository's `configs/` (for a program run from elsewhere).
+pub fn default_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("AEIRL_CONFIG_DIR") {
+        return dir.into();
+    }
+    let local = PathBuf::from("configs");
+    if local.join("base.toml").is_file() {
+        return local;
+    }
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
+}
+
 impl ConfigSources {
     /// Sources rooted at a config folder, no environment variables.
     pub fn in_dir(dir: impl Into<PathBuf>) -> Self {
@@ -49,6 +73,24 @@ impl ConfigSources {
             config_dir: Some(dir.into()),
             ..Self::default()
         }
+    }
+
+    /// The sources the aeirl programs read: the [`default_dir`] folder and the `AEIRL_*`
+    /// variables (but the programs' own settings, `AEIRL_LOG` and the like).
+    pub fn standard() -> Self {
+        Self {
+            env: Some(EnvVars {
+                prefix: "AEIRL_".into(),
+                ignore: PROGRAM_VARIABLES.iter().map(|s| s.to_string()).collect(),
+            }),
+            ..Self::in_dir(default_dir())
+        }
+    }
+
+    /// These layers merged and checked as a run's config ([`Layers::load`], then
+    /// [`Layers::run_config`]).
+    pub fn load(&self) -> anyhow::Result<crate::settings::RunConfig> {
+        Layers::load(self)?.run_config()
     }
 }
 

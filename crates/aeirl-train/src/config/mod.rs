@@ -13,5 +13,5 @@ mod layers;
 mod text;
 
 pub use error::ConfigError;
-pub use layers::{ConfigSources, EnvVars, Layers, load, parse_set};
+pub use layers::{ConfigSources, EnvVars, Layers, default_dir, load, parse_set};
 pub use text::{tidy_floats, to_toml};

@@ -13,37 +13,53 @@ use super::{TrainedRun, batch_of, episodes, load_run};
 use crate::plot::{Points, scatter};
 use aeirl_core::Transitions;
 use anyhow::{Context, Result, bail, ensure};
-use clap::Args;
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use std::path::PathBuf;
 
-#[derive(Args, Debug)]
+#[derive(Debug)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 pub struct TsneArgs {
     /// Run folders (with `checkpoint/`) of learned reward models.
-    #[arg(required = true)]
+    #[cfg_attr(feature = "cli", arg(required = true))]
     pub runs: Vec<PathBuf>,
     /// Policy transitions, and as many expert transitions, per run.
-    #[arg(long, default_value_t = 500)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = TsneArgs::default().samples))]
     pub samples: usize,
-    #[arg(long, default_value_t = 30.0)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = TsneArgs::default().perplexity))]
     pub perplexity: f64,
-    #[arg(long, default_value_t = 1000)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = TsneArgs::default().iterations))]
     pub iterations: usize,
     /// `exact` gradient or the `barnes-hut` approximation (for many thousand samples).
-    #[arg(long, value_enum, default_value_t = TsneMethod::Exact)]
+    #[cfg_attr(feature = "cli", arg(long, value_enum, default_value_t = TsneArgs::default().method))]
     pub method: TsneMethod,
     /// Neighbours counted by the agreement score.
-    #[arg(long, default_value_t = 10)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = TsneArgs::default().neighbours))]
     pub neighbours: usize,
     /// Seeds the policy's episodes and the choice of rows.
-    #[arg(long, default_value_t = 0)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = TsneArgs::default().seed))]
     pub seed: u64,
     /// Panels per row of the figure.
-    #[arg(long, default_value_t = 4)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = TsneArgs::default().columns))]
     pub columns: usize,
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub out: PathBuf,
+}
+
+impl Default for TsneArgs {
+    fn default() -> Self {
+        Self {
+            runs: Vec::new(),
+            samples: 500,
+            perplexity: 30.0,
+            iterations: 1000,
+            method: TsneMethod::Exact,
+            neighbours: 10,
+            seed: 0,
+            columns: 4,
+            out: PathBuf::new(),
+        }
+    }
 }
 
 /// One run's embedding.

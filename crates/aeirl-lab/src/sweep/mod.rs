@@ -34,31 +34,50 @@ use slurm::emit_slurm;
 
 use crate::provenance::SeedRole;
 use anyhow::{Context, Result, ensure};
-use clap::{Args, ValueEnum};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
-#[derive(Args, Debug)]
+#[derive(Debug)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 pub struct SweepArgs {
     /// The sweep file.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub config: PathBuf,
     /// Runs at once (worker processes).
-    #[arg(long, default_value_t = 1)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = SweepArgs::default().jobs))]
     pub jobs: usize,
     /// Write a cluster script instead of running locally.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub emit: Option<Emit>,
     /// The folder holding base.toml, env/, algo/ and noise/.
-    #[arg(long, value_name = "DIR")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "DIR"))]
     pub config_dir: Option<PathBuf>,
     /// List the runs and stop.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub dry_run: bool,
     /// Only the runs whose grid axis has one of these values, e.g. `--only seed=0` (first a one-seed
     /// table, the other seeds in a later call) or `--only env=hopper,ant`; repeat for several axes.
-    #[arg(long, value_name = "AXIS=VALUES")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "AXIS=VALUES"))]
     pub only: Vec<String>,
+    /// The training program each run's worker process is (it is given `train --config F
+    /// --run-dir D`): by default the running program, which is right for the `aeirl` command line
+    /// and any program made with `aeirl::main_with`.
+    #[cfg_attr(feature = "cli", arg(skip))]
+    pub program: Option<PathBuf>,
+}
+
+impl Default for SweepArgs {
+    fn default() -> Self {
+        Self {
+            config: PathBuf::new(),
+            jobs: 1,
+            emit: None,
+            config_dir: None,
+            dry_run: false,
+            only: Vec::new(),
+            program: None,
+        }
+    }
 }
 
 /// The runs that pass every `--only AXIS=V1,V2` filter.
@@ -91,7 +110,8 @@ fn select(runs: Vec<RunSpec>, only: &[String]) -> Result<Vec<RunSpec>> {
     Ok(runs)
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
+#[derive(Clone, Copy, Debug)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Emit {
     Slurm,
 }
@@ -186,12 +206,12 @@ pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
         .unwrap_or_else(|| PathBuf::from("runs/sweeps").join(stem.as_ref()));
     let dir = config_dir
         .map(Path::to_path_buf)
-        .unwrap_or_else(crate::args::default_config_dir);
+        .unwrap_or_else(aeirl_train::config::default_dir);
     for run in &mut runs {
         run.layers.config_dir = Some(dir.clone());
         // The sweep's own files, the noise and profile files live in the config folder.
-        let axis_files = std::mem::take(&mut run.layers.configs);
-        run.layers.configs = sweep
+        let axis_files = std::mem::take(&mut run.layers.files);
+        run.layers.files = sweep
             .configs
             .iter()
             .chain(&axis_files)
@@ -211,6 +231,10 @@ pub fn load(file: &Path, config_dir: Option<&Path>) -> Result<Sweep> {
 
 pub fn run(args: &SweepArgs) -> Result<()> {
     ensure!(args.jobs >= 1, "--jobs must be at least 1");
+    let program = match &args.program {
+        Some(program) => program.clone(),
+        None => std::env::current_exe().context("the running program's path")?,
+    };
     let Sweep {
         out_dir: out,
         seed_role,
@@ -235,8 +259,10 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         prepared.push((r.name.clone(), dir.clone(), prepare(r, &dir, seed_role)?));
     }
     match args.emit {
-        Some(Emit::Slurm) => emit_slurm(&out, &args.config, &prepared, summaries.as_ref()),
-        None => execute(&prepared, args.jobs, summaries.as_ref()),
+        Some(Emit::Slurm) => {
+            emit_slurm(&program, &out, &args.config, &prepared, summaries.as_ref())
+        }
+        None => execute(&program, &prepared, args.jobs, summaries.as_ref()),
     }
 }
 
@@ -304,14 +330,10 @@ mod tests {
             ]
         );
         assert_eq!(
-            sweep.runs[1].layers.configs,
+            sweep.runs[1].layers.files,
             ["budget", "noise/paper", "profile/authors"]
                 .map(|f| configs.join(format!("{}.toml", f.replace("budget", "profile/budget"))))
         );
-        assert_eq!(
-            sweep.runs[0].layers.configs.len(),
-            2,
-            "`none` adds no layer"
-        );
+        assert_eq!(sweep.runs[0].layers.files.len(), 2, "`none` adds no layer");
     }
 }

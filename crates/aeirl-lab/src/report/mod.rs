@@ -30,6 +30,7 @@ mod training_metrics;
 
 use readme::analyses;
 
+pub use intervals::parse_group;
 pub use runs::{
     FinalMeasure, Reading, RunResult, XAxis, budget, collect, curve_panels, curve_rows,
 };
@@ -40,94 +41,122 @@ pub use tables::{
 };
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-#[derive(Args, Debug)]
+#[derive(Debug)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 pub struct ReportArgs {
     /// Folders of run folders (sweeps' `out_dir`s or their `summaries`), or run folders themselves
     /// (`docs/results/runs/core/gail-hopper-*` picks one cell of a sweep).
-    #[arg(required = true)]
+    #[cfg_attr(feature = "cli", arg(required = true))]
     pub runs: Vec<PathBuf>,
     /// Where the tables go (default: the first RUNS_DIR/report).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub out: Option<PathBuf>,
     /// The paper's results as CSV (setting,algorithm,task,mean,std; algorithms `Random` and `Expert`
     /// give its reference rows), for the scaled-score comparison.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub paper: Option<PathBuf>,
     /// The x-axis of the training curves: real env steps, or the authors' counted timesteps (the
     /// lengths of the episodes that end in each iteration's last rollout, about a third).
-    #[arg(long, value_enum, default_value = "env-steps")]
+    #[cfg_attr(feature = "cli", arg(long, value_enum, default_value = "env-steps"))]
     pub x: XAxis,
     /// Which evaluation of each run the tables take: `last` (the paper's measure), `best` (each
     /// run's best evaluation: optimistic, the maximum of noisy estimates) or `last-K` (the mean of
     /// its last K evaluations, e.g. `last-5`). Curves and the time-to-score table do not change.
-    #[arg(
-        long = "final",
-        value_name = "last|best|last-K",
-        default_value = "last"
+    #[cfg_attr(
+        feature = "cli",
+        arg(
+            long = "final",
+            value_name = "last|best|last-K",
+            default_value = "last"
+        )
     )]
     pub final_measure: FinalMeasure,
     /// Report runs whose final return is NaN or infinite (a diverged run) as they are, instead of
     /// refusing them.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub allow_nan: bool,
     /// Report runs whose last evaluation is short of their config's budget (a run cut short, or a
     /// truncated copy of one), which are otherwise left out with a warning.
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub allow_short: bool,
     /// Read every run as it stood at this many env steps: its evaluations after it are dropped
     /// (tables, curves, the time to `--target`), so runs of a longer budget compare with shorter
     /// ones at theirs (on-policy AEIRL's 1M-step runs at off-policy's 300k); a run whose
     /// evaluations end before it is left out with a warning.
-    #[arg(long, value_name = "ENV_STEPS")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "ENV_STEPS"))]
     pub at: Option<u64>,
     /// A config key (dotted, `imitation.d_steps`), or `behaviour`, in which the runs of one row may
     /// differ; repeatable. Without it a row whose runs' resolved configs differ anywhere but the
     /// task, its demonstrations, their noise and the seed is refused, naming the keys.
-    #[arg(long, value_name = "KEY")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "KEY"))]
     pub pool_despite: Vec<String>,
     /// The scaled score of the time-to-score table: each run's steps and training seconds until its
     /// evaluation first reaches it.
-    #[arg(long, default_value_t = speed::TARGET)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = ReportArgs::default().target))]
     pub target: f64,
     /// `FROM=TO`, repeatable: the runs of row FROM join row TO. `--rename aeirl-paper=aeirl` puts
     /// runs made with configs/algo/aeirl-paper.toml in the row of the runs that `--algo aeirl` made
     /// before issue 12 (the same configuration under its old name).
-    #[arg(long, value_name = "FROM=TO", value_parser = parse_rename)]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FROM=TO", value_parser = parse_rename))]
     pub rename: Vec<(String, String)>,
     /// A column of the runs' `metrics.csv` (`reward/policy_mean`, `train/ent_coef`), repeatable: its
     /// mean over each run's last `--metric-window` env steps, per algorithm and task and over all of
     /// an algorithm's tasks, in the README and `training-metrics.csv`.
-    #[arg(long = "metric", value_name = "NAME")]
+    #[cfg_attr(feature = "cli", arg(long = "metric", value_name = "NAME"))]
     pub metrics: Vec<String>,
     /// Bootstrap resamples for each confidence interval of the aggregate section (IQM, median, mean,
     /// optimality gap, probability of improvement, performance profiles, IQM curves).
-    #[arg(long, value_name = "N", default_value_t = aggregate::REPS, value_parser = clap::value_parser!(u64).range(100..))]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "N", default_value_t = ReportArgs::default().bootstrap_reps, value_parser = clap::value_parser!(u64).range(100..)))]
     pub bootstrap_reps: u64,
     /// Tasks to aggregate over besides each method's own (comma-separated, e.g.
     /// `hopper,halfcheetah,walker2d,swimmer,ant`), for the methods that have all of them;
     /// repeatable.
-    #[arg(long, value_name = "TASKS", value_parser = intervals::parse_group)]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "TASKS", value_parser = intervals::parse_group))]
     pub task_group: Vec<Vec<String>>,
     /// A Markdown file (a README) whose results block (see `report::readme_block`) is replaced by
     /// this report's: per method, its seeds and tasks, the IQM clean and noisy with intervals (over
     /// the first `--task-group`, or each method's tasks), and Hopper's time to `--target`.
-    #[arg(long, value_name = "FILE")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE"))]
     pub readme: Option<PathBuf>,
     /// Take the random, expert and dataset returns from this `references.csv` (a report's own)
     /// instead of computing them: regenerating a report from committed summaries then needs no
     /// environment rollouts or datasets. A task missing from it is an error.
-    #[arg(long, value_name = "FILE")]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "FILE"))]
     pub references: Option<PathBuf>,
     /// The env steps at the end of each run that `--metric` averages over.
-    #[arg(long, value_name = "ENV_STEPS", default_value_t = training_metrics::WINDOW)]
+    #[cfg_attr(feature = "cli", arg(long, value_name = "ENV_STEPS", default_value_t = ReportArgs::default().metric_window))]
     pub metric_window: u64,
 }
 
-fn parse_rename(s: &str) -> Result<(String, String)> {
+impl Default for ReportArgs {
+    fn default() -> Self {
+        Self {
+            runs: Vec::new(),
+            out: None,
+            paper: None,
+            x: XAxis::default(),
+            final_measure: FinalMeasure::default(),
+            allow_nan: false,
+            allow_short: false,
+            at: None,
+            pool_despite: Vec::new(),
+            target: speed::TARGET,
+            rename: Vec::new(),
+            metrics: Vec::new(),
+            bootstrap_reps: aggregate::REPS,
+            task_group: Vec::new(),
+            readme: None,
+            references: None,
+            metric_window: training_metrics::WINDOW,
+        }
+    }
+}
+
+/// `FROM=TO` as `--rename` reads it: two row names.
+pub fn parse_rename(s: &str) -> Result<(String, String)> {
     match s.split_once('=') {
         Some((from, to)) if !from.trim().is_empty() && !to.trim().is_empty() => {
             Ok((from.trim().to_string(), to.trim().to_string()))
@@ -194,7 +223,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         runs.extend(collect(dir, &reading)?);
     }
     rename(&mut runs, &args.rename)?;
-    let task_keys = crate::provenance::task_keys(&crate::args::default_config_dir());
+    let task_keys = crate::provenance::task_keys(&aeirl_train::config::default_dir());
     pools::check(&runs, &task_keys, &args.pool_despite)?;
     if runs.is_empty() {
         bail!(

@@ -160,20 +160,21 @@ pub fn csv_rows(cells: &Cells, refs: &BTreeMap<String, Reference>, setting: &str
 pub fn reference(task: &str) -> Result<Reference> {
     use aeirl_core::RandomPolicy;
     use aeirl_train::episodes::collect as rollout;
-    let args = crate::args::ConfigArgs {
-        env: Some(task.to_string()),
-        ..Default::default()
+    let sources = aeirl_train::config::ConfigSources {
+        task: Some(task.to_string()),
+        ..aeirl_train::config::ConfigSources::standard()
     };
-    let config = args.load()?;
+    let config = sources.load()?;
+    let config_dir = sources.config_dir.clone().unwrap_or_default();
     let mut env = config.env.build()?;
     let spec = env.spec().clone();
     let mut policy = RandomPolicy::new(&spec.action_space, 0);
     let random = rollout(env.as_mut(), &mut policy, "random", false, 10, 0, |_, _| {});
-    let data = aeirl_train::demonstrations(&config, &args.config_dir())
+    let data = aeirl_train::demonstrations(&config, &config_dir)
         .with_context(|| format!("the expert reference of {task}"))?;
     let dataset = mean_std(&data.episode_returns()).0;
     // The policy the demonstrations name (`metadata/policy`, a path under the project folder).
-    let root = args.config_dir().parent().map(Path::to_path_buf);
+    let root = config_dir.parent().map(Path::to_path_buf);
     let policy = root
         .map(|r| r.join(&data.metadata.policy))
         .filter(|p| !data.metadata.policy.is_empty() && p.exists());

@@ -10,19 +10,29 @@ use super::axes;
 use crate::plot::{Series, curves};
 use aeirl_core::dataset::mean_std;
 use anyhow::{Context, Result, bail};
-use clap::Args;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-#[derive(Args, Debug)]
+#[derive(Debug)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 pub struct StabilityArgs {
     /// A folder of run folders (each with `run.json` and `metrics.csv`).
     pub runs: PathBuf,
     /// Bins of env steps per curve.
-    #[arg(long, default_value_t = 50)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = StabilityArgs::default().bins))]
     pub bins: usize,
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub out: PathBuf,
+}
+
+impl Default for StabilityArgs {
+    fn default() -> Self {
+        Self {
+            runs: PathBuf::new(),
+            bins: 50,
+            out: PathBuf::new(),
+        }
+    }
 }
 
 pub const WEIGHTS: &str = "weights/policy";

@@ -17,27 +17,40 @@ use aeirl_core::Transitions;
 use aeirl_core::dataset::{Dataset, mean_std};
 use aeirl_train::episodes::collect;
 use anyhow::{Context, Result, bail, ensure};
-use clap::Args;
 use std::path::{Path, PathBuf};
 
-#[derive(Args, Debug)]
+#[derive(Debug)]
+#[cfg_attr(feature = "cli", derive(clap::Args))]
 pub struct DensenessArgs {
     /// A run folder with `snapshots/` (trained with `--set train.snapshot_every=N`).
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub levels: PathBuf,
     /// Run folders of the learned rewards to score with.
-    #[arg(required = true)]
+    #[cfg_attr(feature = "cli", arg(required = true))]
     pub rewards: Vec<PathBuf>,
     /// Policy levels, spread evenly over the snapshots (first and last included).
-    #[arg(long, default_value_t = 50)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = DensenessArgs::default().count))]
     pub count: usize,
     /// Sampled episodes per level (and of the random policy).
-    #[arg(long, default_value_t = 5)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = DensenessArgs::default().episodes))]
     pub episodes: usize,
-    #[arg(long, default_value_t = 0)]
+    #[cfg_attr(feature = "cli", arg(long, default_value_t = DensenessArgs::default().seed))]
     pub seed: u64,
-    #[arg(long)]
+    #[cfg_attr(feature = "cli", arg(long))]
     pub out: PathBuf,
+}
+
+impl Default for DensenessArgs {
+    fn default() -> Self {
+        Self {
+            levels: PathBuf::new(),
+            rewards: Vec::new(),
+            count: 50,
+            episodes: 5,
+            seed: 0,
+            out: PathBuf::new(),
+        }
+    }
 }
 
 /// The snapshot folders of a run, in order of env steps.
@@ -251,7 +264,7 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
     clean.absorbing = false;
     let expert = clean.demonstrations(
         &task_spec,
-        &crate::args::default_config_dir(),
+        &aeirl_train::config::default_dir(),
         first.loaded.config.seed,
     )?;
     let (ret_random, ret_expert) = (

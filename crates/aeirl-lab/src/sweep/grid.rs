@@ -1,6 +1,6 @@
 //! A sweep file's grid: its axes, flattened, and the runs they expand to.
 
-use crate::args::ConfigArgs;
+use aeirl_train::config::ConfigSources;
 use anyhow::{Result, bail, ensure};
 use std::path::PathBuf;
 
@@ -10,7 +10,7 @@ pub struct RunSpec {
     /// The run folder's name: the axis values, in axis order.
     pub name: String,
     /// The config layers of the run.
-    pub layers: ConfigArgs,
+    pub layers: ConfigSources,
     /// (axis, value) of each grid axis, in axis order (written to the run's `run.json`).
     pub axes: Vec<(String, String)>,
 }
@@ -76,9 +76,9 @@ pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> 
             rest /= values.len();
         }
         picks.reverse();
-        let mut layers = ConfigArgs {
+        let mut layers = ConfigSources {
             sets: shared_sets.clone(),
-            ..ConfigArgs::default()
+            ..ConfigSources::standard()
         };
         let mut name = Vec::new();
         let mut chosen = Vec::new();
@@ -87,14 +87,14 @@ pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> 
             chosen.push((key.to_string(), text.clone()));
             match key {
                 "algo" => layers.algo = Some(text.clone()),
-                "env" => layers.env = Some(text.clone()),
+                "env" => layers.task = Some(text.clone()),
                 "noise" if text == "clean" => {}
                 "noise" => layers
-                    .configs
+                    .files
                     .push(PathBuf::from(format!("noise/{text}.toml"))),
                 "profile" if text == "none" => {}
                 "profile" => layers
-                    .configs
+                    .files
                     .push(PathBuf::from(format!("profile/{text}.toml"))),
                 "seed" => layers.sets.push(format!("seed={text}")),
                 other => layers.sets.push(format!("{other}={text}")),
@@ -155,12 +155,12 @@ mod tests {
         assert_eq!(runs[15].name, "gail-paper-s1-total_steps=2000");
         let r = &runs[15];
         assert_eq!(r.layers.algo.as_deref(), Some("gail"));
-        assert_eq!(r.layers.configs, vec![PathBuf::from("noise/paper.toml")]);
+        assert_eq!(r.layers.files, vec![PathBuf::from("noise/paper.toml")]);
         assert_eq!(
             r.layers.sets,
             vec!["optimizer.max_kl=0.02", "seed=1", "train.total_steps=2000"]
         );
-        assert!(runs[0].layers.configs.is_empty(), "clean adds no layer");
+        assert!(runs[0].layers.files.is_empty(), "clean adds no layer");
         let names: std::collections::BTreeSet<_> = runs.iter().map(|r| &r.name).collect();
         assert_eq!(names.len(), 16, "names are unique");
     }

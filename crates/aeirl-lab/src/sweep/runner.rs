@@ -29,7 +29,7 @@ pub(super) fn resolve(run: &RunSpec, role: SeedRole) -> Result<aeirl_train::sett
 /// layered over it (`gail+aeirl-schedule`); noise files are data, not method.
 fn method(run: &RunSpec) -> String {
     let mut name = run.layers.algo.clone().unwrap_or_else(|| "base".into());
-    for file in &run.layers.configs {
+    for file in &run.layers.files {
         let under_noise = file
             .parent()
             .and_then(Path::file_name)
@@ -206,11 +206,11 @@ fn stop_workers(running: &mut [(String, PathBuf, Child)], signal: i32) -> Result
 
 /// Runs every unfinished run as a worker process, at most `jobs` at once.
 pub(super) fn execute(
+    exe: &Path,
     runs: &[(String, PathBuf, Vec<String>)],
     jobs: usize,
     summaries: Option<&Summaries>,
 ) -> Result<()> {
-    let exe = std::env::current_exe()?;
     catch_stop_signals();
     let (mut finished, mut failed) = (0usize, Vec::new());
     let summarized = |name: &str| summaries.is_some_and(|s| is_done(&s.dir.join(name)));

@@ -192,13 +192,13 @@ impl RunRecord {
 
 /// This machine's CPU and this build's matmul kernels on it, as a run's `machine`: the CPU's model
 /// name, vendor, family and model numbers, the widest vector instructions it has (`avx512`, `avx2`
-/// or `sse`), and the kernels ([`crate::fma_peak::matmul_isa`]), e.g.
+/// or `sse`), and the kernels ([`aeirl_nn::matmul_isa`]), e.g.
 /// `AMD EPYC (AuthenticAMD family 26 model 2), avx512, avx512 matmuls`.
 pub fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .map(|text| describe_cpu(&text))
         .unwrap_or_else(|_| "unknown CPU".into());
-    format!("{cpu}, {} matmuls", crate::fma_peak::matmul_isa())
+    format!("{cpu}, {} matmuls", aeirl_nn::matmul_isa())
 }
 
 /// [`machine`]'s description of a `/proc/cpuinfo` text (its first processor).

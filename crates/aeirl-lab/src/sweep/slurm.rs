@@ -10,12 +10,12 @@ fn quote(s: &str) -> String {
 }
 
 pub(super) fn emit_slurm(
+    exe: &Path,
     out: &Path,
     file: &Path,
     runs: &[(String, PathBuf, Vec<String>)],
     summaries: Option<&Summaries>,
 ) -> Result<()> {
-    let exe = std::env::current_exe()?;
     let cwd = std::env::current_dir()?;
     let name = file.file_stem().unwrap_or_default().to_string_lossy();
     let mut s = String::new();

@@ -9,7 +9,8 @@
 use anyhow::{Result, ensure};
 
 /// How the embedding is optimised.
-#[derive(Clone, Copy, Debug, PartialEq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum TsneMethod {
     /// The exact gradient, O(n^2) per iteration (ours, scikit-learn's `method="exact"`).
     Exact,

@@ -18,11 +18,10 @@ use aeirl_core::dataset::Dataset;
 use aeirl_core::{Environment, Policy};
 use aeirl_train::episodes::collect;
 use anyhow::{Context, Result};
-use clap::Subcommand;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-#[derive(Subcommand)]
+#[cfg_attr(feature = "cli", derive(clap::Subcommand))]
 pub enum AnalyzeCommand {
     /// t-SNE of the reward model's first hidden layer on policy vs expert samples (Figure 4).
     Tsne(latent::TsneArgs),
@@ -78,7 +77,7 @@ pub fn label(dir: &Path) -> Result<String> {
 /// Loads a run's latest checkpoint with its reward model (datasets resolved against the default
 /// config folder).
 pub fn load_run(dir: &Path) -> Result<TrainedRun> {
-    let config_dir = crate::args::default_config_dir();
+    let config_dir = aeirl_train::config::default_dir();
     Ok(TrainedRun {
         dir: dir.to_path_buf(),
         label: label(dir)?,
