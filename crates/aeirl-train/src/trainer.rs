@@ -109,15 +109,6 @@ fn demonstrations_for(config: &RunConfig, task: &EnvSpec, config_dir: &Path) -> 
         .demonstrations(task, config_dir, config.seed)
 }
 
-/// What the command line asks a training for (and names its run folder by, [`run_name`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Objective {
-    /// The environment's reward (experts): [`Teacher::Environment`].
-    Environment,
-    /// Demonstrations, as `[imitation]` and `[reward]` say: [`Teacher::from_config`].
-    Imitation,
-}
-
 /// The teacher a [`Trainer`] will use.
 enum TeacherChoice {
     Given(Box<Teacher>),
@@ -554,43 +545,5 @@ fn differences(
             _ if va != vb => out.push((key, va.to_string(), vb.to_string())),
             _ => {}
         }
-    }
-}
-
-/// A run's name (its default folder is `<out_dir>/<name>-<task id>-s<seed>`): `algo` (the
-/// algorithm file it came from) if given, else what the config trains; noisy demonstrations add
-/// `-noise<sigma>`.
-pub fn run_name(
-    config: &RunConfig,
-    algo: Option<&str>,
-    objective: Objective,
-    task: &str,
-) -> String {
-    let kind = |t: Option<toml::Table>| {
-        t.and_then(|t| t.get("kind").and_then(|k| k.as_str()).map(str::to_owned))
-    };
-    let base = match objective {
-        Objective::Environment => {
-            let opt = config
-                .optimizer
-                .as_ref()
-                .and_then(|o| kind(aeirl_core::registry::config_table(o).ok()));
-            format!("expert-{}", opt.unwrap_or_else(|| "optimizer".into()))
-        }
-        Objective::Imitation => match (algo, config.imitation.mode) {
-            (Some(algo), _) => algo.to_string(),
-            (None, Mode::Bc) => "bc".into(),
-            (None, Mode::Reward) => config
-                .reward
-                .as_ref()
-                .and_then(|r| kind(aeirl_core::registry::config_table(r).ok()))
-                .unwrap_or_else(|| "reward".into()),
-        },
-    };
-    let sigma = config.imitation.noise.sigma_for(task);
-    if objective == Objective::Imitation && sigma > 0.0 {
-        format!("{base}-noise{sigma}")
-    } else {
-        base
     }
 }

@@ -2,7 +2,7 @@
 //! the layered config, the default run folder); the loop itself is `aeirl_train`'s.
 
 use crate::args::ConfigArgs;
-use aeirl_train::{Objective, TrainOutcome, Trainer};
+use aeirl_train::{Objective, RunSpec, TrainOutcome};
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
@@ -29,45 +29,24 @@ pub struct TrainArgs {
     pub seed: Option<u64>,
 }
 
+impl TrainArgs {
+    /// The run these arguments describe ([`RunSpec`]): the layers, `--seed` as the last override.
+    pub fn spec(&self, objective: Objective) -> RunSpec {
+        let mut layers = self.config.sources();
+        if let Some(seed) = self.seed {
+            layers.sets.push(format!("seed={seed}"));
+        }
+        RunSpec {
+            run_dir: self.run_dir.clone(),
+            resume: self.resume,
+            fresh: self.fresh,
+            empty_replay: self.empty_replay,
+            ..RunSpec::from_layers(layers, objective)
+        }
+    }
+}
+
 /// Loads the layered config of `args` and trains it.
 pub fn train(args: &TrainArgs, objective: Objective) -> Result<TrainOutcome> {
-    let mut config_args = args.config.clone();
-    if let Some(seed) = args.seed {
-        config_args.sets.push(format!("seed={seed}"));
-    }
-    let layers = &config_args;
-    let alone = layers.env.is_none()
-        && layers.algo.is_none()
-        && layers.configs.is_empty()
-        && layers.sets.is_empty();
-    let own_config = args.run_dir.as_ref().map(|d| d.join("config.toml"));
-    let config = match own_config.filter(|f| args.resume && alone && f.is_file()) {
-        // `--resume --run-dir D` alone continues D with the config it trained with.
-        Some(file) => aeirl_train::config::Layers::load(&aeirl_train::config::ConfigSources {
-            files: vec![file],
-            ..Default::default()
-        })?
-        .run_config()?,
-        None => config_args.load()?,
-    };
-    let run_dir = match &args.run_dir {
-        Some(dir) => dir.clone(),
-        None => {
-            let task = config.env.build()?.spec().id.clone();
-            let name =
-                aeirl_train::run_name(&config, config_args.algo.as_deref(), objective, &task);
-            config
-                .out_dir
-                .join(format!("{name}-{task}-s{}", config.seed))
-        }
-    };
-    let trainer = Trainer::new(config, run_dir)
-        .resume(args.resume)
-        .fresh(args.fresh)
-        .empty_replay(args.empty_replay);
-    match objective {
-        Objective::Environment => trainer,
-        Objective::Imitation => trainer.imitate(config_args.config_dir()),
-    }
-    .run()
+    args.spec(objective).run()
 }
