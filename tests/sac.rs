@@ -4,6 +4,7 @@
 //! states); every reward model composes with SAC.
 
 mod common;
+use aeirl_train::config::ConfigSources;
 use common::config_dir;
 
 fn sets(pairs: &[&str]) -> Vec<String> {
@@ -13,25 +14,21 @@ fn sets(pairs: &[&str]) -> Vec<String> {
 /// Trains on InvertedPendulum-v5 in `dir/run`, seed 0, with `config`'s layers (its task and config
 /// folder are set here), and returns the outcome.
 fn train_pendulum(
-    config: aeirl::args::ConfigArgs,
+    mut layers: ConfigSources,
     objective: aeirl_train::Objective,
     dir: &std::path::Path,
 ) -> anyhow::Result<aeirl_train::TrainOutcome> {
-    aeirl::train::train(
-        &aeirl::train::TrainArgs {
-            config: aeirl::args::ConfigArgs {
-                env: Some("inverted_pendulum".into()),
-                config_dir: Some(config_dir()),
-                ..config
-            },
-            run_dir: Some(dir.join("run")),
-            resume: false,
-            fresh: false,
-            empty_replay: false,
-            seed: Some(0),
-        },
-        objective,
-    )
+    layers.sets.push("seed=0".into());
+    let layers = ConfigSources {
+        task: Some("inverted_pendulum".into()),
+        config_dir: Some(config_dir()),
+        ..layers
+    };
+    aeirl_train::RunSpec {
+        run_dir: Some(dir.join("run")),
+        ..aeirl_train::RunSpec::from_layers(layers, objective)
+    }
+    .run()
 }
 
 /// The evaluations, which must start below 200 (the untrained and the warming-up policy drop the
@@ -51,7 +48,7 @@ fn check_learned(what: &str, outcome: &aeirl_train::TrainOutcome) {
 fn sac_learns_inverted_pendulum() {
     let dir = tempfile::tempdir().unwrap();
     let outcome = train_pendulum(
-        aeirl::args::ConfigArgs {
+        ConfigSources {
             sets: sets(&[
                 "optimizer.kind=sac",
                 "optimizer.hidden=[64, 64]",
@@ -62,7 +59,7 @@ fn sac_learns_inverted_pendulum() {
                 "train.checkpoint_every=10000",
                 "train.log_every=500",
             ]),
-            ..aeirl::args::ConfigArgs::default()
+            ..aeirl::args::default_sources()
         },
         aeirl_train::Objective::Environment,
         dir.path(),
@@ -86,7 +83,7 @@ fn sac_learns_inverted_pendulum() {
 fn imitates_pendulum(algo: &str, steps: usize, dir: &std::path::Path) -> aeirl_train::TrainOutcome {
     let total_steps = format!("train.total_steps={steps}");
     let outcome = train_pendulum(
-        aeirl::args::ConfigArgs {
+        ConfigSources {
             algo: Some(algo.into()),
             sets: sets(&[
                 "optimizer.hidden=[64, 64]",
@@ -97,7 +94,7 @@ fn imitates_pendulum(algo: &str, steps: usize, dir: &std::path::Path) -> aeirl_t
                 "train.checkpoint_every=10000",
                 "train.log_every=500",
             ]),
-            ..aeirl::args::ConfigArgs::default()
+            ..aeirl::args::default_sources()
         },
         aeirl_train::Objective::Imitation,
         dir,
@@ -183,9 +180,9 @@ fn every_reward_model_composes_with_sac() {
     ] {
         let dir = tempfile::tempdir().unwrap();
         let outcome = train_pendulum(
-            aeirl::args::ConfigArgs {
+            ConfigSources {
                 algo: Some(algo.into()),
-                configs: vec![config_dir().join("profile/off-policy.toml")],
+                files: vec![config_dir().join("profile/off-policy.toml")],
                 sets: sets(&[
                     "optimizer.hidden=[16, 16]",
                     "optimizer.learning_starts=300",
@@ -194,7 +191,7 @@ fn every_reward_model_composes_with_sac() {
                     "train.eval_episodes=1",
                     "train.log_every=100",
                 ]),
-                ..aeirl::args::ConfigArgs::default()
+                ..aeirl::args::default_sources()
             },
             aeirl_train::Objective::Imitation,
             dir.path(),

@@ -41,22 +41,18 @@ pub fn train_pendulum_seeded(
     resume: bool,
     seed: u64,
 ) -> anyhow::Result<aeirl_train::TrainOutcome> {
-    aeirl::train::train(
-        &aeirl::train::TrainArgs {
-            config: aeirl::args::ConfigArgs {
-                env: Some("inverted_pendulum".into()),
-                algo: Some(algo.into()),
-                sets,
-                ..aeirl::args::ConfigArgs::default()
-            },
-            run_dir: Some(dir.to_path_buf()),
-            resume,
-            fresh: false,
-            empty_replay: false,
-            seed: Some(seed),
-        },
-        aeirl_train::Objective::Imitation,
-    )
+    let layers = aeirl_train::config::ConfigSources {
+        task: Some("inverted_pendulum".into()),
+        algo: Some(algo.into()),
+        sets: sets.into_iter().chain([format!("seed={seed}")]).collect(),
+        ..aeirl::args::default_sources()
+    };
+    aeirl_train::RunSpec {
+        run_dir: Some(dir.to_path_buf()),
+        resume,
+        ..aeirl_train::RunSpec::from_layers(layers, aeirl_train::Objective::Imitation)
+    }
+    .run()
 }
 
 /// A Python virtual environment under the build's scratch folder with `packages` (pinned

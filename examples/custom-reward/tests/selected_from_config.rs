@@ -1,9 +1,8 @@
 //! The third-party reward model is selected by a config file alone, trains through the framework's
 //! imitation loop, and checkpoints its own files.
 
-use aeirl::args::ConfigArgs;
-use aeirl::train::{TrainArgs, train};
-use aeirl_train::Objective;
+use aeirl_train::config::ConfigSources;
+use aeirl_train::{Objective, RunSpec};
 use std::path::PathBuf;
 
 #[test]
@@ -13,26 +12,22 @@ fn red_is_selected_from_config_and_learns_inverted_pendulum() {
     aeirl::plugins::install(&plugins).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let red = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("red.toml");
-    let outcome = train(
-        &TrainArgs {
-            config: ConfigArgs {
-                env: Some("inverted_pendulum".into()),
-                configs: vec![red],
-                sets: vec![
-                    "train.total_steps=61440".into(),
-                    "train.eval_every=12288".into(),
-                    "train.eval_episodes=5".into(),
-                ],
-                ..ConfigArgs::default()
-            },
-            run_dir: Some(dir.path().to_path_buf()),
-            resume: false,
-            fresh: false,
-            empty_replay: false,
-            seed: Some(0),
-        },
-        Objective::Imitation,
-    )
+    let layers = ConfigSources {
+        task: Some("inverted_pendulum".into()),
+        files: vec![red],
+        sets: vec![
+            "train.total_steps=61440".into(),
+            "train.eval_every=12288".into(),
+            "train.eval_episodes=5".into(),
+            "seed=0".into(),
+        ],
+        ..aeirl::args::default_sources()
+    };
+    let outcome = RunSpec {
+        run_dir: Some(dir.path().to_path_buf()),
+        ..RunSpec::from_layers(layers, Objective::Imitation)
+    }
+    .run()
     .unwrap();
     let config = std::fs::read_to_string(dir.path().join("config.toml")).unwrap();
     assert!(config.contains("kind = \"red\""), "{config}");
