@@ -17,6 +17,16 @@ fn run(algo: &str, dir: &Path, sets: &[&str]) -> TrainOutcome {
     common::train_pendulum(algo, dir, all, false).unwrap()
 }
 
+/// `aeirl analyze replot` of an analysis folder.
+fn replot(dir: &Path, task: &str, columns: usize) {
+    aeirl_lab::analysis::replot::run(&aeirl_lab::analysis::replot::ReplotArgs {
+        dir: dir.to_path_buf(),
+        task: task.into(),
+        columns,
+    })
+    .unwrap();
+}
+
 fn csv(file: &Path) -> Vec<Vec<String>> {
     std::fs::read_to_string(file)
         .unwrap_or_else(|e| panic!("{}: {e}", file.display()))
@@ -104,6 +114,10 @@ fn analyses_of_a_trained_run() {
         }
         assert!(column(&summary, "kl")[0].is_finite());
         assert!(out.join("tsne.png").is_file());
+        // The figure is its table's: redrawn from tsne.csv alone, the same SVG.
+        let drawn = std::fs::read(out.join("tsne.svg")).unwrap();
+        replot(&out, "InvertedPendulum-v5", 4);
+        assert_eq!(std::fs::read(out.join("tsne.svg")).unwrap(), drawn);
     }
 
     // Denseness: levels from the run's own snapshots, scored by its reward.
@@ -131,6 +145,9 @@ fn analyses_of_a_trained_run() {
         "the learned reward ranks the best level above the worst: {scores:?}"
     );
     assert!(out.join("denseness.png").is_file());
+    let drawn = std::fs::read(out.join("denseness.svg")).unwrap();
+    replot(&out, "InvertedPendulum-v5", 4);
+    assert_eq!(std::fs::read(out.join("denseness.svg")).unwrap(), drawn);
 
     // A reward learned with absorbing states (DAC: gail-sac) reads one more observation dimension.
     // Scoring the bare task's rows with it is a clear error, not a slice panic; denseness scores

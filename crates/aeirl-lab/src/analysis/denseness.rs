@@ -317,41 +317,69 @@ pub fn run(args: &DensenessArgs) -> Result<()> {
         }
         rows.push(row);
     }
-    std::fs::write(args.out.join("denseness.csv"), rows.join("\n") + "\n")?;
+    let table = rows.join("\n") + "\n";
+    std::fs::write(args.out.join("denseness.csv"), &table)?;
     std::fs::write(
         args.out.join("denseness-summary.csv"),
         summary.join("\n") + "\n",
     )?;
-    let mut series: Vec<Series> = labels
-        .iter()
-        .zip(&columns)
-        .map(|(label, c)| Series {
-            label: label.clone(),
-            points: crate::plot::std_band(c.iter().enumerate().map(|(k, &v)| (k as f64, v, 0.0))),
-        })
-        .collect();
-    series.push(Series {
-        label: "ground-truth return".into(),
-        points: crate::plot::std_band(levels.iter().enumerate().map(|(k, l)| {
-            (
-                k as f64,
-                crate::report::scaled(l.ret, ret_random, ret_expert),
-                0.0,
-            )
-        })),
-    });
-    curves(
-        &[(format!("{task} policy levels"), series)],
-        "level (by return)",
-        "scaled per-step reward",
-    )
-    .save(&args.out.join("denseness.png"))?;
+    figure(&table, &task)?.save(&args.out.join("denseness.png"))?;
     println!("{}", summary.join("\n"));
     println!(
         "wrote {}, denseness-summary.csv and denseness.png",
         args.out.join("denseness.csv").display()
     );
     Ok(())
+}
+
+/// The figure of a `denseness.csv` (`level,snapshot,return,scaled_return,<reward>...`): each
+/// reward's scaled per-step score over the levels, and the levels' scaled return, in one panel
+/// titled by `task`. `aeirl analyze denseness` draws its figure from the file it wrote, so `aeirl
+/// analyze replot` redraws the same figure from a committed file.
+pub fn figure(csv: &str, task: &str) -> Result<crate::plot::Figure> {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
+    ensure!(
+        header.len() > 4 && header[..4] == ["level", "snapshot", "return", "scaled_return"],
+        "not a denseness.csv: its header does not start with level,snapshot,return,scaled_return"
+    );
+    let labels = &header[4..];
+    let mut columns = vec![Vec::new(); labels.len() + 1];
+    for (i, line) in lines.enumerate() {
+        let fields: Vec<&str> = line.split(',').collect();
+        ensure!(
+            fields.len() == header.len(),
+            "denseness.csv line {}: {} fields, the header has {}",
+            i + 2,
+            fields.len(),
+            header.len()
+        );
+        let k = i as f64;
+        for (c, v) in columns.iter_mut().zip(fields[3..].iter()) {
+            let v: f64 = v
+                .parse()
+                .with_context(|| format!("denseness.csv line {}: `{v}` is not a number", i + 2))?;
+            c.push((k, v, 0.0));
+        }
+    }
+    let scaled_return = columns.remove(0);
+    let mut series: Vec<Series> = labels
+        .iter()
+        .zip(columns)
+        .map(|(label, c)| Series {
+            label: label.to_string(),
+            points: crate::plot::std_band(c),
+        })
+        .collect();
+    series.push(Series {
+        label: "ground-truth return".into(),
+        points: crate::plot::std_band(scaled_return),
+    });
+    Ok(curves(
+        &[(format!("{task} policy levels"), series)],
+        "level (by return)",
+        "scaled per-step reward",
+    ))
 }
 
 #[cfg(test)]

@@ -164,7 +164,7 @@ pub fn run(args: &TsneArgs) -> Result<()> {
         "run,label,perplexity,samples,kl,iterations,agreement_embedding,agreement_latent"
             .to_string(),
     ];
-    let mut panels = Vec::new();
+    let mut task = String::new();
     for dir in &args.runs {
         let mut run = load_run(dir)?;
         let e = embed_run(&mut run, args)?;
@@ -191,27 +191,64 @@ pub fn run(args: &TsneArgs) -> Result<()> {
             e.agreement_embedding,
             e.agreement_latent
         );
-        let group = |expert: bool, label: &str| Points {
-            label: label.into(),
-            points: e
-                .points
-                .iter()
-                .filter(|p| p.2 == expert)
-                .map(|p| (p.0, p.1))
-                .collect(),
-        };
-        panels.push((
-            format!("{} {}", e.label, run.loaded.spec.id),
-            vec![group(false, "policy"), group(true, "expert")],
-        ));
+        task = run.loaded.spec.id.clone();
     }
-    std::fs::write(args.out.join("tsne.csv"), points.join("\n") + "\n")?;
+    let points = points.join("\n") + "\n";
+    std::fs::write(args.out.join("tsne.csv"), &points)?;
     std::fs::write(args.out.join("tsne-summary.csv"), summary.join("\n") + "\n")?;
-    scatter(&panels, args.columns).save(&args.out.join("tsne.png"))?;
+    figure(&points, &task, args.columns)?.save(&args.out.join("tsne.png"))?;
     println!("{}", summary.join("\n"));
     println!(
         "wrote {}, tsne-summary.csv and tsne.png",
         args.out.join("tsne.csv").display()
     );
     Ok(())
+}
+
+/// The figure of a `tsne.csv` (`run,label,source,x,y`): a panel per run, in the file's order,
+/// titled by its label and `task`, the policy's points and the expert's; `columns` panels a row.
+/// `aeirl analyze tsne` draws its figure from the file it wrote, so `aeirl analyze replot` redraws
+/// the same figure from a committed file.
+pub fn figure(csv: &str, task: &str, columns: usize) -> Result<crate::plot::Figure> {
+    let mut lines = csv.lines();
+    ensure!(
+        lines.next() == Some("run,label,source,x,y"),
+        "not a tsne.csv: its header is not run,label,source,x,y"
+    );
+    // (run, label, policy points, expert points), in order of first appearance.
+    let mut runs: Vec<(String, String, Vec<(f64, f64)>, Vec<(f64, f64)>)> = Vec::new();
+    for (i, line) in lines.enumerate() {
+        let fields: Vec<&str> = line.split(',').collect();
+        let [run, label, source, x, y] = fields[..] else {
+            anyhow::bail!("tsne.csv line {}: expected 5 fields: {line}", i + 2);
+        };
+        let parse = |v: &str| {
+            v.parse::<f64>()
+                .with_context(|| format!("tsne.csv line {}: `{v}` is not a number", i + 2))
+        };
+        let point = (parse(x)?, parse(y)?);
+        if runs.last().is_none_or(|r| r.0 != run) {
+            runs.push((run.to_string(), label.to_string(), Vec::new(), Vec::new()));
+        }
+        let last = runs.last_mut().expect("pushed above");
+        match source {
+            "policy" => last.2.push(point),
+            "expert" => last.3.push(point),
+            other => anyhow::bail!("tsne.csv line {}: unknown source `{other}`", i + 2),
+        }
+    }
+    let panels: Vec<_> = runs
+        .into_iter()
+        .map(|(_, label, policy, expert)| {
+            let group = |label: &str, points| Points {
+                label: label.into(),
+                points,
+            };
+            (
+                format!("{label} {task}"),
+                vec![group("policy", policy), group("expert", expert)],
+            )
+        })
+        .collect();
+    Ok(scatter(&panels, columns))
 }

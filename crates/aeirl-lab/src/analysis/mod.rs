@@ -10,6 +10,7 @@
 
 pub mod denseness;
 pub mod latent;
+pub mod replot;
 pub mod stability;
 pub mod tsne;
 
@@ -29,6 +30,8 @@ pub enum AnalyzeCommand {
     Denseness(denseness::DensenessArgs),
     /// Policy weight norm and policy-gradient variance over training (Figure 11).
     Stability(stability::StabilityArgs),
+    /// Redraw a t-SNE or denseness figure from the table it wrote (no runs or simulation needed).
+    Replot(replot::ReplotArgs),
 }
 
 pub fn run(command: &AnalyzeCommand) -> Result<()> {
@@ -36,6 +39,7 @@ pub fn run(command: &AnalyzeCommand) -> Result<()> {
         AnalyzeCommand::Tsne(args) => latent::run(args),
         AnalyzeCommand::Denseness(args) => denseness::run(args),
         AnalyzeCommand::Stability(args) => stability::run(args),
+        AnalyzeCommand::Replot(args) => replot::run(args),
     }
 }
 
