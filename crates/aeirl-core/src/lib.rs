@@ -27,10 +27,10 @@ pub mod vec_env;
 
 pub use env::{BoxSpace, EnvConfig, EnvSpec, Environment, SimState, Step, TimeLimit};
 pub use optimizer::{
-    CloningLoss, CloningTarget, Learner, OffPolicy, OffPolicyOptimizer, OnPolicyOptimizer,
-    OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats,
+    CloningLoss, CloningTarget, InspectLearner, Learner, OffPolicy, OffPolicyOptimizer,
+    OnPolicyOptimizer, OptimizerConfig, PolicyOptimizer, Rollout, Schedule, Stats,
 };
-pub use policy::{Policy, RandomPolicy};
+pub use policy::{ExplorationNoise, ExploreAround, Policy, RandomPolicy};
 pub use reward::{RewardConfig, RewardContext, RewardModel};
 pub use transition::{Transition, Transitions};
 pub use vec_env::{VecEnv, VecStep};

@@ -141,14 +141,9 @@ pub trait PolicyOptimizer: Send {
         self.load(dir)
     }
 
-    /// The L2 norm of each parameter group (for analyses), e.g. `policy`, `value`.
-    fn weight_norms(&self) -> Stats {
-        Stats::new()
-    }
-
-    /// The policy as plain arrays (what acting in its mode needs: networks, normaliser), for use
-    /// outside aeirl; `None` if the learner cannot export one.
-    fn export_policy(&self) -> Option<crate::export::PolicyExport> {
+    /// What can be read off its parameters (weight norms, the policy as plain arrays), if this
+    /// learner offers it.
+    fn inspect(&self) -> Option<&dyn InspectLearner> {
         None
     }
 
@@ -157,6 +152,16 @@ pub trait PolicyOptimizer: Send {
     fn cloning(&mut self) -> Option<&mut dyn CloningTarget> {
         None
     }
+}
+
+/// What can be read off a learner's parameters ([`PolicyOptimizer::inspect`]): for analyses and
+/// for use outside aeirl.
+pub trait InspectLearner {
+    /// The L2 norm of each parameter group (for analyses), e.g. `weights/policy`, `weights/value`.
+    fn weight_norms(&self) -> Stats;
+
+    /// The policy as plain arrays (what acting in its mode needs: networks, normaliser).
+    fn export_policy(&self) -> crate::export::PolicyExport;
 }
 
 /// The loss behaviour cloning minimises (`imitation.bc.loss`).

@@ -17,25 +17,33 @@ pub trait Policy: Send {
         None
     }
 
-    /// The standard deviation of the exploration noise per action dimension, for a policy that
-    /// acts as its mode plus state-independent Gaussian noise (None otherwise).
-    fn exploration_std(&self) -> Option<Vec<f32>> {
+    /// How it explores, for a policy whose noise can be matched (`imitation.match_exploration_noise`
+    /// gives the demonstrations' actions the policy's own noise); None for one whose cannot.
+    fn exploration_noise(&mut self) -> Option<ExplorationNoise<'_>> {
         None
     }
+}
 
-    /// For a policy whose exploration noise depends on the state (SAC's squashed Gaussian):
-    /// replaces each row of `actions` (n, act_dim), taken as the mode at its row of `observations`,
-    /// by a draw of this policy's own noise around it, as the policy would act if that were its mode.
-    /// Returns the mean standard deviation it applied (in the policy's own noise units), or None for
-    /// a policy without such noise (the actions untouched).
+/// A policy's exploration noise ([`Policy::exploration_noise`]).
+pub enum ExplorationNoise<'a> {
+    /// The mode plus state-independent Gaussian noise of this standard deviation per action
+    /// dimension (TRPO's and PPO's Gaussian policies).
+    Gaussian(Vec<f32>),
+    /// Noise that depends on the state (SAC's squashed Gaussian), which the policy draws itself.
+    StateDependent(&'a mut dyn ExploreAround),
+}
+
+/// A policy that draws its own state-dependent noise around given actions.
+pub trait ExploreAround {
+    /// Replaces each row of `actions` (n, act_dim), taken as the mode at its row of `observations`,
+    /// by a draw of this policy's own noise around it, as the policy would act if that were its
+    /// mode. Returns the mean standard deviation it applied (in the policy's own noise units).
     fn explore_around(
         &mut self,
-        _observations: &[f32],
-        _actions: &mut [f32],
-        _rng: &mut dyn rand::RngCore,
-    ) -> Option<f64> {
-        None
-    }
+        observations: &[f32],
+        actions: &mut [f32],
+        rng: &mut dyn rand::RngCore,
+    ) -> f64;
 }
 
 /// Uniform in the action bounds, like Gymnasium's `action_space.sample()` (also when

@@ -122,8 +122,11 @@ pub(crate) fn overlaps(
     imitation: &ImitationConfig,
     policy: &mut dyn Policy,
 ) -> bool {
-    let noise_needs_policy =
-        imitation.match_exploration_noise && policy.exploration_std().is_none();
+    let gaussian = matches!(
+        policy.exploration_noise(),
+        Some(aeirl_core::ExplorationNoise::Gaussian(_))
+    );
+    let noise_needs_policy = imitation.match_exploration_noise && !gaussian;
     !noise_needs_policy && model.is_learned() && !model.needs_log_probs()
 }
 
@@ -211,9 +214,9 @@ impl<'a> RewardUpdate<'a> {
             ExpertNoise::None
         } else {
             // A policy without a state-independent std (SAC) adds its own noise in each update.
-            match policy.exploration_std() {
-                None => ExpertNoise::Policy,
-                Some(policy_std) => {
+            match policy.exploration_noise() {
+                None | Some(aeirl_core::ExplorationNoise::StateDependent(_)) => ExpertNoise::Policy,
+                Some(aeirl_core::ExplorationNoise::Gaussian(policy_std)) => {
                     let std = imitation::matched_action_noise(&policy_std, self.demo_sigma);
                     row.insert(
                         "reward/expert_action_noise".into(),
@@ -283,11 +286,15 @@ impl RewardSteps<'_> {
                     let policy = policy
                         .as_deref_mut()
                         .context("matched exploration noise needs the policy")?;
-                    let std = policy
-                        .explore_around(&expert.observations, &mut expert.actions, self.rng)
-                        .context(
-                            "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise",
-                        )?;
+                    let Some(aeirl_core::ExplorationNoise::StateDependent(noise)) =
+                        policy.exploration_noise()
+                    else {
+                        anyhow::bail!(
+                            "imitation.match_exploration_noise needs an optimiser with Gaussian exploration noise"
+                        );
+                    };
+                    let std =
+                        noise.explore_around(&expert.observations, &mut expert.actions, self.rng);
                     row.insert("reward/expert_action_noise".into(), std);
                 }
             }

@@ -397,7 +397,9 @@ impl Run {
                     (key, value)
                 })
                 .collect();
-            row.extend(self.learner.weight_norms());
+            if let Some(inspect) = self.learner.inspect() {
+                row.extend(inspect.weight_norms());
+            }
             row.insert("iteration".into(), self.state.iteration as f64);
             row.insert("env_steps".into(), self.state.env_steps as f64);
             row.insert("counted_steps".into(), self.state.counted_steps as f64);

@@ -28,9 +28,9 @@ pub fn run(args: &ExportArgs) -> Result<()> {
     check_destination(args)?;
     let (config, learner) = aeirl_train::load_policy(&args.policy)?;
     let spec = config.env.build()?.spec().clone();
-    let mut export = learner.export_policy().with_context(|| {
+    let mut export = learner.inspect().map(|i| i.export_policy()).with_context(|| {
         format!(
-            "the learner of {} has no policy export (`PolicyOptimizer::export_policy`): its plugin does not write its policy as plain arrays",
+            "the learner of {} has no policy export (`PolicyOptimizer::inspect`): its plugin does not write its policy as plain arrays",
             args.policy.display()
         )
     })?;

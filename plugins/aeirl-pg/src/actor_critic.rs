@@ -438,8 +438,20 @@ impl aeirl_core::Policy for ActorCritic {
         Some(values(self.log_probs(obs, act)))
     }
 
-    fn exploration_std(&self) -> Option<Vec<f32>> {
-        Some(self.policy_std.clone())
+    fn exploration_noise(&mut self) -> Option<aeirl_core::ExplorationNoise<'_>> {
+        Some(aeirl_core::ExplorationNoise::Gaussian(
+            self.policy_std.clone(),
+        ))
+    }
+}
+
+impl aeirl_core::InspectLearner for ActorCritic {
+    fn weight_norms(&self) -> aeirl_core::Stats {
+        ActorCritic::weight_norms(self)
+    }
+
+    fn export_policy(&self) -> aeirl_core::export::PolicyExport {
+        ActorCritic::export_policy(self)
     }
 }
 

@@ -412,12 +412,8 @@ impl PolicyOptimizer for Trpo {
         self.ac.load(dir)
     }
 
-    fn export_policy(&self) -> Option<aeirl_core::export::PolicyExport> {
-        Some(self.ac.export_policy())
-    }
-
-    fn weight_norms(&self) -> Stats {
-        self.ac.weight_norms()
+    fn inspect(&self) -> Option<&dyn aeirl_core::InspectLearner> {
+        Some(&self.ac)
     }
 }
 

@@ -98,7 +98,9 @@ fn round_trip(kind: &str) {
         act(&mut b, false),
         "{kind}: same samples (generator restored)"
     );
-    assert_eq!(a.weight_norms(), b.weight_norms());
+    let norms =
+        |l: &dyn aeirl_core::OnPolicyOptimizer| l.inspect().expect("inspectable").weight_norms();
+    assert_eq!(norms(a.as_ref()), norms(b.as_ref()));
     // And the next update is the same too (optimiser state restored).
     let mut sa = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 5);
     let mut sb = Sampler::new(VecEnv::from_fn(1, 1, || env.build()).unwrap(), 5);
@@ -148,7 +150,9 @@ fn the_policys_log_density_is_the_diagonal_gaussians() {
         let obs: Vec<f32> = (0..3 * 4).map(|i| (i as f32 * 0.4).cos()).collect();
         let mut mode = vec![0.0f32; 3];
         policy.act(&obs, true, &mut mode);
-        let std = policy.exploration_std().expect("Gaussian exploration");
+        let Some(aeirl_core::ExplorationNoise::Gaussian(std)) = policy.exploration_noise() else {
+            panic!("Gaussian exploration")
+        };
         let z = [0.5f32, -1.0, 2.0];
         let actions: Vec<f32> = mode.iter().zip(z).map(|(m, z)| m + std[0] * z).collect();
         let got = policy.log_prob(&obs, &actions).expect("a density");

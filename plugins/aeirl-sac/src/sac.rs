@@ -889,25 +889,8 @@ impl Policy for Sac {
         }
     }
 
-    /// a = tanh(atanh(a_mode) + sigma(s) z) in the unit box, scaled back to the action bounds: the
-    /// given action as the pre-squash mean, this actor's state-dependent sigma(s) as the noise.
-    fn explore_around(
-        &mut self,
-        observations: &[f32],
-        actions: &mut [f32],
-        rng: &mut dyn rand::RngCore,
-    ) -> Option<f64> {
-        let (_, log_std) = self.heads(observations);
-        let unit = self.to_unit(actions);
-        let mut sum = 0.0f64;
-        for (i, out) in actions.iter_mut().enumerate() {
-            let a = unit[i].clamp(-1.0 + 1e-6, 1.0 - 1e-6);
-            let sigma = log_std[i].exp();
-            sum += sigma as f64;
-            let z: f32 = StandardNormal.sample(rng);
-            *out = self.squash_to_box(i, a.atanh() + sigma * z);
-        }
-        Some(sum / actions.len().max(1) as f64)
+    fn exploration_noise(&mut self) -> Option<aeirl_core::ExplorationNoise<'_>> {
+        Some(aeirl_core::ExplorationNoise::StateDependent(self))
     }
 
     fn log_prob(&mut self, observations: &[f32], actions: &[f32]) -> Option<Vec<f32>> {
@@ -931,14 +914,98 @@ impl Policy for Sac {
     }
 }
 
+impl aeirl_core::ExploreAround for Sac {
+    /// a = tanh(atanh(a_mode) + sigma(s) z) in the unit box, scaled back to the action bounds: the
+    /// given action as the pre-squash mean, this actor's state-dependent sigma(s) as the noise.
+    fn explore_around(
+        &mut self,
+        observations: &[f32],
+        actions: &mut [f32],
+        rng: &mut dyn rand::RngCore,
+    ) -> f64 {
+        let (_, log_std) = self.heads(observations);
+        let unit = self.to_unit(actions);
+        let mut sum = 0.0f64;
+        for (i, out) in actions.iter_mut().enumerate() {
+            let a = unit[i].clamp(-1.0 + 1e-6, 1.0 - 1e-6);
+            let sigma = log_std[i].exp();
+            sum += sigma as f64;
+            let z: f32 = StandardNormal.sample(rng);
+            *out = self.squash_to_box(i, a.atanh() + sigma * z);
+        }
+        sum / actions.len().max(1) as f64
+    }
+}
+
 impl PolicyOptimizer for Sac {
+    fn inspect(&self) -> Option<&dyn aeirl_core::InspectLearner> {
+        Some(self)
+    }
+
+    fn discount(&self) -> Option<f32> {
+        Some(self.config.gamma)
+    }
+
+    fn policy(&mut self) -> &mut dyn Policy {
+        self
+    }
+
+    fn save(&self, dir: &Path) -> Result<()> {
+        let dev = &self.device;
+        aeirl_nn::record::save(&self.actor_module(), &dir.join("sac_actor.bpk"))?;
+        aeirl_nn::record::save(&self.critics_module(), &dir.join("sac_critics.bpk"))?;
+        let target = set_flat_params(self.critics_template.clone(), &self.target);
+        aeirl_nn::record::save(&target, &dir.join("sac_target.bpk"))?;
+        aeirl_nn::record::save(&self.temperature(), &dir.join("sac_temperature.bpk"))?;
+        for (opt, file) in [
+            (&self.actor_opt, "sac_actor_adam.bpk"),
+            (&self.critic_opt, "sac_critics_adam.bpk"),
+            (&self.alpha_opt, "sac_temperature_adam.bpk"),
+        ] {
+            Self::save_moments(opt, &dir.join(file), dev)?;
+        }
+        let state = SavedState {
+            act_rng: self.act_rng.clone(),
+            update_rng: self.update_rng.clone(),
+            updates: self.updates,
+            adam_steps: [
+                self.actor_opt.time,
+                self.critic_opt.time,
+                self.alpha_opt.time,
+            ],
+        };
+        std::fs::write(dir.join("sac.json"), serde_json::to_string(&state)?)?;
+        Ok(())
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        self.load_state(dir, true)
+    }
+
+    fn save_policy(&self, dir: &Path) -> Result<()> {
+        aeirl_nn::record::save(&self.actor_module(), &dir.join("sac_actor.bpk"))
+    }
+
+    fn load_policy(&mut self, dir: &Path) -> Result<()> {
+        self.load_state(dir, false)
+    }
+}
+
+impl aeirl_core::InspectLearner for Sac {
+    fn weight_norms(&self) -> Stats {
+        let mut s = Stats::new();
+        s.insert("weights/policy".into(), norm(&self.actor));
+        s.insert("weights/critics".into(), norm(&self.critics));
+        s
+    }
+
     /// The squashed Gaussian's mode as plain arrays, in the layout of the Gaussian policies' export
     /// (format `aeirl-squashed-mlp/1`): an identity normaliser (`obs_mean` 0, `obs_scale` 1; SAC
     /// normalises nothing), the mean network `mean.{i}.weight` (in, out) and `mean.{i}.bias` with
     /// ReLU between layers (the actor's layers, its last one cut to the mean's columns), and the
     /// log-std head's columns of that last layer (`log_std.weight`, `log_std.bias`, before the
     /// clamp to `log_std_min`/`log_std_max`). The action is low + (high - low) (tanh(mean) + 1) / 2.
-    fn export_policy(&self) -> Option<aeirl_core::export::PolicyExport> {
+    fn export_policy(&self) -> aeirl_core::export::PolicyExport {
         use aeirl_core::export::{ExportData, PolicyExport};
         let mut out = PolicyExport::default();
         let (o, a) = (self.obs_dim, self.act_dim);
@@ -991,62 +1058,7 @@ impl PolicyOptimizer for Sac {
         out.meta("obs_clip", f32::INFINITY);
         out.meta("log_std_min", self.config.log_std_min);
         out.meta("log_std_max", self.config.log_std_max);
-        Some(out)
-    }
-
-    fn discount(&self) -> Option<f32> {
-        Some(self.config.gamma)
-    }
-
-    fn policy(&mut self) -> &mut dyn Policy {
-        self
-    }
-
-    fn save(&self, dir: &Path) -> Result<()> {
-        let dev = &self.device;
-        aeirl_nn::record::save(&self.actor_module(), &dir.join("sac_actor.bpk"))?;
-        aeirl_nn::record::save(&self.critics_module(), &dir.join("sac_critics.bpk"))?;
-        let target = set_flat_params(self.critics_template.clone(), &self.target);
-        aeirl_nn::record::save(&target, &dir.join("sac_target.bpk"))?;
-        aeirl_nn::record::save(&self.temperature(), &dir.join("sac_temperature.bpk"))?;
-        for (opt, file) in [
-            (&self.actor_opt, "sac_actor_adam.bpk"),
-            (&self.critic_opt, "sac_critics_adam.bpk"),
-            (&self.alpha_opt, "sac_temperature_adam.bpk"),
-        ] {
-            Self::save_moments(opt, &dir.join(file), dev)?;
-        }
-        let state = SavedState {
-            act_rng: self.act_rng.clone(),
-            update_rng: self.update_rng.clone(),
-            updates: self.updates,
-            adam_steps: [
-                self.actor_opt.time,
-                self.critic_opt.time,
-                self.alpha_opt.time,
-            ],
-        };
-        std::fs::write(dir.join("sac.json"), serde_json::to_string(&state)?)?;
-        Ok(())
-    }
-
-    fn load(&mut self, dir: &Path) -> Result<()> {
-        self.load_state(dir, true)
-    }
-
-    fn save_policy(&self, dir: &Path) -> Result<()> {
-        aeirl_nn::record::save(&self.actor_module(), &dir.join("sac_actor.bpk"))
-    }
-
-    fn load_policy(&mut self, dir: &Path) -> Result<()> {
-        self.load_state(dir, false)
-    }
-
-    fn weight_norms(&self) -> Stats {
-        let mut s = Stats::new();
-        s.insert("weights/policy".into(), norm(&self.actor));
-        s.insert("weights/critics".into(), norm(&self.critics));
-        s
+        out
     }
 }
 

@@ -340,9 +340,10 @@ fn exploring_around_the_mode_draws_the_policys_own_actions() {
     sac.act(&obs, false, &mut own);
     let mut around = mode.clone();
     let mut noise_rng = rand_pcg::Pcg64::seed_from_u64(5);
-    let sigma = sac
-        .explore_around(&obs, &mut around, &mut noise_rng)
-        .unwrap();
+    let Some(aeirl_core::ExplorationNoise::StateDependent(noise)) = sac.exploration_noise() else {
+        panic!("SAC's noise depends on the state")
+    };
+    let sigma = noise.explore_around(&obs, &mut around, &mut noise_rng);
     assert!(sigma > 0.05 && sigma.is_finite(), "{sigma}");
     assert!(
         around
@@ -363,11 +364,9 @@ fn exploring_around_the_mode_draws_the_policys_own_actions() {
         assert!((m1 - m2).abs() < 0.05 * s1, "dim {d}: mean {m1} vs {m2}");
         assert!((s1 / s2 - 1.0).abs() < 0.03, "dim {d}: std {s1} vs {s2}");
     }
-    // A policy with state-independent noise (or none) leaves the actions alone.
+    // A policy without such noise has none to match.
     let mut random = aeirl_core::RandomPolicy::new(&spec().action_space, 0);
-    let mut same = mode.clone();
-    assert_eq!(random.explore_around(&obs, &mut same, &mut noise_rng), None);
-    assert_eq!(same, mode);
+    assert!(random.exploration_noise().is_none());
 }
 
 /// The mean squared distance of the actor's mode from the batch's demonstration actions, in the
