@@ -5,8 +5,8 @@ use crate::episodes::evaluate;
 use crate::imitation::RowSampler;
 use crate::metrics::CsvLog;
 use crate::run::Run;
-use aeirl_core::Environment;
 use aeirl_core::dataset::{Dataset, mean_std};
+use aeirl_core::{Environment, PolicyOptimizer};
 use anyhow::{Result, bail};
 use rand::SeedableRng;
 use std::collections::BTreeMap;
@@ -28,13 +28,14 @@ impl Run {
     /// afresh). As a warm start: one evaluation at the end, in the log.
     pub(crate) fn behaviour_cloning(
         &mut self,
+        learner: &mut dyn PolicyOptimizer,
         data: &Dataset,
         env: &mut dyn Environment,
         iterations: usize,
         how: Cloning,
     ) -> Result<()> {
         let bc = self.config.imitation.bc.clone();
-        let Some(target) = self.learner.cloning() else {
+        let Some(target) = learner.cloning() else {
             bail!("the configured optimiser cannot be trained by behaviour cloning");
         };
         let (o, a) = (data.obs_dim, data.act_dim);
@@ -88,7 +89,7 @@ impl Run {
                 obs.extend_from_slice(&data.observations[r * o..(r + 1) * o]);
                 act.extend_from_slice(&data.actions[r * a..(r + 1) * a]);
             }
-            let target = self.learner.cloning().expect("checked above");
+            let target = learner.cloning().expect("checked above");
             let loss = target
                 .clone_step(&obs, &act, bc.loss, bc.lr)
                 .map_err(|e| anyhow::anyhow!("behaviour cloning step {it}: {e}"))?;
@@ -109,12 +110,12 @@ impl Run {
                 self.state.iteration = it as u64;
                 self.state.wall_seconds = wall_before + start.elapsed().as_secs_f64();
                 if it % bc.eval_every.max(1) == 0 || it == iterations {
-                    self.evaluate(env, &bar)?;
-                    self.save_checkpoint(None)?;
+                    self.evaluate(learner, env, &bar)?;
+                    self.save_checkpoint(learner, None)?;
                 }
                 if let (Some(signal), false) = (crate::stop::requested(), it == iterations) {
                     bar.finish_and_clear();
-                    self.save_checkpoint(None)?;
+                    self.save_checkpoint(learner, None)?;
                     return Err(crate::stop::Stopped {
                         signal,
                         env_steps: self.state.env_steps,
@@ -129,7 +130,7 @@ impl Run {
         if !as_algorithm {
             let returns = evaluate(
                 env,
-                self.learner.policy(),
+                learner.policy(),
                 self.config.train.eval_episodes,
                 crate::EVAL_SEED,
             );

@@ -11,38 +11,44 @@ use crate::replay::ReplayBuffer;
 use crate::reward_learner::{PolicySamples, RewardUpdate};
 use crate::run::{LoopState, Row, Run, Timing, mean};
 use aeirl_core::dataset::Dataset;
-use aeirl_core::{Learner, OffPolicy as OffPolicySchedule, RandomPolicy, Transitions};
+use aeirl_core::{
+    OffPolicy as OffPolicySchedule, OffPolicyOptimizer, PolicyOptimizer, RandomPolicy, Transitions,
+};
 use anyhow::{Context, Result};
 use std::time::Instant;
 
-/// The off-policy strategy: the learner's schedule, the replay buffer and the warm-up policy.
+/// The off-policy strategy: the learner and its schedule, the replay buffer and the warm-up
+/// policy.
 pub(crate) struct OffPolicy {
+    pub(crate) learner: Box<dyn OffPolicyOptimizer>,
     schedule: OffPolicySchedule,
     replay: ReplayBuffer,
     random: RandomPolicy,
 }
 
 impl OffPolicy {
-    /// The strategy of a learner with `schedule`, over `replay` (a resumed run's, else a new one
-    /// for rows of `dims`); warm-up actions drawn from `random`.
+    /// The strategy of `learner`, over `replay` (a resumed run's, else a new one for rows of
+    /// `dims`); warm-up actions drawn from `random`.
     pub(crate) fn new(
-        schedule: OffPolicySchedule,
+        learner: Box<dyn OffPolicyOptimizer>,
         replay: Option<ReplayBuffer>,
         dims: (usize, usize),
         random: RandomPolicy,
     ) -> Self {
+        let schedule = learner.schedule();
         let replay =
             replay.unwrap_or_else(|| ReplayBuffer::new(schedule.buffer_capacity, dims.0, dims.1));
         Self {
+            learner,
             schedule,
             replay,
             random,
         }
     }
 
-    /// The replay buffer, which the run's checkpoints save.
-    pub(crate) fn replay(&mut self) -> &mut ReplayBuffer {
-        &mut self.replay
+    /// The learner, and the replay buffer that the run's checkpoints save with it.
+    pub(crate) fn parts(&mut self) -> (&mut dyn PolicyOptimizer, &mut ReplayBuffer) {
+        (self.learner.as_mut(), &mut self.replay)
     }
 
     /// One iteration: `update_every` env steps into the buffer, then (after the warm-up) the
@@ -63,7 +69,7 @@ impl OffPolicy {
             lp.sampler.collect(&mut self.random, schedule.update_every)
         } else {
             lp.sampler
-                .collect(run.learner.policy(), schedule.update_every)
+                .collect(self.learner.policy(), schedule.update_every)
         };
         timing.sampling = t.elapsed().as_secs_f64();
         timing.env = lp.sampler.env_seconds - env_before;
@@ -116,15 +122,12 @@ impl OffPolicy {
                 }
                 if !batch.has_rewards() {
                     let t = Instant::now();
-                    let rewards = run.score_rows(&batch, "relabelling")?;
+                    let rewards = run.score_rows(self.learner.policy(), &batch, "relabelling")?;
                     relabelled.extend_from_slice(&rewards);
                     batch.rewards = run.for_learner(rewards)?;
                     timing.relabel += t.elapsed().as_secs_f64();
                 }
-                let Learner::OffPolicy(learner) = &mut run.learner else {
-                    unreachable!("the off-policy loop is chosen by the learner's kind")
-                };
-                let stats = learner.update_batch(&batch);
+                let stats = self.learner.update_batch(&batch);
                 row.extend(run.guard.stats(it, "policy update", stats)?);
             }
             if !relabelled.is_empty() {
@@ -148,7 +151,7 @@ impl OffPolicy {
                     iteration: run.state.iteration + 1,
                     demo_sigma: lp.demo_sigma,
                 }
-                .run(data, samples, run.learner.policy(), &mut row)?;
+                .run(data, samples, self.learner.policy(), &mut row)?;
                 timing.reward_update = t.elapsed().as_secs_f64();
             }
         }

@@ -7,14 +7,16 @@
 use crate::reward_learner::{self, PolicySamples, RewardUpdate};
 use crate::run::{LoopState, Row, Run, Timing, mean};
 use crate::sampler::Collected;
-use aeirl_core::Learner;
+use aeirl_core::OnPolicyOptimizer;
 use aeirl_core::dataset::Dataset;
 use aeirl_core::optimizer::Rollout;
 use anyhow::Result;
 use std::time::Instant;
 
-/// The on-policy strategy: how many env steps each policy update's rollout takes.
+/// The on-policy strategy: its learner, and how many env steps each policy update's rollout
+/// takes.
 pub(crate) struct OnPolicy {
+    pub(crate) learner: Box<dyn OnPolicyOptimizer>,
     pub(crate) steps_per_update: usize,
 }
 
@@ -36,7 +38,7 @@ impl OnPolicy {
         let mut timing = Timing::default();
         let t = Instant::now();
         // The state this iteration starts from, promoted to the checkpoint if it diverges.
-        run.save_to(&run.guard.last_good)?;
+        run.save_to(self.learner.as_ref(), &run.guard.last_good)?;
         timing.safety_save += t.elapsed().as_secs_f64();
         let mut row = Row::new();
         let mut rollout = None;
@@ -60,7 +62,7 @@ impl OnPolicy {
             let samples = PolicySamples::recent(&lp.recent_policy);
             let train = &run.config.train;
             let last = run.state.at(train.unit) >= train.total_steps;
-            let policy = run.learner.policy();
+            let policy = self.learner.policy();
             let overlap = !last && reward_learner::overlaps(model, &run.config.imitation, policy);
             let update = RewardUpdate {
                 model,
@@ -105,9 +107,11 @@ impl OnPolicy {
         let it = run.state.iteration + 1;
         let collected = match lp.next_rollout.take() {
             Some(c) => c,
-            None => {
-                Collected::collect(&mut lp.sampler, run.learner.policy(), self.steps_per_update)
-            }
+            None => Collected::collect(
+                &mut lp.sampler,
+                self.learner.policy(),
+                self.steps_per_update,
+            ),
         };
         timing.sampling += collected.sampling;
         timing.env += collected.env;
@@ -115,7 +119,7 @@ impl OnPolicy {
         let t = Instant::now();
         if let Some(model) = run.reward.as_deref_mut() {
             let it = run.state.iteration + 1;
-            let policy = run.learner.policy();
+            let policy = self.learner.policy();
             let learned = reward_learner::relabel(model, &r, policy, &run.guard, it)?;
             row.insert("reward/learned_mean".into(), mean(&learned));
             r.transitions.rewards = run.for_learner(learned)?;
@@ -124,10 +128,7 @@ impl OnPolicy {
         }
         timing.relabel += t.elapsed().as_secs_f64();
         let t = Instant::now();
-        let Learner::OnPolicy(learner) = &mut run.learner else {
-            unreachable!("the on-policy loop is chosen by the learner's kind")
-        };
-        let stats = learner.update(&r);
+        let stats = self.learner.update(&r);
         timing.policy_update += t.elapsed().as_secs_f64();
         let stats = run.guard.stats(it, "policy update", stats)?;
         run.state.env_steps += r.len() as u64;

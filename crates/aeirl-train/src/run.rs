@@ -1,5 +1,5 @@
-//! A training in progress: the parts behind [`Trainer::run`](crate::Trainer::run) (learner,
-//! reward model, state, logs, run folder) and what every iteration shares: evaluation, checkpoints
+//! A training in progress: the parts behind [`Trainer::run`](crate::Trainer::run) (reward model,
+//! state, logs, run folder; the learner is the strategy's, and lent to each call that needs it) and what every iteration shares: evaluation, checkpoints
 //! (with an off-policy strategy's replay buffer), snapshots, the metrics row, the stop on a signal.
 //! The loop is `drive.rs`'s, over the strategies of `on_policy.rs` and `off_policy.rs`; the guard
 //! (`guard.rs`) stops the run on the first NaN or infinity.
@@ -18,7 +18,7 @@ use crate::settings::{RunConfig, StepUnit};
 use aeirl_core::Transitions;
 use aeirl_core::dataset::{Dataset, mean_std};
 use aeirl_core::reward::RewardModel;
-use aeirl_core::{Environment, Learner, Stats, VecEnv};
+use aeirl_core::{Environment, Policy, PolicyOptimizer, Stats, VecEnv};
 use anyhow::{Context, Result};
 use rand::SeedableRng;
 use std::collections::{BTreeMap, VecDeque};
@@ -43,7 +43,6 @@ pub(crate) struct Run {
     pub(crate) config: RunConfig,
     pub(crate) dir: RunDir,
     pub(crate) guard: Guard,
-    pub(crate) learner: Learner,
     pub(crate) reward: Option<Box<dyn RewardModel>>,
     pub(crate) state: TrainerState,
     pub(crate) evals: CsvLog,
@@ -112,17 +111,13 @@ impl Run {
     /// far in `best/`.
     pub(crate) fn evaluate(
         &mut self,
+        learner: &mut dyn PolicyOptimizer,
         env: &mut dyn Environment,
         bar: &indicatif::ProgressBar,
     ) -> Result<f64> {
         let train = &self.config.train;
         // Evaluation episodes never share seeds with training episodes.
-        let returns = evaluate(
-            env,
-            self.learner.policy(),
-            train.eval_episodes,
-            crate::EVAL_SEED,
-        );
+        let returns = evaluate(env, learner.policy(), train.eval_episodes, crate::EVAL_SEED);
         let (mean, std) = mean_std(&returns);
         self.evals.write(&BTreeMap::from([
             ("env_steps".into(), self.state.env_steps as f64),
@@ -143,20 +138,24 @@ impl Run {
         });
         if self.state.best_return.is_none_or(|b| mean > b) {
             self.state.best_return = Some(mean);
-            self.save_to(&self.dir.best())?;
+            self.save_to(learner, &self.dir.best())?;
         }
         Ok(mean)
     }
 
     /// Saves the learner, the reward model and the trainer state into `dir`, atomically.
-    pub(crate) fn save_to(&self, dir: &Path) -> Result<()> {
-        self.save(dir, None)
+    pub(crate) fn save_to(&self, learner: &dyn PolicyOptimizer, dir: &Path) -> Result<()> {
+        self.save(learner, dir, None)
     }
 
     /// The resume checkpoint: what [`save_to`](Self::save_to) writes, and the replay buffer's
     /// position, after the rows pushed since the last checkpoint are written to its store (the
     /// run folder's `replay/`).
-    pub(crate) fn save_checkpoint(&mut self, mut replay: Option<&mut ReplayBuffer>) -> Result<()> {
+    pub(crate) fn save_checkpoint(
+        &mut self,
+        learner: &dyn PolicyOptimizer,
+        mut replay: Option<&mut ReplayBuffer>,
+    ) -> Result<()> {
         let store = match replay.as_deref_mut() {
             Some(buffer) if !buffer.is_empty() => {
                 // A new store (the first checkpoint, or one deleted since) gets every row held.
@@ -168,7 +167,7 @@ impl Run {
             _ => None,
         };
         let tail = store.as_ref().zip(replay.as_deref());
-        self.save(&self.dir.checkpoint(), tail)?;
+        self.save(learner, &self.dir.checkpoint(), tail)?;
         // The checkpoint in place, its new rows go into the store.
         if let (Some(store), Some(buffer)) = (store, replay) {
             store.write(buffer)?;
@@ -178,9 +177,14 @@ impl Run {
 
     /// The saved state into `dir`; with `replay`, the buffer's rows not yet in its store (the
     /// tail) and its position.
-    fn save(&self, dir: &Path, replay: Option<(&ReplayStore, &ReplayBuffer)>) -> Result<()> {
+    fn save(
+        &self,
+        learner: &dyn PolicyOptimizer,
+        dir: &Path,
+        replay: Option<(&ReplayStore, &ReplayBuffer)>,
+    ) -> Result<()> {
         checkpoint::save(dir, &self.state, |d| {
-            self.learner.save(d)?;
+            learner.save(d)?;
             if let Some(r) = &self.reward {
                 let sub = d.join(REWARD_DIR);
                 std::fs::create_dir_all(&sub)
@@ -197,20 +201,25 @@ impl Run {
 
     /// Saves the policy alone (no value function, optimiser state or reward model) as a snapshot
     /// at the current env steps.
-    pub(crate) fn snapshot(&self) -> Result<()> {
+    pub(crate) fn snapshot(&self, learner: &dyn PolicyOptimizer) -> Result<()> {
         let dir = self.dir.snapshot(self.state.env_steps);
         std::fs::create_dir_all(dir.parent().expect("has a parent"))?;
-        checkpoint::save(&dir, &self.state, |d| self.learner.save_policy(d))
+        checkpoint::save(&dir, &self.state, |d| learner.save_policy(d))
     }
 
     /// The learned reward of `rows` (see [`reward_learner::score`]); an error without a reward model.
-    pub(crate) fn score_rows(&mut self, rows: &Transitions, what: &str) -> Result<Vec<f32>> {
+    pub(crate) fn score_rows(
+        &mut self,
+        policy: &mut dyn Policy,
+        rows: &Transitions,
+        what: &str,
+    ) -> Result<Vec<f32>> {
         let model = self
             .reward
             .as_deref_mut()
             .context("scoring needs a reward model")?;
         let it = self.state.iteration + 1;
-        reward_learner::score(model, rows, self.learner.policy(), &self.guard, it, what)
+        reward_learner::score(model, rows, policy, &self.guard, it, what)
     }
 
     /// The learner's rewards from the reward model's: `imitation.reward_power` and
@@ -301,6 +310,7 @@ impl Run {
     /// row, and the [`Stopped`](crate::stop::Stopped) error that ends the run.
     pub(crate) fn stop_if_asked(
         &mut self,
+        learner: &dyn PolicyOptimizer,
         lp: &mut LoopState,
         replay: Option<&mut ReplayBuffer>,
     ) -> Result<()> {
@@ -314,9 +324,9 @@ impl Run {
         }
         lp.bar.finish_and_clear();
         if !lp.pending.is_empty() {
-            self.write_row(lp)?;
+            self.write_row(learner, lp)?;
         }
-        self.save_checkpoint(replay)?;
+        self.save_checkpoint(learner, replay)?;
         Err(crate::stop::Stopped {
             signal,
             env_steps: self.state.env_steps,
@@ -329,6 +339,7 @@ impl Run {
     /// Evaluation, checkpoint and snapshot when they are due (and at the end).
     pub(crate) fn after_iteration(
         &mut self,
+        learner: &mut dyn PolicyOptimizer,
         lp: &mut LoopState,
         env: &mut dyn Environment,
         replay: Option<&mut ReplayBuffer>,
@@ -343,15 +354,15 @@ impl Run {
         );
         if now >= lp.next_eval || last {
             lp.next_eval = next_multiple(now, eval_every);
-            self.evaluate(env, &lp.bar)?;
+            self.evaluate(learner, env, &lp.bar)?;
         }
         if now >= lp.next_checkpoint || last {
             lp.next_checkpoint = next_multiple(now, ckpt_every);
-            self.save_checkpoint(replay)?;
+            self.save_checkpoint(learner, replay)?;
         }
         if snap_every > 0 && (now >= lp.next_snapshot || last) {
             lp.next_snapshot = next_multiple(now, snap_every);
-            self.snapshot()?;
+            self.snapshot(learner)?;
         }
         Ok(())
     }
@@ -359,6 +370,7 @@ impl Run {
     /// Writes the iteration's metrics row and moves the progress bar.
     pub(crate) fn log_iteration(
         &mut self,
+        learner: &dyn PolicyOptimizer,
         lp: &mut LoopState,
         row: BTreeMap<String, f64>,
     ) -> Result<()> {
@@ -377,14 +389,14 @@ impl Run {
         let (unit, total) = (train.unit, train.total_steps);
         if now >= lp.next_log || now >= lp.next_checkpoint || last {
             lp.next_log = next_multiple(now, train.log_every);
-            self.write_row(lp)?;
+            self.write_row(learner, lp)?;
         }
         lp.bar.set_position(self.state.at(unit).min(total));
         Ok(())
     }
 
     /// The metrics row of the iterations since the last one.
-    fn write_row(&mut self, lp: &mut LoopState) -> Result<()> {
+    fn write_row(&mut self, learner: &dyn PolicyOptimizer, lp: &mut LoopState) -> Result<()> {
         {
             let mut row: BTreeMap<String, f64> = std::mem::take(&mut lp.pending)
                 .into_iter()
@@ -397,7 +409,7 @@ impl Run {
                     (key, value)
                 })
                 .collect();
-            if let Some(inspect) = self.learner.inspect() {
+            if let Some(inspect) = learner.inspect() {
                 row.extend(inspect.weight_norms());
             }
             row.insert("iteration".into(), self.state.iteration as f64);

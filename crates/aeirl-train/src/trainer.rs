@@ -382,7 +382,6 @@ impl Trainer {
             config,
             dir,
             guard,
-            learner,
             reward,
             state,
             evals,
@@ -393,18 +392,25 @@ impl Trainer {
             let bc = run.config.imitation.bc.clone();
             if cloning {
                 let how = Cloning::Algorithm { resumed: resume };
-                run.behaviour_cloning(data, env.as_mut(), bc.iterations, how)?;
+                run.behaviour_cloning(&mut *learner, data, env.as_mut(), bc.iterations, how)?;
                 return Ok(run.finish(&spec.id));
             }
             if !resume {
                 if bc.warm_start > 0 {
-                    run.behaviour_cloning(data, env.as_mut(), bc.warm_start, Cloning::WarmStart)?;
+                    run.behaviour_cloning(
+                        &mut *learner,
+                        data,
+                        env.as_mut(),
+                        bc.warm_start,
+                        Cloning::WarmStart,
+                    )?;
                 }
                 run.pretrain_reward(data)?;
             }
         }
         crate::drive::train_policy(
             &mut run,
+            learner,
             demonstrations.as_ref(),
             env.as_mut(),
             resume,
