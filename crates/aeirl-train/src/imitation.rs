@@ -60,7 +60,7 @@ pub struct ImitationConfig {
     /// demonstrations are an expert's mode; the learner's samples are its mean plus noise). Needs an
     /// optimiser with Gaussian exploration: TRPO and PPO (a state-independent std, added to the
     /// actions) or SAC (its state-dependent std, added before the squashing:
-    /// [`Policy::explore_around`](aeirl_core::Policy::explore_around)).
+    /// [`ExploreAround::explore_around`](aeirl_core::ExploreAround::explore_around)).
     pub match_exploration_noise: bool,
     /// With `match_exploration_noise`, add only the noise that noisy demonstrations (`noise`, which
     /// carry N(0, sigma_d^2) on every action already) lack: N(0, sigma_pi^2 - sigma_d^2) per

@@ -243,7 +243,7 @@ enum ExpertNoise {
     None,
     /// N(0, std^2) per action dimension (a policy with state-independent Gaussian noise).
     Fixed(Vec<f32>),
-    /// The policy's own state-dependent noise around each expert action ([`Policy::explore_around`]).
+    /// The policy's own state-dependent noise around each expert action ([`ExploreAround::explore_around`](aeirl_core::ExploreAround::explore_around)).
     Policy,
 }
 

@@ -1,6 +1,6 @@
 //! `aeirl export --policy RUN/checkpoint --out policy.safetensors`: a trained policy's mode for use
 //! outside aeirl. The file holds the learner's arrays (normaliser, mean network, log-std; see
-//! `PolicyOptimizer::export_policy`), the task's action bounds (`action_low`, `action_high`) and
+//! `InspectLearner::export_policy`, through `PolicyOptimizer::inspect`), the task's action bounds (`action_low`, `action_high`) and
 //! text metadata (format, activation, sizes, task); `scripts/load_policy.py` reads it with numpy
 //! alone and returns the actions `aeirl` takes (its evaluation's: the mode, clipped to the bounds).
 

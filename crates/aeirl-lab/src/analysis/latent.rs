@@ -215,8 +215,14 @@ pub fn figure(csv: &str, task: &str, columns: usize) -> Result<crate::plot::Figu
         lines.next() == Some("run,label,source,x,y"),
         "not a tsne.csv: its header is not run,label,source,x,y"
     );
-    // (run, label, policy points, expert points), in order of first appearance.
-    let mut runs: Vec<(String, String, Vec<(f64, f64)>, Vec<(f64, f64)>)> = Vec::new();
+    // Each run's panel, in order of first appearance.
+    struct Panel {
+        run: String,
+        label: String,
+        policy: Vec<(f64, f64)>,
+        expert: Vec<(f64, f64)>,
+    }
+    let mut runs: Vec<Panel> = Vec::new();
     for (i, line) in lines.enumerate() {
         let fields: Vec<&str> = line.split(',').collect();
         let [run, label, source, x, y] = fields[..] else {
@@ -227,28 +233,40 @@ pub fn figure(csv: &str, task: &str, columns: usize) -> Result<crate::plot::Figu
                 .with_context(|| format!("tsne.csv line {}: `{v}` is not a number", i + 2))
         };
         let point = (parse(x)?, parse(y)?);
-        if runs.last().is_none_or(|r| r.0 != run) {
-            runs.push((run.to_string(), label.to_string(), Vec::new(), Vec::new()));
+        if runs.last().is_none_or(|r| r.run != run) {
+            runs.push(Panel {
+                run: run.to_string(),
+                label: label.to_string(),
+                policy: Vec::new(),
+                expert: Vec::new(),
+            });
         }
         let last = runs.last_mut().expect("pushed above");
         match source {
-            "policy" => last.2.push(point),
-            "expert" => last.3.push(point),
+            "policy" => last.policy.push(point),
+            "expert" => last.expert.push(point),
             other => anyhow::bail!("tsne.csv line {}: unknown source `{other}`", i + 2),
         }
     }
     let panels: Vec<_> = runs
         .into_iter()
-        .map(|(_, label, policy, expert)| {
-            let group = |label: &str, points| Points {
-                label: label.into(),
-                points,
-            };
-            (
-                format!("{label} {task}"),
-                vec![group("policy", policy), group("expert", expert)],
-            )
-        })
+        .map(
+            |Panel {
+                 label,
+                 policy,
+                 expert,
+                 ..
+             }| {
+                let group = |label: &str, points| Points {
+                    label: label.into(),
+                    points,
+                };
+                (
+                    format!("{label} {task}"),
+                    vec![group("policy", policy), group("expert", expert)],
+                )
+            },
+        )
         .collect();
     Ok(scatter(&panels, columns))
 }

@@ -245,7 +245,7 @@ pub(super) fn execute(
                 .append(resume)
                 .truncate(!resume)
                 .open(dir.join("log.txt"))?;
-            let mut command = Command::new(&exe);
+            let mut command = Command::new(exe);
             command
                 .args(&args)
                 .stdout(log.try_clone()?)
