@@ -46,11 +46,18 @@ report_runs docs/results/schedule "aeirl-1m gail-schedule variants-1m vae-eq9" "
 # pinned: the five tasks' from docs/results/schedule/references.csv (the machine of most of the five-task
 # runs), Humanoid's from its new expert, evaluated on the machine of the Humanoid runs (AMD EPYC Zen 5) by
 #   aeirl report docs/results/runs/evaluation-humanoid --out DIR    (DIR/references.csv's humanoid row).
-report_runs docs/results/evaluation \
-  "evaluation evaluation-gail-schedule evaluation-humanoid evaluation-humanoid-gail-schedule" "${paper[@]}" \
-  --task-group hopper,halfcheetah,walker2d,swimmer,ant --task-group hopper,halfcheetah,walker2d,swimmer,ant,humanoid \
-  --references docs/results/evaluation-references.csv \
-  --readme README.md
+# Its discussion (the IQMs against the targets, the probabilities of improvement) is written from the
+# report's own CSVs by scripts/evaluation_summary.py, then the report is written again to include it.
+evaluation_report() {
+  report_runs docs/results/evaluation \
+    "evaluation evaluation-gail-schedule evaluation-humanoid evaluation-humanoid-gail-schedule" "${paper[@]}" \
+    --task-group hopper,halfcheetah,walker2d,swimmer,ant --task-group hopper,halfcheetah,walker2d,swimmer,ant,humanoid \
+    --references docs/results/evaluation-references.csv \
+    --readme README.md
+}
+evaluation_report
+python3 scripts/evaluation_summary.py docs/results/evaluation
+evaluation_report
 # Issue 16: off-policy AEIRL and DAC next to on-policy AEIRL (issue 12's schedule) and GAIL on their four tasks.
 report_runs docs/results/off-policy off-policy docs/results/runs/aeirl-1m/aeirl-{hopper,walker2d,halfcheetah,ant}-* \
   docs/results/runs/core/gail-{hopper,halfcheetah}-* docs/results/runs/walker-ant/gail-{walker2d,ant}-*
