@@ -63,12 +63,18 @@ def main(out):
         pairs = [r for r in imp if r["tasks"] == group and r["x"] == "aeirl"]
         if pairs:
             lines += [f"Probability that AEIRL's scaled score exceeds the other method's, over {name} "
-                      "(a tie when the interval holds 0.5):", "",
-                      "| setting | against | P(aeirl > it) [95% CI] | reading |", "|---|---|---|---|"]
+                      "(a tie when the interval holds 0.5), beside whether the two IQMs' intervals overlap:", "",
+                      "| setting | against | P(aeirl > it) [95% CI] | reading | IQM intervals |",
+                      "|---|---|---|---|---|"]
             for r in sorted(pairs, key=lambda r: (r["setting"], r["y"])):
                 low, high = float(r["low"]), float(r["high"])
                 reading = "tie" if low <= 0.5 <= high else ("aeirl better" if low > 0.5 else "aeirl worse")
-                lines.append(f"| {r['setting']} | {r['y']} | {interval(r)} | {reading} |")
+                a, b = iqm.get((r["setting"], "aeirl")), iqm.get((r["setting"], r["y"]))
+                overlap = "-"
+                if a and b:
+                    apart = float(a["low"]) > float(b["high"]) or float(b["low"]) > float(a["high"])
+                    overlap = "apart" if apart else "overlap"
+                lines.append(f"| {r['setting']} | {r['y']} | {interval(r)} | {reading} | {overlap} |")
             lines.append("")
     (out / "discussion.md").write_text("\n".join(lines))
     print("\n".join(lines))
