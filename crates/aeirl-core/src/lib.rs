@@ -23,7 +23,6 @@ pub mod reward;
 #[cfg(any(test, feature = "testing"))]
 pub mod testing;
 pub mod transition;
-pub mod vec_env;
 
 pub use env::{BoxSpace, EnvConfig, EnvSpec, Environment, SimState, Step, TimeLimit};
 pub use optimizer::{
@@ -33,7 +32,6 @@ pub use optimizer::{
 pub use policy::{ExplorationNoise, ExploreAround, Policy, RandomPolicy};
 pub use reward::{RewardConfig, RewardContext, RewardModel};
 pub use transition::{Transition, Transitions};
-pub use vec_env::{VecEnv, VecStep};
 
 /// The version of what training computes for a given resolved config. A change that alters a run's
 /// results while its resolved config stays the same (a fix with no config key of its own) must either

@@ -47,6 +47,7 @@ pub mod settings;
 pub mod stop;
 pub mod tensorboard;
 pub mod trainer;
+pub mod vec_env;
 
 /// Evaluation episode `i` is reset with seed `EVAL_SEED + i`: the same initial states for every
 /// evaluation of every run (and of the expert, in `aeirl report`), never a training episode's.
@@ -60,3 +61,4 @@ pub use run_dir::{RunDir, load_checkpoint, load_policy};
 pub use run_spec::{Objective, RunSpec, run_name};
 pub use settings::{RunConfig, StepUnit, TrainConfig, VecEnvConfig};
 pub use trainer::{Teacher, Trainer, demonstrations};
+pub use vec_env::{VecEnv, VecStep};

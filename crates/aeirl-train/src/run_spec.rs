@@ -2,7 +2,7 @@
 //! folder (by default named by [`run_name`]), and what to do with an earlier run there; and what it
 //! is asked to learn from ([`Objective`]).
 
-use crate::config::{ConfigSources, Layers};
+use crate::config::ConfigSources;
 use crate::imitation::Mode;
 use crate::settings::RunConfig;
 use crate::trainer::Trainer;
@@ -59,11 +59,11 @@ impl RunSpec {
         let alone = l.task.is_none() && l.algo.is_none() && l.files.is_empty() && l.sets.is_empty();
         let own_config = self.run_dir.as_ref().map(|d| d.join("config.toml"));
         match own_config.filter(|f| self.resume && alone && f.is_file()) {
-            Some(file) => Layers::load(&ConfigSources {
+            Some(file) => ConfigSources {
                 files: vec![file],
                 ..Default::default()
-            })?
-            .run_config(),
+            }
+            .load(),
             None => self.layers.load(),
         }
     }
@@ -89,6 +89,8 @@ impl RunSpec {
             .empty_replay(self.empty_replay);
         Ok(match self.objective {
             Objective::Environment => trainer,
+            // With no config folder, a dataset's relative path resolves against the working
+            // directory only (`imitation::resolve` finds no project folder above "").
             Objective::Imitation => {
                 trainer.imitate(self.layers.config_dir.clone().unwrap_or_default())
             }

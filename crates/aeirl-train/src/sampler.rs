@@ -1,10 +1,10 @@
 //! Collecting on-policy experience from a vectorised environment.
 
+use crate::vec_env::VecEnv;
 use aeirl_core::env::BoxSpace;
 use aeirl_core::optimizer::{EpisodeStat, Rollout};
 use aeirl_core::policy::Policy;
 use aeirl_core::transition::Transitions;
-use aeirl_core::vec_env::VecEnv;
 use std::time::Instant;
 
 /// Steps a [`VecEnv`] with a policy, across updates: episodes run on from one rollout to the next.

@@ -5,12 +5,13 @@
 //! cloning left sigma.
 
 use aeirl_core::optimizer::CloningLoss;
-use aeirl_core::{CloningTarget, EnvConfig, EnvSpec, OnPolicyOptimizer, VecEnv};
+use aeirl_core::{CloningTarget, EnvConfig, EnvSpec, OnPolicyOptimizer};
 use aeirl_nn::params::{flat_params, set_flat_params};
 use aeirl_nn::{Init, values};
 use aeirl_pg::actor_critic::{ActorCritic, NetworkConfig};
 use aeirl_pg::ppo::{Ppo, PpoConfig};
 use aeirl_pg::trpo::{Trpo, TrpoConfig};
+use aeirl_train::VecEnv;
 use aeirl_train::sampler::Sampler;
 
 fn pendulum() -> Box<dyn EnvConfig> {

@@ -1,7 +1,8 @@
 //! TRPO and PPO each lift InvertedPendulum-v5 from random (about 5) to at least 900 mean return
 //! (mode action, 10 episodes) within 100k env steps; checkpoints round-trip bit for bit.
 
-use aeirl_core::{EnvConfig, Learner, OnPolicyOptimizer, OptimizerConfig, VecEnv};
+use aeirl_core::{EnvConfig, Learner, OnPolicyOptimizer, OptimizerConfig};
+use aeirl_train::VecEnv;
 use aeirl_train::episodes::evaluate;
 use aeirl_train::sampler::Sampler;
 

@@ -3,7 +3,8 @@
 //! each as a ratio to the bare rate divided by the frame skip.
 
 use super::single;
-use aeirl_core::{EnvConfig, Policy, RandomPolicy, VecEnv};
+use aeirl_core::{EnvConfig, Policy, RandomPolicy};
+use aeirl_train::VecEnv;
 use aeirl_train::config::ConfigSources;
 use anyhow::Result;
 use clap::Args;

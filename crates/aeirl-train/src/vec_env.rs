@@ -7,7 +7,7 @@
 //! each other chunk belongs to a persistent worker that spins briefly between steps (a parked thread
 //! takes tens of microseconds to wake, as long as a whole env step) and parks when left idle longer.
 
-use crate::env::{EnvSpec, Environment, Step};
+use aeirl_core::env::{EnvSpec, Environment, Step};
 use anyhow::{Context, Result, ensure};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard};
@@ -289,8 +289,8 @@ fn step_all(envs: &mut [Box<dyn Environment>], actions: &[f32]) -> Vec<Outcome> 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::env::TimeLimit;
-    use crate::testing::Walk;
+    use aeirl_core::env::TimeLimit;
+    use aeirl_core::testing::Walk;
 
     fn make() -> Result<Box<dyn Environment>> {
         Ok(Box::new(TimeLimit::new(Walk::new(), 5)))
