@@ -55,6 +55,7 @@ fn every_example_runs_with_overrides() {
         "aeirl_vae",
         "aeirl_exp",
         "aeirl_sigmoid",
+        "aeirl_state_only",
         "gail",
         "wgail",
         "fairl",

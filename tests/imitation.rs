@@ -27,38 +27,8 @@ fn train_with(
     common::train_pendulum(algo, dir, all, resume)
 }
 
-/// `algo` on InvertedPendulum-v5 for 61,440 env steps, seeds 0, 1 and 2: every seed starts near random
-/// and reaches >= 900 at some evaluation, and at least two of the three end there.
-///
-/// Runs are deterministic on one machine but not across CPUs (SIMD paths round differently), so one
-/// seed's last evaluation is not a claim that holds everywhere: the majority of a few seeds is.
 fn learns_the_pendulum(algo: &str) {
-    let mut finals = Vec::new();
-    for seed in 0..3u64 {
-        let dir = tempfile::tempdir().unwrap();
-        let sets = vec![
-            "train.eval_every=6144".to_string(),
-            "train.eval_episodes=5".to_string(),
-            "train.total_steps=61440".to_string(),
-        ];
-        let out = common::train_pendulum_seeded(algo, dir.path(), sets, false, seed).unwrap();
-        let returns: Vec<f64> = out.evaluations.iter().map(|e| e.1).collect();
-        assert!(
-            returns[0] < 50.0,
-            "{algo} seed {seed} starts near random: {returns:?}"
-        );
-        let best = returns.iter().cloned().fold(f64::MIN, f64::max);
-        assert!(
-            best >= 900.0,
-            "{algo} seed {seed} never reaches 900: {returns:?}"
-        );
-        finals.push(*returns.last().unwrap());
-    }
-    let ended_well = finals.iter().filter(|&&r| r >= 900.0).count();
-    assert!(
-        ended_well >= 2,
-        "{algo}: final returns of seeds 0-2 {finals:?}"
-    );
+    common::learns_the_pendulum(algo, &[], &[]);
 }
 
 #[test]

@@ -41,9 +41,22 @@ pub fn train_pendulum_seeded(
     resume: bool,
     seed: u64,
 ) -> anyhow::Result<aeirl_train::TrainOutcome> {
+    train_pendulum_layered(algo, &[], dir, sets, resume, seed)
+}
+
+/// [`train_pendulum_seeded`] with config files (`--config`) layered over the algorithm's.
+pub fn train_pendulum_layered(
+    algo: &str,
+    files: &[PathBuf],
+    dir: &Path,
+    sets: Vec<String>,
+    resume: bool,
+    seed: u64,
+) -> anyhow::Result<aeirl_train::TrainOutcome> {
     let layers = aeirl_train::config::ConfigSources {
         task: Some("inverted_pendulum".into()),
         algo: Some(algo.into()),
+        files: files.to_vec(),
         sets: sets.into_iter().chain([format!("seed={seed}")]).collect(),
         ..aeirl::args::default_sources()
     };
@@ -139,4 +152,40 @@ pub fn csv_scalars(file: &Path, out: &mut BTreeMap<String, Vec<(u64, f64)>>) {
             out.entry(h.to_string()).or_default().push((at, v));
         }
     }
+}
+
+/// `algo` (with `files` layered over it, then `sets`) on InvertedPendulum-v5 for 61,440 env steps,
+/// seeds 0, 1 and 2: every seed starts near random (< 50) and reaches >= 900 at some evaluation, and
+/// at least two of the three end there (a random policy scores about 5).
+///
+/// Runs are deterministic on one machine but not across CPUs (SIMD paths round differently), so one
+/// seed's last evaluation is not a claim that holds everywhere: the majority of a few seeds is.
+pub fn learns_the_pendulum(algo: &str, files: &[PathBuf], sets: &[String]) {
+    let mut finals = Vec::new();
+    for seed in 0..3u64 {
+        let dir = tempfile::tempdir().unwrap();
+        let mut all = vec![
+            "train.eval_every=6144".to_string(),
+            "train.eval_episodes=5".to_string(),
+            "train.total_steps=61440".to_string(),
+        ];
+        all.extend_from_slice(sets);
+        let out = train_pendulum_layered(algo, files, dir.path(), all, false, seed).unwrap();
+        let returns: Vec<f64> = out.evaluations.iter().map(|e| e.1).collect();
+        assert!(
+            returns[0] < 50.0,
+            "{algo} seed {seed} starts near random: {returns:?}"
+        );
+        let best = returns.iter().cloned().fold(f64::MIN, f64::max);
+        assert!(
+            best >= 900.0,
+            "{algo} seed {seed} never reaches 900: {returns:?}"
+        );
+        finals.push(*returns.last().unwrap());
+    }
+    let ended_well = finals.iter().filter(|&&r| r >= 900.0).count();
+    assert!(
+        ended_well >= 2,
+        "{algo}: final returns of seeds 0-2 {finals:?}"
+    );
 }

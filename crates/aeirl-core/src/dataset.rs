@@ -3,7 +3,7 @@
 //! | key | shape | dtype |
 //! |---|---|---|
 //! | `observations`, `next_observations` | (N, obs_dim) | float32 (float64 accepted) |
-//! | `actions` | (N, act_dim) | float32 (float64 accepted) |
+//! | `actions` | (N, act_dim) | float32 (float64 accepted); absent in state-only demonstrations |
 //! | `rewards` | (N,) | float32 |
 //! | `terminals`, `timeouts` | (N,) | bool |
 //! | `infos/qpos`, `infos/qvel` | (N, nq), (N, nv) | float64, the simulator state before each step (MuJoCo tasks) |
@@ -11,7 +11,9 @@
 //! | `metadata/seed`, `metadata/num_episodes` | () | int64 |
 //! | `metadata/episode_returns` | (E,) | float64 |
 //!
-//! Episodes end at `terminals | timeouts`. Reading validates shapes, finiteness and the task.
+//! Episodes end at `terminals | timeouts`. Reading validates shapes, finiteness and the task. A
+//! dataset without `actions` (states only: motion capture, another body's logs) loads with
+//! `act_dim` 0 ([`Dataset::has_actions`]); what needs the expert's actions says so when it meets one.
 
 use crate::env::EnvSpec;
 use crate::npz::{self, Array, Arrays, Data};
@@ -38,7 +40,7 @@ pub struct Metadata {
 pub struct Dataset {
     /// Observation dimensions (the columns of `observations` and `next_observations`).
     pub obs_dim: usize,
-    /// Action dimensions (the columns of `actions`).
+    /// Action dimensions (the columns of `actions`); 0 for state-only demonstrations.
     pub act_dim: usize,
     /// (len, obs_dim): the observation each step starts from.
     pub observations: Vec<f32>,
@@ -122,6 +124,18 @@ impl Dataset {
             act_dim,
             ..Self::default()
         }
+    }
+
+    /// Whether it records the actions taken (else it holds states only: `act_dim` 0).
+    pub fn has_actions(&self) -> bool {
+        self.act_dim > 0
+    }
+
+    /// Forgets the actions, as if the file held none (state-only imitation from a dataset that has
+    /// them: whatever still reads them then fails, naming the need).
+    pub fn drop_actions(&mut self) {
+        self.act_dim = 0;
+        self.actions = Vec::new();
     }
 
     /// The number of transitions (rows).
@@ -239,10 +253,12 @@ impl Dataset {
             "next_observations".into(),
             Array::f32(vec![n, self.obs_dim], self.next_observations.clone()),
         );
-        a.insert(
-            "actions".into(),
-            Array::f32(vec![n, self.act_dim], self.actions.clone()),
-        );
+        if self.has_actions() {
+            a.insert(
+                "actions".into(),
+                Array::f32(vec![n, self.act_dim], self.actions.clone()),
+            );
+        }
         a.insert("rewards".into(), Array::f32(vec![n], self.rewards.clone()));
         a.insert(
             "terminals".into(),
@@ -358,9 +374,15 @@ impl Dataset {
         let observations = floats("observations", o)?;
         let (_, o) = matrix("next_observations", Some(obs_dim))?;
         let next_observations = floats("next_observations", o)?;
-        let (act_dim, o) = matrix("actions", None)?;
-        ensure!(act_dim >= 1, "`actions` has 0 columns");
-        let actions = floats("actions", o)?;
+        // No `actions`: states only (act_dim 0).
+        let (act_dim, actions) = match a.contains_key("actions") {
+            true => {
+                let (act_dim, o) = matrix("actions", None)?;
+                ensure!(act_dim >= 1, "`actions` has 0 columns");
+                (act_dim, floats("actions", o)?)
+            }
+            false => (0, Vec::new()),
+        };
         let rewards = floats("rewards", column("rewards")?)?;
         let terminals = flags("terminals", column("terminals")?)?;
         let timeouts = flags("timeouts", column("timeouts")?)?;
@@ -435,7 +457,7 @@ impl Dataset {
                 spec.observation_space.dim()
             );
             ensure!(
-                act_dim == spec.action_space.dim(),
+                act_dim == 0 || act_dim == spec.action_space.dim(),
                 "actions have {act_dim} dimensions but {} has {}",
                 spec.id,
                 spec.action_space.dim()
@@ -597,6 +619,32 @@ mod tests {
     }
 
     #[test]
+    fn a_dataset_without_actions_loads_as_states_only_and_round_trips() {
+        let mut a = tiny().to_arrays();
+        a.remove("actions");
+        // Checked against a task with actions all the same: the states are the task's.
+        let d = Dataset::from_arrays(&a, Some(&spec(2, 1))).unwrap();
+        assert!(!d.has_actions());
+        assert_eq!((d.obs_dim, d.act_dim, d.len()), (2, 0, 3));
+        assert_eq!(d.observations, tiny().observations);
+        assert!(!d.to_arrays().contains_key("actions"));
+        assert_eq!(Dataset::from_arrays(&d.to_arrays(), None).unwrap(), d);
+        // Dropping a dataset's actions is the same as a file without them.
+        let mut dropped = tiny();
+        dropped.drop_actions();
+        assert_eq!(dropped, d);
+        // Its observations are still checked against the task.
+        let e = format!(
+            "{:#}",
+            Dataset::from_arrays(&a, Some(&spec(3, 1))).unwrap_err()
+        );
+        assert!(
+            e.contains("observations have 2 dimensions but Walk-v0 has 3"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn validation_errors_are_clear() {
         let d = tiny();
         let err = |a: &Arrays, s: Option<&EnvSpec>| {
@@ -604,8 +652,8 @@ mod tests {
         };
 
         let mut a = d.to_arrays();
-        a.remove("actions");
-        assert!(err(&a, None).contains("missing key `actions`"));
+        a.remove("observations");
+        assert!(err(&a, None).contains("missing key `observations`"));
 
         let mut a = d.to_arrays();
         a.insert("rewards".into(), Array::f32(vec![2], vec![1.0, 2.0]));

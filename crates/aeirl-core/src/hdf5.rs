@@ -7,6 +7,7 @@
 //!   `env_spec` (JSON) or in the `metadata.json` beside the file.
 //! - **D4RL**: one file of flat arrays `observations` (N, obs_dim), `actions`, `rewards`, `terminals`,
 //!   `timeouts` (N), optionally `next_observations`; episodes end where `terminals | timeouts`.
+//!   Without `actions`, the file holds states only (a state-only dataset, `act_dim` 0).
 //!
 //! Both become the arrays of this project's own dataset format (its D4RL keys), which the dataset
 //! reader validates as it validates an `.npz`. Writing a dataset as Minari is [`crate::minari`].
@@ -183,8 +184,16 @@ impl Reader {
         let (shape, obs) = self.floats(root, "observations", "observations")?;
         let obs_dim = columns(&shape, "observations")?;
         let n = shape[0];
-        let (act_shape, actions) = self.floats(root, "actions", "actions")?;
-        let act_dim = columns(&act_shape, "actions")?;
+        // Without `actions`: states only.
+        let has_actions = root.datasets().map_err(h5)?.iter().any(|d| d == "actions");
+        let (act_shape, actions) = match has_actions {
+            true => self.floats(root, "actions", "actions")?,
+            false => (vec![n, 0], Vec::new()),
+        };
+        let act_dim = match has_actions {
+            true => columns(&act_shape, "actions")?,
+            false => 0,
+        };
         let (reward_shape, rewards) = self.floats(root, "rewards", "rewards")?;
         let terminals = self.flags(root, "terminals", "terminals")?;
         let timeouts = self.flags(root, "timeouts", "timeouts")?;
@@ -419,7 +428,7 @@ fn transition_arrays(
     timeouts: Vec<bool>,
 ) -> Arrays {
     let rows = |v: &Vec<f32>, d: usize| v.len() / d.max(1);
-    Arrays::from([
+    let mut arrays = Arrays::from([
         (
             "observations".into(),
             Array::f32(vec![rows(&obs, obs_dim), obs_dim], obs),
@@ -441,5 +450,10 @@ fn transition_arrays(
             "timeouts".into(),
             Array::bool(vec![timeouts.len()], timeouts),
         ),
-    ])
+    ]);
+    if act_dim == 0 {
+        // States only (a D4RL file without `actions`).
+        arrays.remove("actions");
+    }
+    arrays
 }

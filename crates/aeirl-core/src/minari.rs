@@ -31,6 +31,10 @@ pub fn write_minari(
     overwrite: bool,
 ) -> Result<PathBuf> {
     ensure!(
+        data.has_actions(),
+        "a Minari dataset records each step's action, and these demonstrations hold states only (no `actions`)"
+    );
+    ensure!(
         dataset_id.split('/').all(|p| {
             !p.is_empty()
                 && p != "."

@@ -1,7 +1,7 @@
 //! The `RewardModel` plugin family: what an imitation learner optimises instead of the environment's
 //! reward.
 //!
-//! A reward model scores (s, a) pairs. A learned one (an auto-encoder or a discriminator, trained
+//! A reward model scores transitions ((s, a) pairs, or states alone for state-only imitation). A learned one (an auto-encoder or a discriminator, trained
 //! adversarially) also updates from equal-sized expert and policy batches; an offline one (PWIL) is
 //! fixed by the demonstrations and only walks each episode. The trainer never lets a reward model see
 //! the environment's reward.
@@ -135,6 +135,13 @@ pub trait RewardConfig: Send + Sync + std::fmt::Debug {
 
     /// Builds the model for `ctx`'s task and demonstrations.
     fn build(&self, ctx: &RewardContext) -> Result<Box<dyn RewardModel>>;
+
+    /// Whether the model reads the demonstrations' actions (true, the default). A model that does
+    /// not can learn from state-only demonstrations (a dataset without `actions`); the trainer
+    /// refuses to build one that does from such a dataset.
+    fn reads_expert_actions(&self) -> bool {
+        true
+    }
 }
 
 impl crate::registry::PluginFamily for dyn RewardConfig {

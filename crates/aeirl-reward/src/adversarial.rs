@@ -3,7 +3,7 @@
 //! discriminator under `logistic`; the other variants and baselines swap one half.
 
 use crate::divergence::Divergence;
-use crate::score::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork};
+use crate::score::{RewardInput, ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork};
 use aeirl_core::Stats;
 use aeirl_core::Transitions;
 use aeirl_core::check;
@@ -29,6 +29,9 @@ fn default_one() -> f64 {
 fn default_pretrain_batch() -> usize {
     256
 }
+fn is_state_action(input: &RewardInput) -> bool {
+    *input == RewardInput::StateAction
+}
 
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -37,6 +40,10 @@ pub struct AdversarialConfig {
     pub score: Box<dyn ScoreConfig>,
     /// The objective and reward form (`kind = "ae-wasserstein"`, `"logistic"`, ...).
     pub divergence: Box<dyn Divergence>,
+    /// What the network reads of a transition: `"state-action"` (default), `"state-next-state"`
+    /// (state-only imitation: demonstrations without actions do) or `"state"`.
+    #[serde(default, skip_serializing_if = "is_state_action")]
+    pub input: RewardInput,
     /// Adam learning rate of the score network.
     #[serde(default = "default_lr")]
     pub lr: f64,
@@ -236,6 +243,12 @@ impl RewardConfig for AdversarialConfig {
     fn build(&self, ctx: &RewardContext) -> Result<Box<dyn RewardModel>> {
         Ok(Box::new(self.build_adversarial(ctx)?))
     }
+
+    /// The actions enter through `input`, and through log pi(a|s) for a divergence that reads it
+    /// (AIRL's, on the expert's rows too).
+    fn reads_expert_actions(&self) -> bool {
+        self.input.reads_actions() || self.divergence.uses_log_prob()
+    }
 }
 
 impl AdversarialConfig {
@@ -251,6 +264,7 @@ impl AdversarialConfig {
         let dims = ScoreDims {
             obs_dim,
             act_dim,
+            input_dim: self.input.width(obs_dim, act_dim),
             discount: ctx.discount,
         };
         let mut score = self.score.build(dims, &device, ctx.seed ^ 0x5c0e)?;
@@ -265,7 +279,8 @@ impl AdversarialConfig {
             regularizer_weight: self.regularizer_weight,
             regularizer_sides: self.regularizer_sides,
             pretrain: (self.pretrain_steps, self.pretrain_batch),
-            expert_scale: expert_scale(ctx.expert),
+            expert_scale: expert_scale(self.input, ctx.expert),
+            input_kind: self.input,
             normalize: self.normalize_observations,
             obs_rms: RunningMeanStd::with_min_std(obs_dim, self.normalizer_min_std),
             rng: rand_pcg::Pcg64::seed_from_u64(ctx.seed ^ 0xad7e_25a1),
@@ -292,8 +307,10 @@ pub struct Adversarial {
     regularizer_sides: RegularizerSides,
     /// (steps, batch) of pretraining on the expert data.
     pretrain: (usize, usize),
-    /// Per-dimension mean and std (floored at 1e-3) of the demonstrations' [obs, act].
+    /// Per-dimension mean and std (floored at 1e-3) of the demonstrations' rows (`input_kind`).
     expert_scale: (Vec<f64>, Vec<f64>),
+    /// What a row is.
+    input_kind: RewardInput,
     normalize: bool,
     pub obs_rms: RunningMeanStd,
     rng: rand_pcg::Pcg64,
@@ -308,17 +325,20 @@ impl Adversarial {
     }
 
     /// A batch as the score network's input, on `device`; rows of another width than the task's
-    /// the model was built for are an error.
+    /// the model was built for are an error (their actions' only if the input reads them).
     pub fn input(&self, b: &Transitions, device: &Device) -> Result<ScoreInput> {
         let n = b.len();
         let (o, a) = (self.dims.obs_dim, self.dims.act_dim);
+        let kind = self.input_kind;
         ensure!(
-            (b.obs_dim, b.act_dim) == (o, a),
+            b.obs_dim == o && (b.act_dim == a || !kind.reads_actions()),
             "the reward model was built for {o} observation and {a} action dimensions, and these rows have {} and {}{}",
             b.obs_dim,
             b.act_dim,
             if b.obs_dim.abs_diff(o) == 1 {
                 " (the absorbing-state indicator, imitation.absorbing, is one dimension)"
+            } else if b.act_dim == 0 {
+                " (states only: a reward of reward.input = \"state-next-state\" reads no actions)"
             } else {
                 ""
             }
@@ -332,24 +352,35 @@ impl Adversarial {
         };
         let obs = norm(&b.observations);
         let next = norm(&b.next_observations);
-        let mut input = Vec::with_capacity(n * (o + a));
+        let w = kind.width(o, a);
+        let mut input = Vec::with_capacity(n * w);
         for i in 0..n {
             input.extend_from_slice(&obs[i * o..(i + 1) * o]);
-            input.extend_from_slice(b.action(i));
+            match kind {
+                RewardInput::StateAction => input.extend_from_slice(b.action(i)),
+                RewardInput::StateNextState => input.extend_from_slice(&next[i * o..(i + 1) * o]),
+                RewardInput::State => {}
+            }
         }
-        let raw = b.concatenated();
+        let raw = raw_rows(kind, b);
         let standardized: Vec<f32> = raw
             .iter()
             .enumerate()
             .map(|(i, &x)| {
-                let d = i % (o + a);
+                let d = i % w;
                 ((x as f64 - self.expert_scale.0[d]) / self.expert_scale.1[d]) as f32
             })
             .collect();
-        // raw obs = normalised obs * std + mean; actions enter raw.
-        let mut target_slope = vec![1.0f64; o + a];
-        if self.normalize {
-            target_slope[..o].copy_from_slice(&self.obs_rms.std());
+        // raw obs = normalised obs * std + mean (next obs alike); actions enter raw.
+        let obs_slope = match self.normalize {
+            true => self.obs_rms.std(),
+            false => vec![1.0f64; o],
+        };
+        let mut target_slope = obs_slope.clone();
+        match kind {
+            RewardInput::StateAction => target_slope.extend(std::iter::repeat_n(1.0, a)),
+            RewardInput::StateNextState => target_slope.extend_from_slice(&obs_slope),
+            RewardInput::State => {}
         }
         let standardized_slope: Vec<f32> = target_slope
             .iter()
@@ -358,11 +389,11 @@ impl Adversarial {
             .collect();
         let target_slope: Vec<f32> = target_slope.iter().map(|&s| s as f32).collect();
         Ok(ScoreInput {
-            input: matrix(input, n, o + a, device),
-            target: matrix(raw, n, o + a, device),
-            standardized: matrix(standardized, n, o + a, device),
-            target_slope: matrix(target_slope, 1, o + a, device),
-            standardized_slope: matrix(standardized_slope, 1, o + a, device),
+            input: matrix(input, n, w, device),
+            target: matrix(raw, n, w, device),
+            standardized: matrix(standardized, n, w, device),
+            target_slope: matrix(target_slope, 1, w, device),
+            standardized_slope: matrix(standardized_slope, 1, w, device),
             obs: matrix(obs, n, o, device),
             next_obs: matrix(next, n, o, device),
             terminal: vector(
@@ -549,15 +580,30 @@ impl RewardModel for Adversarial {
     }
 }
 
-/// Per-dimension mean and std of a dataset's [obs, act] rows (std floored at 1e-3, so a constant
-/// dimension does not divide by zero).
-fn expert_scale(data: &aeirl_core::dataset::Dataset) -> (Vec<f64>, Vec<f64>) {
-    let width = data.obs_dim + data.act_dim;
-    let mut rms = RunningMeanStd::new(width);
-    let rows = Transitions::from_dataset(data, 0..data.len()).concatenated();
+/// Per-dimension mean and std of a dataset's rows (std floored at 1e-3, so a constant dimension
+/// does not divide by zero).
+fn expert_scale(kind: RewardInput, data: &aeirl_core::dataset::Dataset) -> (Vec<f64>, Vec<f64>) {
+    let mut rms = RunningMeanStd::new(kind.width(data.obs_dim, data.act_dim));
+    let rows = raw_rows(kind, &Transitions::from_dataset(data, 0..data.len()));
     rms.update(&rows);
     let std = rms.var.iter().map(|v| v.sqrt().max(1e-3)).collect();
     (rms.mean, std)
+}
+
+/// The rows of `b` as `kind` reads them, raw, (len, width) row-major.
+fn raw_rows(kind: RewardInput, b: &Transitions) -> Vec<f32> {
+    match kind {
+        RewardInput::StateAction => b.concatenated(),
+        RewardInput::StateNextState => {
+            let mut x = Vec::with_capacity(b.len() * 2 * b.obs_dim);
+            for i in 0..b.len() {
+                x.extend_from_slice(b.observation(i));
+                x.extend_from_slice(b.next_observation(i));
+            }
+            x
+        }
+        RewardInput::State => b.observations.clone(),
+    }
 }
 
 fn scalar(t: &Tensor<1>) -> f64 {

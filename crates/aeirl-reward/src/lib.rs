@@ -15,7 +15,7 @@ pub mod trained;
 
 pub use adversarial::AdversarialConfig;
 pub use divergence::Divergence;
-pub use score::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored};
+pub use score::{RewardInput, ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored};
 pub use trained::Trained;
 
 #[doc(hidden)]

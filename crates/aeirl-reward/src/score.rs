@@ -22,16 +22,57 @@ impl ScoreKind {
     }
 }
 
-/// A batch as the score network sees it, on one device.
+/// What a learned reward reads of a transition (`[reward] input`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RewardInput {
+    /// (s, a), the paper's.
+    #[default]
+    StateAction,
+    /// (s, s'): state-only imitation, from demonstrations without actions (GAIfO's input).
+    StateNextState,
+    /// s alone (with a discriminator's potential shaping, AIRL's state-only reward g(s) +
+    /// gamma h(s') - h(s)).
+    State,
+}
+
+impl RewardInput {
+    /// The width of a row of this input: obs_dim + act_dim, 2 obs_dim or obs_dim.
+    pub fn width(self, obs_dim: usize, act_dim: usize) -> usize {
+        match self {
+            Self::StateAction => obs_dim + act_dim,
+            Self::StateNextState => 2 * obs_dim,
+            Self::State => obs_dim,
+        }
+    }
+
+    /// Whether it reads the actions (of the demonstrations too).
+    pub fn reads_actions(self) -> bool {
+        self == Self::StateAction
+    }
+
+    /// The row's parts, "[obs, act]", "[obs, next obs]" or "[obs]".
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::StateAction => "[obs, act]",
+            Self::StateNextState => "[obs, next obs]",
+            Self::State => "[obs]",
+        }
+    }
+}
+
+/// A batch as the score network sees it, on one device. "Row" is the reward's input
+/// ([`RewardInput`]): [obs, act] (the default), [obs, next obs] or [obs]; observations enter the
+/// network normalised and actions raw, and targets are raw.
 pub struct ScoreInput {
-    /// [normalised obs, raw act], (n, obs_dim + act_dim).
+    /// The rows as the network reads them (normalised observations), (n, width).
     pub input: Tensor<2>,
-    /// The reconstruction target: [raw obs, raw act], (n, obs_dim + act_dim).
+    /// The reconstruction target: the raw rows, (n, width).
     pub target: Tensor<2>,
     /// The same, standardised by the demonstrations' per-dimension mean and std (fixed at build;
     /// every dimension of [obs, act] in units of the expert's spread).
     pub standardized: Tensor<2>,
-    /// d target / d input and d standardized / d input per dimension, (1, obs_dim + act_dim): each
+    /// d target / d input and d standardized / d input per dimension, (1, width): each
     /// target is affine in `input` dimension by dimension (through the observation normaliser and
     /// the expert's std), so a reconstruction error's input gradient can follow its target.
     pub target_slope: Tensor<2>,
@@ -57,6 +98,8 @@ pub struct Scored {
 pub struct ScoreDims {
     pub obs_dim: usize,
     pub act_dim: usize,
+    /// The width of the network's input rows ([`RewardInput::width`]).
+    pub input_dim: usize,
     pub discount: Option<f32>,
 }
 

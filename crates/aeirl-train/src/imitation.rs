@@ -92,6 +92,12 @@ pub struct ImitationConfig {
     pub reward_normalization: RewardNormalization,
     pub noise: NoiseConfig,
     pub bc: BcConfig,
+    /// State-only imitation from a dataset that has actions: they are dropped once the
+    /// demonstrations are loaded and noised, as if the file held none (a dataset without
+    /// `actions` is state-only as it is). The reward model must then read no actions
+    /// (`reward.input = "state-next-state"`, or PWIL's `reward.use_actions = false`), and nothing
+    /// may clone them.
+    pub observations_only: bool,
 }
 
 impl Default for ImitationConfig {
@@ -115,6 +121,7 @@ impl Default for ImitationConfig {
             reward_normalization: RewardNormalization::None,
             noise: NoiseConfig::default(),
             bc: BcConfig::default(),
+            observations_only: false,
         }
     }
 }
@@ -336,6 +343,10 @@ impl ImitationConfig {
             self.noise.sigma_for(&spec.id),
             self.noise.seed.unwrap_or(run_seed),
         );
+        // After the noise, so that the states are those of the same run with actions.
+        if self.observations_only {
+            data.drop_actions();
+        }
         if self.absorbing {
             data = crate::absorbing::dataset(&data);
         }

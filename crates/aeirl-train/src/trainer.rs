@@ -67,6 +67,12 @@ impl Teacher {
         Ok(match (&config.imitation.mode, &config.reward) {
             (Mode::Bc, _) => Teacher::Cloning { demonstrations },
             (Mode::Reward, Some(reward)) => {
+                if !demonstrations.has_actions() && reward.reads_expert_actions() {
+                    bail!(
+                        "{}, and this [reward] model reads the expert's actions: a state-only reward reads [obs, next obs] (reward.input = \"state-next-state\", for an adversarial model whose divergence does not read log pi(a|s)) or observations (reward.use_actions = false, for PWIL)",
+                        states_only(config)
+                    );
+                }
                 let model = reward.build(&RewardContext {
                     spec,
                     expert: &demonstrations,
@@ -107,6 +113,45 @@ fn demonstrations_for(config: &RunConfig, task: &EnvSpec, config_dir: &Path) -> 
     config
         .imitation
         .demonstrations(task, config_dir, config.seed)
+}
+
+/// "the demonstrations (PATH) hold states only (no `actions`)", for errors about what needs them.
+fn states_only(config: &RunConfig) -> String {
+    match (&config.imitation.dataset, config.imitation.observations_only) {
+        (_, true) => {
+            "the demonstrations hold states only (imitation.observations_only = true drops their actions)".into()
+        }
+        (Some(path), false) => format!(
+            "the demonstrations ({}) hold states only (no `actions`)",
+            path.display()
+        ),
+        (None, false) => "the demonstrations hold states only (no `actions`)".into(),
+    }
+}
+
+/// State-only demonstrations serve only what reads their states: not behaviour cloning, a
+/// cloning warm start, expert rows in the learner's minibatches, or exploration noise matched on
+/// their actions.
+fn check_states_only(config: &RunConfig, data: &Dataset, cloning: bool) -> Result<()> {
+    debug_assert!(!data.has_actions());
+    let im = &config.imitation;
+    let need = if cloning {
+        Some("behaviour cloning (imitation.mode = \"bc\") learns the expert's actions")
+    } else if im.bc.warm_start > 0 {
+        Some("imitation.bc.warm_start clones the expert's actions first")
+    } else if im.expert_in_batch > 0.0 {
+        Some(
+            "imitation.expert_in_batch puts the expert's (s, a) rows into the learner's minibatches",
+        )
+    } else if im.match_exploration_noise {
+        Some("imitation.match_exploration_noise perturbs the expert's actions (set it to false)")
+    } else {
+        None
+    };
+    match need {
+        Some(need) => bail!("{}, and {need}", states_only(config)),
+        None => Ok(()),
+    }
 }
 
 /// The teacher a [`Trainer`] will use.
@@ -266,6 +311,9 @@ impl Trainer {
             } => (Some(model), Some(demonstrations), false),
             Teacher::Cloning { demonstrations } => (None, Some(demonstrations), true),
         };
+        if let Some(data) = demonstrations.as_ref().filter(|d| !d.has_actions()) {
+            check_states_only(&config, data, cloning)?;
+        }
         let mut env = config.build_env()?;
         let spec = env.spec().clone();
         if let Some(data) = &demonstrations {

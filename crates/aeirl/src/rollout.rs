@@ -153,7 +153,7 @@ pub fn check_dataset(file: &Path, env: Option<&str>) -> Result<Dataset> {
     let returns = data.episode_returns();
     let (mean, std) = mean_std(&returns);
     println!(
-        "{}: valid; task {}, policy `{}`, {} transitions, {} episodes, obs_dim {}, act_dim {}, return {mean:.2} +- {std:.2}{}",
+        "{}: valid; task {}, policy `{}`, {} transitions, {} episodes, obs_dim {}, {}, return {mean:.2} +- {std:.2}{}",
         file.display(),
         if data.metadata.env_id.is_empty() {
             "?"
@@ -164,7 +164,10 @@ pub fn check_dataset(file: &Path, env: Option<&str>) -> Result<Dataset> {
         data.len(),
         returns.len(),
         data.obs_dim,
-        data.act_dim,
+        match data.has_actions() {
+            true => format!("act_dim {}", data.act_dim),
+            false => "states only (no actions)".into(),
+        },
         if data.qpos.is_some() {
             ", with simulator states"
         } else {

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct AutoEncoderConfig {
-    /// Hidden layer widths (tanh); the output layer is linear, of width obs_dim + act_dim.
+    /// Hidden layer widths (tanh); the output layer is linear, of the input's width ([obs, act] by default).
     pub hidden: Vec<usize>,
     /// `sum` (the authors' code) or `mean` (the paper's text) of the squared differences.
     pub reduction: Reduction,
@@ -55,7 +55,7 @@ impl ScoreConfig for AutoEncoderConfig {
     }
 
     fn build(&self, dims: ScoreDims, device: &Device, seed: u64) -> Result<Box<dyn ScoreNetwork>> {
-        let width = dims.obs_dim + dims.act_dim;
+        let width = dims.input_dim;
         let net = aeirl_nn::seeded(device, seed, || {
             let net = MlpConfig::new(width, &self.hidden, width).init_with(device, self.init, 1.0);
             flat_params(&net);

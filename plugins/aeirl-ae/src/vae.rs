@@ -21,7 +21,7 @@ pub struct VaeConfig {
     pub encoder_hidden: Vec<usize>,
     /// The latent dimension.
     pub latent: usize,
-    /// Hidden widths of the decoder (tanh); its output layer is linear, of width obs_dim + act_dim.
+    /// Hidden widths of the decoder (tanh); its output layer is linear, of the input's width ([obs, act] by default).
     pub decoder_hidden: Vec<usize>,
     pub reduction: Reduction,
     /// `raw` [obs, act] (the authors' code) or the network's own `input` (normalised observations).
@@ -74,7 +74,7 @@ impl ScoreConfig for VaeConfig {
     }
 
     fn build(&self, dims: ScoreDims, device: &Device, seed: u64) -> Result<Box<dyn ScoreNetwork>> {
-        let width = dims.obs_dim + dims.act_dim;
+        let width = dims.input_dim;
         let net = aeirl_nn::seeded(device, seed, || {
             let net = VaeNet {
                 encoder: MlpConfig::new(width, &self.encoder_hidden, 2 * self.latent)

@@ -76,7 +76,7 @@ impl ScoreConfig for MlpDiscriminatorConfig {
     }
 
     fn build(&self, dims: ScoreDims, device: &Device, seed: u64) -> Result<Box<dyn ScoreNetwork>> {
-        let width = dims.obs_dim + dims.act_dim;
+        let width = dims.input_dim;
         let gamma = match &self.shaping {
             None => 0.0,
             Some(s) => s.gamma.or(dims.discount).context(

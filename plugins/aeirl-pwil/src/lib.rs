@@ -31,7 +31,8 @@ pub struct PwilConfig {
     pub beta: f64,
     /// T, the horizon: each agent step has weight 1/T.
     pub horizon: usize,
-    /// Couple on [obs, act] (true) or on observations only.
+    /// Couple on [obs, act] (true) or on observations only (state-only imitation: demonstrations
+    /// without actions do).
     pub use_actions: bool,
 }
 
@@ -64,6 +65,11 @@ impl RewardConfig for PwilConfig {
         check::positive("reward.alpha", self.alpha)?;
         check::positive("reward.beta", self.beta)?;
         Ok(())
+    }
+
+    /// Only when it couples on [obs, act]: `use_actions = false` is PWIL's state-only form.
+    fn reads_expert_actions(&self) -> bool {
+        self.use_actions
     }
 
     fn build(&self, ctx: &RewardContext) -> Result<Box<dyn RewardModel>> {
