@@ -65,8 +65,9 @@ fn what_needs_the_expert_actions_says_so_before_training() {
         let run = tempfile::tempdir().unwrap();
         let mut all: Vec<String> = vec!["train.total_steps=2048".into()];
         all.extend(sets.iter().map(|s| s.to_string()));
-        let e = common::train_pendulum_layered(algo, files, run.path(), all, false, 0)
-            .expect_err("refused");
+        let Err(e) = common::train_pendulum_layered(algo, files, run.path(), all, false, 0) else {
+            panic!("{algo} {sets:?}: refused");
+        };
         assert!(
             !run.path().join("metrics.csv").exists(),
             "{algo} {sets:?}: refused before training"

@@ -269,10 +269,11 @@ pub fn write(dir: &Path) -> Vec<Case> {
     c.cases
 }
 
-const REQUIRED: [&str; 6] = [
+/// The keys without which a file is no dataset (`actions` is optional: a file without it holds
+/// states only).
+const REQUIRED: [&str; 5] = [
     "observations",
     "next_observations",
-    "actions",
     "rewards",
     "terminals",
     "timeouts",
@@ -415,7 +416,13 @@ fn npz_cases(c: &mut Corpus) {
         let msg: &'static str = Box::leak(format!("missing key `{key}`").into_boxed_str());
         c.npz(&format!("npz-missing-{key}"), &v, Invalid(msg));
     }
-    for key in REQUIRED.iter().chain(&["infos/qpos", "infos/qvel"]) {
+    let mut v = m.clone();
+    v.retain(|(k, _)| k != "actions");
+    c.npz("npz-without-actions-states-only", &v, Valid);
+    for key in REQUIRED
+        .iter()
+        .chain(&["actions", "infos/qpos", "infos/qvel"])
+    {
         let arr = &a[*key];
         let cols = arr.shape.get(1).copied().unwrap_or(1);
         let mut short = arr.clone();
@@ -474,7 +481,7 @@ fn npz_cases(c: &mut Corpus) {
     c.npz("npz-observations-3d", &v, Invalid("must be 2-D"));
 
     // Headers that claim more than there is, or sizes that overflow.
-    for key in REQUIRED {
+    for key in REQUIRED.into_iter().chain(["actions"]) {
         let arr = &a[key];
         let mut bytes = arr.to_npy();
         let text = String::from_utf8_lossy(&bytes[10..]).into_owned();
@@ -826,13 +833,16 @@ impl D4rl {
                 &s,
             );
         }
-        let s = rows(self.actions.len(), 2);
-        chunk(
-            b.create_dataset("actions")
-                .with_f32_data(&self.actions)
-                .with_shape(&s),
-            &s,
-        );
+        // No actions: a state-only file.
+        if !self.actions.is_empty() {
+            let s = rows(self.actions.len(), 2);
+            chunk(
+                b.create_dataset("actions")
+                    .with_f32_data(&self.actions)
+                    .with_shape(&s),
+                &s,
+            );
+        }
         let s = [self.rewards.len() as u64];
         chunk(b.create_dataset("rewards").with_f32_data(&self.rewards), &s);
         for (key, v) in [("terminals", &self.terminals), ("timeouts", &self.timeouts)] {
@@ -892,6 +902,16 @@ fn d4rl_cases(c: &mut Corpus) {
         ..D4rl::from(&d)
     };
     c.file("d4rl-chunked-deflated", "hdf5", &v.bytes(none), Valid);
+    let v = D4rl {
+        actions: Vec::new(),
+        ..D4rl::from(&d)
+    };
+    c.file(
+        "d4rl-without-actions-states-only",
+        "hdf5",
+        &v.bytes(none),
+        Valid,
+    );
     c.file(
         "d4rl-extra-datasets",
         "hdf5",

@@ -32,7 +32,7 @@ pub fn write_minari(
 ) -> Result<PathBuf> {
     ensure!(
         data.has_actions(),
-        "a Minari dataset records each step's action, and these demonstrations hold states only (no `actions`)"
+        "these demonstrations hold states only (no `actions`), so they cannot be written as Minari, whose episodes record each step's action"
     );
     ensure!(
         dataset_id.split('/').all(|p| {
