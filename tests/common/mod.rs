@@ -161,13 +161,37 @@ pub fn csv_scalars(file: &Path, out: &mut BTreeMap<String, Vec<(u64, f64)>>) {
 /// Runs are deterministic on one machine but not across CPUs (SIMD paths round differently), so one
 /// seed's last evaluation is not a claim that holds everywhere: the majority of a few seeds is.
 pub fn learns_the_pendulum(algo: &str, files: &[PathBuf], sets: &[String]) {
-    let mut finals = Vec::new();
+    learns_the_pendulum_within(algo, files, sets, Pendulum::default());
+}
+
+/// How much a pendulum learning test asks: within `steps` env steps (evaluated every tenth), at
+/// least `reach` of seeds 0-2 reach >= 900 at some evaluation and `end` of them end there.
+pub struct Pendulum {
+    pub steps: u64,
+    pub reach: usize,
+    pub end: usize,
+}
+
+impl Default for Pendulum {
+    fn default() -> Self {
+        Self {
+            steps: 61_440,
+            reach: 3,
+            end: 2,
+        }
+    }
+}
+
+/// [`learns_the_pendulum`] with the budget and counts of `ask`; every seed starts near random.
+pub fn learns_the_pendulum_within(algo: &str, files: &[PathBuf], sets: &[String], ask: Pendulum) {
+    let (mut reached, mut ended) = (0, 0);
+    let mut all_returns = Vec::new();
     for seed in 0..3u64 {
         let dir = tempfile::tempdir().unwrap();
         let mut all = vec![
-            "train.eval_every=6144".to_string(),
+            format!("train.eval_every={}", ask.steps / 10),
             "train.eval_episodes=5".to_string(),
-            "train.total_steps=61440".to_string(),
+            format!("train.total_steps={}", ask.steps),
         ];
         all.extend_from_slice(sets);
         let out = train_pendulum_layered(algo, files, dir.path(), all, false, seed).unwrap();
@@ -176,16 +200,14 @@ pub fn learns_the_pendulum(algo: &str, files: &[PathBuf], sets: &[String]) {
             returns[0] < 50.0,
             "{algo} seed {seed} starts near random: {returns:?}"
         );
-        let best = returns.iter().cloned().fold(f64::MIN, f64::max);
-        assert!(
-            best >= 900.0,
-            "{algo} seed {seed} never reaches 900: {returns:?}"
-        );
-        finals.push(*returns.last().unwrap());
+        reached += returns.iter().any(|&r| r >= 900.0) as usize;
+        ended += (*returns.last().unwrap() >= 900.0) as usize;
+        all_returns.push(returns);
     }
-    let ended_well = finals.iter().filter(|&&r| r >= 900.0).count();
     assert!(
-        ended_well >= 2,
-        "{algo}: final returns of seeds 0-2 {finals:?}"
+        reached >= ask.reach && ended >= ask.end,
+        "{algo}: {reached} of seeds 0-2 reach 900 (asked {}), {ended} end there (asked {}): {all_returns:?}",
+        ask.reach,
+        ask.end
     );
 }

@@ -1041,11 +1041,17 @@ fn d4rl_cases(c: &mut Corpus) {
             b.create_dataset("timeouts").with_u8_data(&base.timeouts);
         }
         let msg: &'static str = Box::leak(format!("`{key}`").into_boxed_str());
+        // Without actions, a state-only file.
+        let expect = if key == "actions" {
+            Valid
+        } else {
+            Invalid(msg)
+        };
         c.file(
             &format!("d4rl-missing-{key}"),
             "hdf5",
             &b.finish().unwrap(),
-            Invalid(msg),
+            expect,
         );
     }
     // Sizes that lie: one dimension rewritten to a billion or more (and the object headers'
