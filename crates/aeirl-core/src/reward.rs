@@ -136,6 +136,13 @@ pub trait RewardConfig: Send + Sync + std::fmt::Debug {
     /// Builds the model for `ctx`'s task and demonstrations.
     fn build(&self, ctx: &RewardContext) -> Result<Box<dyn RewardModel>>;
 
+    /// Whether the model learns from demonstrations (true, the default); a model that does not
+    /// (a reward frozen from an earlier run) is built from an empty dataset of the task's widths,
+    /// and the run loads none.
+    fn needs_demonstrations(&self) -> bool {
+        true
+    }
+
     /// Whether the model reads the demonstrations' actions (true, the default). A model that does
     /// not can learn from state-only demonstrations (a dataset without `actions`); the trainer
     /// refuses to build one that does from such a dataset.

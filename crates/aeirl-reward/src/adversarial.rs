@@ -280,6 +280,7 @@ impl AdversarialConfig {
             regularizer_sides: self.regularizer_sides,
             pretrain: (self.pretrain_steps, self.pretrain_batch),
             expert_scale: expert_scale(self.input, ctx.expert),
+            built_with_demonstrations: !ctx.expert.is_empty(),
             input_kind: self.input,
             normalize: self.normalize_observations,
             obs_rms: RunningMeanStd::with_min_std(obs_dim, self.normalizer_min_std),
@@ -294,6 +295,11 @@ impl AdversarialConfig {
 struct SavedState {
     obs_rms: RunningMeanStd,
     rng: rand_pcg::Pcg64,
+    /// The demonstrations' per-dimension mean and std (absent in states saved before 2026-12-25,
+    /// when it was only rebuilt from the demonstrations): what a frozen reward, built without
+    /// demonstrations, scores with.
+    #[serde(default)]
+    expert_scale: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 pub struct Adversarial {
@@ -311,6 +317,8 @@ pub struct Adversarial {
     expert_scale: (Vec<f64>, Vec<f64>),
     /// What a row is.
     input_kind: RewardInput,
+    /// Whether `expert_scale` came from demonstrations (else it waits for a saved state's).
+    built_with_demonstrations: bool,
     normalize: bool,
     pub obs_rms: RunningMeanStd,
     rng: rand_pcg::Pcg64,
@@ -552,6 +560,7 @@ impl RewardModel for Adversarial {
         let state = SavedState {
             obs_rms: self.obs_rms.clone(),
             rng: self.rng.clone(),
+            expert_scale: Some(self.expert_scale.clone()),
         };
         std::fs::write(
             dir.join("reward_model.json"),
@@ -574,6 +583,23 @@ impl RewardModel for Adversarial {
             state.obs_rms.dim(),
             self.dims.obs_dim
         );
+        match state.expert_scale {
+            Some(scale) => {
+                ensure!(
+                    scale.0.len() == self.expert_scale.0.len(),
+                    "{} scales {} input dimensions, the model reads {}",
+                    file.display(),
+                    scale.0.len(),
+                    self.expert_scale.0.len()
+                );
+                self.expert_scale = scale;
+            }
+            None => ensure!(
+                self.built_with_demonstrations,
+                "{} was saved before reward models kept the demonstrations' scale (2026-12-25), and this model was built without demonstrations (a frozen reward): train the reward again, or resume that run once to save it anew",
+                file.display()
+            ),
+        }
         self.obs_rms = state.obs_rms;
         self.rng = state.rng;
         Ok(())

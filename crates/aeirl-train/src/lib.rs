@@ -2,7 +2,9 @@
 //! every training program shares (imitation from demonstrations, or reinforcement learning on the
 //! environment's reward), behaviour cloning, checkpoints, metrics files and the run-folder layout. It
 //! knows no command line and no plugin: parts come built from a [`RunConfig`]'s plugin sections, or
-//! from the caller ([`Trainer::learner`], [`Trainer::teacher`]).
+//! from the caller ([`Trainer::learner`], [`Trainer::teacher`]). Its one registration of its own is
+//! the `frozen` reward ([`frozen_reward`]: an earlier run's learned reward, read from its run
+//! folder), so it is a plugin crate too ([`plugin`]).
 //!
 //! ```no_run
 //! use aeirl_train::config::{ConfigSources, Layers};
@@ -28,6 +30,7 @@ pub mod collect;
 pub mod config;
 mod drive;
 pub mod episodes;
+pub mod frozen_reward;
 mod guard;
 pub mod imitation;
 mod loaded_run;
@@ -52,6 +55,9 @@ pub mod vec_env;
 /// Evaluation episode `i` is reset with seed `EVAL_SEED + i`: the same initial states for every
 /// evaluation of every run (and of the expert, in `aeirl report`), never a training episode's.
 pub const EVAL_SEED: u64 = u64::MAX / 2;
+
+// `plugin()`: this crate in a program's plugin list (for the `frozen` reward).
+aeirl_core::plugin!();
 
 pub use checkpoint::TrainerState;
 pub use collect::{collect_dataset, ensure_demonstrations};

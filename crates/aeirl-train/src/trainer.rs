@@ -63,7 +63,15 @@ impl Teacher {
         config_dir: &Path,
     ) -> Result<Self> {
         config.validate_imitation()?;
-        let demonstrations = demonstrations_for(config, task, config_dir)?;
+        let demonstrations = match &config.reward {
+            // A reward that learns from none (one frozen from an earlier run): no dataset is read.
+            Some(reward)
+                if config.imitation.mode == Mode::Reward && !reward.needs_demonstrations() =>
+            {
+                Dataset::new(task.observation_space.dim(), task.action_space.dim())
+            }
+            _ => demonstrations_for(config, task, config_dir)?,
+        };
         Ok(match (&config.imitation.mode, &config.reward) {
             (Mode::Bc, _) => Teacher::Cloning { demonstrations },
             (Mode::Reward, Some(reward)) => {

@@ -48,10 +48,8 @@ pub fn main(algo: &str, defaults: &[&str]) -> Result<()> {
         &TrainArgs {
             config,
             run_dir: Some(run_dir),
-            resume: false,
-            fresh: false,
-            empty_replay: false,
             seed: Some(args.seed),
+            ..TrainArgs::default()
         },
         Objective::Imitation,
     )?;

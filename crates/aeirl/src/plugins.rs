@@ -28,6 +28,7 @@ pub fn builtin_plugins() -> Vec<Plugin> {
         aeirl_ae::plugin(),
         aeirl_discriminator::plugin(),
         aeirl_pwil::plugin(),
+        aeirl_train::plugin(),
     ]
 }
 

@@ -27,12 +27,23 @@ pub struct TrainArgs {
     pub empty_replay: bool,
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Re-optimise the reward model an earlier run learned, frozen, with no demonstrations: a run
+    /// folder. The same as `--algo frozen --set reward.run=RUN`; the learner is `[optimizer]`'s
+    /// (e.g. `--set optimizer.kind=sac`).
+    #[arg(long, value_name = "RUN", conflicts_with = "algo")]
+    pub reward_from: Option<PathBuf>,
 }
 
 impl TrainArgs {
     /// The run these arguments describe ([`RunSpec`]): the layers, `--seed` as the last override.
     pub fn spec(&self, objective: Objective) -> RunSpec {
         let mut layers = self.config.sources();
+        if let Some(run) = &self.reward_from {
+            layers.algo = Some("frozen".into());
+            // First, so that a --set of the user's comes after it.
+            let run = toml::Value::String(run.display().to_string());
+            layers.sets.insert(0, format!("reward.run={run}"));
+        }
         if let Some(seed) = self.seed {
             layers.sets.push(format!("seed={seed}"));
         }
