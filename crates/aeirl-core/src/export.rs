@@ -1,11 +1,12 @@
-//! A policy as plain named arrays and text metadata, for use outside aeirl (`aeirl export` writes it
-//! as safetensors; `scripts/load_policy.py` reads it back with numpy alone).
+//! A policy or a learned reward as plain named arrays and text metadata, for use outside aeirl
+//! (`aeirl export` writes it as safetensors; `scripts/load_policy.py` and `scripts/load_reward.py`
+//! read it back with numpy alone).
 
 use std::collections::BTreeMap;
 
-/// The arrays and metadata of an exported policy.
+/// The arrays and metadata of an exported policy or reward.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct PolicyExport {
+pub struct ArrayExport {
     /// The named arrays.
     pub tensors: Vec<ExportTensor>,
     /// How to use the arrays (format, activation, layer count, ...), as text.
@@ -32,7 +33,7 @@ pub enum ExportData {
     F64(Vec<f64>),
 }
 
-impl PolicyExport {
+impl ArrayExport {
     /// Adds the array `name` of `shape` holding `data` (the element count is not checked).
     pub fn push(&mut self, name: impl Into<String>, shape: Vec<usize>, data: ExportData) {
         self.tensors.push(ExportTensor {

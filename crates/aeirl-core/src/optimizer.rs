@@ -161,7 +161,7 @@ pub trait InspectLearner {
     fn weight_norms(&self) -> Stats;
 
     /// The policy as plain arrays (what acting in its mode needs: networks, normaliser).
-    fn export_policy(&self) -> crate::export::PolicyExport;
+    fn export_policy(&self) -> crate::export::ArrayExport;
 }
 
 /// The loss behaviour cloning minimises (`imitation.bc.loss`).

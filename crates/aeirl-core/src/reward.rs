@@ -110,6 +110,15 @@ pub trait Inspect {
     /// The representation the model scores from (a learned model's first hidden layer), row-major
     /// (len, dim), and `dim`. For analyses (t-SNE).
     fn latent(&mut self, batch: &Transitions) -> Result<(Vec<f32>, usize)>;
+
+    /// The reward as plain arrays and metadata (`aeirl export --reward`): everything that turns a
+    /// transition into the reward [`RewardModel::reward`] gives, for a reader outside aeirl
+    /// (`scripts/load_reward.py`). The default: not exportable, saying so.
+    fn export_reward(&mut self) -> Result<crate::export::ArrayExport> {
+        anyhow::bail!(
+            "this reward model has no export (its plugin does not write it as plain arrays)"
+        )
+    }
 }
 
 /// What a reward model is built from.

@@ -647,4 +647,47 @@ impl Inspect for Adversarial {
         let width = h.dims()[1];
         Ok((values(h), width))
     }
+
+    /// Format `aeirl-reward/1`: `input` and its widths, the observation normaliser (`obs_mean`,
+    /// `obs_std`: x' = (x - mean) / std in float64, then float32; identity if the model does not
+    /// normalise), the demonstrations' scale (`expert_mean`, `expert_std`, for an `expert-std`
+    /// target), the score network's arrays and keys, and the divergence's `form`.
+    fn export_reward(&mut self) -> Result<aeirl_core::export::ArrayExport> {
+        use aeirl_core::export::{ArrayExport, ExportData};
+        ensure!(
+            !self.divergence.uses_log_prob(),
+            "this reward reads log pi(a|s) of the learner that trains on it (AIRL's f - log pi): it is no function of the transition alone, so it has no standalone export"
+        );
+        let mut out = ArrayExport::default();
+        out.meta("format", "aeirl-reward/1");
+        let input = match self.input_kind {
+            RewardInput::StateAction => "state-action",
+            RewardInput::StateNextState => "state-next-state",
+            RewardInput::State => "state",
+        };
+        out.meta("input", input);
+        out.meta("obs_dim", self.dims.obs_dim);
+        out.meta("act_dim", self.dims.act_dim);
+        let o = self.dims.obs_dim;
+        let (mean, std) = match self.normalize {
+            true => (self.obs_rms.mean.clone(), self.obs_rms.std()),
+            false => (vec![0.0; o], vec![1.0; o]),
+        };
+        out.push("obs_mean", vec![o], ExportData::F64(mean));
+        out.push("obs_std", vec![o], ExportData::F64(std));
+        let w = self.expert_scale.0.len();
+        out.push(
+            "expert_mean",
+            vec![w],
+            ExportData::F64(self.expert_scale.0.clone()),
+        );
+        out.push(
+            "expert_std",
+            vec![w],
+            ExportData::F64(self.expert_scale.1.clone()),
+        );
+        self.score.export(&mut out)?;
+        self.divergence.export_form(&mut out)?;
+        Ok(out)
+    }
 }

@@ -35,6 +35,39 @@ pub trait Divergence: Send + Sync + std::fmt::Debug {
     fn needs_lipschitz(&self) -> bool {
         false
     }
+
+    /// The reward's form for a reader outside aeirl: the metadata `form` (one of
+    /// `scripts/load_reward.py`'s: `inverse` 1/(1+h), `exp-js` -log(max(1 - exp(-h), floor)),
+    /// `softplus-neg` softplus(-h), `softplus` softplus(h), `identity` h, `fairl` -h exp(h)) and its
+    /// parameters, added to `out`. The default: not exportable.
+    fn export_form(&self, _out: &mut aeirl_core::export::ArrayExport) -> anyhow::Result<()> {
+        anyhow::bail!("this divergence's reward has no export form")
+    }
+}
+
+/// The layers of `mlp` as `{prefix}.{i}.weight` (in, out) and `{prefix}.{i}.bias`, and the metadata
+/// `{prefix}.layers` (tanh between them, linear at the end).
+pub fn export_mlp(mlp: &aeirl_nn::Mlp, prefix: &str, out: &mut aeirl_core::export::ArrayExport) {
+    use aeirl_core::export::ExportData;
+    for (i, layer) in mlp.layers.iter().enumerate() {
+        let w = layer.weight.val();
+        let dims = w.dims().to_vec();
+        out.push(
+            format!("{prefix}.{i}.weight"),
+            dims.clone(),
+            ExportData::F32(aeirl_nn::values(w)),
+        );
+        let bias = match &layer.bias {
+            Some(b) => aeirl_nn::values(b.val()),
+            None => vec![0.0; dims[1]],
+        };
+        out.push(
+            format!("{prefix}.{i}.bias"),
+            vec![dims[1]],
+            ExportData::F32(bias),
+        );
+    }
+    out.meta(&format!("{prefix}.layers"), mlp.layers.len());
 }
 
 impl aeirl_core::registry::PluginFamily for dyn Divergence {

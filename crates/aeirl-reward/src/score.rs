@@ -132,6 +132,13 @@ pub trait ScoreNetwork: Send {
         Ok(())
     }
 
+    /// Adds the network's arrays (of the network that scores the rewards, the target if it keeps
+    /// one) and the metadata a reader needs to score with them (`network`, `score` and the
+    /// network's own keys) to `out`. The default: not exportable.
+    fn export(&self, _out: &mut aeirl_core::export::ArrayExport) -> Result<()> {
+        anyhow::bail!("this score network has no export (it does not write itself as plain arrays)")
+    }
+
     /// Clips every weight to [-c, c] (the original WGAN's Lipschitz constraint).
     fn clip_weights(&mut self, c: f32);
 

@@ -35,13 +35,6 @@ aeirl_core::register_plugin!(
     "the reward model an earlier run learned (reward.run), frozen: re-optimised by any learner, no demonstrations"
 );
 
-impl FrozenConfig {
-    /// The folder of the saved reward model: `<run>/<state>/reward`.
-    pub fn reward_dir(&self) -> PathBuf {
-        self.run.join(&self.state).join("reward")
-    }
-}
-
 #[typetag::serde(name = "frozen")]
 impl RewardConfig for FrozenConfig {
     fn validate(&self) -> Result<()> {
@@ -67,81 +60,122 @@ impl RewardConfig for FrozenConfig {
 
     fn build(&self, ctx: &RewardContext) -> Result<Box<dyn RewardModel>> {
         self.validate()?;
-        let file = self.run.join("config.toml");
+        let learned = LearnedReward::load(
+            &self.run,
+            &self.state,
+            Some(ctx.spec),
+            ctx.seed,
+            ctx.discount,
+        )?;
+        Ok(Box::new(Frozen {
+            model: learned.model,
+        }))
+    }
+}
+
+/// The reward model an earlier run learned, as its saved state holds it.
+pub struct LearnedReward {
+    /// The run's config (its `config.toml`).
+    pub config: crate::settings::RunConfig,
+    /// The model, loaded (still a learning one: wrap it to freeze it).
+    pub model: Box<dyn RewardModel>,
+}
+
+impl LearnedReward {
+    /// The reward model of the run folder `run` at its saved state `state` (`checkpoint`, `best`
+    /// or a snapshot), built for `spec` (by default the run's own task; another must have its
+    /// widths) with no demonstrations (the saved state holds what the model took from them), and
+    /// `discount` for a model whose shaping reads the learner's (by default the run's learner's). Errors say why a run's reward
+    /// cannot be had so: no run, no learned reward (an expert's, BC's, PWIL's), another task's
+    /// widths, DAC's absorbing states, no saved model.
+    pub fn load(
+        run: &Path,
+        state: &str,
+        spec: Option<&aeirl_core::EnvSpec>,
+        seed: u64,
+        discount: Option<f32>,
+    ) -> Result<Self> {
+        let file = run.join("config.toml");
         ensure!(
             file.is_file(),
             "reward.run = {}: no run there (no config.toml)",
-            self.run.display()
+            run.display()
         );
         let source = ConfigSources {
             files: vec![file.clone()],
             ..Default::default()
         }
         .load()
-        .with_context(|| format!("reward.run = {}", self.run.display()))?;
+        .with_context(|| format!("reward.run = {}", run.display()))?;
         let Some(reward) = &source.reward else {
             bail!(
                 "reward.run = {}: that run learned no reward model (an expert's or behaviour cloning's)",
-                self.run.display()
+                run.display()
             );
         };
         ensure!(
             reward.needs_demonstrations(),
             "reward.run = {}: that run's reward is itself frozen; freeze the run that learned it",
-            self.run.display()
+            run.display()
         );
         ensure!(
             !source.imitation.absorbing,
             "reward.run = {}: that run's reward reads DAC's absorbing-state indicator (imitation.absorbing), which a frozen reward does not carry over",
-            self.run.display()
+            run.display()
         );
         let source_spec = source.env.build()?.spec().clone();
-        let (obs, act) = (
-            ctx.spec.observation_space.dim(),
-            ctx.spec.action_space.dim(),
-        );
+        let spec = spec.unwrap_or(&source_spec);
+        let (obs, act) = (spec.observation_space.dim(), spec.action_space.dim());
         ensure!(
             (
                 source_spec.observation_space.dim(),
                 source_spec.action_space.dim()
             ) == (obs, act),
             "reward.run = {}: its reward was learned on {} ({} observation and {} action dimensions), and this task has {obs} and {act}",
-            self.run.display(),
+            run.display(),
             source_spec.id,
             source_spec.observation_space.dim(),
             source_spec.action_space.dim()
         );
+        // Shaping with the learner's discount: the given one, else the run's own learner's.
+        let discount = match (discount, &source.optimizer) {
+            (Some(d), _) => Some(d),
+            (None, Some(opt)) => opt.build(&source_spec, seed)?.discount(),
+            (None, None) => None,
+        };
         let no_demonstrations = Dataset::new(obs, act);
         let mut model = reward
             .build(&RewardContext {
-                spec: ctx.spec,
+                spec,
                 expert: &no_demonstrations,
-                seed: ctx.seed,
-                discount: ctx.discount,
+                seed,
+                discount,
             })
             .with_context(|| {
                 format!(
                     "reward.run = {}: that run's reward model cannot be built without its demonstrations (PWIL's reward is its demonstrations): there is nothing to freeze",
-                    self.run.display()
+                    run.display()
                 )
             })?;
         ensure!(
             model.is_learned() && model.episodic().is_none(),
             "reward.run = {}: that run's reward is not learned (PWIL's is its demonstrations, coupled episode by episode); there is nothing to freeze",
-            self.run.display()
+            run.display()
         );
-        let dir = self.reward_dir();
+        let dir = run.join(state).join("reward");
         ensure!(
             dir.is_dir(),
-            "reward.run = {}: no saved reward model at {} (reward.state = \"{}\")",
-            self.run.display(),
-            dir.display(),
-            self.state
+            "reward.run = {}: no saved reward model at {} (reward.state = \"{state}\")",
+            run.display(),
+            dir.display()
         );
         model
             .load(&dir)
-            .with_context(|| format!("reward.run = {}", self.run.display()))?;
-        Ok(Box::new(Frozen { model }))
+            .with_context(|| format!("reward.run = {}", run.display()))?;
+        Ok(Self {
+            config: source,
+            model,
+        })
     }
 }
 

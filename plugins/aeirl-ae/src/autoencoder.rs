@@ -115,6 +115,14 @@ impl ScoreNetwork for AutoEncoder {
         ))
     }
 
+    fn export(&self, out: &mut aeirl_core::export::ArrayExport) -> Result<()> {
+        out.meta("network", "autoencoder");
+        out.meta("score", "reconstruction-error");
+        crate::export_reconstruction(self.target, self.reduction, out);
+        aeirl_reward::divergence::export_mlp(&self.net.inference, "net", out);
+        Ok(())
+    }
+
     fn latent(&self, x: &ScoreInput) -> Tensor<2> {
         let (_, hidden) = self.net.inference.forward_hidden(x.input.clone());
         hidden

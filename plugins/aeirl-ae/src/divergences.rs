@@ -34,6 +34,11 @@ impl Divergence for AeWasserstein {
     fn reward(&self, score: Tensor<1>) -> Tensor<1> {
         inverse_reward(score)
     }
+
+    fn export_form(&self, out: &mut aeirl_core::export::ArrayExport) -> anyhow::Result<()> {
+        out.meta("form", "inverse");
+        Ok(())
+    }
 }
 
 /// The exponential JS form (Eqs. 11-13 with the signs fixed): D = exp(-e);
@@ -93,6 +98,12 @@ impl Divergence for AeExponential {
     fn reward(&self, score: Tensor<1>) -> Tensor<1> {
         self.log_one_minus_d(score).neg()
     }
+
+    fn export_form(&self, out: &mut aeirl_core::export::ArrayExport) -> anyhow::Result<()> {
+        out.meta("form", "exp-js");
+        out.meta("floor", self.floor);
+        Ok(())
+    }
 }
 
 /// The sigmoid JS form (Eqs. 14-15 with the signs fixed): D = sigmoid(-e), the logistic loss with
@@ -119,5 +130,10 @@ impl Divergence for AeSigmoid {
 
     fn reward(&self, score: Tensor<1>) -> Tensor<1> {
         softplus(score.neg())
+    }
+
+    fn export_form(&self, out: &mut aeirl_core::export::ArrayExport) -> anyhow::Result<()> {
+        out.meta("form", "softplus-neg");
+        Ok(())
     }
 }

@@ -74,6 +74,28 @@ impl Target {
     }
 }
 
+/// The reconstruction's keys of an export: `target` (`raw`, `input`, `expert-std`) and `reduction`
+/// (`sum`, `mean`).
+pub fn export_reconstruction(
+    target: Target,
+    reduction: Reduction,
+    out: &mut aeirl_core::export::ArrayExport,
+) {
+    let target = match target {
+        Target::Raw => "raw",
+        Target::Input => "input",
+        Target::ExpertStd => "expert-std",
+    };
+    out.meta("target", target);
+    out.meta(
+        "reduction",
+        match reduction {
+            Reduction::Sum => "sum",
+            Reduction::Mean => "mean",
+        },
+    );
+}
+
 /// The per-row reconstruction error of `output` against `target`.
 pub fn reconstruction_error(
     output: aeirl_nn::Tensor<2>,

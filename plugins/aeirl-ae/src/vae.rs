@@ -163,6 +163,18 @@ impl ScoreNetwork for Vae {
         None
     }
 
+    /// The rewards' network decodes the latent mean (the first `latent` outputs of the encoder).
+    fn export(&self, out: &mut aeirl_core::export::ArrayExport) -> Result<()> {
+        out.meta("network", "vae");
+        out.meta("score", "reconstruction-error");
+        out.meta("latent", self.config.latent);
+        crate::export_reconstruction(self.config.target, self.config.reduction, out);
+        let net = &self.net.inference;
+        aeirl_reward::divergence::export_mlp(&net.encoder, "encoder", out);
+        aeirl_reward::divergence::export_mlp(&net.decoder, "decoder", out);
+        Ok(())
+    }
+
     fn latent(&self, x: &ScoreInput) -> Tensor<2> {
         let (_, hidden) = self.net.inference.encoder.forward_hidden(x.input.clone());
         hidden

@@ -52,6 +52,11 @@ impl Divergence for Logistic {
     fn reward(&self, score: Tensor<1>) -> Tensor<1> {
         softplus(score)
     }
+
+    fn export_form(&self, out: &mut aeirl_core::export::ArrayExport) -> anyhow::Result<()> {
+        out.meta("form", "softplus");
+        Ok(())
+    }
 }
 
 /// WGAIL: an unsquashed critic f; loss = mean_policy f - mean_expert f; r = f.
@@ -77,6 +82,11 @@ impl Divergence for Wasserstein {
 
     fn reward(&self, score: Tensor<1>) -> Tensor<1> {
         score
+    }
+
+    fn export_form(&self, out: &mut aeirl_core::export::ArrayExport) -> anyhow::Result<()> {
+        out.meta("form", "identity");
+        Ok(())
     }
 
     fn default_gradient_penalty(&self) -> f64 {
@@ -111,6 +121,11 @@ impl Divergence for ForwardKl {
 
     fn reward(&self, score: Tensor<1>) -> Tensor<1> {
         score.clone().exp().mul(score).neg()
+    }
+
+    fn export_form(&self, out: &mut aeirl_core::export::ArrayExport) -> anyhow::Result<()> {
+        out.meta("form", "fairl");
+        Ok(())
     }
 
     fn default_gradient_penalty(&self) -> f64 {

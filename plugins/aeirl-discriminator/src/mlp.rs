@@ -151,6 +151,20 @@ impl ScoreNetwork for MlpDiscriminator {
         Some((column(out), grad))
     }
 
+    /// `g.{i}` reads the input rows; with shaping, `potential.{i}` reads the normalised
+    /// observations, h = g + gamma (1 - terminated) phi(s') - phi(s) (metadata `gamma`).
+    fn export(&self, out: &mut aeirl_core::export::ArrayExport) -> Result<()> {
+        out.meta("network", "mlp");
+        out.meta("score", "logit");
+        let net = &self.net.inference;
+        aeirl_reward::divergence::export_mlp(&net.g, "g", out);
+        if let Some(phi) = &net.potential {
+            aeirl_reward::divergence::export_mlp(phi, "potential", out);
+            out.meta("gamma", self.gamma);
+        }
+        Ok(())
+    }
+
     fn latent(&self, x: &ScoreInput) -> Tensor<2> {
         let (_, hidden) = self.net.inference.g.forward_hidden(x.input.clone());
         hidden.into_iter().next().unwrap_or_else(|| x.input.clone())

@@ -353,9 +353,9 @@ impl ActorCritic {
     /// observation becomes clip((x - mean) * scale, +-obs_clip), rounded to float32), each layer of
     /// the mean network (`mean.{i}.weight` (in, out), `mean.{i}.bias`, tanh between layers) and
     /// `log_std`.
-    pub fn export_policy(&self) -> aeirl_core::export::PolicyExport {
-        use aeirl_core::export::{ExportData, PolicyExport};
-        let mut out = PolicyExport::default();
+    pub fn export_policy(&self) -> aeirl_core::export::ArrayExport {
+        use aeirl_core::export::{ArrayExport, ExportData};
+        let mut out = ArrayExport::default();
         let normalize = self.config.normalize_observations;
         let rms = &self.obs_rms;
         let (mean, scale): (Vec<f64>, Vec<f64>) = if normalize {
@@ -450,7 +450,7 @@ impl aeirl_core::InspectLearner for ActorCritic {
         ActorCritic::weight_norms(self)
     }
 
-    fn export_policy(&self) -> aeirl_core::export::PolicyExport {
+    fn export_policy(&self) -> aeirl_core::export::ArrayExport {
         ActorCritic::export_policy(self)
     }
 }

@@ -1005,9 +1005,9 @@ impl aeirl_core::InspectLearner for Sac {
     /// ReLU between layers (the actor's layers, its last one cut to the mean's columns), and the
     /// log-std head's columns of that last layer (`log_std.weight`, `log_std.bias`, before the
     /// clamp to `log_std_min`/`log_std_max`). The action is low + (high - low) (tanh(mean) + 1) / 2.
-    fn export_policy(&self) -> aeirl_core::export::PolicyExport {
-        use aeirl_core::export::{ExportData, PolicyExport};
-        let mut out = PolicyExport::default();
+    fn export_policy(&self) -> aeirl_core::export::ArrayExport {
+        use aeirl_core::export::{ArrayExport, ExportData};
+        let mut out = ArrayExport::default();
         let (o, a) = (self.obs_dim, self.act_dim);
         out.push("obs_mean", vec![o], ExportData::F64(vec![0.0; o]));
         out.push("obs_scale", vec![o], ExportData::F64(vec![1.0; o]));
