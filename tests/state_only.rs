@@ -61,6 +61,14 @@ fn gail_learns_the_pendulum_from_states() {
     common::learns_the_pendulum("gail-state-only", &[], &[]);
 }
 
+/// AIRL's state-only reward, g(s) + gamma h(s') - h(s): the discriminator reads no action, but its
+/// D = exp(f) / (exp(f) + pi(a|s)) reads the learner's density of the expert's actions, so these
+/// demonstrations keep them.
+#[test]
+fn airl_with_a_state_only_reward_learns_the_pendulum() {
+    common::learns_the_pendulum("airl-state-only", &[], &[]);
+}
+
 /// PWIL learns the pendulum slowly with actions too (at 153,600 env steps one seed of three reaches
 /// 900 with them, two from states alone; this machine, AMD EPYC Zen 5).
 #[test]
