@@ -211,3 +211,59 @@ fn bad_options_and_states_are_errors() {
         .unwrap_err();
     assert!(err.to_string().contains("5 qpos"), "{err}");
 }
+
+/// `configs/models/ant_disabled.xml` (AIRL's transfer task) is the bundled Ant with exactly the
+/// documented edit (the two front legs' lower segments shortened from 0.4 to 0.1), loads as Ant-v5
+/// with its sizes, and moves otherwise than the standard Ant under the same actions.
+#[test]
+fn the_disabled_ant_is_the_bundled_ant_with_shortened_front_legs() {
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../configs/models/ant_disabled.xml");
+    let shipped = std::fs::read_to_string(&file).unwrap();
+    let expected = aeirl_mujoco::bundled_xml("ant.xml")
+        .unwrap()
+        .replace(
+            r#"fromto="0.0 0.0 0.0 0.4 0.4 0.0" name="left_ankle_geom""#,
+            r#"fromto="0.0 0.0 0.0 0.1 0.1 0.0" name="left_ankle_geom""#,
+        )
+        .replace(
+            r#"fromto="0.0 0.0 0.0 -0.4 0.4 0.0" name="right_ankle_geom""#,
+            r#"fromto="0.0 0.0 0.0 -0.1 0.1 0.0" name="right_ankle_geom""#,
+        );
+    let body = shipped
+        .split_once("-->\n")
+        .map(|(_, rest)| rest)
+        .expect("a header comment");
+    assert_eq!(
+        body, expected,
+        "the bundled ant.xml with the two edits only"
+    );
+    assert_ne!(expected, aeirl_mujoco::bundled_xml("ant.xml").unwrap());
+
+    let mut disabled = build("Ant-v5", serde_json::json!({"xml_file": file})).unwrap();
+    let mut ant = default("Ant-v5");
+    assert_eq!(disabled.spec().id, "Ant-v5");
+    assert_eq!(
+        (
+            disabled.spec().observation_space.dim(),
+            disabled.spec().action_space.dim()
+        ),
+        (
+            ant.spec().observation_space.dim(),
+            ant.spec().action_space.dim()
+        )
+    );
+    disabled.reset(Some(4));
+    ant.reset(Some(4));
+    let action = [0.5, -0.5, 0.5, -0.5, 0.5, -0.5, 0.5, -0.5];
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for _ in 0..50 {
+        a = disabled.step(&action).observation;
+        b = ant.step(&action).observation;
+    }
+    let moved: f64 = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).sum();
+    assert!(
+        moved > 1e-3,
+        "the disabled Ant moves as the Ant does: {moved}"
+    );
+}
