@@ -101,11 +101,14 @@ fn a_frozen_aeirl_reward_is_reoptimised_by_trpo_ppo_and_sac() {
 #[test]
 fn what_cannot_be_frozen_is_refused_saying_why() {
     let dir = tempfile::tempdir().unwrap();
-    let err = |run: &Path, task: &str| -> String {
+    let err_with = |run: &Path, task: &str, set: Option<&str>| -> String {
         let layers = aeirl_train::config::ConfigSources {
             task: Some(task.into()),
             algo: Some("frozen".into()),
-            sets: vec![format!("reward.run=\"{}\"", run.display())],
+            sets: [format!("reward.run=\"{}\"", run.display())]
+                .into_iter()
+                .chain(set.map(str::to_string))
+                .collect(),
             ..aeirl::args::default_sources()
         };
         let spec = aeirl_train::RunSpec {
@@ -117,6 +120,7 @@ fn what_cannot_be_frozen_is_refused_saying_why() {
             Err(e) => format!("{e:#}"),
         }
     };
+    let err = |run: &Path, task: &str| err_with(run, task, None);
     assert!(err(&dir.path().join("nothing"), "inverted_pendulum").contains("no run there"));
     // A PWIL run: its reward is its demonstrations.
     let pwil = dir.path().join("pwil");
@@ -128,6 +132,13 @@ fn what_cannot_be_frozen_is_refused_saying_why() {
     common::train_pendulum_layered("aeirl", &[], &aeirl, sets, false, 0).unwrap();
     let e = err(&aeirl, "hopper");
     assert!(e.contains("learned on InvertedPendulum-v5"), "{e}");
+    // Nothing to clone: a frozen reward's run has no demonstrations.
+    let e = err_with(
+        &aeirl,
+        "inverted_pendulum",
+        Some("imitation.bc.warm_start=100"),
+    );
+    assert!(e.contains("this run has no demonstrations"), "{e}");
     // A reward model without its saved state.
     std::fs::remove_dir_all(aeirl.join("checkpoint/reward")).unwrap();
     assert!(err(&aeirl, "inverted_pendulum").contains("no saved reward model"));

@@ -51,7 +51,7 @@ impl RewardInput {
         self == Self::StateAction
     }
 
-    /// The row's parts, "[obs, act]", "[obs, next obs]" or "[obs]".
+    /// The row's parts, `[obs, act]`, `[obs, next obs]` or `[obs]`.
     pub fn describe(self) -> &'static str {
         match self {
             Self::StateAction => "[obs, act]",
@@ -62,7 +62,7 @@ impl RewardInput {
 }
 
 /// A batch as the score network sees it, on one device. "Row" is the reward's input
-/// ([`RewardInput`]): [obs, act] (the default), [obs, next obs] or [obs]; observations enter the
+/// ([`RewardInput`]): `[obs, act]` (the default), `[obs, next obs]` or `[obs]`; observations enter the
 /// network normalised and actions raw, and targets are raw.
 pub struct ScoreInput {
     /// The rows as the network reads them (normalised observations), (n, width).

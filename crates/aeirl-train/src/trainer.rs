@@ -162,6 +162,28 @@ fn check_states_only(config: &RunConfig, data: &Dataset, cloning: bool) -> Resul
     }
 }
 
+/// A reward model that needs no demonstrations (a frozen one) leaves the run none: nothing may
+/// read them.
+fn check_no_demonstrations(config: &RunConfig, data: &Dataset) -> Result<()> {
+    debug_assert!(data.is_empty());
+    let im = &config.imitation;
+    let need = if im.bc.warm_start > 0 {
+        Some("imitation.bc.warm_start clones them first (set it to 0)")
+    } else if im.expert_in_batch > 0.0 {
+        Some(
+            "imitation.expert_in_batch puts their rows into the learner's minibatches (set it to 0)",
+        )
+    } else {
+        None
+    };
+    match need {
+        Some(need) => bail!(
+            "this run has no demonstrations (its [reward] model needs none, a frozen reward's), and {need}"
+        ),
+        None => Ok(()),
+    }
+}
+
 /// The teacher a [`Trainer`] will use.
 enum TeacherChoice {
     Given(Box<Teacher>),
@@ -319,7 +341,9 @@ impl Trainer {
             } => (Some(model), Some(demonstrations), false),
             Teacher::Cloning { demonstrations } => (None, Some(demonstrations), true),
         };
-        if let Some(data) = demonstrations.as_ref().filter(|d| !d.has_actions()) {
+        if let Some(data) = demonstrations.as_ref().filter(|d| d.is_empty()) {
+            check_no_demonstrations(&config, data)?;
+        } else if let Some(data) = demonstrations.as_ref().filter(|d| !d.has_actions()) {
             check_states_only(&config, data, cloning)?;
         }
         let mut env = config.build_env()?;

@@ -117,6 +117,16 @@ pub fn expand(grid: &toml::Table, shared: &toml::Table) -> Result<Vec<RunSpec>> 
                 }
             })
             .collect();
+        // `{axis}` in a value (of `[set]` or of another axis) is this run's value of that axis,
+        // e.g. `reward.run = "runs/sweeps/sources/aeirl-ant-clean-s{seed}"`.
+        for set in layers.sets.iter_mut() {
+            for (axis, text) in &chosen {
+                let short = axis.rsplit('.').next().unwrap_or(axis);
+                for key in [axis.as_str(), short] {
+                    *set = set.replace(&format!("{{{key}}}"), text);
+                }
+            }
+        }
         if runs.iter().any(|r: &RunSpec| r.name == name) {
             bail!(
                 "the grid holds the run `{name}` twice (an axis lists a value twice?): each run needs its own folder"
@@ -164,6 +174,29 @@ mod tests {
         let names: std::collections::BTreeSet<_> = runs.iter().map(|r| &r.name).collect();
         assert_eq!(names.len(), 16, "names are unique");
     }
+    #[test]
+    fn a_value_naming_an_axis_in_braces_gets_the_runs_value_of_it() {
+        let grid: toml::Table = toml::from_str(
+            r#"
+            env = ["ant", "ant_disabled"]
+            seed = [10, 11]
+            "reward.run" = ["runs/src/aeirl-ant-clean-s{seed}"]
+            "#,
+        )
+        .unwrap();
+        let shared: toml::Table = toml::from_str("note = \"{env}-{seed}\"").unwrap();
+        let runs = expand(&grid, &shared).unwrap();
+        assert_eq!(runs.len(), 4);
+        assert_eq!(
+            runs[3].layers.sets,
+            vec![
+                "note=ant_disabled-11",
+                "seed=11",
+                "reward.run=runs/src/aeirl-ant-clean-s11"
+            ]
+        );
+    }
+
     #[test]
     fn bad_grids_are_refused() {
         let bad: toml::Table = toml::from_str("seed = 3").unwrap();

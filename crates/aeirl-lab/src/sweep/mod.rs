@@ -15,6 +15,9 @@
 //! train.eval_every = 20_480
 //! ```
 //!
+//! A value may name an axis in braces: `reward.run = "runs/sweeps/sources/aeirl-ant-clean-s{seed}"`
+//! is each run's own seed's source run (`{env}`, `{algo}` and a key's last segment alike).
+//!
 //! Each run gets `<out_dir>/<name>/` with `requested.toml` (its fully resolved config, which is all the
 //! worker command reads), the run's own `config.toml`, `metrics.csv`, `eval.csv`, checkpoints and
 //! `log.txt`, and `run.json` (its axis values and provenance: the seed role, the method, the config id
