@@ -175,7 +175,7 @@ fn check_destination(args: &ExportArgs, source: &Path) -> Result<()> {
     };
     anyhow::ensure!(
         !parent.starts_with(&inside),
-        "{} is inside the saved state {} it exports: write it elsewhere",
+        "{} is inside the checkpoint {} it exports: write it elsewhere",
         args.out.display(),
         source.display()
     );
