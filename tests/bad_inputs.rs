@@ -553,3 +553,36 @@ fn sweeps_refuse_repeated_grid_points_and_dry_runs_check_what_runs_check() {
         assert!(line.contains(expected), "{file}: {line}");
     }
 }
+
+/// `aeirl report --seeds` keeps only the runs of the named seeds (a five-seed table beside the same
+/// five of a ten-seed sweep).
+#[test]
+fn report_seeds_keeps_only_the_runs_of_those_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    for (seed, ret) in [(0, 100), (1, 300)] {
+        let d = dir.path().join(format!("runs/gail-hopper-clean-s{seed}"));
+        std::fs::create_dir_all(&d).unwrap();
+        let meta =
+            format!(r#"{{"algo": "gail", "env": "hopper", "noise": "clean", "seed": "{seed}"}}"#);
+        std::fs::write(d.join("run.json"), meta).unwrap();
+        let eval = format!("env_steps,eval/return_mean,eval/return_std,iteration\n0,{ret},0,0\n");
+        std::fs::write(d.join("eval.csv"), eval).unwrap();
+        std::fs::write(d.join("done"), "").unwrap();
+    }
+    let row = |out: &str, extra: &[&str]| -> String {
+        let mut args = vec!["report", "runs", "--out", out];
+        args.extend_from_slice(extra);
+        let o = aeirl(&args, dir.path());
+        assert!(o.status.success(), "{}", stderr(&o));
+        let tables = std::fs::read_to_string(dir.path().join(out).join("tables.csv")).unwrap();
+        tables.lines().nth(1).unwrap().to_string()
+    };
+    assert!(
+        row("all", &[]).starts_with("clean,gail,hopper,2,200,"),
+        "both seeds"
+    );
+    assert!(
+        row("one", &["--seeds", "1"]).starts_with("clean,gail,hopper,1,300,"),
+        "seed 1 only"
+    );
+}

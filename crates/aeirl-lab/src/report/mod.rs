@@ -129,6 +129,13 @@ pub struct ReportArgs {
     /// The env steps at the end of each run that `--metric` averages over.
     #[cfg_attr(feature = "cli", arg(long, value_name = "ENV_STEPS", default_value_t = ReportArgs::default().metric_window))]
     pub metric_window: u64,
+    /// Only the runs of these seeds (`--seeds 10,11,12,13,14`), e.g. to set a table of five
+    /// evaluation seeds beside the same five of a ten-seed sweep; all if empty.
+    #[cfg_attr(
+        feature = "cli",
+        arg(long, value_name = "SEEDS", value_delimiter = ',')
+    )]
+    pub seeds: Vec<u64>,
 }
 
 impl Default for ReportArgs {
@@ -151,6 +158,7 @@ impl Default for ReportArgs {
             readme: None,
             references: None,
             metric_window: training_metrics::WINDOW,
+            seeds: Vec::new(),
         }
     }
 }
@@ -221,6 +229,9 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     let mut runs = Vec::new();
     for dir in &args.runs {
         runs.extend(collect(dir, &reading)?);
+    }
+    if !args.seeds.is_empty() {
+        runs.retain(|r| args.seeds.contains(&r.seed));
     }
     rename(&mut runs, &args.rename)?;
     let task_keys = crate::provenance::task_keys(&aeirl_train::config::default_dir());
