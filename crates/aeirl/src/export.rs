@@ -64,20 +64,17 @@ fn export_reward(args: &ExportArgs, run: &Path) -> Result<()> {
         .reward
         .as_ref()
         .context("a learned reward's run has [reward]")?;
-    export.meta("task", &spec.id);
-    export.meta("source", run.join(&args.state).display());
     export.meta(
         "reward_config",
         toml::to_string(&aeirl_core::registry::config_table(reward).map_err(anyhow::Error::msg)?)?,
     );
-    let arrays = write(&export, &args.out)?;
-    println!(
-        "{}: {arrays} arrays of the learned reward of {} ({})",
-        args.out.display(),
-        run.display(),
-        spec.id
-    );
-    Ok(())
+    finish(
+        export,
+        &spec.id,
+        &run.join(&args.state),
+        "the learned reward",
+        &args.out,
+    )
 }
 
 fn export_policy(args: &ExportArgs, policy: &Path) -> Result<()> {
@@ -105,14 +102,24 @@ fn export_policy(args: &ExportArgs, policy: &Path) -> Result<()> {
         vec![act_dim],
         bounds(&spec.action_space.high),
     );
-    export.meta("task", &spec.id);
-    export.meta("source", policy.display());
-    let arrays = write(&export, &args.out)?;
+    finish(export, &spec.id, policy, "the policy", &args.out)
+}
+
+/// Names the task and the source in `export`'s metadata, writes it to `out` and says so.
+fn finish(
+    mut export: aeirl_core::export::ArrayExport,
+    task: &str,
+    source: &Path,
+    what: &str,
+    out: &Path,
+) -> Result<()> {
+    export.meta("task", task);
+    export.meta("source", source.display());
+    let arrays = write(&export, out)?;
     println!(
-        "{}: {arrays} arrays of the policy of {} ({})",
-        args.out.display(),
-        policy.display(),
-        spec.id
+        "{}: {arrays} arrays of {what} of {} ({task})",
+        out.display(),
+        source.display()
     );
     Ok(())
 }
