@@ -590,3 +590,112 @@ fn a_target_tau_below_one_scores_with_a_polyak_average_of_the_trained_network() 
     .unwrap_err();
     assert!(err.contains("reward.weight_clip"), "{err}");
 }
+
+/// `reward.update = "hand-written"` trains the auto-encoder as burn's autodiff does: after 20
+/// updates on the same batches its rewards, statistics and weights agree to float rounding, for
+/// every reconstruction target, both reductions, a Polyak target and each auto-encoder divergence
+/// (ae-wasserstein's closed-form loss gradient, the others' autodiff one); a checkpoint resumes it
+/// exactly, and one of the other update is refused by name.
+#[test]
+fn the_hand_written_auto_encoder_update_trains_as_autodiff_does() {
+    let expert_data = cloud(1.0, 128, 0.0);
+    let expert = Transitions::from_dataset(&expert_data, 0..128);
+    let policy = Transitions::from_dataset(&cloud(-1.0, 96, 0.5), 0..96);
+    let hand = "reward.update=hand-written";
+    let cases: [(&str, &[&str]); 6] = [
+        ("aeirl", &[]),
+        (
+            "aeirl",
+            &["reward.score.target=raw", "reward.score.reduction=mean"],
+        ),
+        (
+            "aeirl",
+            &["reward.score.target=input", "reward.target_tau=0.2"],
+        ),
+        ("aeirl", &["reward.input=state-next-state"]),
+        ("aeirl-exp", &[]),
+        ("aeirl-sigmoid", &[]),
+    ];
+    for (algo, sets) in cases {
+        let with = |extra: &[&str]| {
+            let all: Vec<&str> = sets.iter().chain(extra).copied().collect();
+            config(algo, &all).unwrap()
+        };
+        let (mut a, mut b) = (
+            build(&with(&[]), &expert_data),
+            build(&with(&[hand]), &expert_data),
+        );
+        let (mut sa, mut sb) = (Default::default(), Default::default());
+        for _ in 0..20 {
+            sa = a.update(&expert, &policy).unwrap();
+            sb = b.update(&expert, &policy).unwrap();
+        }
+        let close = |what: &str, x: f64, y: f64| {
+            assert!(
+                (x - y).abs() <= 1e-4 * (1.0 + y.abs()),
+                "{algo} {sets:?} {what}: hand-written {y} vs autodiff {x}"
+            );
+        };
+        for key in [
+            "loss/reward_model",
+            "reward/expert_mean",
+            "reward/policy_mean",
+            "weights/reward_model",
+        ] {
+            close(key, sa[key], sb[key]);
+        }
+        // The updates moved the rewards (the comparison is not of two untrained networks).
+        let fresh = build(&with(&[]), &expert_data).reward(&expert).unwrap();
+        let (ra, rb) = (a.reward(&expert).unwrap(), b.reward(&expert).unwrap());
+        assert!(
+            mean(&ra) > mean(&fresh) + 1e-3,
+            "{algo} {sets:?}: trained {} vs fresh {}",
+            mean(&ra),
+            mean(&fresh)
+        );
+        for (i, (x, y)) in ra.iter().zip(&rb).enumerate() {
+            close(&format!("reward[{i}]"), *x as f64, *y as f64);
+        }
+        // A checkpoint of the hand-written update resumes it bit for bit.
+        let dir = tempfile::tempdir().unwrap();
+        b.save(dir.path()).unwrap();
+        let mut c = build(&with(&[hand]), &expert_data);
+        c.load(dir.path()).unwrap();
+        assert_eq!(
+            b.update(&expert, &policy).unwrap(),
+            c.update(&expert, &policy).unwrap(),
+            "{algo} {sets:?}: resumed"
+        );
+        assert_eq!(b.reward(&policy).unwrap(), c.reward(&policy).unwrap());
+        // One of the autodiff update has no hand-written Adam state: refused by name.
+        let other = tempfile::tempdir().unwrap();
+        a.save(other.path()).unwrap();
+        let err = format!("{:#}", c.load(other.path()).unwrap_err());
+        assert!(err.contains("reward.update = \"autodiff\""), "{err}");
+    }
+    for (algo, sets, key) in [
+        ("aeirl-vae", &[hand][..], "reward.score.kind = \"vae\""),
+        ("gail", &[hand][..], "reward.score.kind = \"mlp\""),
+        (
+            "aeirl",
+            &[hand, "reward.gradient_penalty=10"][..],
+            "reward.gradient_penalty",
+        ),
+        (
+            "aeirl",
+            &[hand, "reward.pretrain_steps=10"][..],
+            "reward.pretrain_steps",
+        ),
+        (
+            "aeirl",
+            &[hand, "reward.weight_clip=0.1"][..],
+            "reward.weight_clip",
+        ),
+    ] {
+        let err = config(algo, sets).unwrap_err();
+        assert!(
+            err.contains(key) && err.contains("reward.update = \"autodiff\""),
+            "{algo} {sets:?}: {err}"
+        );
+    }
+}

@@ -50,8 +50,11 @@ impl FusedAdam {
 
 /// Adam with epsilon 1e-8 (PyTorch's and SB3's), fused.
 pub fn adam() -> ModuleOptimizer {
-    FusedAdam::new(1e-8).init()
+    FusedAdam::new(EPSILON).init()
 }
+
+/// The epsilon of [`adam`] (PyTorch's default).
+pub const EPSILON: f32 = 1e-8;
 
 fn f32_data<const D: usize>(tensor: Tensor<D>) -> TensorData {
     // Zero-copy on the flex backend when the tensor is the buffer's only owner.
@@ -278,6 +281,39 @@ impl FlatAdam {
             self.time == 0,
         );
         self.time += 1;
+    }
+}
+
+/// A [`FlatAdam`]'s moments as a module, for their record on disk.
+#[derive(burn::module::Module, Debug)]
+struct Moments {
+    first: burn::module::Param<Tensor<1>>,
+    second: burn::module::Param<Tensor<1>>,
+}
+
+impl FlatAdam {
+    /// Writes the moments to `path` (a burn record; the step count is the caller's to keep).
+    pub fn save_moments(&self, path: &std::path::Path, device: &Device) -> anyhow::Result<()> {
+        let param = |v: &[f32]| burn::module::Param::from_tensor(crate::vector(v.to_vec(), device));
+        let moments = Moments {
+            first: param(&self.first),
+            second: param(&self.second),
+        };
+        crate::record::save(&moments, path)
+    }
+
+    /// Reads moments written by [`FlatAdam::save_moments`] for as many parameters as this state has.
+    pub fn load_moments(&mut self, path: &std::path::Path, device: &Device) -> anyhow::Result<()> {
+        let zeros =
+            || burn::module::Param::from_tensor(crate::vector(vec![0.0; self.first.len()], device));
+        let template = Moments {
+            first: zeros(),
+            second: zeros(),
+        };
+        let moments = crate::record::load(template, path)?;
+        self.first = crate::values(moments.first.val());
+        self.second = crate::values(moments.second.val());
+        Ok(())
     }
 }
 

@@ -1,5 +1,5 @@
-//! ReLU MLPs on flat f32 buffers with a hand-written backward pass, for learners whose update is one
-//! fixed graph (SAC): no autodiff tape, no allocation once the buffers have grown (a [`Trace`] keeps
+//! MLPs (ReLU or tanh hidden layers) on flat f32 buffers with a hand-written backward pass, for
+//! learners whose update is one fixed graph (SAC; an auto-encoder reward's update): no autodiff tape, no allocation once the buffers have grown (a [`Trace`] keeps
 //! each layer's outputs and deltas between calls), transposes as gemm strides, gemm called directly.
 //!
 //! The parameters are laid out as burn visits an [`Mlp`](crate::Mlp): each layer's weight
@@ -10,11 +10,21 @@
 // Unsafe code here: gemm's matrix product takes raw pointers and strides.
 #![allow(unsafe_code)]
 
-/// The widths of a ReLU MLP's layers, input first, output last (ReLU after every layer but the
-/// last, which is linear).
+/// The widths of an MLP's layers, input first, output last, and the activation after every layer
+/// but the last, which is linear.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Dense {
     sizes: Vec<usize>,
+    activation: Activation,
+}
+
+/// The hidden layers' nonlinearity.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Activation {
+    /// max(x, 0): SAC's networks ([`Mlp::forward_relu`](crate::Mlp::forward_relu)).
+    Relu,
+    /// [`tanh_slice`](crate::tanh::tanh_slice), the same values as [`Mlp::forward`](crate::Mlp::forward)'s.
+    Tanh,
 }
 
 /// One pass's buffers: the input, each layer's output (after its ReLU), the deltas of the backward
@@ -27,6 +37,9 @@ pub struct Trace {
     delta: Vec<f32>,
     delta_below: Vec<f32>,
     input_grad: Vec<f32>,
+    /// tanh's pre-activations and slopes (unused by ReLU networks).
+    pre: Vec<f32>,
+    slope: Vec<f32>,
 }
 
 impl Trace {
@@ -147,20 +160,32 @@ fn matmul(
 }
 
 impl Dense {
-    /// A network with these layer widths (input, hidden..., output).
+    /// A ReLU network with these layer widths (input, hidden..., output).
     pub fn new(sizes: &[usize]) -> Self {
+        Self::with_activation(sizes, Activation::Relu)
+    }
+
+    /// A network with these layer widths and hidden activation.
+    pub fn with_activation(sizes: &[usize], activation: Activation) -> Self {
         assert!(sizes.len() >= 2, "a network has an input and an output");
         Self {
             sizes: sizes.to_vec(),
+            activation,
         }
     }
 
-    /// The network of an [`MlpConfig`](crate::MlpConfig).
+    /// The ReLU network of an [`MlpConfig`](crate::MlpConfig) (as [`Mlp::forward_relu`](crate::Mlp::forward_relu) reads it).
     pub fn of(config: &crate::MlpConfig) -> Self {
+        Self::of_with(config, Activation::Relu)
+    }
+
+    /// The network of an [`MlpConfig`](crate::MlpConfig) with this hidden activation
+    /// ([`Activation::Tanh`]: as [`Mlp::forward`](crate::Mlp::forward) reads it).
+    pub fn of_with(config: &crate::MlpConfig, activation: Activation) -> Self {
         let mut sizes = vec![config.input];
         sizes.extend(&config.hidden);
         sizes.push(config.output);
-        Self::new(&sizes)
+        Self::with_activation(&sizes, activation)
     }
 
     pub fn input(&self) -> usize {
@@ -235,8 +260,10 @@ impl Dense {
                 Operand::rows(w, b),
                 false,
             );
-            // The bias and the ReLU in one pass over the product.
-            let relu = l + 1 < self.layers();
+            // The bias and the activation in one pass over the product (tanh: the biased product
+            // is its input).
+            let hidden = l + 1 < self.layers();
+            let relu = hidden && self.activation == Activation::Relu;
             for row in out.chunks_exact_mut(b) {
                 if relu {
                     row.iter_mut()
@@ -245,6 +272,12 @@ impl Dense {
                 } else {
                     row.iter_mut().zip(bias).for_each(|(v, c)| *v += c);
                 }
+            }
+            if hidden && self.activation == Activation::Tanh {
+                trace.pre.clear();
+                trace.pre.extend_from_slice(out);
+                trace.slope.resize(out.len(), 0.0);
+                crate::tanh::tanh_slice(&trace.pre, out, &mut trace.slope);
             }
         }
     }
@@ -313,7 +346,8 @@ impl Dense {
             if l == 0 && !input_grad {
                 break;
             }
-            // dX = delta W^T, then through the ReLU below (its output is positive where it passed).
+            // dX = delta W^T, then through the activation below (a ReLU's output is positive where
+            // it passed).
             let below = if l == 0 {
                 &mut *d_input
             } else {
@@ -330,10 +364,17 @@ impl Dense {
                 false,
             );
             if l > 0 {
-                below
-                    .iter_mut()
-                    .zip(x)
-                    .for_each(|(d, &v)| *d = if v > 0.0 { *d } else { 0.0 });
+                match self.activation {
+                    Activation::Relu => below
+                        .iter_mut()
+                        .zip(x)
+                        .for_each(|(d, &v)| *d = if v > 0.0 { *d } else { 0.0 }),
+                    // d tanh(y) / dy = 1 - tanh(y)^2, from the layer's output.
+                    Activation::Tanh => below
+                        .iter_mut()
+                        .zip(x)
+                        .for_each(|(d, &v)| *d *= 1.0 - v * v),
+                }
                 std::mem::swap(delta, delta_below);
             }
         }
@@ -359,9 +400,15 @@ mod tests {
     }
 
     /// The forward pass, the parameters' gradient and the input's gradient equal burn's autodiff
-    /// of the same network on the loss sum(output * c).
+    /// of the same network on the loss sum(output * c), for either activation.
     #[test]
     fn forward_and_backward_match_burn() {
+        for activation in [Activation::Relu, Activation::Tanh] {
+            matches_burn(activation);
+        }
+    }
+
+    fn matches_burn(activation: Activation) {
         let device = Device::flex().autodiff();
         let config = MlpConfig::new(5, &[7, 6], 3);
         let mlp = crate::seeded(&device, 3, || {
@@ -375,13 +422,16 @@ mod tests {
         let c = lcg(rows * 3, 2);
 
         let input = matrix(x.clone(), rows, 5, &device).require_grad();
-        let out = mlp.forward_relu(input.clone());
+        let out = match activation {
+            Activation::Relu => mlp.forward_relu(input.clone()),
+            Activation::Tanh => mlp.forward(input.clone()),
+        };
         let burn_out = values(out.clone().inner());
         let grads = (out * matrix(c.clone(), rows, 3, &device)).sum().backward();
         let burn_grads = flat_grads(&mlp, &grads);
         let burn_input_grad = values(input.grad(&grads).expect("input gradient"));
 
-        let dense = Dense::of(&config);
+        let dense = Dense::of_with(&config, activation);
         assert_eq!(dense.num_params(), params.len());
         let mut trace = Trace::default();
         trace.input(&dense, rows).copy_from_slice(&x);
@@ -393,7 +443,7 @@ mod tests {
             for (i, (x, y)) in a.iter().zip(b).enumerate() {
                 assert!(
                     (x - y).abs() <= 1e-5 * (1.0 + y.abs()),
-                    "{what}[{i}]: {x} vs {y}"
+                    "{activation:?} {what}[{i}]: {x} vs {y}"
                 );
             }
         };

@@ -3,7 +3,9 @@
 //! discriminator under `logistic`; the other variants and baselines swap one half.
 
 use crate::divergence::Divergence;
-use crate::score::{RewardInput, ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork};
+use crate::score::{
+    RewardInput, ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, ScoreRows,
+};
 use aeirl_core::Stats;
 use aeirl_core::Transitions;
 use aeirl_core::check;
@@ -31,6 +33,23 @@ fn default_pretrain_batch() -> usize {
 }
 fn is_state_action(input: &RewardInput) -> bool {
     *input == RewardInput::StateAction
+}
+fn is_autodiff(update: &ScoreUpdate) -> bool {
+    *update == ScoreUpdate::Autodiff
+}
+
+/// How the score network's update is computed (`[reward] update`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ScoreUpdate {
+    /// burn's autodiff of the loss (every network, every option).
+    #[default]
+    Autodiff,
+    /// A hand-written forward and backward pass over flat buffers, with no autodiff graph (the
+    /// auto-encoder; no gradient penalty, weight clipping, pretraining or log-density): the same
+    /// loss, its sums in another order, so results differ from the autodiff update's in their
+    /// last bits.
+    HandWritten,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -88,6 +107,9 @@ pub struct AdversarialConfig {
     /// see nearly the same reward. 1 (default): the trained network itself.
     #[serde(default = "default_one")]
     pub target_tau: f64,
+    /// `"autodiff"` (default) or `"hand-written"` (see [`ScoreUpdate`]).
+    #[serde(default, skip_serializing_if = "is_autodiff")]
+    pub update: ScoreUpdate,
     #[serde(default)]
     pub backend: Backend,
 }
@@ -231,6 +253,32 @@ impl RewardConfig for AdversarialConfig {
             "reward.target_tau = {} with reward.weight_clip: the averaged target of clipped weights is not supported; use one of them",
             self.target_tau
         );
+        if self.update == ScoreUpdate::HandWritten {
+            let refuse = |what: &str| {
+                bail!(
+                    "reward.update = \"hand-written\" does not support {what}; use reward.update = \"autodiff\""
+                )
+            };
+            if !self.score.has_hand_written_update() {
+                refuse(&format!(
+                    "reward.score.kind = \"{score}\" (only \"autoencoder\" has it)"
+                ))?;
+            }
+            if gp > 0.0 {
+                refuse("a gradient penalty (reward.gradient_penalty)")?;
+            }
+            if self.weight_clip.is_some() {
+                refuse("reward.weight_clip")?;
+            }
+            if self.pretrain_steps > 0 {
+                refuse("reward.pretrain_steps")?;
+            }
+            if self.divergence.uses_log_prob() {
+                refuse(&format!(
+                    "reward.divergence.kind = \"{divergence}\" (it reads log pi(a|s))"
+                ))?;
+            }
+        }
         if self.divergence.needs_lipschitz() && gp == 0.0 && self.weight_clip.is_none() {
             bail!(
                 "reward.divergence.kind = \"{divergence}\" is unbounded without a Lipschitz constraint: set reward.gradient_penalty (e.g. 10) or reward.weight_clip (e.g. 0.01)"
@@ -269,6 +317,9 @@ impl AdversarialConfig {
         };
         let mut score = self.score.build(dims, &device, ctx.seed ^ 0x5c0e)?;
         score.set_target_tau(self.target_tau)?;
+        if self.update == ScoreUpdate::HandWritten {
+            score.use_hand_written()?;
+        }
         Ok(Adversarial {
             score,
             divergence: clone_plugin(self.divergence.as_ref())?,
@@ -282,6 +333,7 @@ impl AdversarialConfig {
             expert_scale: expert_scale(self.input, ctx.expert),
             built_with_demonstrations: !ctx.expert.is_empty(),
             input_kind: self.input,
+            hand_written: self.update == ScoreUpdate::HandWritten,
             normalize: self.normalize_observations,
             obs_rms: RunningMeanStd::with_min_std(obs_dim, self.normalizer_min_std),
             rng: rand_pcg::Pcg64::seed_from_u64(ctx.seed ^ 0xad7e_25a1),
@@ -319,6 +371,8 @@ pub struct Adversarial {
     input_kind: RewardInput,
     /// Whether `expert_scale` came from demonstrations (else it waits for a saved state's).
     built_with_demonstrations: bool,
+    /// `reward.update = "hand-written"`.
+    hand_written: bool,
     normalize: bool,
     pub obs_rms: RunningMeanStd,
     rng: rand_pcg::Pcg64,
@@ -332,9 +386,11 @@ impl Adversarial {
         &self.device
     }
 
-    /// A batch as the score network's input, on `device`; rows of another width than the task's
-    /// the model was built for are an error (their actions' only if the input reads them).
-    pub fn input(&self, b: &Transitions, device: &Device) -> Result<ScoreInput> {
+    /// A batch's rows as flat arrays (the network's input, the raw and the expert-standardised
+    /// rows), and its normalised observations and next observations; rows of another width than
+    /// the task's the model was built for are an error (their actions' only if the input reads
+    /// them).
+    fn rows(&self, b: &Transitions) -> Result<(ScoreRows, Vec<f32>, Vec<f32>)> {
         let n = b.len();
         let (o, a) = (self.dims.obs_dim, self.dims.act_dim);
         let kind = self.input_kind;
@@ -379,6 +435,21 @@ impl Adversarial {
                 ((x as f64 - self.expert_scale.0[d]) / self.expert_scale.1[d]) as f32
             })
             .collect();
+        let rows = ScoreRows {
+            n,
+            width: w,
+            input,
+            raw,
+            standardized,
+        };
+        Ok((rows, obs, next))
+    }
+
+    /// A batch as the score network's input, on `device` (see [`Adversarial::rows`]).
+    pub fn input(&self, b: &Transitions, device: &Device) -> Result<ScoreInput> {
+        let (rows, obs, next) = self.rows(b)?;
+        let (n, w, o, a) = (rows.n, rows.width, self.dims.obs_dim, self.dims.act_dim);
+        let kind = self.input_kind;
         // raw obs = normalised obs * std + mean (next obs alike); actions enter raw.
         let obs_slope = match self.normalize {
             true => self.obs_rms.std(),
@@ -397,9 +468,9 @@ impl Adversarial {
             .collect();
         let target_slope: Vec<f32> = target_slope.iter().map(|&s| s as f32).collect();
         Ok(ScoreInput {
-            input: matrix(input, n, w, device),
-            target: matrix(raw, n, w, device),
-            standardized: matrix(standardized, n, w, device),
+            input: matrix(rows.input, n, w, device),
+            target: matrix(rows.raw, n, w, device),
+            standardized: matrix(rows.standardized, n, w, device),
             target_slope: matrix(target_slope, 1, w, device),
             standardized_slope: matrix(standardized_slope, 1, w, device),
             obs: matrix(obs, n, o, device),
@@ -409,6 +480,27 @@ impl Adversarial {
                 device,
             ),
         })
+    }
+
+    /// [`RewardModel::update`] by the score network's hand-written step (`reward.update =
+    /// "hand-written"`), after the normaliser's update: the same loss and statistics.
+    fn hand_written_update(&mut self, expert: &Transitions, policy: &Transitions) -> Result<Stats> {
+        let ((xe, ..), (xp, ..)) = (self.rows(expert)?, self.rows(policy)?);
+        let (divergence, device) = (&self.divergence, &self.device);
+        let step = self.score.hand_written_step(
+            &xe,
+            &xp,
+            &mut |e, p| divergence.loss_gradient(e, p, device),
+            self.lr,
+        )?;
+        let inf = self.device.clone().without_autodiff();
+        let reward_mean = |scores: Vec<f32>| mean(&values(divergence.reward(vector(scores, &inf))));
+        let mut stats = Stats::new();
+        stats.insert("loss/reward_model".into(), step.loss);
+        stats.insert("reward/expert_mean".into(), reward_mean(step.expert));
+        stats.insert("reward/policy_mean".into(), reward_mean(step.policy));
+        stats.insert("weights/reward_model".into(), self.score.weight_norm());
+        Ok(stats)
     }
 
     /// The score as the divergence reads it: f, or f - log pi(a|s) if it uses the log-density.
@@ -476,6 +568,9 @@ impl RewardModel for Adversarial {
         if self.normalize {
             self.obs_rms.update(&expert.observations);
             self.obs_rms.update(&policy.observations);
+        }
+        if self.hand_written {
+            return self.hand_written_update(expert, policy);
         }
         let dev = self.device.clone();
         let (xe, xp) = (self.input(expert, &dev)?, self.input(policy, &dev)?);

@@ -20,6 +20,31 @@ pub trait Divergence: Send + Sync + std::fmt::Debug {
     /// The policy's reward of each score.
     fn reward(&self, score: Tensor<1>) -> Tensor<1>;
 
+    /// [`loss`](Self::loss) of these scores and its gradient with respect to each of them (for a
+    /// hand-written update). The default differentiates `loss` with burn's autodiff on `device`
+    /// (an autodiff device); a divergence may give the closed form.
+    fn loss_gradient(
+        &self,
+        expert: &[f32],
+        policy: &[f32],
+        device: &aeirl_nn::Device,
+    ) -> crate::ScoreLoss {
+        let e = aeirl_nn::vector(expert.to_vec(), device).require_grad();
+        let p = aeirl_nn::vector(policy.to_vec(), device).require_grad();
+        let loss = self.loss(e.clone(), p.clone());
+        let value = aeirl_nn::values(loss.clone().inner())[0] as f64;
+        let grads = loss.backward();
+        let grad = |t: &Tensor<1>, n: usize| {
+            t.grad(&grads)
+                .map_or_else(|| vec![0.0; n], aeirl_nn::values)
+        };
+        crate::ScoreLoss {
+            loss: value,
+            expert: grad(&e, expert.len()),
+            policy: grad(&p, policy.len()),
+        }
+    }
+
     /// The gradient-penalty weight when `reward.gradient_penalty` is unset.
     fn default_gradient_penalty(&self) -> f64 {
         0.0

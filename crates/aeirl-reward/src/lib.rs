@@ -15,7 +15,10 @@ pub mod trained;
 
 pub use adversarial::AdversarialConfig;
 pub use divergence::Divergence;
-pub use score::{RewardInput, ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored};
+pub use score::{
+    HandWrittenStep, RewardInput, ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreLoss,
+    ScoreNetwork, ScoreRows, Scored,
+};
 pub use trained::Trained;
 
 #[doc(hidden)]

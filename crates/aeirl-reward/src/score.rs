@@ -84,6 +84,31 @@ pub struct ScoreInput {
     pub terminal: Tensor<1>,
 }
 
+/// A batch's rows as flat row-major arrays, `n x width` each (what a hand-written update reads): the
+/// network's input ([`ScoreInput::input`]), the raw rows ([`ScoreInput::target`]) and the
+/// expert-standardised ones ([`ScoreInput::standardized`]).
+pub struct ScoreRows {
+    pub n: usize,
+    pub width: usize,
+    pub input: Vec<f32>,
+    pub raw: Vec<f32>,
+    pub standardized: Vec<f32>,
+}
+
+/// A loss of two batches' scores: its value and its gradient with respect to each score.
+pub struct ScoreLoss {
+    pub loss: f64,
+    pub expert: Vec<f32>,
+    pub policy: Vec<f32>,
+}
+
+/// The scores one hand-written step trained on, and its loss.
+pub struct HandWrittenStep {
+    pub expert: Vec<f32>,
+    pub policy: Vec<f32>,
+    pub loss: f64,
+}
+
 /// The network's output for a batch.
 pub struct Scored {
     /// One score per row, (n).
@@ -139,6 +164,28 @@ pub trait ScoreNetwork: Send {
         anyhow::bail!("this score network has no export (it does not write itself as plain arrays)")
     }
 
+    /// Trains from now on by [`hand_written_step`](Self::hand_written_step), a pass over flat
+    /// buffers with no autodiff graph (`[reward] update = "hand-written"`). The default: no such
+    /// pass.
+    fn use_hand_written(&mut self) -> Result<()> {
+        anyhow::bail!(
+            "this score network has no hand-written update; use reward.update = \"autodiff\""
+        )
+    }
+
+    /// One hand-written Adam step: scores both batches, asks `loss` for the loss of those scores and
+    /// its gradient in them, and steps the parameters along it (their inference copy follows, as
+    /// after [`step`](Self::step)). Only after [`use_hand_written`](Self::use_hand_written).
+    fn hand_written_step(
+        &mut self,
+        _expert: &ScoreRows,
+        _policy: &ScoreRows,
+        _loss: &mut dyn FnMut(&[f32], &[f32]) -> ScoreLoss,
+        _lr: f64,
+    ) -> Result<HandWrittenStep> {
+        anyhow::bail!("this score network has no hand-written update")
+    }
+
     /// Clips every weight to [-c, c] (the original WGAN's Lipschitz constraint).
     fn clip_weights(&mut self, c: f32);
 
@@ -157,6 +204,12 @@ pub trait ScoreConfig: Send + Sync + std::fmt::Debug {
 
     /// Whether [`ScoreNetwork::input_gradient`] is available (for a gradient penalty).
     fn has_input_gradient(&self) -> bool;
+
+    /// Whether the network has a [`ScoreNetwork::hand_written_step`] (`[reward] update =
+    /// "hand-written"`).
+    fn has_hand_written_update(&self) -> bool {
+        false
+    }
 
     /// Checks the settings; messages name the key under `reward.score`.
     fn validate(&self) -> Result<()> {

@@ -35,6 +35,18 @@ impl<M: Module> Trained<M> {
         self.target_tau = tau;
     }
 
+    /// The target rate of [`Trained::set_target_tau`].
+    pub fn target_tau(&self) -> f64 {
+        self.target_tau
+    }
+
+    /// Sets the trained parameters and their inference copy from flat buffers (in
+    /// [`flat_params`]'s order), for an update made outside burn.
+    pub fn set_params(&mut self, trained: &[f32], inference: &[f32]) {
+        self.module = set_flat_params(self.module.clone(), trained);
+        self.inference = set_flat_params(self.inference.clone(), inference);
+    }
+
     /// One Adam step on `loss`.
     pub fn step(&mut self, loss: Tensor<1>, lr: f64) {
         let grads = GradientsParams::from_grads(loss.backward(), &self.module);
@@ -109,9 +121,23 @@ impl<M: Module> Trained<M> {
 ///     // score, score_inference, input_gradient, latent ...
 /// }
 /// ```
+///
+/// With `without_save` after the name, `save` and `load` are left to the block (a network that
+/// keeps more state than its [`Trained`] field).
 #[macro_export]
 macro_rules! trained_network_methods {
     ($field:ident, $name:expr) => {
+        $crate::trained_network_methods!($field, $name, without_save);
+
+        fn save(&self, dir: &::std::path::Path) -> ::anyhow::Result<()> {
+            self.$field.save(dir, $name)
+        }
+
+        fn load(&mut self, dir: &::std::path::Path) -> ::anyhow::Result<()> {
+            self.$field.load(dir, $name)
+        }
+    };
+    ($field:ident, $name:expr, without_save) => {
         fn step(&mut self, loss: $crate::__Tensor<1>, lr: f64) {
             self.$field.step(loss, lr);
         }
@@ -127,14 +153,6 @@ macro_rules! trained_network_methods {
 
         fn weight_norm(&self) -> f64 {
             self.$field.weight_norm()
-        }
-
-        fn save(&self, dir: &::std::path::Path) -> ::anyhow::Result<()> {
-            self.$field.save(dir, $name)
-        }
-
-        fn load(&mut self, dir: &::std::path::Path) -> ::anyhow::Result<()> {
-            self.$field.load(dir, $name)
         }
     };
 }

@@ -2,11 +2,17 @@
 
 use crate::{Reduction, Target, reconstruction_error};
 use aeirl_core::check;
+use aeirl_nn::adam::FlatAdam;
+use aeirl_nn::dense::{Activation, Dense, Trace};
 use aeirl_nn::params::flat_params;
 use aeirl_nn::{Device, Init, Mlp, MlpConfig, Tensor};
-use aeirl_reward::{ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreNetwork, Scored, Trained};
-use anyhow::Result;
+use aeirl_reward::{
+    HandWrittenStep, ScoreConfig, ScoreDims, ScoreInput, ScoreKind, ScoreLoss, ScoreNetwork,
+    ScoreRows, Scored, Trained,
+};
+use anyhow::{Context, Result, ensure};
 use serde::{Deserialize, Serialize};
+use std::path::Path;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -49,6 +55,10 @@ impl ScoreConfig for AutoEncoderConfig {
         true
     }
 
+    fn has_hand_written_update(&self) -> bool {
+        true
+    }
+
     fn validate(&self) -> Result<()> {
         check::widths("reward.score.hidden", &self.hidden)?;
         Ok(())
@@ -56,8 +66,9 @@ impl ScoreConfig for AutoEncoderConfig {
 
     fn build(&self, dims: ScoreDims, device: &Device, seed: u64) -> Result<Box<dyn ScoreNetwork>> {
         let width = dims.input_dim;
+        let layout = MlpConfig::new(width, &self.hidden, width);
         let net = aeirl_nn::seeded(device, seed, || {
-            let net = MlpConfig::new(width, &self.hidden, width).init_with(device, self.init, 1.0);
+            let net = layout.init_with(device, self.init, 1.0);
             flat_params(&net);
             net
         });
@@ -65,6 +76,9 @@ impl ScoreConfig for AutoEncoderConfig {
             net: Trained::new(net),
             reduction: self.reduction,
             target: self.target,
+            layout,
+            device: device.clone(),
+            hand_written: None,
         }))
     }
 }
@@ -73,6 +87,53 @@ pub struct AutoEncoder {
     pub net: Trained<Mlp>,
     pub reduction: Reduction,
     pub target: Target,
+    layout: MlpConfig,
+    device: Device,
+    /// The flat-buffer training state once [`ScoreNetwork::use_hand_written`] is called; `net` then
+    /// follows it after every step.
+    hand_written: Option<HandWritten>,
+}
+
+/// The auto-encoder trained on flat buffers: the parameters, their inference copy (a Polyak
+/// average below `reward.target_tau` = 1), Adam's moments and each batch's pass buffers.
+struct HandWritten {
+    dense: Dense,
+    params: Vec<f32>,
+    inference: Vec<f32>,
+    adam: FlatAdam,
+    traces: [Trace; 2],
+    grads: [Vec<f32>; 2],
+    output_grad: Vec<f32>,
+}
+
+/// The file beside the network's record that holds the hand-written update's Adam moments, and the
+/// one with its step count.
+const HAND_WRITTEN_ADAM: &str = "autoencoder_flat_adam.bpk";
+const HAND_WRITTEN_STEPS: &str = "autoencoder_flat_adam.json";
+
+impl HandWritten {
+    /// Scores `rows` (their reconstruction error against `target`) by a forward pass through
+    /// trace `t`, keeping `k (f - t)` per entry in `residual` for the backward pass.
+    fn score(
+        &mut self,
+        t: usize,
+        rows: &ScoreRows,
+        target: &[f32],
+        weight: f32,
+        residual: &mut Vec<f32>,
+    ) -> Vec<f32> {
+        let trace = &mut self.traces[t];
+        trace
+            .input(&self.dense, rows.n)
+            .copy_from_slice(&rows.input);
+        self.dense.forward(&self.params, trace);
+        residual.clear();
+        residual.extend(trace.output().iter().zip(target).map(|(f, t)| f - t));
+        residual
+            .chunks_exact(rows.width)
+            .map(|r| weight * r.iter().map(|d| d * d).sum::<f32>())
+            .collect()
+    }
 }
 
 impl AutoEncoder {
@@ -86,7 +147,39 @@ impl AutoEncoder {
 }
 
 impl ScoreNetwork for AutoEncoder {
-    aeirl_reward::trained_network_methods!(net, "autoencoder");
+    aeirl_reward::trained_network_methods!(net, "autoencoder", without_save);
+
+    /// The network's records, and with the hand-written update its Adam moments and step count.
+    fn save(&self, dir: &Path) -> Result<()> {
+        self.net.save(dir, "autoencoder")?;
+        if let Some(hand) = &self.hand_written {
+            hand.adam
+                .save_moments(&dir.join(HAND_WRITTEN_ADAM), &self.device)?;
+            std::fs::write(dir.join(HAND_WRITTEN_STEPS), hand.adam.time.to_string())?;
+        }
+        Ok(())
+    }
+
+    fn load(&mut self, dir: &Path) -> Result<()> {
+        self.net.load(dir, "autoencoder")?;
+        if let Some(hand) = &mut self.hand_written {
+            hand.params = flat_params(&self.net.module);
+            hand.inference = flat_params(&self.net.inference);
+            let written_by = || {
+                format!(
+                    "{} holds no hand-written update's state (reward.update = \"hand-written\"): a checkpoint of the autodiff update resumes only with reward.update = \"autodiff\"",
+                    dir.display()
+                )
+            };
+            hand.adam
+                .load_moments(&dir.join(HAND_WRITTEN_ADAM), &self.device)
+                .with_context(written_by)?;
+            let steps =
+                std::fs::read_to_string(dir.join(HAND_WRITTEN_STEPS)).with_context(written_by)?;
+            hand.adam.time = steps.trim().parse().with_context(written_by)?;
+        }
+        Ok(())
+    }
 
     fn score(&mut self, x: &ScoreInput, _rng: &mut dyn rand::RngCore) -> Scored {
         Scored {
@@ -113,6 +206,97 @@ impl ScoreNetwork for AutoEncoder {
             reconstruction_error(out, target, self.reduction),
             through_net - through_target,
         ))
+    }
+
+    fn use_hand_written(&mut self) -> Result<()> {
+        let params = flat_params(&self.net.module);
+        self.hand_written = Some(HandWritten {
+            dense: Dense::of_with(&self.layout, Activation::Tanh),
+            inference: flat_params(&self.net.inference),
+            adam: FlatAdam::new(params.len(), aeirl_nn::adam::EPSILON),
+            params,
+            traces: Default::default(),
+            grads: Default::default(),
+            output_grad: Vec::new(),
+        });
+        Ok(())
+    }
+
+    /// e_i = k sum_j (f_ij - t_ij)^2, so dL/df_ij = dL/de_i 2k (f_ij - t_ij) (the target does
+    /// not depend on the parameters); the two batches' parameter gradients add.
+    fn hand_written_step(
+        &mut self,
+        expert: &ScoreRows,
+        policy: &ScoreRows,
+        loss: &mut dyn FnMut(&[f32], &[f32]) -> ScoreLoss,
+        lr: f64,
+    ) -> Result<HandWrittenStep> {
+        let tau = self.net.target_tau() as f32;
+        let (target, reduction) = (self.target, self.reduction);
+        let hand = self
+            .hand_written
+            .as_mut()
+            .context("the auto-encoder's hand-written step before use_hand_written")?;
+        let width = hand.dense.input();
+        ensure!(
+            expert.width == width && policy.width == width,
+            "rows of width {} and {} for an auto-encoder of width {width}",
+            expert.width,
+            policy.width
+        );
+        let k = reduction.weight(width);
+        let of = |rows: &ScoreRows| -> Vec<f32> {
+            match target {
+                Target::Raw => rows.raw.clone(),
+                Target::Input => rows.input.clone(),
+                Target::ExpertStd => rows.standardized.clone(),
+            }
+        };
+        let (mut res_e, mut res_p) = (Vec::new(), Vec::new());
+        let se = hand.score(0, expert, &of(expert), k, &mut res_e);
+        let sp = hand.score(1, policy, &of(policy), k, &mut res_p);
+        let grad = loss(&se, &sp);
+        let n = hand.params.len();
+        for (t, (residual, dscore)) in [(&res_e, &grad.expert), (&res_p, &grad.policy)]
+            .into_iter()
+            .enumerate()
+        {
+            hand.output_grad.clear();
+            hand.output_grad.extend(
+                residual
+                    .chunks_exact(width)
+                    .zip(dscore.iter())
+                    .flat_map(|(r, &d)| r.iter().map(move |&x| 2.0 * k * d * x)),
+            );
+            hand.grads[t].resize(n, 0.0);
+            hand.dense.backward(
+                &hand.params,
+                &mut hand.traces[t],
+                &hand.output_grad,
+                Some(&mut hand.grads[t]),
+                false,
+            );
+        }
+        let [g_expert, g_policy] = &mut hand.grads;
+        g_expert
+            .iter_mut()
+            .zip(g_policy.iter())
+            .for_each(|(a, b)| *a += b);
+        hand.adam.step(lr, &mut hand.params, g_expert);
+        if tau >= 1.0 {
+            hand.inference.copy_from_slice(&hand.params);
+        } else {
+            hand.inference
+                .iter_mut()
+                .zip(&hand.params)
+                .for_each(|(old, &new)| *old += tau * (new - *old));
+        }
+        self.net.set_params(&hand.params, &hand.inference);
+        Ok(HandWrittenStep {
+            expert: se,
+            policy: sp,
+            loss: grad.loss,
+        })
     }
 
     fn export(&self, out: &mut aeirl_core::export::ArrayExport) -> Result<()> {

@@ -35,6 +35,28 @@ impl Divergence for AeWasserstein {
         inverse_reward(score)
     }
 
+    /// d/de 1/(1+e) = -1/(1+e)^2, over each batch's size.
+    fn loss_gradient(
+        &self,
+        expert: &[f32],
+        policy: &[f32],
+        _device: &aeirl_nn::Device,
+    ) -> aeirl_reward::ScoreLoss {
+        let mean_reward =
+            |e: &[f32]| e.iter().map(|&x| 1.0 / (1.0 + x as f64)).sum::<f64>() / e.len() as f64;
+        let slope = |e: &[f32], sign: f32| -> Vec<f32> {
+            let n = e.len() as f32;
+            e.iter()
+                .map(|&x| sign / (n * (1.0 + x) * (1.0 + x)))
+                .collect()
+        };
+        aeirl_reward::ScoreLoss {
+            loss: mean_reward(policy) - mean_reward(expert),
+            expert: slope(expert, 1.0),
+            policy: slope(policy, -1.0),
+        }
+    }
+
     fn export_form(&self, out: &mut aeirl_core::export::ArrayExport) -> anyhow::Result<()> {
         out.meta("form", "inverse");
         Ok(())

@@ -36,19 +36,12 @@ use std::path::Path;
 const LOG_2PI: f32 = 1.837_877_1;
 const LN_2: f32 = std::f32::consts::LN_2;
 /// PyTorch's and SB3's Adam epsilon.
-const ADAM_EPSILON: f32 = 1e-8;
+const ADAM_EPSILON: f32 = aeirl_nn::adam::EPSILON;
 
 /// The entropy temperature as a module, for its record on disk: log(alpha), one entry.
 #[derive(Module, Debug)]
 pub struct Temperature {
     pub log_alpha: Param<Tensor<1>>,
-}
-
-/// An Adam state's moments as a module, for their record on disk.
-#[derive(Module, Debug)]
-struct Moments {
-    first: Param<Tensor<1>>,
-    second: Param<Tensor<1>>,
 }
 
 /// What `save` writes beside the networks and optimisers.
@@ -803,26 +796,6 @@ impl Sac {
             .for_each(|(t, o)| *t = tau * o + (1.0 - tau) * *t);
     }
 
-    fn load_moments(adam: &mut FlatAdam, path: &Path, device: &Device) -> Result<()> {
-        let len = adam.first.len();
-        let template = Moments {
-            first: Param::from_tensor(vector(vec![0.0; len], device)),
-            second: Param::from_tensor(vector(vec![0.0; len], device)),
-        };
-        let moments = aeirl_nn::record::load(template, path)?;
-        adam.first = values(moments.first.val());
-        adam.second = values(moments.second.val());
-        Ok(())
-    }
-
-    fn save_moments(adam: &FlatAdam, path: &Path, device: &Device) -> Result<()> {
-        let moments = Moments {
-            first: Param::from_tensor(vector(adam.first.clone(), device)),
-            second: Param::from_tensor(vector(adam.second.clone(), device)),
-        };
-        aeirl_nn::record::save(&moments, path)
-    }
-
     fn temperature(&self) -> Temperature {
         Temperature {
             log_alpha: Param::from_tensor(vector(vec![self.log_alpha], &self.device)),
@@ -854,7 +827,7 @@ impl Sac {
             (&mut self.critic_opt, "sac_critics_adam.bpk"),
             (&mut self.alpha_opt, "sac_temperature_adam.bpk"),
         ] {
-            Self::load_moments(opt, &dir.join(file), &device).with_context(|| {
+            opt.load_moments(&dir.join(file), &device).with_context(|| {
                 format!("{} holds no Adam moments of this SAC (checkpoints of SAC before its hand-written step do not resume)", dir.display())
             })?;
         }
@@ -962,7 +935,7 @@ impl PolicyOptimizer for Sac {
             (&self.critic_opt, "sac_critics_adam.bpk"),
             (&self.alpha_opt, "sac_temperature_adam.bpk"),
         ] {
-            Self::save_moments(opt, &dir.join(file), dev)?;
+            opt.save_moments(&dir.join(file), dev)?;
         }
         let state = SavedState {
             act_rng: self.act_rng.clone(),
