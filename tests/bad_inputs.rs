@@ -106,6 +106,16 @@ const BAD_SETS: &[(&str, &str, &str)] = &[
     ("gail", "imitation.policy_buffer=0", "at least 1"),
     ("gail", "imitation.reward_batch=0", "at least 1"),
     ("gail", "imitation.episodes=0", "at least 1"),
+    (
+        "gail",
+        "imitation.episodes_seed=3",
+        "set imitation.episodes too",
+    ),
+    (
+        "gail",
+        "reward.update=hand-written",
+        "reward.score.kind = \"mlp\"",
+    ),
     ("gail", "imitation.noise.sigma=-1", ">= 0, not -1"),
     ("gail", "imitation.noise.sigma=nan", "not NaN"),
     ("gail", "imitation.bc.lr=0", "(0, 1]"),

@@ -167,6 +167,43 @@ impl Dataset {
         self.metadata.episode_returns.truncate(episodes);
     }
 
+    /// Keeps only the episodes at `which` (indices into [`Dataset::episodes`], in that order), with
+    /// their recorded returns. The episodes' reset seeds are then no longer `metadata.seed + i`:
+    /// the choice is the caller's to name (`imitation.episodes_seed`).
+    pub fn keep_episodes(&mut self, which: &[usize]) {
+        let spans = self.episodes();
+        fn gather<T: Clone>(
+            values: &[T],
+            width: usize,
+            spans: &[EpisodeSpan],
+            which: &[usize],
+        ) -> Vec<T> {
+            which
+                .iter()
+                .flat_map(|&e| {
+                    values[spans[e].start * width..spans[e].end * width]
+                        .iter()
+                        .cloned()
+                })
+                .collect()
+        }
+        let (o, a) = (self.obs_dim, self.act_dim);
+        self.observations = gather(&self.observations, o, &spans, which);
+        self.next_observations = gather(&self.next_observations, o, &spans, which);
+        self.actions = gather(&self.actions, a, &spans, which);
+        self.rewards = gather(&self.rewards, 1, &spans, which);
+        self.terminals = gather(&self.terminals, 1, &spans, which);
+        self.timeouts = gather(&self.timeouts, 1, &spans, which);
+        for (width, values) in [&mut self.qpos, &mut self.qvel].into_iter().flatten() {
+            *values = gather(values, *width, &spans, which);
+        }
+        let returns = &self.metadata.episode_returns;
+        if returns.len() == spans.len() {
+            self.metadata.episode_returns = which.iter().map(|&e| returns[e]).collect();
+        }
+        self.metadata.num_episodes = which.len();
+    }
+
     /// Appends one transition. Panics if `state`'s widths differ from the first row's (rows of
     /// one task have one width).
     #[allow(clippy::too_many_arguments)]
@@ -608,6 +645,32 @@ mod tests {
             action_space: BoxSpace::unbounded(act),
             max_episode_steps: None,
         }
+    }
+
+    #[test]
+    fn kept_episodes_carry_their_rows_states_and_returns_in_the_order_asked() {
+        let mut d = tiny();
+        d.keep_episodes(&[1]);
+        assert_eq!(d.len(), 1);
+        assert_eq!(d.observations, vec![0.0, 1.0]);
+        assert_eq!(d.next_observations, vec![0.3, 1.3]);
+        assert_eq!(
+            (d.actions.clone(), d.rewards.clone()),
+            (vec![0.25], vec![4.0])
+        );
+        assert_eq!(
+            (d.terminals.clone(), d.timeouts.clone()),
+            (vec![false], vec![true])
+        );
+        assert_eq!(d.qpos, Some((1, vec![1.0])));
+        assert_eq!(
+            (d.metadata.num_episodes, d.metadata.episode_returns.clone()),
+            (1, vec![4.0])
+        );
+        let mut both = tiny();
+        both.keep_episodes(&[1, 0]);
+        assert_eq!(both.episode_returns(), vec![4.0, 3.0]);
+        assert_eq!(both.qvel, Some((1, vec![2.0, 2.0, 2.5])));
     }
 
     #[test]

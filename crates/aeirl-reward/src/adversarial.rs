@@ -255,8 +255,11 @@ impl RewardConfig for AdversarialConfig {
         );
         if self.update == ScoreUpdate::HandWritten {
             let refuse = |what: &str| {
-                bail!(
-                    "reward.update = \"hand-written\" does not support {what}; use reward.update = \"autodiff\""
+                check::fail(
+                    "reward.update",
+                    format!(
+                        "\"hand-written\" does not support {what}; use reward.update = \"autodiff\""
+                    ),
                 )
             };
             if !self.score.has_hand_written_update() {

@@ -37,6 +37,10 @@ pub struct ImitationConfig {
     pub collect: Option<CollectRecipe>,
     /// Use only the first this many episodes of the dataset (all if unset).
     pub episodes: Option<usize>,
+    /// With `episodes`: that many episodes drawn at random by this seed instead of the first (kept
+    /// in the dataset's order). The draw is the first `episodes` of one seeded shuffle, so one
+    /// seed's subsets are nested: its 4 episodes hold its 1, its 16 its 4.
+    pub episodes_seed: Option<u64>,
     /// Policy updates per iteration (each on a fresh rollout relabelled by the reward model).
     pub g_steps: usize,
     /// Reward-model updates per iteration, on minibatches of the last `policy_buffer` rollouts.
@@ -107,6 +111,7 @@ impl Default for ImitationConfig {
             dataset: None,
             collect: None,
             episodes: None,
+            episodes_seed: None,
             g_steps: 3,
             d_steps: 1,
             policy_buffer: 1,
@@ -272,6 +277,12 @@ impl ImitationConfig {
         if let Some(episodes) = self.episodes {
             check::count("imitation.episodes", episodes as u64)?;
         }
+        if self.episodes_seed.is_some() && self.episodes.is_none() {
+            check::fail(
+                "imitation.episodes_seed",
+                "chooses which imitation.episodes to keep; set imitation.episodes too".into(),
+            )?;
+        }
         check::non_negative("imitation.noise.sigma", self.noise.sigma)?;
         let tasks = aeirl_core::registry::kinds("env");
         for (task, sigma) in &self.noise.by_task {
@@ -336,7 +347,10 @@ impl ImitationConfig {
                 file.display(),
                 spans.len()
             );
-            data.truncate(spans[keep - 1].end);
+            match self.episodes_seed {
+                None => data.truncate(spans[keep - 1].end),
+                Some(seed) => data.keep_episodes(&episode_subset(spans.len(), keep, seed)),
+            }
         }
         add_noise(
             &mut data,
@@ -409,6 +423,16 @@ pub fn add_noise(data: &mut Dataset, sigma: f64, seed: u64) {
             }
         }
     }
+}
+
+/// `keep` of `0..episodes` drawn by `seed` (`imitation.episodes_seed`), ascending: the first
+/// `keep` of one seeded shuffle, so the subsets of one seed are nested.
+pub fn episode_subset(episodes: usize, keep: usize, seed: u64) -> Vec<usize> {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed ^ 0x0e91_50de);
+    let mut chosen = shuffled(episodes, &mut rng);
+    chosen.truncate(keep);
+    chosen.sort_unstable();
+    chosen
 }
 
 /// Draws `n` row indices of a dataset uniformly with replacement.
@@ -515,6 +539,26 @@ mod tests {
         let mut same = clean.clone();
         add_noise(&mut same, 0.0, 1);
         assert_eq!(same, clean, "sigma 0 leaves the data alone");
+    }
+
+    #[test]
+    fn a_named_episode_subset_is_seeded_nested_and_in_order() {
+        let four = episode_subset(25, 4, 7);
+        assert_eq!(
+            four,
+            episode_subset(25, 4, 7),
+            "the same seed, the same episodes"
+        );
+        assert_ne!(four, episode_subset(25, 4, 8), "another seed, others");
+        assert!(four.windows(2).all(|w| w[0] < w[1]) && four.iter().all(|&e| e < 25));
+        let sixteen = episode_subset(25, 16, 7);
+        assert!(
+            four.iter().all(|e| sixteen.contains(e)),
+            "{four:?} in {sixteen:?}"
+        );
+        assert!(episode_subset(25, 1, 7).iter().all(|e| four.contains(e)));
+        assert_eq!(episode_subset(25, 25, 7), (0..25).collect::<Vec<_>>());
+        assert_ne!(four, vec![0, 1, 2, 3], "not the first four");
     }
 
     #[test]
