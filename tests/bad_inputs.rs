@@ -596,3 +596,58 @@ fn report_seeds_keeps_only_the_runs_of_those_seeds() {
         "seed 1 only"
     );
 }
+
+/// The report scales each task by the expert of the demonstrations its runs read (their
+/// `imitation.dataset`), and refuses a task whose runs read different ones unless `--references`
+/// names the scale.
+#[test]
+fn report_takes_the_expert_of_the_runs_own_demonstrations() {
+    let dir = tempfile::tempdir().unwrap();
+    let runs = dir.path().join("runs");
+    let write_run = |name: &str, seed: u64, dataset: &str| {
+        let d = runs.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(
+            d.join("run.json"),
+            format!(r#"{{"algo": "gail", "env": "hopper", "noise": "clean", "seed": "{seed}"}}"#),
+        )
+        .unwrap();
+        std::fs::write(
+            d.join("eval.csv"),
+            "env_steps,eval/return_mean,eval/return_std,iteration\n0,10,0,0\n1000,2000,0,1\n",
+        )
+        .unwrap();
+        std::fs::write(
+            d.join("config.toml"),
+            format!("[train]\ntotal_steps = 1000\n[imitation]\ndataset = \"{dataset}\"\n"),
+        )
+        .unwrap();
+        std::fs::write(d.join("done"), "").unwrap();
+    };
+    write_run("gail-hopper-clean-s0", 0, "data/hopper-strong-16.npz");
+    let o = aeirl(&["report", "runs", "--out", "out"], dir.path());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let refs = std::fs::read_to_string(dir.path().join("out/references.csv")).unwrap();
+    let hopper = refs.lines().find(|l| l.starts_with("hopper,")).unwrap();
+    let dataset_mean: f64 = hopper.rsplit(',').next().unwrap().parse().unwrap();
+    // The 16-episode dataset's mean (3652.5), not the 25-episode default's (3654.4).
+    let sixteen = aeirl_core::dataset::Dataset::load(
+        &common::config_dir().join("../data/hopper-strong-16.npz"),
+        None,
+    )
+    .unwrap();
+    let returns = sixteen.episode_returns();
+    let mean = returns.iter().sum::<f64>() / returns.len() as f64;
+    assert!((dataset_mean - mean).abs() < 1e-6, "{hopper} vs {mean}");
+    write_run("gail-hopper-clean-s1", 1, "data/hopper-expert-25.npz");
+    let line = clean_error(
+        &aeirl(&["report", "runs", "--out", "out"], dir.path()),
+        "mixed",
+    );
+    assert!(
+        line.contains("different demonstrations")
+            && line.contains("hopper-strong-16")
+            && line.contains("--references"),
+        "{line}"
+    );
+}

@@ -58,6 +58,11 @@ pub struct ReportArgs {
     /// give its reference rows), for the scaled-score comparison.
     #[cfg_attr(feature = "cli", arg(long))]
     pub paper: Option<PathBuf>,
+    /// `TABLE=SETTING`, repeatable: the paper's rows of setting TABLE stand for our SETTING
+    /// (`clean` or `noisy`) in place of that setting's own. `--paper-as table4=clean` compares clean
+    /// runs with the paper's Table 4 (appendix A.7's stronger experts) instead of its Table 1.
+    #[cfg_attr(feature = "cli", arg(long, value_name = "TABLE=SETTING", value_parser = parse_rename))]
+    pub paper_as: Vec<(String, String)>,
     /// The x-axis of the training curves: real env steps, or the authors' counted timesteps (the
     /// lengths of the episodes that end in each iteration's last rollout, about a third).
     #[cfg_attr(feature = "cli", arg(long, value_enum, default_value = "env-steps"))]
@@ -144,6 +149,7 @@ impl Default for ReportArgs {
             runs: Vec::new(),
             out: None,
             paper: None,
+            paper_as: Vec::new(),
             x: XAxis::default(),
             final_measure: FinalMeasure::default(),
             allow_nan: false,
@@ -256,7 +262,15 @@ pub fn run(args: &ReportArgs) -> Result<()> {
             args.metric_window,
         )?)
     };
-    let paper = args.paper.as_deref().map(read_paper).transpose()?;
+    let paper = args
+        .paper
+        .as_deref()
+        .map(|file| {
+            let table = read_paper(file)?;
+            tables::paper_as(table, &args.paper_as)
+                .with_context(|| format!("--paper-as with {}", file.display()))
+        })
+        .transpose()?;
     let given = args
         .references
         .as_deref()
@@ -265,6 +279,20 @@ pub fn run(args: &ReportArgs) -> Result<()> {
     let mut refs = BTreeMap::new();
     for task in runs.iter().map(|r| r.task.clone()) {
         if !refs.contains_key(&task) {
+            // The expert of the demonstrations the task's runs read: one dataset per task.
+            let mut datasets: Vec<&str> = runs
+                .iter()
+                .filter(|r| r.task == task)
+                .filter_map(|r| r.dataset.as_deref())
+                .collect();
+            datasets.sort_unstable();
+            datasets.dedup();
+            if datasets.len() > 1 && given.is_none() {
+                bail!(
+                    "the {task} runs read different demonstrations ({}), so no one expert scales them: report them apart, or give --references",
+                    datasets.join(", ")
+                );
+            }
             let r = match &given {
                 Some(given) => *given.get(&task).with_context(|| {
                     format!(
@@ -275,7 +303,7 @@ pub fn run(args: &ReportArgs) -> Result<()> {
                             .display()
                     )
                 })?,
-                None => reference(&task)?,
+                None => reference(&task, datasets.first().copied())?,
             };
             refs.insert(task.clone(), r);
         }

@@ -189,6 +189,7 @@ mod tests {
             seed_role: role,
             behaviour: role.map(|_| 1),
             identity: Some(toml::from_str(config).unwrap()),
+            dataset: None,
         }
     }
 

@@ -125,6 +125,9 @@ pub struct RunResult {
     /// The method part of its resolved config ([`provenance::identity`]), for runs with a
     /// `config.toml`.
     pub identity: Option<toml::Table>,
+    /// The demonstrations it read (`imitation.dataset` of its `config.toml`), if known: the
+    /// report's expert reference is that dataset's policy.
+    pub dataset: Option<String>,
 }
 
 /// How [`collect`] reads run folders.
@@ -249,6 +252,7 @@ pub fn collect(dir: &Path, reading: &Reading) -> Result<Vec<RunResult>> {
             continue;
         }
         let config = run.join("config.toml");
+        let mut dataset = None;
         let identity = match config.is_file() {
             true => {
                 let resolved = provenance::resolved_config(&config)?;
@@ -262,6 +266,11 @@ pub fn collect(dir: &Path, reading: &Reading) -> Result<Vec<RunResult>> {
                     }
                     tracing::warn!("{}: {short}; kept (--allow-short)", run.display());
                 }
+                dataset = resolved
+                    .get("imitation")
+                    .and_then(|i| i.get("dataset"))
+                    .and_then(|d| d.as_str())
+                    .map(str::to_owned);
                 Some(provenance::identity(&resolved))
             }
             false => None,
@@ -311,6 +320,7 @@ pub fn collect(dir: &Path, reading: &Reading) -> Result<Vec<RunResult>> {
             seed_role: record.seed_role,
             behaviour: record.behaviour,
             identity,
+            dataset,
         });
     }
     Ok(out)
@@ -547,6 +557,7 @@ mod tests {
                     seed_role: None,
                     behaviour: None,
                     identity: None,
+                    dataset: None,
                 },
                 RunResult {
                     dir: dir.path().join("b"),
@@ -564,6 +575,7 @@ mod tests {
                     seed_role: None,
                     behaviour: None,
                     identity: None,
+                    dataset: None,
                 },
             ]
         );

@@ -186,6 +186,7 @@ mod tests {
             seed_role: None,
             behaviour: None,
             identity: None,
+            dataset: None,
         }
     }
 

@@ -157,11 +157,15 @@ pub fn csv_rows(cells: &Cells, refs: &BTreeMap<String, Reference>, setting: &str
 /// A task's reference returns, from its config layers: the random policy's (10 episodes, seeds
 /// 0..9), the expert policy's that the demonstrations name, evaluated as the runs are (its mode,
 /// `train.eval_episodes` episodes from [`aeirl_train::EVAL_SEED`]), and the demonstrations' mean.
-pub fn reference(task: &str) -> Result<Reference> {
+/// `dataset`: the demonstrations the runs read, if not the task file's (`imitation.dataset`).
+pub fn reference(task: &str, dataset: Option<&str>) -> Result<Reference> {
     use aeirl_core::RandomPolicy;
     use aeirl_train::episodes::collect as rollout;
     let sources = aeirl_train::config::ConfigSources {
         task: Some(task.to_string()),
+        sets: dataset
+            .map(|d| vec![format!("imitation.dataset={}", toml::Value::from(d))])
+            .unwrap_or_default(),
         ..aeirl_train::config::ConfigSources::standard()
     };
     let config = sources.load()?;
@@ -285,6 +289,33 @@ pub fn read_paper(file: &Path) -> Result<PaperTable> {
     Ok(out)
 }
 
+/// The paper's table with the rows of each `(table, setting)` pair's `table` standing for
+/// `setting` (its own rows dropped); a `table` with no rows is an error.
+pub fn paper_as(table: PaperTable, pairs: &[(String, String)]) -> Result<PaperTable> {
+    for (from, _) in pairs {
+        if !table.keys().any(|(s, ..)| s == from) {
+            let mut settings: Vec<&str> = table.keys().map(|(s, ..)| s.as_str()).collect();
+            settings.dedup();
+            bail!(
+                "no rows of setting `{from}` (settings: {})",
+                settings.join(", ")
+            );
+        }
+    }
+    let replaced = |s: &str| pairs.iter().any(|(_, to)| to == s);
+    Ok(table
+        .iter()
+        .filter_map(|((s, a, t), v)| {
+            let setting = match pairs.iter().find(|(from, _)| from == s) {
+                Some((_, to)) => to.clone(),
+                None if replaced(s) => return None,
+                None => s.clone(),
+            };
+            Some(((setting, a.clone(), t.clone()), *v))
+        })
+        .collect())
+}
+
 /// The paper's averaged scaled score of an algorithm over `tasks`, from its own Random and Expert
 /// rows (the clean table's, which both tables share); None if a cell is missing.
 pub fn paper_scaled(
@@ -388,6 +419,35 @@ mod tests {
         );
     }
     #[test]
+    fn paper_as_puts_one_tables_rows_in_place_of_a_settings_own() {
+        let key = |s: &str, a: &str| (s.to_string(), a.to_string(), "hopper".to_string());
+        let table: PaperTable = [
+            (key("clean", "Expert"), 2719.8),
+            (key("clean", "Ours"), 1.0),
+            (key("noisy", "Ours"), 2.0),
+            (key("table4", "Expert"), 3548.0),
+        ]
+        .into_iter()
+        .collect();
+        let pairs = [("table4".to_string(), "clean".to_string())];
+        let moved = paper_as(table.clone(), &pairs).unwrap();
+        assert_eq!(moved.get(&key("clean", "Expert")), Some(&3548.0));
+        assert_eq!(
+            moved.get(&key("clean", "Ours")),
+            None,
+            "Table 1's clean rows dropped"
+        );
+        assert_eq!(moved.get(&key("noisy", "Ours")), Some(&2.0));
+        assert_eq!(moved.len(), 2);
+        assert_eq!(paper_as(table.clone(), &[]).unwrap(), table);
+        let err = paper_as(table, &[("table5".into(), "clean".into())]).unwrap_err();
+        assert!(
+            err.to_string().contains("table5") && err.to_string().contains("table4"),
+            "{err}"
+        );
+    }
+
+    #[test]
     fn references_read_back_from_a_reports_csv_and_bad_ones_are_refused() {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("references.csv");
@@ -443,5 +503,22 @@ mod tests {
         let hopper = paper_scaled(&paper, "clean", "aeirl", &["hopper".into()]).unwrap();
         assert!((hopper - 0.994878).abs() < 1e-5);
         assert!(paper_scaled(&paper, "clean", "red", &all).is_none());
+        // Table 4 (appendix A.7's text): AEIRL best on Walker2d, HalfCheetah and Ant, PWIL on Hopper.
+        let table4 = paper_as(paper, &[("table4".into(), "clean".into())]).unwrap();
+        for (task, expected) in [
+            ("walker2d", "aeirl"),
+            ("halfcheetah", "aeirl"),
+            ("ant", "aeirl"),
+            ("hopper", "pwil"),
+        ] {
+            let best = ["gail", "wgail", "fairl", "pwil", "aeirl"]
+                .into_iter()
+                .max_by(|a, b| {
+                    let of = |x: &str| table4[&("clean".into(), x.into(), task.into())];
+                    of(a).total_cmp(&of(b))
+                })
+                .unwrap();
+            assert_eq!(best, expected, "{task}");
+        }
     }
 }

@@ -217,6 +217,7 @@ mod tests {
             seed_role: None,
             behaviour: None,
             identity: None,
+            dataset: None,
         }
     }
 
