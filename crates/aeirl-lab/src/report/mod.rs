@@ -27,6 +27,7 @@ mod runs;
 mod speed;
 mod tables;
 mod training_metrics;
+mod versus;
 
 use readme::analyses;
 
@@ -141,6 +142,10 @@ pub struct ReportArgs {
         arg(long, value_name = "SEEDS", value_delimiter = ',')
     )]
     pub seeds: Vec<u64>,
+    /// A numeric grid axis of the runs' sweep (`imitation.episodes`), repeatable: the scaled score
+    /// against its values, per setting, row and task (`versus-<axis>.csv` and `.png`).
+    #[cfg_attr(feature = "cli", arg(long, value_name = "AXIS"))]
+    pub versus: Vec<String>,
 }
 
 impl Default for ReportArgs {
@@ -165,6 +170,7 @@ impl Default for ReportArgs {
             references: None,
             metric_window: training_metrics::WINDOW,
             seeds: Vec::new(),
+            versus: Vec::new(),
         }
     }
 }
@@ -474,6 +480,19 @@ pub fn run(args: &ReportArgs) -> Result<()> {
         "improvement.csv",
         "references.csv",
     ];
+    let mut versus_files = Vec::new();
+    for axis in &args.versus {
+        let v = versus::section(&runs, &refs, axis)?;
+        let (csv, png) = (format!("versus-{axis}.csv"), format!("versus-{axis}.png"));
+        std::fs::write(out.join(&csv), v.csv.join("\n") + "\n")?;
+        v.figure.save(&out.join(&png))?;
+        readme.push_str(&format!(
+            "## Against `{axis}`\n\n{}\n![the scaled score against {axis}]({png})\n\n",
+            v.markdown
+        ));
+        versus_files.push(csv);
+    }
+    written.extend(versus_files.iter().map(String::as_str));
     if let Some(cells) = &metric_cells {
         let mut rows = vec!["setting,algorithm,task,metric,runs,mean,min,max".to_string()];
         rows.extend(training_metrics::csv_rows(cells));
