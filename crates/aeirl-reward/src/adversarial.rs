@@ -448,7 +448,9 @@ impl Adversarial {
         Ok((rows, obs, next))
     }
 
-    /// A batch as the score network's input, on `device` (see [`Adversarial::rows`]).
+    /// A batch as the score network's input, on `device`: its rows (the network's input, the raw and the
+    /// expert-standardised rows), the targets' slopes and the normalised observations; rows of another
+    /// width than the task's the model was built for are an error.
     pub fn input(&self, b: &Transitions, device: &Device) -> Result<ScoreInput> {
         let (rows, obs, next) = self.rows(b)?;
         let (n, w, o, a) = (rows.n, rows.width, self.dims.obs_dim, self.dims.act_dim);
