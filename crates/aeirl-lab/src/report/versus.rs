@@ -4,7 +4,7 @@
 //!
 //! A run's value on the axis is read from its row name, where the sweep put every axis other than
 //! the algorithm, task, noise and seed (`aeirl imitation.episodes=4`); the row without it is the
-//! series.
+//! series. Values a decade or more apart are drawn on a log scale.
 
 use super::runs::RunResult;
 use super::tables::{Reference, scaled};
@@ -142,7 +142,13 @@ pub fn section(
         markdown.push('\n');
     }
     let panels: Vec<(String, Vec<Series>)> = panels.into_iter().collect();
-    let figure = plot::curves(&panels, axis, "scaled score");
+    // Values over a decade or more apart (1, 4, 16, 25 trajectories) on a log scale.
+    let (low, high) = (xs[0].0, xs[xs.len() - 1].0);
+    let figure = if low > 0.0 && high / low >= 10.0 {
+        plot::curves(&panels, &format!("{axis} (log scale)"), "scaled score").log_x()
+    } else {
+        plot::curves(&panels, axis, "scaled score")
+    };
     Ok(Versus {
         markdown,
         csv,
