@@ -556,6 +556,12 @@ impl RewardModel for Adversarial {
             return Ok(Vec::new());
         }
         let inf = self.device.clone().without_autodiff();
+        if self.hand_written {
+            let (rows, ..) = self.rows(batch)?;
+            if let Some(scores) = self.score.hand_written_scores(&rows) {
+                return Ok(values(self.divergence.reward(vector(scores, &inf))));
+            }
+        }
         let x = self.input(batch, &inf)?;
         let h = self.net_of_log_prob(self.score.score_inference(&x), batch, &inf)?;
         Ok(values(self.divergence.reward(h)))

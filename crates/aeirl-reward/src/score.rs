@@ -186,6 +186,12 @@ pub trait ScoreNetwork: Send {
         anyhow::bail!("this score network has no hand-written update")
     }
 
+    /// The scores of [`score_inference`](Self::score_inference) by the hand-written forward pass,
+    /// after [`use_hand_written`](Self::use_hand_written); None without it.
+    fn hand_written_scores(&mut self, _rows: &ScoreRows) -> Option<Vec<f32>> {
+        None
+    }
+
     /// Clips every weight to [-c, c] (the original WGAN's Lipschitz constraint).
     fn clip_weights(&mut self, c: f32);
 

@@ -101,7 +101,8 @@ struct HandWritten {
     params: Vec<f32>,
     inference: Vec<f32>,
     adam: FlatAdam,
-    traces: [Trace; 2],
+    /// The expert batch's, the policy batch's and scoring's (with the inference parameters).
+    traces: [Trace; 3],
     grads: [Vec<f32>; 2],
     output_grad: Vec<f32>,
 }
@@ -113,7 +114,8 @@ const HAND_WRITTEN_STEPS: &str = "autoencoder_flat_adam.json";
 
 impl HandWritten {
     /// Scores `rows` (their reconstruction error against `target`) by a forward pass through
-    /// trace `t`, keeping `k (f - t)` per entry in `residual` for the backward pass.
+    /// trace `t` (2: with the inference parameters, else the trained ones), keeping `f - t` per
+    /// entry in `residual` for the backward pass.
     fn score(
         &mut self,
         t: usize,
@@ -126,7 +128,12 @@ impl HandWritten {
         trace
             .input(&self.dense, rows.n)
             .copy_from_slice(&rows.input);
-        self.dense.forward(&self.params, trace);
+        let params = if t == 2 {
+            &self.inference
+        } else {
+            &self.params
+        };
+        self.dense.forward(params, trace);
         residual.clear();
         residual.extend(trace.output().iter().zip(target).map(|(f, t)| f - t));
         residual
@@ -245,16 +252,9 @@ impl ScoreNetwork for AutoEncoder {
             policy.width
         );
         let k = reduction.weight(width);
-        let of = |rows: &ScoreRows| -> Vec<f32> {
-            match target {
-                Target::Raw => rows.raw.clone(),
-                Target::Input => rows.input.clone(),
-                Target::ExpertStd => rows.standardized.clone(),
-            }
-        };
         let (mut res_e, mut res_p) = (Vec::new(), Vec::new());
-        let se = hand.score(0, expert, &of(expert), k, &mut res_e);
-        let sp = hand.score(1, policy, &of(policy), k, &mut res_p);
+        let se = hand.score(0, expert, target.of_rows(expert), k, &mut res_e);
+        let sp = hand.score(1, policy, target.of_rows(policy), k, &mut res_p);
         let grad = loss(&se, &sp);
         let n = hand.params.len();
         for (t, (residual, dscore)) in [(&res_e, &grad.expert), (&res_p, &grad.policy)]
@@ -297,6 +297,13 @@ impl ScoreNetwork for AutoEncoder {
             policy: sp,
             loss: grad.loss,
         })
+    }
+
+    fn hand_written_scores(&mut self, rows: &ScoreRows) -> Option<Vec<f32>> {
+        let (target, k) = (self.target, self.reduction.weight(rows.width));
+        let hand = self.hand_written.as_mut()?;
+        let mut residual = Vec::new();
+        Some(hand.score(2, rows, target.of_rows(rows), k, &mut residual))
     }
 
     fn export(&self, out: &mut aeirl_core::export::ArrayExport) -> Result<()> {

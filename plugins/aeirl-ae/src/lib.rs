@@ -64,6 +64,15 @@ impl Target {
         }
     }
 
+    /// The target among a batch's flat rows (for the hand-written update).
+    pub fn of_rows(self, rows: &aeirl_reward::ScoreRows) -> &[f32] {
+        match self {
+            Self::Raw => &rows.raw,
+            Self::Input => &rows.input,
+            Self::ExpertStd => &rows.standardized,
+        }
+    }
+
     /// d target / d input per dimension, (1, obs_dim + act_dim).
     pub fn slope(self, x: &aeirl_reward::ScoreInput) -> aeirl_nn::Tensor<2> {
         match self {
