@@ -2,7 +2,9 @@
 # The reward model's update, burn's autodiff against the hand-written pass (`reward.update`), inside
 # real off-policy runs: `aeirl-sac` on Hopper-v5 at SAC's and the reward model's minibatch of 256,
 # alternating the two updates, one thread; prints the mean per-env-step time of each phase over the
-# steps after SAC's 10k-step warm-up, from each run's metrics.csv.
+# steps after SAC's 10k-step warm-up, from each run's metrics.csv; then whether the two updates' runs
+# (same seed) logged the same values: every metrics.csv column but the time/ ones and the wall clock,
+# and eval.csv.
 #   scripts/bench_reward_update.sh [--steps 14000] [--repeats 2]     (AEIRL= names the binary)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -34,3 +36,11 @@ print(f"{sys.argv[2]:>12}: " + ", ".join(f"{k.split('/')[1]} {v:.3f} ms" for k, 
 PY
   done
 done
+python3 - "$out/autodiff-$repeats" "$out/hand-written-$repeats" <<'PY'
+import csv, sys
+a, b = ([r for r in csv.DictReader(open(d + "/metrics.csv"))] for d in sys.argv[1:])
+differ = sorted({k for ra, rb in zip(a, b) for k in ra
+                 if not k.startswith("time/") and k != "wall_seconds" and ra[k] != rb[k]})
+same_eval = open(sys.argv[1] + "/eval.csv").read() == open(sys.argv[2] + "/eval.csv").read()
+print(f"same evaluations: {same_eval}; metrics columns that differ: {', '.join(differ) or 'none'}")
+PY

@@ -47,8 +47,8 @@ pub enum ScoreUpdate {
     Autodiff,
     /// A hand-written forward and backward pass over flat buffers, with no autodiff graph (the
     /// auto-encoder; no gradient penalty, weight clipping, pretraining or log-density): the same
-    /// loss, its sums in another order, so results differ from the autodiff update's in their
-    /// last bits.
+    /// loss, held to the autodiff update's to float rounding (on the machine of docs/benchmarks.md
+    /// the same bits over 10k `aeirl-sac` updates, which nothing pins elsewhere).
     HandWritten,
 }
 
