@@ -360,20 +360,14 @@ fn logs_without_a_saved_state_are_never_written_over_without_fresh() {
 fn report_refuses_a_malformed_paper_file_and_nan_returns_and_warns_about_skipped_runs() {
     let dir = tempfile::tempdir().unwrap();
     let runs = dir.path().join("runs");
+    let axes = [
+        ("algo", "gail"),
+        ("env", "hopper"),
+        ("noise", "clean"),
+        ("seed", "0"),
+    ];
     let write_run = |name: &str, ret: &str| {
-        let d = runs.join(name);
-        std::fs::create_dir_all(&d).unwrap();
-        std::fs::write(
-            d.join("run.json"),
-            r#"{"algo": "gail", "env": "hopper", "noise": "clean", "seed": "0"}"#,
-        )
-        .unwrap();
-        std::fs::write(
-            d.join("eval.csv"),
-            format!("env_steps,eval/return_mean,eval/return_std,iteration\n0,{ret},0,0\n"),
-        )
-        .unwrap();
-        std::fs::write(d.join("done"), "").unwrap();
+        common::finished_run(&runs.join(name), &axes, &format!("0,{ret},0,0\n"), None)
     };
     write_run("gail-hopper-clean-s0", "100");
     // A run folder with a garbage eval.csv, one without run.json.
@@ -570,14 +564,15 @@ fn sweeps_refuse_repeated_grid_points_and_dry_runs_check_what_runs_check() {
 fn report_seeds_keeps_only_the_runs_of_those_seeds() {
     let dir = tempfile::tempdir().unwrap();
     for (seed, ret) in [(0, 100), (1, 300)] {
+        let seed = seed.to_string();
+        let axes = [
+            ("algo", "gail"),
+            ("env", "hopper"),
+            ("noise", "clean"),
+            ("seed", &seed),
+        ];
         let d = dir.path().join(format!("runs/gail-hopper-clean-s{seed}"));
-        std::fs::create_dir_all(&d).unwrap();
-        let meta =
-            format!(r#"{{"algo": "gail", "env": "hopper", "noise": "clean", "seed": "{seed}"}}"#);
-        std::fs::write(d.join("run.json"), meta).unwrap();
-        let eval = format!("env_steps,eval/return_mean,eval/return_std,iteration\n0,{ret},0,0\n");
-        std::fs::write(d.join("eval.csv"), eval).unwrap();
-        std::fs::write(d.join("done"), "").unwrap();
+        common::finished_run(&d, &axes, &format!("0,{ret},0,0\n"), None);
     }
     let row = |out: &str, extra: &[&str]| -> String {
         let mut args = vec!["report", "runs", "--out", out];
@@ -604,27 +599,22 @@ fn report_seeds_keeps_only_the_runs_of_those_seeds() {
 fn report_takes_the_expert_of_the_runs_own_demonstrations() {
     let dir = tempfile::tempdir().unwrap();
     let runs = dir.path().join("runs");
-    let write_run = |name: &str, seed: u64, dataset: &str| {
-        let d = runs.join(name);
-        std::fs::create_dir_all(&d).unwrap();
-        std::fs::write(
-            d.join("run.json"),
-            format!(r#"{{"algo": "gail", "env": "hopper", "noise": "clean", "seed": "{seed}"}}"#),
+    let write_run = |name: &str, seed: &str, dataset: &str| {
+        let axes = [
+            ("algo", "gail"),
+            ("env", "hopper"),
+            ("noise", "clean"),
+            ("seed", seed),
+        ];
+        let config = format!("[train]\ntotal_steps = 1000\n[imitation]\ndataset = \"{dataset}\"\n");
+        common::finished_run(
+            &runs.join(name),
+            &axes,
+            "0,10,0,0\n1000,2000,0,1\n",
+            Some(&config),
         )
-        .unwrap();
-        std::fs::write(
-            d.join("eval.csv"),
-            "env_steps,eval/return_mean,eval/return_std,iteration\n0,10,0,0\n1000,2000,0,1\n",
-        )
-        .unwrap();
-        std::fs::write(
-            d.join("config.toml"),
-            format!("[train]\ntotal_steps = 1000\n[imitation]\ndataset = \"{dataset}\"\n"),
-        )
-        .unwrap();
-        std::fs::write(d.join("done"), "").unwrap();
     };
-    write_run("gail-hopper-clean-s0", 0, "data/hopper-strong-16.npz");
+    write_run("gail-hopper-clean-s0", "0", "data/hopper-strong-16.npz");
     let o = aeirl(&["report", "runs", "--out", "out"], dir.path());
     assert!(o.status.success(), "{}", stderr(&o));
     let refs = std::fs::read_to_string(dir.path().join("out/references.csv")).unwrap();
@@ -639,7 +629,7 @@ fn report_takes_the_expert_of_the_runs_own_demonstrations() {
     let returns = sixteen.episode_returns();
     let mean = returns.iter().sum::<f64>() / returns.len() as f64;
     assert!((dataset_mean - mean).abs() < 1e-6, "{hopper} vs {mean}");
-    write_run("gail-hopper-clean-s1", 1, "data/hopper-expert-25.npz");
+    write_run("gail-hopper-clean-s1", "1", "data/hopper-expert-25.npz");
     let line = clean_error(
         &aeirl(&["report", "runs", "--out", "out"], dir.path()),
         "mixed",

@@ -10,23 +10,16 @@ fn the_scaled_score_against_a_grid_axis() {
     let dir = tempfile::tempdir().unwrap();
     let runs = dir.path().join("runs");
     let write_run = |episodes: u32, seed: u32, ret: f64| {
+        let (e, s) = (episodes.to_string(), seed.to_string());
+        let axes = [
+            ("algo", "aeirl"),
+            ("env", "hopper"),
+            ("noise", "clean"),
+            ("imitation.episodes", e.as_str()),
+            ("seed", s.as_str()),
+        ];
         let d = runs.join(format!("aeirl-hopper-episodes={episodes}-s{seed}"));
-        std::fs::create_dir_all(&d).unwrap();
-        std::fs::write(
-            d.join("run.json"),
-            format!(
-                r#"{{"algo": "aeirl", "env": "hopper", "noise": "clean", "imitation.episodes": "{episodes}", "seed": "{seed}"}}"#
-            ),
-        )
-        .unwrap();
-        std::fs::write(
-            d.join("eval.csv"),
-            format!(
-                "env_steps,eval/return_mean,eval/return_std,iteration\n0,10,0,0\n1000,{ret},0,1\n"
-            ),
-        )
-        .unwrap();
-        std::fs::write(d.join("done"), "").unwrap();
+        common::finished_run(&d, &axes, &format!("0,10,0,0\n1000,{ret},0,1\n"), None);
     };
     for (episodes, seed, ret) in [
         (1, 0, 1000.0),

@@ -211,3 +211,24 @@ pub fn learns_the_pendulum_within(algo: &str, files: &[PathBuf], sets: &[String]
         ask.end
     );
 }
+
+/// A finished run folder as a sweep leaves it, for the report: `run.json` with these grid axes (in
+/// order), `eval.csv` with these rows under its header (`env_steps,eval/return_mean,
+/// eval/return_std,iteration`), the `done` marker and, if given, a `config.toml`.
+pub fn finished_run(dir: &Path, axes: &[(&str, &str)], eval_rows: &str, config: Option<&str>) {
+    std::fs::create_dir_all(dir).unwrap();
+    let fields: Vec<String> = axes
+        .iter()
+        .map(|(k, v)| format!(r#""{k}": "{v}""#))
+        .collect();
+    std::fs::write(dir.join("run.json"), format!("{{{}}}", fields.join(", "))).unwrap();
+    std::fs::write(
+        dir.join("eval.csv"),
+        format!("env_steps,eval/return_mean,eval/return_std,iteration\n{eval_rows}"),
+    )
+    .unwrap();
+    if let Some(config) = config {
+        std::fs::write(dir.join("config.toml"), config).unwrap();
+    }
+    std::fs::write(dir.join("done"), "").unwrap();
+}

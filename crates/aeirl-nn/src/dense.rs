@@ -1,6 +1,7 @@
 //! MLPs (ReLU or tanh hidden layers) on flat f32 buffers with a hand-written backward pass, for
-//! learners whose update is one fixed graph (SAC; an auto-encoder reward's update): no autodiff tape, no allocation once the buffers have grown (a [`Trace`] keeps
-//! each layer's outputs and deltas between calls), transposes as gemm strides, gemm called directly.
+//! learners whose update is one fixed graph (SAC; an auto-encoder reward's update): no autodiff
+//! tape, no allocation once the buffers have grown (a [`Trace`] keeps each layer's outputs and
+//! deltas between calls), transposes as gemm strides, gemm called directly.
 //!
 //! The parameters are laid out as burn visits an [`Mlp`](crate::Mlp): each layer's weight
 //! `[input, output]` row-major, then its bias. So [`params::flat_params`](crate::params::flat_params)
@@ -27,7 +28,7 @@ pub enum Activation {
     Tanh,
 }
 
-/// One pass's buffers: the input, each layer's output (after its ReLU), the deltas of the backward
+/// One pass's buffers: the input, each layer's output (after its activation), the deltas of the backward
 /// pass and the gradient with respect to the input. Reused across calls of the same batch size.
 #[derive(Clone, Debug, Default)]
 pub struct Trace {

@@ -76,6 +76,16 @@ pub fn set_flat_params<M: Module>(module: M, flat: &[f32]) -> M {
     module.map(&mut mapper)
 }
 
+/// Moves `target` `tau` of the way to `source`, element by element (`t + tau (s - t)`): a Polyak
+/// average, as a target network follows its trained one.
+pub fn polyak(target: &mut [f32], source: &[f32], tau: f32) {
+    assert_eq!(target.len(), source.len(), "flat vector lengths");
+    target
+        .iter_mut()
+        .zip(source)
+        .for_each(|(t, &s)| *t += tau * (s - *t));
+}
+
 /// The L2 norm of a flat vector.
 pub fn norm(v: &[f32]) -> f64 {
     v.iter().map(|&x| (x as f64).powi(2)).sum::<f64>().sqrt()

@@ -59,12 +59,12 @@ impl<M: Module> Trained<M> {
             self.inference = self.module.valid();
             return;
         }
-        let tau = self.target_tau as f32;
-        let mixed: Vec<f32> = flat_params(&self.inference)
-            .into_iter()
-            .zip(flat_params(&self.module))
-            .map(|(old, new)| old + tau * (new - old))
-            .collect();
+        let mut mixed = flat_params(&self.inference);
+        aeirl_nn::params::polyak(
+            &mut mixed,
+            &flat_params(&self.module),
+            self.target_tau as f32,
+        );
         self.inference = set_flat_params(self.module.valid(), &mixed);
     }
 

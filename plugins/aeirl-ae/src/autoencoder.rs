@@ -103,6 +103,8 @@ struct HandWritten {
     adam: FlatAdam,
     /// The expert batch's, the policy batch's and scoring's (with the inference parameters).
     traces: [Trace; 3],
+    /// Each trace's last f - t, the reconstruction's residual.
+    residuals: [Vec<f32>; 3],
     grads: [Vec<f32>; 2],
     output_grad: Vec<f32>,
 }
@@ -115,15 +117,8 @@ const HAND_WRITTEN_STEPS: &str = "autoencoder_flat_adam.json";
 impl HandWritten {
     /// Scores `rows` (their reconstruction error against `target`) by a forward pass through
     /// trace `t` (2: with the inference parameters, else the trained ones), keeping `f - t` per
-    /// entry in `residual` for the backward pass.
-    fn score(
-        &mut self,
-        t: usize,
-        rows: &ScoreRows,
-        target: &[f32],
-        weight: f32,
-        residual: &mut Vec<f32>,
-    ) -> Vec<f32> {
+    /// entry in `residuals[t]` for the backward pass.
+    fn score(&mut self, t: usize, rows: &ScoreRows, target: &[f32], weight: f32) -> Vec<f32> {
         let trace = &mut self.traces[t];
         trace
             .input(&self.dense, rows.n)
@@ -134,6 +129,7 @@ impl HandWritten {
             &self.params
         };
         self.dense.forward(params, trace);
+        let residual = &mut self.residuals[t];
         residual.clear();
         residual.extend(trace.output().iter().zip(target).map(|(f, t)| f - t));
         residual
@@ -223,6 +219,7 @@ impl ScoreNetwork for AutoEncoder {
             adam: FlatAdam::new(params.len(), aeirl_nn::adam::EPSILON),
             params,
             traces: Default::default(),
+            residuals: Default::default(),
             grads: Default::default(),
             output_grad: Vec::new(),
         });
@@ -252,18 +249,14 @@ impl ScoreNetwork for AutoEncoder {
             policy.width
         );
         let k = reduction.weight(width);
-        let (mut res_e, mut res_p) = (Vec::new(), Vec::new());
-        let se = hand.score(0, expert, target.of_rows(expert), k, &mut res_e);
-        let sp = hand.score(1, policy, target.of_rows(policy), k, &mut res_p);
+        let se = hand.score(0, expert, target.of_rows(expert), k);
+        let sp = hand.score(1, policy, target.of_rows(policy), k);
         let grad = loss(&se, &sp);
         let n = hand.params.len();
-        for (t, (residual, dscore)) in [(&res_e, &grad.expert), (&res_p, &grad.policy)]
-            .into_iter()
-            .enumerate()
-        {
+        for (t, dscore) in [&grad.expert, &grad.policy].into_iter().enumerate() {
             hand.output_grad.clear();
             hand.output_grad.extend(
-                residual
+                hand.residuals[t]
                     .chunks_exact(width)
                     .zip(dscore.iter())
                     .flat_map(|(r, &d)| r.iter().map(move |&x| 2.0 * k * d * x)),
@@ -286,10 +279,7 @@ impl ScoreNetwork for AutoEncoder {
         if tau >= 1.0 {
             hand.inference.copy_from_slice(&hand.params);
         } else {
-            hand.inference
-                .iter_mut()
-                .zip(&hand.params)
-                .for_each(|(old, &new)| *old += tau * (new - *old));
+            aeirl_nn::params::polyak(&mut hand.inference, &hand.params, tau);
         }
         self.net.set_params(&hand.params, &hand.inference);
         Ok(HandWrittenStep {
@@ -302,8 +292,7 @@ impl ScoreNetwork for AutoEncoder {
     fn hand_written_scores(&mut self, rows: &ScoreRows) -> Option<Vec<f32>> {
         let (target, k) = (self.target, self.reduction.weight(rows.width));
         let hand = self.hand_written.as_mut()?;
-        let mut residual = Vec::new();
-        Some(hand.score(2, rows, target.of_rows(rows), k, &mut residual))
+        Some(hand.score(2, rows, target.of_rows(rows), k))
     }
 
     fn export(&self, out: &mut aeirl_core::export::ArrayExport) -> Result<()> {
