@@ -213,3 +213,50 @@ fn every_reward_model_composes_with_sac() {
         assert_eq!(outcome.state.env_steps, 600, "{algo}");
     }
 }
+
+/// `aeirl bench sac` prints both tables: the training run's and the gradient step alone, each
+/// round's step beside the FMA peak measured right after it. Its shares are physical quantities
+/// (a matmul cannot pass the FMA peak), so the test holds them below 100% and in order, not to
+/// any speed.
+#[test]
+fn bench_sac_times_the_gradient_step_beside_the_fma_peak() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = common::aeirl(
+        &[
+            "bench",
+            "sac",
+            "--env",
+            "inverted_pendulum",
+            "--steps",
+            "1000",
+            "--rounds",
+            "3",
+            "--set",
+            "optimizer.hidden=[64, 64]",
+        ],
+        dir.path(),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    if !stdout.contains("The gradient step alone") {
+        // A CPU without AVX2 (scalar matmuls) has no FMA peak to divide by.
+        assert!(stdout.contains("scalar"), "{stdout}");
+        return;
+    }
+    let row = stdout.lines().last().unwrap();
+    let cells: Vec<f64> = row
+        .trim_matches('|')
+        .split('|')
+        .map(|c| c.trim().trim_end_matches('%').parse().unwrap())
+        .collect();
+    let [ms, gflops, peak, median, lowest, highest] = cells[..] else {
+        panic!("six cells in {row}")
+    };
+    assert!(ms > 0.0 && gflops > 0.0 && peak > 0.0, "{row}");
+    assert!(lowest <= median && median <= highest, "{row}");
+    assert!(lowest > 0.0 && highest <= 100.0, "{row}");
+}

@@ -20,23 +20,33 @@ pub struct Peak {
 /// The peaks this CPU has (AVX-512 first where it has it), each the best of `repeats` runs of
 /// about `seconds`.
 pub fn measure(seconds: f64, repeats: usize) -> Vec<Peak> {
-    let mut out = Vec::new();
+    ["avx512", "avx2"]
+        .into_iter()
+        .filter_map(|isa| measure_isa(isa, seconds, repeats))
+        .collect()
+}
+
+/// The peak of one vector width (`avx512` or `avx2`), the best of `repeats` runs of about
+/// `seconds`, or `None` when the CPU does not have it.
+pub fn measure_isa(isa: &str, seconds: f64, repeats: usize) -> Option<Peak> {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            out.push(best("avx512", 16, seconds, repeats, |n| unsafe {
+        if isa == "avx512" && std::arch::is_x86_feature_detected!("avx512f") {
+            return Some(best("avx512", 16, seconds, repeats, |n| unsafe {
                 x86::avx512(n)
             }));
         }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        if isa == "avx2"
+            && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
         {
-            out.push(best("avx2", 8, seconds, repeats, |n| unsafe {
+            return Some(best("avx2", 8, seconds, repeats, |n| unsafe {
                 x86::avx2(n)
             }));
         }
     }
-    let _ = (seconds, repeats);
-    out
+    let _ = (isa, seconds, repeats);
+    None
 }
 
 fn best(

@@ -2,9 +2,13 @@
 
 use super::training::timed_training;
 use crate::args::ConfigArgs;
+use aeirl_core::{Learner, Transitions};
 use aeirl_train::Objective;
-use anyhow::{Context, Result, ensure};
+use anyhow::{Context, Result, bail, ensure};
 use clap::Args;
+use rand::SeedableRng;
+use rand_distr::{Distribution, StandardNormal};
+use std::time::{Duration, Instant};
 
 #[derive(Args, Debug)]
 pub struct BenchSacArgs {
@@ -14,6 +18,10 @@ pub struct BenchSacArgs {
     /// Env steps with updates to time, after the 10k random warm-up steps.
     #[arg(long, default_value_t = 5_000)]
     pub steps: u64,
+    /// Rounds of the gradient step alone, each a block of about 0.2 s of steps followed by a
+    /// measurement of the core's FMA peak (0 skips it).
+    #[arg(long, default_value_t = 15)]
+    pub rounds: usize,
 }
 
 /// SAC's multiply-adds per gradient step, per minibatch row: the actor forward on s and s'
@@ -92,6 +100,100 @@ fn time_sac(config: &ConfigArgs, warm: u64, steps: u64) -> Result<SacTiming> {
     })
 }
 
+/// A minibatch of `rows` random transitions (standard normal observations and rewards, actions in
+/// [-1, 1], nothing terminal): the gradient step's products have the same shapes whatever the values.
+fn random_minibatch(obs_dim: usize, act_dim: usize, rows: usize, seed: u64) -> Transitions {
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    let mut normal = |n: usize| -> Vec<f32> {
+        (0..n)
+            .map(|_| StandardNormal.sample(&mut rng))
+            .collect::<Vec<f32>>()
+    };
+    let observations = normal(rows * obs_dim);
+    let next_observations = normal(rows * obs_dim);
+    let rewards = normal(rows);
+    let actions = normal(rows * act_dim).iter().map(|a| a.tanh()).collect();
+    Transitions {
+        obs_dim,
+        act_dim,
+        observations,
+        actions,
+        next_observations,
+        rewards,
+        terminated: vec![false; rows],
+        truncated: vec![false; rows],
+        ..Transitions::new(obs_dim, act_dim)
+    }
+}
+
+/// One round of [`alone`]: the milliseconds of a gradient step in its block and the FMA peak
+/// measured right after it.
+struct Round {
+    ms: f64,
+    peak: f64,
+}
+
+/// The gradient step alone: SAC built from `config`, stepped on one fixed random minibatch, in
+/// `rounds` rounds that each time a block of about 0.2 s of gradient steps and then measure the
+/// core's `isa` FMA peak for about 0.1 s. A round's share divides its step's rate by the peak
+/// measured beside it, so a host whose speed moves (other guests on the same physical core) moves
+/// both halves alike, which a peak measured minutes away from the steps does not.
+fn alone(config: &ConfigArgs, isa: &str, rounds: usize) -> Result<Vec<Round>> {
+    let loaded = config.load()?;
+    let spec = loaded.build_env()?.spec().clone();
+    let optimizer = loaded
+        .optimizer
+        .as_ref()
+        .context("an [optimizer] section")?;
+    let Learner::OffPolicy(mut sac) = optimizer.build(&spec, loaded.seed)? else {
+        bail!("`aeirl bench sac` times an off-policy learner, and optimizer.kind is on-policy");
+    };
+    let rows = sac.schedule().batch_size;
+    let batch = random_minibatch(
+        spec.observation_space.dim(),
+        spec.action_space.dim(),
+        rows,
+        loaded.seed,
+    );
+    // Buffers grown, caches warm, and the block's length calibrated to about 0.2 s.
+    for _ in 0..10 {
+        sac.update_batch(&batch)?;
+    }
+    let start = Instant::now();
+    let mut block = 0usize;
+    while start.elapsed() < Duration::from_millis(200) {
+        sac.update_batch(&batch)?;
+        block += 1;
+    }
+    let mut out = Vec::with_capacity(rounds);
+    for _ in 0..rounds {
+        let t = Instant::now();
+        for _ in 0..block {
+            sac.update_batch(&batch)?;
+        }
+        let ms = t.elapsed().as_secs_f64() * 1e3 / block as f64;
+        let Some(peak) = crate::fma_peak::measure_isa(isa, 0.1, 1) else {
+            bail!("this CPU has no {isa} FMA to measure");
+        };
+        out.push(Round {
+            ms,
+            peak: peak.gflops,
+        });
+    }
+    Ok(out)
+}
+
+/// The median of `values` (the mean of the middle two for an even count).
+fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    match n {
+        0 => f64::NAN,
+        _ if n % 2 == 1 => values[n / 2],
+        _ => (values[n / 2 - 1] + values[n / 2]) / 2.0,
+    }
+}
+
 /// `aeirl bench sac`: SAC's env steps per second with one gradient step each (after the warm-up),
 /// the milliseconds of a gradient step, how much of it is per-op overhead (the same run with 4-4
 /// hidden layers has the same ops at no arithmetic to speak of), and the arithmetic rate of the
@@ -159,5 +261,38 @@ pub fn sac(args: &BenchSacArgs) -> Result<()> {
         t.rate,
         t.ms
     );
+    if args.rounds > 0 && isa != "scalar" {
+        let rounds = alone(&base, isa, args.rounds)?;
+        let mut shares: Vec<f64> = rounds
+            .iter()
+            .map(|r| flops / (r.ms * 1e-3) / 1e9 / r.peak)
+            .collect();
+        let mut ms: Vec<f64> = rounds.iter().map(|r| r.ms).collect();
+        let mut peaks: Vec<f64> = rounds.iter().map(|r| r.peak).collect();
+        let (lo, hi) = shares
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &s| {
+                (lo.min(s), hi.max(s))
+            });
+        println!();
+        println!(
+            "The gradient step alone (one fixed random minibatch of {}), {} rounds of about 0.2 s of steps, each followed by the {isa} FMA peak:",
+            t.batch,
+            rounds.len()
+        );
+        println!(
+            "| ms per gradient step (median) | GFLOP/s (median) | FMA peak beside it (median) | share of the peak beside it: median | lowest | highest |"
+        );
+        println!("|---|---|---|---|---|---|");
+        let ms_median = median(&mut ms);
+        println!(
+            "| {ms_median:.2} | {:.1} | {:.1} | {:.0}% | {:.0}% | {:.0}% |",
+            flops / (ms_median * 1e-3) / 1e9,
+            median(&mut peaks),
+            100.0 * median(&mut shares),
+            100.0 * lo,
+            100.0 * hi
+        );
+    }
     Ok(())
 }
