@@ -215,9 +215,11 @@ fn every_reward_model_composes_with_sac() {
 }
 
 /// `aeirl bench sac` prints both tables: the training run's and the gradient step alone, each
-/// round's step beside the FMA peak measured right after it. Its shares are physical quantities
-/// (a matmul cannot pass the FMA peak), so the test holds them below 100% and in order, not to
-/// any speed.
+/// round's step beside the FMA peak measured right after it. Not a speed test: it holds the
+/// printed figures to each other, the rate to the FLOPs of InvertedPendulum's 64-64 SAC step (an
+/// actor 4-64-64-2 and twin critics 5-64-64-1, 4480 multiply-adds a row each: 4 actor and 12
+/// critic passes over 256 rows, 36.7 MFLOP) and the rounds' shares in order. (Not below 100%: on a
+/// loaded machine the peak's 0.1 s window can be preempted, and a round's share pass it.)
 #[test]
 fn bench_sac_times_the_gradient_step_beside_the_fma_peak() {
     let dir = tempfile::tempdir().unwrap();
@@ -257,6 +259,19 @@ fn bench_sac_times_the_gradient_step_beside_the_fma_peak() {
         panic!("six cells in {row}")
     };
     assert!(ms > 0.0 && gflops > 0.0 && peak > 0.0, "{row}");
-    assert!(lowest <= median && median <= highest, "{row}");
-    assert!(lowest > 0.0 && highest <= 100.0, "{row}");
+    let step_mflop = 2.0 * 256.0 * 16.0 * 4480.0 / 1e6;
+    let printed = gflops * ms;
+    assert!(
+        (printed - step_mflop).abs() <= 0.06 * step_mflop,
+        "GFLOP/s x ms = {printed:.1} MFLOP, the step has {step_mflop:.1}: {row}"
+    );
+    assert!(
+        lowest <= median && median <= highest && lowest > 0.0,
+        "{row}"
+    );
+    let share = 100.0 * gflops / peak;
+    assert!(
+        (share - median).abs() <= 0.5 * median,
+        "the median share {median}% is far from its medians' {share:.0}%: {row}"
+    );
 }
