@@ -81,19 +81,31 @@ fn sac_learns_inverted_pendulum() {
 /// Imitation of InvertedPendulum-v5 with `algo` (an off-policy one) for `steps` env steps; its
 /// evaluations, which must start low and reach 900 at the end.
 fn imitates_pendulum(algo: &str, steps: usize, dir: &std::path::Path) -> aeirl_train::TrainOutcome {
+    imitates_pendulum_with(algo, steps, dir, &[])
+}
+
+/// [`imitates_pendulum`] with `extra` settings.
+fn imitates_pendulum_with(
+    algo: &str,
+    steps: usize,
+    dir: &std::path::Path,
+    extra: &[&str],
+) -> aeirl_train::TrainOutcome {
     let total_steps = format!("train.total_steps={steps}");
+    let mut all = sets(&[
+        "optimizer.hidden=[64, 64]",
+        "optimizer.learning_starts=1000",
+        &total_steps,
+        "train.eval_every=2000",
+        "train.eval_episodes=5",
+        "train.checkpoint_every=10000",
+        "train.log_every=500",
+    ]);
+    all.extend(sets(extra));
     let outcome = train_pendulum(
         ConfigSources {
             algo: Some(algo.into()),
-            sets: sets(&[
-                "optimizer.hidden=[64, 64]",
-                "optimizer.learning_starts=1000",
-                &total_steps,
-                "train.eval_every=2000",
-                "train.eval_episodes=5",
-                "train.checkpoint_every=10000",
-                "train.log_every=500",
-            ]),
+            sets: all,
             ..aeirl::args::default_sources()
         },
         aeirl_train::Objective::Imitation,
@@ -211,6 +223,111 @@ fn every_reward_model_composes_with_sac() {
             Err(e) => assert!(stored, "{algo}: {e:#}"),
         }
         assert_eq!(outcome.state.env_steps, 600, "{algo}");
+    }
+}
+
+/// A short `aeirl-sac` run on InvertedPendulum in `dir` (1000 warm-up and 1500 update steps), with
+/// `extra` settings; its evaluations and its metrics rows without the clock's columns.
+fn short_aeirl_sac(dir: &std::path::Path, extra: &[&str]) -> (String, Vec<Vec<(String, String)>>) {
+    let mut all = sets(&[
+        "optimizer.hidden=[32, 32]",
+        "optimizer.learning_starts=1000",
+        "train.total_steps=2500",
+        "train.eval_every=500",
+        "train.eval_episodes=2",
+        "train.log_every=250",
+    ]);
+    all.extend(sets(extra));
+    let outcome = train_pendulum(
+        ConfigSources {
+            algo: Some("aeirl-sac".into()),
+            sets: all,
+            ..aeirl::args::default_sources()
+        },
+        aeirl_train::Objective::Imitation,
+        dir,
+    )
+    .unwrap();
+    let evals = std::fs::read_to_string(outcome.run_dir.join("eval.csv")).unwrap();
+    let text = std::fs::read_to_string(outcome.run_dir.join("metrics.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows = lines
+        .map(|l| {
+            header
+                .iter()
+                .zip(l.split(','))
+                .filter(|(k, _)| !k.starts_with("time/") && **k != "wall_seconds")
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect();
+    (evals, rows)
+}
+
+/// `imitation.overlap_reward_update` runs the reward model's update beside SAC's gradient steps: with
+/// the expert's noise not drawn from the policy, every evaluation and every logged value is the
+/// sequential run's, bit for bit; with SAC's matched noise (the shipped aeirl-sac) the runs part
+/// (the noise's sigma(s) comes from the actor one update earlier), which also shows that the
+/// comparison sees a difference when there is one.
+#[test]
+fn overlapping_the_reward_update_keeps_the_sequential_bits() {
+    let no_noise = "imitation.match_exploration_noise=false";
+    let overlap = "imitation.overlap_reward_update=true";
+    let (a, b, c, d) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    let sequential = short_aeirl_sac(a.path(), &[no_noise]);
+    let overlapped = short_aeirl_sac(b.path(), &[no_noise, overlap]);
+    assert_eq!(sequential.0, overlapped.0, "evaluations");
+    assert_eq!(sequential.1, overlapped.1, "metrics");
+    assert!(sequential.1.iter().any(|r| {
+        r.iter()
+            .any(|(k, v)| k == "loss/reward_model" && !v.is_empty())
+    }));
+    let matched = short_aeirl_sac(c.path(), &[]);
+    let matched_overlapped = short_aeirl_sac(d.path(), &[overlap]);
+    assert_ne!(matched.1, matched_overlapped.1, "matched noise");
+    // And overlapped with the matched noise, it learns as the shipped aeirl-sac does.
+    let e = tempfile::tempdir().unwrap();
+    imitates_pendulum_with("aeirl-sac", 20_000, e.path(), &[overlap]);
+}
+
+/// The overlap is refused where it cannot hold: an on-policy learner (which overlaps by itself when
+/// the bits allow) and a reward model that reads log pi(a|s), which the learner's update changes.
+#[test]
+fn overlapping_the_reward_update_is_refused_where_it_cannot_hold() {
+    let dir = tempfile::tempdir().unwrap();
+    let off_policy = config_dir().join("profile/off-policy.toml");
+    let off_policy = off_policy.to_str().unwrap();
+    for (algo, extra, expected) in [
+        ("aeirl", vec![], "this learner is on-policy"),
+        ("airl", vec!["--config", off_policy], "log pi(a|s)"),
+    ] {
+        let mut args = vec![
+            "train",
+            "--algo",
+            algo,
+            "--env",
+            "inverted_pendulum",
+            "--run-dir",
+            "run",
+            "--set",
+            "imitation.overlap_reward_update=true",
+        ];
+        args.extend(extra);
+        let out = common::aeirl(&args, dir.path());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{algo}: {err}");
+        assert!(
+            err.contains("imitation.overlap_reward_update") && err.contains(expected),
+            "{algo}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{algo}: {err}");
+        assert!(!dir.path().join("run/checkpoint").exists(), "{algo} ran");
     }
 }
 

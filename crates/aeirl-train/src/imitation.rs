@@ -102,6 +102,16 @@ pub struct ImitationConfig {
     /// (`reward.input = "state-next-state"`, or PWIL's `reward.use_actions = false`), and nothing
     /// may clone them.
     pub observations_only: bool,
+    /// With an off-policy learner: run the reward model's update on a second thread beside the
+    /// learner's gradient steps (one run on two cores). The iteration's minibatches are drawn and
+    /// relabelled first and the reward model's rows next, in the sequential order, so the result
+    /// is the same bits as without it unless those rows read the policy: with SAC's matched
+    /// exploration noise (`match_exploration_noise`), the expert's actions get the noise of the
+    /// actor before the iteration's gradient steps rather than after them. Off by default (two
+    /// runs on two cores gain nothing from it); refused for an on-policy learner (which overlaps
+    /// its reward update with the next rollout whenever that gives the same bits) and for a
+    /// reward model that reads log pi(a|s).
+    pub overlap_reward_update: bool,
 }
 
 impl Default for ImitationConfig {
@@ -127,6 +137,7 @@ impl Default for ImitationConfig {
             noise: NoiseConfig::default(),
             bc: BcConfig::default(),
             observations_only: false,
+            overlap_reward_update: false,
         }
     }
 }

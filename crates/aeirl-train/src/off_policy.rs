@@ -99,45 +99,135 @@ impl OffPolicy {
         lp.recent_returns.extend(r.episodes.iter().map(|e| e.ret));
 
         if !warming_up {
-            let t = Instant::now();
-            let mut relabelled = Vec::new();
             let from_expert = match expert {
                 Some(_) => expert_rows(run.config.imitation.expert_in_batch, schedule.batch_size),
                 None => 0,
             };
-            for _ in 0..schedule.gradient_steps {
-                let mut batch = self
-                    .replay
-                    .sample(schedule.batch_size - from_expert, &mut lp.rng);
-                if let (Some(data), true) = (expert, from_expert > 0) {
-                    let rows = crate::imitation::sample_rows(data.len(), from_expert, &mut lp.rng);
-                    let mut demos = Transitions::from_dataset(data, rows);
-                    // Marked, so that a learner can tell them apart (SAC's `bc_weight`).
-                    batch.demonstrations = vec![false; batch.len()];
-                    demos.demonstrations = vec![true; demos.len()];
-                    batch.append(&demos);
+            let mut relabelled = Vec::new();
+            if run.config.imitation.overlap_reward_update {
+                let prepared = Prepared {
+                    expert,
+                    from_expert,
+                    relabelled: &mut relabelled,
+                    timing: &mut timing,
+                };
+                self.updates_overlapped(run, lp, prepared, &mut row)?;
+            } else {
+                let t = Instant::now();
+                for _ in 0..schedule.gradient_steps {
+                    let batch =
+                        self.minibatch(run, lp, expert, from_expert, &mut relabelled, &mut timing)?;
+                    let stats = self.learner.update_batch(&batch);
+                    row.extend(run.guard.stats(it, "policy update", stats)?);
                 }
-                if run.config.imitation.absorbing {
-                    aeirl_core::absorbing::flag(&mut batch);
-                }
-                if !batch.has_rewards() {
+                timing.policy_update = t.elapsed().as_secs_f64() - timing.relabel;
+                if let (Some(data), Some(model), Some(expert_rows)) =
+                    (expert, run.reward.as_deref_mut(), lp.expert_rows.as_mut())
+                {
                     let t = Instant::now();
-                    let rewards = run.score_rows(self.learner.policy(), &batch, "relabelling")?;
-                    relabelled.extend_from_slice(&rewards);
-                    batch.rewards = run.for_learner(rewards)?;
-                    timing.relabel += t.elapsed().as_secs_f64();
+                    let samples = PolicySamples::Replay {
+                        buffer: &self.replay,
+                        window: run.config.imitation.policy_window,
+                    };
+                    RewardUpdate {
+                        model,
+                        expert_rows,
+                        rng: &mut lp.rng,
+                        imitation: &run.config.imitation,
+                        guard: &run.guard,
+                        iteration: it,
+                        demo_sigma: lp.demo_sigma,
+                    }
+                    .run(data, samples, self.learner.policy(), &mut row)?;
+                    timing.reward_update = t.elapsed().as_secs_f64();
                 }
-                let stats = self.learner.update_batch(&batch);
-                row.extend(run.guard.stats(it, "policy update", stats)?);
             }
             if !relabelled.is_empty() {
                 row.insert("reward/learned_mean".into(), mean(&relabelled));
             }
-            timing.policy_update = t.elapsed().as_secs_f64() - timing.relabel;
-            if let (Some(data), Some(model), Some(expert_rows)) =
-                (expert, run.reward.as_deref_mut(), lp.expert_rows.as_mut())
-            {
-                let t = Instant::now();
+        }
+        row.extend(timing.stats());
+        Ok(row)
+    }
+}
+
+/// What [`OffPolicy::updates_overlapped`] takes besides the run and the loop: the demonstrations,
+/// how many of each minibatch's rows are theirs, and where the relabelled rewards and the timings go.
+struct Prepared<'p> {
+    expert: Option<&'p Dataset>,
+    from_expert: usize,
+    relabelled: &'p mut Vec<f32>,
+    timing: &'p mut Timing,
+}
+
+impl OffPolicy {
+    /// One minibatch for the learner: replay rows (and `from_expert` demonstration rows, marked),
+    /// absorbing-state flags where the run uses them, and rewards from the reward model as it is
+    /// now where the rows carry none (their mean goes to `relabelled`, the seconds to `timing`).
+    fn minibatch(
+        &mut self,
+        run: &mut Run,
+        lp: &mut LoopState,
+        expert: Option<&Dataset>,
+        from_expert: usize,
+        relabelled: &mut Vec<f32>,
+        timing: &mut Timing,
+    ) -> Result<Transitions> {
+        let batch_size = self.schedule.batch_size;
+        let mut batch = self.replay.sample(batch_size - from_expert, &mut lp.rng);
+        if let (Some(data), true) = (expert, from_expert > 0) {
+            let rows = crate::imitation::sample_rows(data.len(), from_expert, &mut lp.rng);
+            let mut demos = Transitions::from_dataset(data, rows);
+            // Marked, so that a learner can tell them apart (SAC's `bc_weight`).
+            batch.demonstrations = vec![false; batch.len()];
+            demos.demonstrations = vec![true; demos.len()];
+            batch.append(&demos);
+        }
+        if run.config.imitation.absorbing {
+            aeirl_core::absorbing::flag(&mut batch);
+        }
+        if !batch.has_rewards() {
+            let t = Instant::now();
+            let rewards = run.score_rows(self.learner.policy(), &batch, "relabelling")?;
+            relabelled.extend_from_slice(&rewards);
+            batch.rewards = run.for_learner(rewards)?;
+            timing.relabel += t.elapsed().as_secs_f64();
+        }
+        Ok(batch)
+    }
+
+    /// `imitation.overlap_reward_update`: the iteration's minibatches drawn and relabelled first,
+    /// then the reward model's rows (the expert's actions get the policy's exploration noise as the
+    /// policy is before this iteration's updates), then the learner's gradient steps on this thread
+    /// and the reward model's update on a second one. Every random draw happens in the order of the
+    /// sequential path and neither update reads what the other writes, so the result is its bits
+    /// whenever the reward model's rows do not read the policy (no matched noise from a
+    /// state-dependent policy); with SAC's matched noise, the one difference is that noise's sigma(s)
+    /// from the actor of one update earlier.
+    fn updates_overlapped(
+        &mut self,
+        run: &mut Run,
+        lp: &mut LoopState,
+        p: Prepared<'_>,
+        row: &mut Row,
+    ) -> Result<()> {
+        let it = run.state.iteration + 1;
+        let t = Instant::now();
+        let mut batches = Vec::with_capacity(self.schedule.gradient_steps);
+        for _ in 0..self.schedule.gradient_steps {
+            batches.push(self.minibatch(
+                run,
+                lp,
+                p.expert,
+                p.from_expert,
+                p.relabelled,
+                p.timing,
+            )?);
+        }
+        let drawing = t.elapsed().as_secs_f64() - p.timing.relabel;
+        let t = Instant::now();
+        let drawn = match (p.expert, run.reward.as_deref_mut(), lp.expert_rows.as_mut()) {
+            (Some(data), Some(model), Some(expert_rows)) => {
                 let samples = PolicySamples::Replay {
                     buffer: &self.replay,
                     window: run.config.imitation.policy_window,
@@ -148,15 +238,38 @@ impl OffPolicy {
                     rng: &mut lp.rng,
                     imitation: &run.config.imitation,
                     guard: &run.guard,
-                    iteration: run.state.iteration + 1,
+                    iteration: it,
                     demo_sigma: lp.demo_sigma,
                 }
-                .run(data, samples, self.learner.policy(), &mut row)?;
-                timing.reward_update = t.elapsed().as_secs_f64();
+                .draw(data, samples, self.learner.policy(), row)?
             }
+            _ => None,
+        };
+        let reward_drawing = t.elapsed().as_secs_f64();
+        let learner = &mut self.learner;
+        let guard = &run.guard;
+        let (updates, learner_seconds, reward) = std::thread::scope(|scope| {
+            let reward = drawn.map(|d| {
+                scope.spawn(move || {
+                    let t = Instant::now();
+                    (d.apply(), t.elapsed().as_secs_f64())
+                })
+            });
+            let t = Instant::now();
+            let updates: Vec<_> = batches.iter().map(|b| learner.update_batch(b)).collect();
+            let seconds = t.elapsed().as_secs_f64();
+            let reward = reward.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+            (updates, seconds, reward)
+        });
+        for stats in updates {
+            row.extend(guard.stats(it, "policy update", stats)?);
         }
-        row.extend(timing.stats());
-        Ok(row)
+        p.timing.policy_update = drawing + learner_seconds;
+        if let Some((stats, seconds)) = reward {
+            row.extend(stats?);
+            p.timing.reward_update = reward_drawing + seconds;
+        }
+        Ok(())
     }
 }
 

@@ -164,6 +164,26 @@ impl<'a> RewardUpdate<'a> {
         Ok(())
     }
 
+    /// [`run`](Self::run)'s rows, drawn now with the policy as it is (its exploration noise on the
+    /// expert's actions, its log pi(a|s) where the model reads them), and the updates left to
+    /// apply; None when there is no update to do. Drawing and applying at once is `run`.
+    pub(crate) fn draw(
+        self,
+        data: &Dataset,
+        samples: PolicySamples<'_>,
+        policy: &mut dyn Policy,
+        row: &mut BTreeMap<String, f64>,
+    ) -> Result<Option<DrawnSteps<'a>>> {
+        let Some(steps) = self.steps(samples.is_empty(), policy, row)? else {
+            return Ok(None);
+        };
+        let needs_policy =
+            steps.model.needs_log_probs() || matches!(steps.exploration, ExpertNoise::Policy);
+        let (drawn, stats) = steps.draw(data, samples, needs_policy.then_some(policy))?;
+        row.extend(stats);
+        Ok(Some(drawn))
+    }
+
     /// [`run`](Self::run) on a second thread while this one collects the next rollout (of
     /// `steps` rows) with the updated policy: the reward update reads no policy and the
     /// collection no reward model, and each keeps its own random stream, so the results are the
@@ -260,15 +280,30 @@ struct RewardSteps<'a> {
     exploration: ExpertNoise,
 }
 
-impl RewardSteps<'_> {
+impl<'a> RewardSteps<'a> {
     fn run(
+        self,
+        data: &Dataset,
+        samples: PolicySamples<'_>,
+        policy: Option<&mut dyn Policy>,
+    ) -> Result<Stats> {
+        let (batches, mut row) = self.draw(data, samples, policy)?;
+        row.extend(batches.apply()?);
+        Ok(row)
+    }
+
+    /// Every step's expert and policy rows, drawn in the order the steps would draw them (the
+    /// updates take nothing from this random stream, nor change the policy, so drawing them all
+    /// first gives the same rows), and the updates that will train on them.
+    fn draw(
         self,
         data: &Dataset,
         mut samples: PolicySamples<'_>,
         mut policy: Option<&mut dyn Policy>,
-    ) -> Result<Stats> {
+    ) -> Result<(DrawnSteps<'a>, Stats)> {
         let imitation = self.imitation;
         let mut row = Stats::new();
+        let mut batches = Vec::with_capacity(imitation.d_steps);
         for _ in 0..imitation.d_steps {
             let mut policy_rows =
                 samples.draw(imitation.reward_batch, imitation.minibatches, self.rng);
@@ -305,7 +340,34 @@ impl RewardSteps<'_> {
                 fill_log_probs(&mut policy_rows, policy)?;
                 fill_log_probs(&mut expert, policy)?;
             }
-            let stats = self.model.update(&expert, &policy_rows);
+            batches.push((expert, policy_rows));
+        }
+        let drawn = DrawnSteps {
+            model: self.model,
+            guard: self.guard,
+            iteration: self.iteration,
+            batches,
+        };
+        Ok((drawn, row))
+    }
+}
+
+/// A reward update's steps with their rows drawn ([`RewardUpdate::draw`]): what is left touches
+/// only the reward model, so it can run beside the learner's update.
+pub(crate) struct DrawnSteps<'a> {
+    model: &'a mut dyn RewardModel,
+    guard: &'a Guard,
+    iteration: u64,
+    /// Each step's (expert rows, policy rows).
+    batches: Vec<(Transitions, Transitions)>,
+}
+
+impl DrawnSteps<'_> {
+    /// The updates, in order; the stats of the last (each step's overwrite the one before).
+    pub(crate) fn apply(self) -> Result<Stats> {
+        let mut row = Stats::new();
+        for (expert, policy_rows) in &self.batches {
+            let stats = self.model.update(expert, policy_rows);
             row.extend(
                 self.guard
                     .stats(self.iteration, "reward-model update", stats)?,

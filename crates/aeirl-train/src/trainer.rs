@@ -324,6 +324,18 @@ impl Trainer {
                 "imitation.expert_in_batch needs a reward model that scores single rows; this one scores whole episodes (PWIL), which expert rows mixed into a minibatch are not"
             );
         }
+        if config.imitation.overlap_reward_update {
+            ensure!(
+                matches!(schedule, Schedule::OffPolicy(_)),
+                "imitation.overlap_reward_update runs the reward update beside an off-policy learner's gradient steps: this learner is on-policy, and overlaps its reward update with the next rollout by itself whenever that gives the same bits"
+            );
+            if let Teacher::RewardModel { model, .. } = &teacher {
+                ensure!(
+                    !model.needs_log_probs(),
+                    "imitation.overlap_reward_update needs a reward model that does not read log pi(a|s) (this one does: AIRL's), since the learner's update changes the policy meanwhile"
+                );
+            }
+        }
         let shaping = config.imitation.reward_shaping();
         ensure!(
             shaping.is_identity() || matches!(teacher, Teacher::RewardModel { .. }),
