@@ -22,6 +22,15 @@ pub trait Policy: Send {
     fn exploration_noise(&mut self) -> Option<ExplorationNoise<'_>> {
         None
     }
+
+    /// A copy of this policy as it is now, which acts (and explores) the same while its learner goes
+    /// on changing the original: an off-policy run that overlaps its reward update with the
+    /// learner's (`imitation.overlap_reward_update`) draws the update's rows with it on the second
+    /// thread. None (the default) when the policy gives none; the rows are then drawn before the
+    /// learner's update, on the learner's thread.
+    fn snapshot(&self) -> Option<Box<dyn Policy>> {
+        None
+    }
 }
 
 /// A policy's exploration noise ([`Policy::exploration_noise`]).

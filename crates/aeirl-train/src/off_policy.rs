@@ -225,13 +225,13 @@ impl OffPolicy {
             )?);
         }
         let drawing = t.elapsed().as_secs_f64() - p.timing.relabel;
+        // The reward model's rows are drawn with the policy as it is now: on the second thread from
+        // a copy of it when the policy gives one, else here before the learner's update.
+        let mut snapshot = self.learner.policy().snapshot();
         let t = Instant::now();
-        let drawn = match (p.expert, run.reward.as_deref_mut(), lp.expert_rows.as_mut()) {
-            (Some(data), Some(model), Some(expert_rows)) => {
-                let samples = PolicySamples::Replay {
-                    buffer: &self.replay,
-                    window: run.config.imitation.policy_window,
-                };
+        let mut reward = match (p.expert, run.reward.as_deref_mut(), lp.expert_rows.as_mut()) {
+            (Some(data), Some(model), Some(expert_rows)) => Some((
+                data,
                 RewardUpdate {
                     model,
                     expert_rows,
@@ -240,25 +240,50 @@ impl OffPolicy {
                     guard: &run.guard,
                     iteration: it,
                     demo_sigma: lp.demo_sigma,
-                }
-                .draw(data, samples, self.learner.policy(), row)?
-            }
+                },
+            )),
             _ => None,
         };
+        let replay = &self.replay;
+        let window = run.config.imitation.policy_window;
+        let samples = || PolicySamples::Replay {
+            buffer: replay,
+            window,
+        };
+        // Drawn here when there is no copy to draw with.
+        let mut drawn_here = None;
+        if snapshot.is_none() {
+            if let Some((data, update)) = reward.take() {
+                drawn_here = update.draw(data, samples(), self.learner.policy(), row)?;
+            }
+        }
         let reward_drawing = t.elapsed().as_secs_f64();
         let learner = &mut self.learner;
         let guard = &run.guard;
         let (updates, learner_seconds, reward) = std::thread::scope(|scope| {
-            let reward = drawn.map(|d| {
-                scope.spawn(move || {
+            let handle = match (reward, snapshot.as_mut(), drawn_here) {
+                (Some((data, update)), Some(policy), _) => Some(scope.spawn(move || {
                     let t = Instant::now();
-                    (d.apply(), t.elapsed().as_secs_f64())
-                })
-            });
+                    let mut row = Row::new();
+                    let stats = update
+                        .draw(data, samples(), policy.as_mut(), &mut row)
+                        .and_then(|drawn| drawn.map(|d| d.apply()).transpose())
+                        .map(|stats| {
+                            row.extend(stats.unwrap_or_default());
+                            row
+                        });
+                    (stats, t.elapsed().as_secs_f64())
+                })),
+                (_, _, Some(drawn)) => Some(scope.spawn(move || {
+                    let t = Instant::now();
+                    (drawn.apply(), t.elapsed().as_secs_f64())
+                })),
+                _ => None,
+            };
             let t = Instant::now();
             let updates: Vec<_> = batches.iter().map(|b| learner.update_batch(b)).collect();
             let seconds = t.elapsed().as_secs_f64();
-            let reward = reward.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
+            let reward = handle.map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)));
             (updates, seconds, reward)
         });
         for stats in updates {

@@ -133,6 +133,69 @@ fn head(out: &[f32], ad: usize, i: usize, j: usize, range: (f32, f32)) -> (f32, 
     )
 }
 
+/// The actor's mean and clamped log standard deviation at `observations`, each n x act_dim: the
+/// network `actor` (its layers and flat parameters) run in `trace`.
+fn actor_heads(
+    actor: (&Dense, &[f32]),
+    trace: &mut Trace,
+    observations: &[f32],
+    (od, ad): (usize, usize),
+    range: (f32, f32),
+) -> (Vec<f32>, Vec<f32>) {
+    let n = observations.len() / od;
+    trace.input(actor.0, n).copy_from_slice(observations);
+    actor.0.forward(actor.1, trace);
+    let out = trace.output();
+    let (mut mu, mut log_std) = (Vec::with_capacity(n * ad), Vec::with_capacity(n * ad));
+    for i in 0..n {
+        for j in 0..ad {
+            let (m, s, _) = head(out, ad, i, j, range);
+            mu.push(m);
+            log_std.push(s);
+        }
+    }
+    (mu, log_std)
+}
+
+/// The environment action of the pre-squash value `u` of element `i` of a row-major batch, in the
+/// action box (centre, half-width): centre + half tanh(u).
+fn squash_to_box((centre, half): (&[f32], &[f32]), i: usize, u: f32) -> f32 {
+    let d = i % centre.len();
+    centre[d] + half[d] * u.tanh()
+}
+
+/// Environment actions mapped into the squashed box (-1, 1).
+fn to_unit((centre, half): (&[f32], &[f32]), actions: &[f32]) -> Vec<f32> {
+    actions
+        .iter()
+        .enumerate()
+        .map(|(i, &a)| {
+            let d = i % centre.len();
+            (a - centre[d]) / half[d]
+        })
+        .collect()
+}
+
+/// [`aeirl_core::ExploreAround::explore_around`] with the actor's `log_std` at the rows: each action
+/// replaced by tanh(atanh(a) + sigma z) in the box; returns the mean sigma.
+fn explore_around(
+    log_std: &[f32],
+    action_box: (&[f32], &[f32]),
+    actions: &mut [f32],
+    rng: &mut dyn rand::RngCore,
+) -> f64 {
+    let unit = to_unit(action_box, actions);
+    let mut sum = 0.0f64;
+    for (i, out) in actions.iter_mut().enumerate() {
+        let a = unit[i].clamp(-1.0 + 1e-6, 1.0 - 1e-6);
+        let sigma = log_std[i].exp();
+        sum += sigma as f64;
+        let z: f32 = StandardNormal.sample(rng);
+        *out = squash_to_box(action_box, i, a.atanh() + sigma * z);
+    }
+    sum / actions.len().max(1) as f64
+}
+
 /// The reparameterised samples a = tanh(mu + sigma eps) of the actor's output `out` and their
 /// log-densities, into `a` (rows x ad) and `log_prob` (rows).
 fn sample(
@@ -288,42 +351,25 @@ impl Sac {
     /// The actor's mean and clamped log standard deviation at `observations` (n x obs_dim), each
     /// n x act_dim.
     fn heads(&mut self, observations: &[f32]) -> (Vec<f32>, Vec<f32>) {
-        let (od, ad, range) = (self.obs_dim, self.act_dim, self.log_std_range());
-        let n = observations.len() / od;
-        let trace = &mut self.work.other;
-        trace
-            .input(&self.actor_net, n)
-            .copy_from_slice(observations);
-        self.actor_net.forward(&self.actor, trace);
-        let out = trace.output();
-        let (mut mu, mut log_std) = (Vec::with_capacity(n * ad), Vec::with_capacity(n * ad));
-        for i in 0..n {
-            for j in 0..ad {
-                let (m, s, _) = head(out, ad, i, j, range);
-                mu.push(m);
-                log_std.push(s);
-            }
-        }
-        (mu, log_std)
+        let range = self.log_std_range();
+        actor_heads(
+            (&self.actor_net, &self.actor),
+            &mut self.work.other,
+            observations,
+            (self.obs_dim, self.act_dim),
+            range,
+        )
     }
 
     /// The environment action of the pre-squash value `u` of element `i` of a row-major batch:
     /// tanh(u) in (-1, 1), mapped onto the action box (the inverse of [`to_unit`](Self::to_unit)).
     fn squash_to_box(&self, i: usize, u: f32) -> f32 {
-        let d = i % self.act_dim;
-        self.centre[d] + self.half[d] * u.tanh()
+        squash_to_box((&self.centre, &self.half), i, u)
     }
 
     /// Environment actions mapped into the squashed box (-1, 1).
     fn to_unit(&self, actions: &[f32]) -> Vec<f32> {
-        actions
-            .iter()
-            .enumerate()
-            .map(|(i, &a)| {
-                let d = i % self.act_dim;
-                (a - self.centre[d]) / self.half[d]
-            })
-            .collect()
+        to_unit((&self.centre, &self.half), actions)
     }
 
     fn fill_normal(rng: &mut rand_pcg::Pcg64, out: &mut Vec<f32>, n: usize) {
@@ -866,6 +912,19 @@ impl Policy for Sac {
         Some(aeirl_core::ExplorationNoise::StateDependent(self))
     }
 
+    fn snapshot(&self) -> Option<Box<dyn Policy>> {
+        Some(Box::new(ActorSnapshot {
+            net: self.actor_net.clone(),
+            params: self.actor.clone(),
+            trace: Trace::default(),
+            range: self.log_std_range(),
+            centre: self.centre.clone(),
+            half: self.half.clone(),
+            dims: (self.obs_dim, self.act_dim),
+            act_rng: self.act_rng.clone(),
+        }))
+    }
+
     fn log_prob(&mut self, observations: &[f32], actions: &[f32]) -> Option<Vec<f32>> {
         let n = observations.len() / self.obs_dim;
         let ad = self.act_dim;
@@ -897,16 +956,64 @@ impl aeirl_core::ExploreAround for Sac {
         rng: &mut dyn rand::RngCore,
     ) -> f64 {
         let (_, log_std) = self.heads(observations);
-        let unit = self.to_unit(actions);
-        let mut sum = 0.0f64;
+        explore_around(&log_std, (&self.centre, &self.half), actions, rng)
+    }
+}
+
+/// SAC's actor as it was at one moment ([`Policy::snapshot`]): a copy of its network's parameters,
+/// the action box and the log-std range, acting with a copy of its acting stream, so that it can
+/// draw the expert's exploration noise on another thread while the learner updates the original.
+struct ActorSnapshot {
+    net: Dense,
+    params: Vec<f32>,
+    trace: Trace,
+    range: (f32, f32),
+    centre: Vec<f32>,
+    half: Vec<f32>,
+    dims: (usize, usize),
+    act_rng: rand_pcg::Pcg64,
+}
+
+impl ActorSnapshot {
+    fn heads(&mut self, observations: &[f32]) -> (Vec<f32>, Vec<f32>) {
+        actor_heads(
+            (&self.net, &self.params),
+            &mut self.trace,
+            observations,
+            self.dims,
+            self.range,
+        )
+    }
+}
+
+impl Policy for ActorSnapshot {
+    fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
+        let (mu, log_std) = self.heads(observations);
         for (i, out) in actions.iter_mut().enumerate() {
-            let a = unit[i].clamp(-1.0 + 1e-6, 1.0 - 1e-6);
-            let sigma = log_std[i].exp();
-            sum += sigma as f64;
-            let z: f32 = StandardNormal.sample(rng);
-            *out = self.squash_to_box(i, a.atanh() + sigma * z);
+            let u = if deterministic {
+                mu[i]
+            } else {
+                let z: f32 = StandardNormal.sample(&mut self.act_rng);
+                mu[i] + log_std[i].exp() * z
+            };
+            *out = squash_to_box((&self.centre, &self.half), i, u);
         }
-        sum / actions.len().max(1) as f64
+    }
+
+    fn exploration_noise(&mut self) -> Option<aeirl_core::ExplorationNoise<'_>> {
+        Some(aeirl_core::ExplorationNoise::StateDependent(self))
+    }
+}
+
+impl aeirl_core::ExploreAround for ActorSnapshot {
+    fn explore_around(
+        &mut self,
+        observations: &[f32],
+        actions: &mut [f32],
+        rng: &mut dyn rand::RngCore,
+    ) -> f64 {
+        let (_, log_std) = self.heads(observations);
+        explore_around(&log_std, (&self.centre, &self.half), actions, rng)
     }
 }
 
