@@ -252,10 +252,10 @@ impl OffPolicy {
         };
         // Drawn here when there is no copy to draw with.
         let mut drawn_here = None;
-        if snapshot.is_none() {
-            if let Some((data, update)) = reward.take() {
-                drawn_here = update.draw(data, samples(), self.learner.policy(), row)?;
-            }
+        if snapshot.is_none()
+            && let Some((data, update)) = reward.take()
+        {
+            drawn_here = update.draw(data, samples(), self.learner.policy(), row)?;
         }
         let reward_drawing = t.elapsed().as_secs_f64();
         let learner = &mut self.learner;
