@@ -97,4 +97,11 @@ awk -F, -v base="aeirl-sac profile=study/offp-sb3-batch" -v cell_list="$cells" '
     printf "\n"
     if (n >= 2) printf "combined: %s + %s\n", pass[1], pass[2]
     if (n >= 3) { printf "combined: all %d", n; printf "\n" }
+    # What to run next: the profiles (configs/profile/study/...) of the baseline and the arms that go on.
+    if (n >= 1) {
+      list = "study/offp-sb3-batch"
+      for (i = 1; i <= n; i++) { p = pass[i]; sub(/^.*profile=/, "", p); list = list "," p }
+      printf "next, per cell as scripts/offp_screen_queue.sh runs them (each combination a profile of its own, include = [...] of its arms, added to the profile axis of the sweep file and to this list):\n"
+      printf "  aeirl sweep --config configs/sweeps/study/offp-screen.toml --only seed=101,102 --only profile=%s --only env=hopper --jobs 2\n", list
+    }
   }' "$out/report/references.csv" "$out/report/tables.csv"
