@@ -9,22 +9,28 @@
 # Cells: Hopper clean and noisy, Walker2d clean (the off-policy table's failing cells).
 #
 #   scripts/offp_screen_rule.sh [--seed 100] [--out DIR] [--cells "clean/hopper noisy/hopper"]
+#                               [--write-profiles DIR]
 #
 # Runs `aeirl report --final last-5` on the seed's runs (AEIRL: the binary, default
 # target/release/aeirl) into DIR (default a temporary folder) and prints one row per arm and the
 # decision. Exits 3, saying which, while a cell of an arm has no finished run. --cells looks at a
-# subset while the screen runs (a partial look: the rule is over the three cells).
+# subset while the screen runs (a partial look: the rule is over the three cells). --write-profiles
+# writes the combinations the rule asks for into DIR (configs/profile/study for the screen) as
+# offp-combo-<arm>-<arm>.toml (the two best) and offp-combo-all.toml (three or more), each an include of
+# its arms' profiles.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seed=100
 out=""
 cells="clean/hopper noisy/hopper clean/walker2d"
+profiles=""
 while [[ $# -gt 0 ]]; do
   case "$1" in
     --seed) seed="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
     --cells) cells="$2"; shift 2 ;;
-    *) echo "error: unknown option $1 (--seed, --out, --cells)" >&2; exit 2 ;;
+    --write-profiles) profiles="$2"; shift 2 ;;
+    *) echo "error: unknown option $1 (--seed, --out, --cells, --write-profiles)" >&2; exit 2 ;;
   esac
 done
 aeirl="${AEIRL:-target/release/aeirl}"
@@ -104,4 +110,26 @@ awk -F, -v base="aeirl-sac profile=study/offp-sb3-batch" -v cell_list="$cells" '
       printf "next, per cell as scripts/offp_screen_queue.sh runs them (each combination a profile of its own, include = [...] of its arms, added to the profile axis of the sweep file and to this list):\n"
       printf "  aeirl sweep --config configs/sweeps/study/offp-screen.toml --only seed=101,102 --only profile=%s --only env=hopper --jobs 2\n", list
     }
-  }' "$out/report/references.csv" "$out/report/tables.csv"
+  }' "$out/report/references.csv" "$out/report/tables.csv" | tee "$out/decision.txt"
+[[ -n "$profiles" ]] || exit 0
+# The arms that go on, best first, as their profile files' stems (offp-power, ...).
+arms=$(grep '^runs on to seeds' "$out/decision.txt" | sed 's/^[^:]*: [0-9]* arm(s)//; s/^: //; s/, /\n/g' \
+  | sed 's#.*profile=study/##' | grep . || true)
+n=$(printf '%s\n' "$arms" | grep -c . || true)
+write_combo() {
+  local name=$1; shift
+  local file="$profiles/$name.toml" includes=""
+  for a in "$@"; do includes="$includes${includes:+, }\"$a.toml\""; done
+  printf '# Issue 38 part 2: a combination the screen'"'"'s rule chose on seed %s (scripts/offp_screen_rule.sh): %s.\ninclude = [%s]\n' \
+    "$seed" "$*" "$includes" > "$file"
+  echo "wrote $file"
+}
+if [[ $n -ge 2 ]]; then
+  # shellcheck disable=SC2086
+  set -- $arms
+  write_combo "offp-combo-${1#offp-}-${2#offp-}" "$1" "$2"
+fi
+if [[ $n -ge 3 ]]; then
+  # shellcheck disable=SC2086
+  write_combo offp-combo-all $arms
+fi
