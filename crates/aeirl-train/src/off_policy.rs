@@ -7,10 +7,13 @@
 //! rows. No per-iteration safety save: a divergence falls back to the last periodic checkpoint,
 //! which holds the buffer.
 
+use crate::guard::Guard;
+use crate::imitation::ImitationConfig;
 use crate::replay::ReplayBuffer;
 use crate::reward_learner::{PolicySamples, RewardUpdate};
 use crate::run::{LoopState, Row, Run, Timing, mean};
 use aeirl_core::dataset::Dataset;
+use aeirl_core::reward::RewardModel;
 use aeirl_core::{
     OffPolicy as OffPolicySchedule, OffPolicyOptimizer, PolicyOptimizer, RandomPolicy, Transitions,
 };
@@ -121,24 +124,20 @@ impl OffPolicy {
                     row.extend(run.guard.stats(it, "policy update", stats)?);
                 }
                 timing.policy_update = t.elapsed().as_secs_f64() - timing.relabel;
-                if let (Some(data), Some(model), Some(expert_rows)) =
-                    (expert, run.reward.as_deref_mut(), lp.expert_rows.as_mut())
-                {
+                if let Some((data, update)) = reward_update(
+                    run.reward.as_deref_mut(),
+                    &run.config.imitation,
+                    &run.guard,
+                    it,
+                    lp,
+                    expert,
+                ) {
                     let t = Instant::now();
                     let samples = PolicySamples::Replay {
                         buffer: &self.replay,
-                        window: run.config.imitation.policy_window,
+                        window: update.imitation.policy_window,
                     };
-                    RewardUpdate {
-                        model,
-                        expert_rows,
-                        rng: &mut lp.rng,
-                        imitation: &run.config.imitation,
-                        guard: &run.guard,
-                        iteration: it,
-                        demo_sigma: lp.demo_sigma,
-                    }
-                    .run(data, samples, self.learner.policy(), &mut row)?;
+                    update.run(data, samples, self.learner.policy(), &mut row)?;
                     timing.reward_update = t.elapsed().as_secs_f64();
                 }
             }
@@ -229,21 +228,14 @@ impl OffPolicy {
         // a copy of it when the policy gives one, else here before the learner's update.
         let mut snapshot = self.learner.policy().snapshot();
         let t = Instant::now();
-        let mut reward = match (p.expert, run.reward.as_deref_mut(), lp.expert_rows.as_mut()) {
-            (Some(data), Some(model), Some(expert_rows)) => Some((
-                data,
-                RewardUpdate {
-                    model,
-                    expert_rows,
-                    rng: &mut lp.rng,
-                    imitation: &run.config.imitation,
-                    guard: &run.guard,
-                    iteration: it,
-                    demo_sigma: lp.demo_sigma,
-                },
-            )),
-            _ => None,
-        };
+        let mut reward = reward_update(
+            run.reward.as_deref_mut(),
+            &run.config.imitation,
+            &run.guard,
+            it,
+            lp,
+            p.expert,
+        );
         let replay = &self.replay;
         let window = run.config.imitation.policy_window;
         let samples = || PolicySamples::Replay {
@@ -296,6 +288,32 @@ impl OffPolicy {
         }
         Ok(())
     }
+}
+
+/// The iteration's reward update and its demonstrations, when the run learns a reward from some:
+/// the run's parts it borrows (`model`, `imitation`, `guard`) passed apart, so that the caller can
+/// still read the rest of the run.
+fn reward_update<'a>(
+    model: Option<&'a mut (dyn RewardModel + 'static)>,
+    imitation: &'a ImitationConfig,
+    guard: &'a Guard,
+    iteration: u64,
+    lp: &'a mut LoopState,
+    expert: Option<&'a Dataset>,
+) -> Option<(&'a Dataset, RewardUpdate<'a>)> {
+    let (data, model, expert_rows) = (expert?, model?, lp.expert_rows.as_mut()?);
+    Some((
+        data,
+        RewardUpdate {
+            model,
+            expert_rows,
+            rng: &mut lp.rng,
+            imitation,
+            guard,
+            iteration,
+            demo_sigma: lp.demo_sigma,
+        },
+    ))
 }
 
 /// The expert rows of a minibatch of `batch` rows with `share` of them from the demonstrations.

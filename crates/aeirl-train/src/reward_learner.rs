@@ -155,18 +155,15 @@ impl<'a> RewardUpdate<'a> {
         policy: &mut dyn Policy,
         row: &mut BTreeMap<String, f64>,
     ) -> Result<()> {
-        let Some(steps) = self.steps(samples.is_empty(), policy, row)? else {
-            return Ok(());
-        };
-        let needs_policy =
-            steps.model.needs_log_probs() || matches!(steps.exploration, ExpertNoise::Policy);
-        row.extend(steps.run(data, samples, needs_policy.then_some(policy))?);
+        if let Some(drawn) = self.draw(data, samples, policy, row)? {
+            row.extend(drawn.apply()?);
+        }
         Ok(())
     }
 
     /// [`run`](Self::run)'s rows, drawn now with the policy as it is (its exploration noise on the
     /// expert's actions, its log pi(a|s) where the model reads them), and the updates left to
-    /// apply; None when there is no update to do. Drawing and applying at once is `run`.
+    /// apply; None when there is no update to do. [`run`](Self::run) is this and the apply.
     pub(crate) fn draw(
         self,
         data: &Dataset,

@@ -176,6 +176,27 @@ fn to_unit((centre, half): (&[f32], &[f32]), actions: &[f32]) -> Vec<f32> {
         .collect()
 }
 
+/// The actions of the actor's heads in the box: tanh(mu + sigma z) with z drawn from `rng`, or
+/// tanh(mu), the mode, without one.
+fn act_from_heads(
+    mu: &[f32],
+    log_std: &[f32],
+    mut rng: Option<&mut rand_pcg::Pcg64>,
+    action_box: (&[f32], &[f32]),
+    actions: &mut [f32],
+) {
+    for (i, out) in actions.iter_mut().enumerate() {
+        let u = match rng.as_deref_mut() {
+            None => mu[i],
+            Some(rng) => {
+                let z: f32 = StandardNormal.sample(rng);
+                mu[i] + log_std[i].exp() * z
+            }
+        };
+        *out = squash_to_box(action_box, i, u);
+    }
+}
+
 /// [`aeirl_core::ExploreAround::explore_around`] with the actor's `log_std` at the rows: each action
 /// replaced by tanh(atanh(a) + sigma z) in the box; returns the mean sigma.
 fn explore_around(
@@ -359,12 +380,6 @@ impl Sac {
             (self.obs_dim, self.act_dim),
             range,
         )
-    }
-
-    /// The environment action of the pre-squash value `u` of element `i` of a row-major batch:
-    /// tanh(u) in (-1, 1), mapped onto the action box (the inverse of [`to_unit`](Self::to_unit)).
-    fn squash_to_box(&self, i: usize, u: f32) -> f32 {
-        squash_to_box((&self.centre, &self.half), i, u)
     }
 
     /// Environment actions mapped into the squashed box (-1, 1).
@@ -897,15 +912,8 @@ impl Sac {
 impl Policy for Sac {
     fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
         let (mu, log_std) = self.heads(observations);
-        for (i, out) in actions.iter_mut().enumerate() {
-            let u = if deterministic {
-                mu[i]
-            } else {
-                let z: f32 = StandardNormal.sample(&mut self.act_rng);
-                mu[i] + log_std[i].exp() * z
-            };
-            *out = self.squash_to_box(i, u);
-        }
+        let rng = (!deterministic).then_some(&mut self.act_rng);
+        act_from_heads(&mu, &log_std, rng, (&self.centre, &self.half), actions);
     }
 
     fn exploration_noise(&mut self) -> Option<aeirl_core::ExplorationNoise<'_>> {
@@ -989,15 +997,8 @@ impl ActorSnapshot {
 impl Policy for ActorSnapshot {
     fn act(&mut self, observations: &[f32], deterministic: bool, actions: &mut [f32]) {
         let (mu, log_std) = self.heads(observations);
-        for (i, out) in actions.iter_mut().enumerate() {
-            let u = if deterministic {
-                mu[i]
-            } else {
-                let z: f32 = StandardNormal.sample(&mut self.act_rng);
-                mu[i] + log_std[i].exp() * z
-            };
-            *out = squash_to_box((&self.centre, &self.half), i, u);
-        }
+        let rng = (!deterministic).then_some(&mut self.act_rng);
+        act_from_heads(&mu, &log_std, rng, (&self.centre, &self.half), actions);
     }
 
     fn exploration_noise(&mut self) -> Option<aeirl_core::ExplorationNoise<'_>> {
